@@ -1,0 +1,36 @@
+//! One control step of each controller (criterion). Target: ≤ 300 ns for ANFSMC-AS.
+//!
+//! `cargo bench --bench control_step`
+
+#![allow(missing_docs)] // criterion_group! generates undocumented items
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use slidewire_controller::{ControllerKind, ControllerParams, JointState, Reference};
+use slidewire_plant::{ArmParams, Vec2};
+
+fn control_step(c: &mut Criterion) {
+    let params = ControllerParams::default();
+    let mut group = c.benchmark_group("control_step");
+    // A state in the transient (errors outside δ for joint 1, inside for joint 2) so every
+    // branch of f and the saturated compensator path are exercised.
+    let x = JointState { q: Vec2::new(0.9, 1.6), qdot: Vec2::new(0.4, -0.3) };
+    let r = Reference::Paper.sample(0.05);
+    for kind in ControllerKind::ALL {
+        let Ok(mut law) = params.build(kind, ArmParams::PAPER_NOMINAL, Some(50.0)) else {
+            continue;
+        };
+        group.bench_function(kind.as_str(), |b| {
+            b.iter(|| {
+                let out = law.step(black_box(&x), black_box(&r), 1e-3);
+                law.reset();
+                black_box(out)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, control_step);
+criterion_main!(benches);

@@ -1,0 +1,163 @@
+//! The control laws, one type per controller, behind the [`Controller`] trait.
+//!
+//! | controller | type | paper |
+//! |---|---|---|
+//! | NFSMC | [`nfsmc::Nfsmc`] | Section 3.1, eqs. (17)–(31) |
+//! | ANFSMC | [`anfsmc::Anfsmc`] | Section 3.2, eqs. (60)–(62) |
+//! | ANFSMC-AS | [`anfsmc_as::AnfsmcAs`] | Section 3.3, eqs. (71)–(74) |
+//! | SFSMC | [`sfsmc::Sfsmc`] | eq. (86), Table 2 |
+//! | ANFTSMC | [`anftsmc::Anftsmc`] | eq. (87), Table 2 |
+//! | FNTSMC | [`fntsmc::Fntsmc`] | eq. (88), Table 2 |
+//!
+//! Shared pieces: [`surface`] (the NFSM surface, eqs. 22–24, and the terms of eqs. 26–27 that
+//! NFSMC, ANFSMC, ANFSMC-AS and SFSMC have in common), [`nfsm`] (the design constants and the
+//! switching gain of Sections 3.1–3.3) and [`compensator`] (eqs. 71–73).
+//!
+//! Discrete-time convention (interpretation doc): `step` at sample `k` reads `q(t_k)`, `q̇(t_k)`
+//! and the reference at `t_k`, computes the torque from its memory as it is at `k` (`b̂(k)`,
+//! `ζ(k)`), and only then advances that memory to `k + 1`. `step` never reads a clock,
+//! allocates, logs or panics.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+use slidewire_plant::Vec2;
+use slidewire_plant::integrator::JointState;
+
+use crate::reference::ReferenceSample;
+
+pub mod anfsmc;
+pub mod anfsmc_as;
+pub mod anftsmc;
+pub mod compensator;
+pub mod fntsmc;
+pub mod nfsm;
+pub mod nfsmc;
+pub mod sfsmc;
+pub mod surface;
+
+pub use anfsmc::AnfsmcParams;
+pub use anfsmc_as::AnfsmcAsParams;
+pub use anftsmc::AnftsmcParams;
+pub use compensator::CompensatorParams;
+pub use fntsmc::FntsmcParams;
+pub use nfsm::NfsmDesign;
+pub use nfsmc::NfsmcParams;
+pub use sfsmc::SfsmcParams;
+
+/// What every controller returns at each sample: the torque command and the signals worth
+/// plotting.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOutput {
+    /// The torque command `u` sent to the actuator, N·m. It is not saturated: the actuator
+    /// (the plant) applies `sat(u)`, eq. (3).
+    pub tau_nm: Vec2,
+    /// Position error `e = q − q_d`, rad (eq. 16).
+    pub e: Vec2,
+    /// Velocity error `ė = q̇ − q̇_d`, rad/s (eq. 16).
+    pub edot: Vec2,
+    /// The law's sliding variable (`s` of eq. 22, or its own surface for the baselines).
+    pub s: Vec2,
+    /// The switching gain: `η` of eq. (29) / `η_a` of eq. (60), or the baseline's equivalent
+    /// (see each law).
+    pub eta: f64,
+    /// Saturation compensation `τ_sa` of eq. (73), N·m (zero for the laws without it).
+    pub tau_sa_nm: Vec2,
+    /// Adaptive estimates `(b̂0, b̂1, b̂2)` used at this sample, for the adaptive laws.
+    pub b_hat: Option<[f64; 3]>,
+    /// Compensator state `ζ` used at this sample (ANFSMC-AS).
+    pub zeta: Option<Vec2>,
+    /// Saturation error `Δu = u − sat(u)` that drives `ζ` (ANFSMC-AS), N·m.
+    pub delta_u_nm: Option<Vec2>,
+}
+
+/// A sampled controller: state and reference in, torque and signals out.
+pub trait Controller: Send {
+    /// Which law this is.
+    fn kind(&self) -> ControllerKind;
+
+    /// One sample: the torque for the state `x` at reference `r`, then the internal memory
+    /// advances by the control period `dt_s`.
+    fn step(&mut self, x: &JointState, r: &ReferenceSample, dt_s: f64) -> ControlOutput;
+
+    /// Back to the initial memory (`b̂(0)`, `ζ(0)`).
+    fn reset(&mut self);
+}
+
+/// The six controllers of the paper.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum ControllerKind {
+    /// NFSMC, Section 3.1.
+    #[serde(rename = "nfsmc")]
+    Nfsmc,
+    /// ANFSMC, Section 3.2.
+    #[serde(rename = "anfsmc")]
+    Anfsmc,
+    /// ANFSMC-AS, Section 3.3.
+    #[serde(rename = "anfsmc-as")]
+    AnfsmcAs,
+    /// SFSMC, eq. (86).
+    #[serde(rename = "sfsmc")]
+    Sfsmc,
+    /// ANFTSMC, eq. (87).
+    #[serde(rename = "anftsmc")]
+    Anftsmc,
+    /// FNTSMC, eq. (88).
+    #[serde(rename = "fntsmc")]
+    Fntsmc,
+}
+
+impl ControllerKind {
+    /// All kinds, in the paper's order.
+    pub const ALL: [Self; 6] =
+        [Self::Nfsmc, Self::Anfsmc, Self::AnfsmcAs, Self::Sfsmc, Self::Anftsmc, Self::Fntsmc];
+
+    /// The command-line name (`anfsmc-as`, …).
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Nfsmc => "nfsmc",
+            Self::Anfsmc => "anfsmc",
+            Self::AnfsmcAs => "anfsmc-as",
+            Self::Sfsmc => "sfsmc",
+            Self::Anftsmc => "anftsmc",
+            Self::Fntsmc => "fntsmc",
+        }
+    }
+
+    /// The name the paper uses (`ANFSMC-AS`, …).
+    pub fn paper_name(&self) -> &'static str {
+        match self {
+            Self::Nfsmc => "NFSMC",
+            Self::Anfsmc => "ANFSMC",
+            Self::AnfsmcAs => "ANFSMC-AS",
+            Self::Sfsmc => "SFSMC",
+            Self::Anftsmc => "ANFTSMC",
+            Self::Fntsmc => "FNTSMC",
+        }
+    }
+}
+
+impl fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// An unknown controller name.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown controller `{0}`: expected one of nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc, fntsmc"
+)]
+pub struct UnknownController(pub String);
+
+impl FromStr for ControllerKind {
+    type Err = UnknownController;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.as_str() == s || k.as_str().replace('-', "_") == s)
+            .ok_or_else(|| UnknownController(s.to_owned()))
+    }
+}

@@ -1,0 +1,24 @@
+//! The controllers of slidewire: the three proposed laws of Sai et al. (NFSMC, ANFSMC,
+//! ANFSMC-AS) and the three baselines they are compared with (SFSMC, ANFTSMC, FNTSMC).
+//!
+//! | module | what | paper |
+//! |---|---|---|
+//! | [`reference`] | desired trajectory `q_d(t)` and its derivatives | eq. (85) |
+//! | [`shaping`] | `sign`, `Sig^α`, `D^r`, the nonsingular `f`, matrix norms | eqs. (1)–(2), (17)–(24) |
+//! | [`laws`] | one type per controller behind the [`Controller`] trait | Sections 3.1–3.3, eqs. (86)–(88) |
+//! | [`params`] | parameter sets (defaults = Tables 1–2), TOML, validation | Tables 1–2 |
+//! | [`bounds`] | fixed-time bounds `T_r`, `T_s`, `T_as` | eqs. (34), (35), (82) |
+//!
+//! The control law of eq. (74) is in [`laws::anfsmc_as`]. Everything here is pure: no clock,
+//! no I/O, no allocation in `step`.
+
+pub mod bounds;
+pub mod laws;
+pub mod params;
+pub mod reference;
+pub mod shaping;
+
+pub use laws::{ControlOutput, Controller, ControllerKind};
+pub use params::{ControllerParams, ParamError, ParamFileError};
+pub use reference::{Reference, ReferenceSample};
+pub use slidewire_plant::integrator::JointState;

@@ -1,0 +1,237 @@
+//! The shared nonlinear pieces of the control laws: `sign`, `sig^α` (eqs. 1–2), `D^r` (eq. 24),
+//! the nonsingular function `f` of eqs. (17)–(21), and the matrix norm of Section 2.1.
+
+use serde::{Deserialize, Serialize};
+use slidewire_plant::{Mat2, Vec2};
+
+/// `sign(x)`, with `sign(0) = 0`.
+#[inline]
+pub fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// Elementwise `sign`.
+#[inline]
+pub fn sign_vec(v: &Vec2) -> Vec2 {
+    v.map(sign)
+}
+
+/// Eq. (1): `sig^α(x) = |x|^α sign(x)`.
+#[inline]
+pub fn sig(x: f64, alpha: f64) -> f64 {
+    sign(x) * x.abs().powf(alpha)
+}
+
+/// Eq. (2): `Sig^α(x) = [sig^α(x_1), …, sig^α(x_n)]ᵀ`.
+#[inline]
+pub fn sig_vec(v: &Vec2, alpha: f64) -> Vec2 {
+    v.map(|x| sig(x, alpha))
+}
+
+/// Eq. (24): the diagonal of `D^r(ξ) = diag{|ξ_i|^r}`, as a vector.
+#[inline]
+pub fn d_pow(v: &Vec2, r: f64) -> Vec2 {
+    v.map(|x| x.abs().powf(r))
+}
+
+/// The nonsingular function of eqs. (17)–(19), with its constants precomputed:
+///
+/// ```text
+/// f(x) = k1 sig^r(x) + k2 δ^{|x|} x     if |x| < δ          (17)
+///        sig^α(x)                        if |x| ≥ δ
+/// r = 2 − δ,  α = 1 − δ,  δ ∈ (0, e⁻¹)
+/// k1 = (−1 − ln δ) / (α − δ ln δ),  k2 = δ^{2α−2} / (α − δ ln δ)      (18)
+/// ḟ(x) = k1 r |x|^{r−1} + k2 (|x| ln δ + 1) δ^{|x|}   if |x| < δ      (19)
+///        α |x|^{α−1}                                  if |x| ≥ δ
+/// ```
+///
+/// `ḟ` is the derivative `df/dx` (the paper writes it as a time derivative, Lemma 3); the
+/// matrix `Ḟ(e)` of eq. (21) is `diag{ḟ(e_i)}`, so `d/dt F(e) = Ḟ(e) ė`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NonsingularF {
+    /// `δ`, the switching point (and the size of the final error domain).
+    pub delta: f64,
+    /// `r = 2 − δ`.
+    pub r: f64,
+    /// `α = 1 − δ`.
+    pub alpha: f64,
+    /// `k1` of eq. (18).
+    pub k1: f64,
+    /// `k2` of eq. (18).
+    pub k2: f64,
+    ln_delta: f64,
+}
+
+impl NonsingularF {
+    /// Constants of eqs. (17)–(18) for `δ` (valid for `δ ∈ (0, e⁻¹)`, checked by the
+    /// parameter validation of the laws).
+    pub fn new(delta: f64) -> Self {
+        let ln_delta = delta.ln();
+        let r = 2.0 - delta;
+        let alpha = 1.0 - delta;
+        let den = alpha - delta * ln_delta;
+        Self {
+            delta,
+            r,
+            alpha,
+            k1: (-1.0 - ln_delta) / den,
+            k2: delta.powf(2.0 * alpha - 2.0) / den,
+            ln_delta,
+        }
+    }
+
+    /// `(f(x), ḟ(x))`, sharing the one `powf` both need.
+    #[inline]
+    pub fn value_and_derivative(&self, x: f64) -> (f64, f64) {
+        let ax = x.abs();
+        if ax < self.delta {
+            // |x|^{r−1} = |x|^{1−δ} = |x|^α, and sig^r(x) = |x|^{r−1}·x.
+            let p = ax.powf(self.alpha);
+            let d_ax = (ax * self.ln_delta).exp(); // δ^{|x|}
+            let value = self.k1 * p * x + self.k2 * d_ax * x;
+            let deriv = self.k1 * self.r * p + self.k2 * (ax * self.ln_delta + 1.0) * d_ax;
+            (value, deriv)
+        } else {
+            // |x|^{α−1}; sig^α(x) = |x|^{α−1}·x.
+            let p = ax.powf(self.alpha - 1.0);
+            (x * p, self.alpha * p)
+        }
+    }
+
+    /// `f(x)` of eq. (17).
+    #[inline]
+    pub fn value(&self, x: f64) -> f64 {
+        self.value_and_derivative(x).0
+    }
+
+    /// `ḟ(x)` of eq. (19).
+    #[inline]
+    pub fn derivative(&self, x: f64) -> f64 {
+        self.value_and_derivative(x).1
+    }
+}
+
+/// How `‖A‖` of a matrix is read (Section 2.1, interpretation doc item 2).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MatrixNorm {
+    /// The spectral norm (largest singular value). This project's choice.
+    #[default]
+    Spectral,
+    /// The paper's literal definition `‖A‖ = tr(AᵀA)` (the squared Frobenius norm).
+    TraceAtA,
+}
+
+impl MatrixNorm {
+    /// `‖A‖` for a 2×2 matrix.
+    #[inline]
+    pub fn of(&self, a: &Mat2) -> f64 {
+        let tr = a.norm_squared(); // tr(AᵀA)
+        match self {
+            Self::TraceAtA => tr,
+            Self::Spectral => {
+                // σ_max² = (tr(AᵀA) + sqrt(tr(AᵀA)² − 4 det(A)²)) / 2 for 2×2 matrices.
+                let det = a.determinant();
+                let disc = (tr * tr - 4.0 * det * det).max(0.0);
+                (0.5 * (tr + disc.sqrt())).sqrt()
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sig_and_sign_basics() {
+        assert_eq!(sign(0.0), 0.0);
+        assert_eq!(sign(-3.0), -1.0);
+        assert!((sig(-4.0, 0.5) + 2.0).abs() < 1e-15);
+        assert_eq!(sig(0.0, 0.5), 0.0);
+        assert_eq!(
+            sig_vec(&Vec2::new(8.0, -8.0), 1.0 / 3.0).map(|x| (x * 1e12).round()),
+            Vec2::new(2e12, -2e12)
+        );
+        assert!((d_pow(&Vec2::new(-4.0, 9.0), 0.5) - Vec2::new(2.0, 3.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn f_constants_for_the_paper_delta() {
+        let f = NonsingularF::new(0.3);
+        assert!((f.r - 1.7).abs() < 1e-15 && (f.alpha - 0.7).abs() < 1e-15);
+        assert!((f.k1 - 0.192_211_055_897_761_4).abs() < 1e-12, "k1 = {}", f.k1);
+        assert!((f.k2 - 1.940_588_014_735_942_7).abs() < 1e-12, "k2 = {}", f.k2);
+    }
+
+    #[test]
+    fn f_is_continuously_differentiable_at_the_switching_point() {
+        for delta in [0.05, 0.1, 0.2, 0.3, 0.36] {
+            let f = NonsingularF::new(delta);
+            for side in [1.0, -1.0] {
+                let x = side * delta;
+                let (inside, d_inside) = {
+                    let xi = x * (1.0 - 1e-12);
+                    f.value_and_derivative(xi)
+                };
+                let (outside, d_outside) = f.value_and_derivative(x);
+                assert!(
+                    (inside - outside).abs() < 1e-10,
+                    "f jumps at ±δ = {x}: {inside} vs {outside}"
+                );
+                assert!(
+                    (d_inside - d_outside).abs() < 1e-9,
+                    "ḟ jumps at ±δ = {x}: {d_inside} vs {d_outside}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn f_derivative_matches_a_numerical_derivative() {
+        let f = NonsingularF::new(0.3);
+        let h = 1e-7;
+        for i in -400..=400 {
+            let x = i as f64 * 0.0025 + 1e-4; // dense near and across ±δ, avoid x = 0 exactly
+            let numeric = (f.value(x + h) - f.value(x - h)) / (2.0 * h);
+            let tol = 1e-5 * (1.0 + numeric.abs());
+            assert!(
+                (numeric - f.derivative(x)).abs() < tol,
+                "x = {x}: {numeric} vs {}",
+                f.derivative(x)
+            );
+        }
+        // Nonsingular: the derivative is finite at the origin (it is k2).
+        assert!((f.derivative(0.0) - f.k2).abs() < 1e-15);
+        assert!(f.value(0.0) == 0.0);
+    }
+
+    #[test]
+    fn f_is_odd() {
+        let f = NonsingularF::new(0.3);
+        for x in [0.01, 0.2, 0.3, 0.9, 4.0] {
+            assert_eq!(f.value(-x), -f.value(x));
+            assert_eq!(f.derivative(-x), f.derivative(x));
+        }
+    }
+
+    #[test]
+    fn spectral_norm_matches_singular_values() {
+        let mats = [
+            Mat2::new(3.0, 1.0, -2.0, 0.5),
+            Mat2::identity() * 0.145,
+            Mat2::new(0.0, 2.0, 0.0, 0.0),
+        ];
+        for a in mats {
+            let sv = a.singular_values();
+            assert!((MatrixNorm::Spectral.of(&a) - sv.max()).abs() < 1e-12);
+            assert!((MatrixNorm::TraceAtA.of(&a) - (a.transpose() * a).trace()).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! The slidewire dashboard (filled by the recording issue).

@@ -1,0 +1,34 @@
+//! The plant of slidewire: the 2-link rigid manipulator of Sai et al., Section 4.
+//!
+//! Everything here is a pure library (no clock, no I/O):
+//!
+//! | module | what | paper |
+//! |---|---|---|
+//! | [`model`] | `M(q)`, `C(q, q̇)`, `G(q)`, energy, forward dynamics | eq. (83) |
+//! | [`disturbance`] | external disturbance `τ_d(t)` | eq. (84) |
+//! | [`integrator`] | classic RK4 | — |
+//! | [`saturation`] | actuator saturation `sat(τ)` | eq. (3) |
+//! | [`safe_torque`] | what the actuator applies when no valid command is known | — |
+//! | [`plant`] | the simulated arm: reset, step (zero-order hold, RK4 sub-steps), inspect | Section 4 |
+//!
+//! The paper's reference is: H. Sai, Z. Xu, S. He, E. Zhang, L. Zhu, "Adaptive nonsingular
+//! fixed-time sliding mode control for uncertain robotic manipulators under actuator
+//! saturation". How its typos are read is fixed by `shared/docs/paper-interpretation.md`.
+
+pub mod disturbance;
+pub mod integrator;
+pub mod model;
+pub mod plant;
+pub mod safe_torque;
+pub mod saturation;
+
+pub use disturbance::Disturbance;
+pub use model::ArmParams;
+pub use plant::{Actuation, Plant, PlantConfig, PlantError, PlantState};
+pub use safe_torque::SafeTorque;
+pub use saturation::saturate;
+
+/// A 2-vector of joint quantities (rad, rad/s, N·m, …).
+pub type Vec2 = nalgebra::Vector2<f64>;
+/// A 2×2 matrix in joint space.
+pub type Mat2 = nalgebra::Matrix2<f64>;

@@ -1,0 +1,1 @@
+//! The wire protocol of slidewire (filled by the agents issue).

@@ -1,0 +1,114 @@
+//! The offline commands of the `slidewire` binary: `simulate` and `compare`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use slidewire_controller::{ControllerKind, ControllerParams};
+
+use crate::plots::write_figures;
+use crate::report::{Report, bounds_table, metrics_table};
+use crate::scenario::Scenario;
+use crate::studies::{RunResult, RunSpec, paper_studies, run_all, run_offline};
+
+/// Options shared by the offline commands.
+#[derive(Clone, Debug, Default)]
+pub struct OfflineOptions {
+    /// Run length, s (default: the paper's 10 s).
+    pub duration_s: Option<f64>,
+    /// A TOML parameter file (default: the paper's values).
+    pub params: Option<PathBuf>,
+    /// Where to write the JSON report.
+    pub json: Option<PathBuf>,
+    /// Where to write PNG figures.
+    pub plots: Option<PathBuf>,
+}
+
+/// Loads the parameter file, or the paper's defaults.
+pub fn load_params(path: Option<&PathBuf>) -> anyhow::Result<ControllerParams> {
+    match path {
+        None => Ok(ControllerParams::default()),
+        Some(p) => ControllerParams::from_toml_file(p)
+            .with_context(|| format!("loading --params {}", p.display())),
+    }
+}
+
+fn scenario_for(opts: &OfflineOptions) -> anyhow::Result<Scenario> {
+    let mut scenario = Scenario::paper();
+    if let Some(d) = opts.duration_s {
+        scenario = scenario.with_duration(d);
+    }
+    scenario.validate().context("check --duration")?;
+    Ok(scenario)
+}
+
+/// `slidewire simulate`: one run, printed and optionally saved.
+pub fn simulate(
+    kind: ControllerKind,
+    saturation_nm: Option<f64>,
+    delay_samples: usize,
+    opts: &OfflineOptions,
+) -> anyhow::Result<Report> {
+    let params = load_params(opts.params.as_ref())?;
+    let scenario = scenario_for(opts)?;
+    let spec = RunSpec::new(kind, saturation_nm);
+    let started = Instant::now();
+    let mut trace = Vec::new();
+    let keep = opts.plots.is_some();
+    let report = run_offline(&spec, &scenario, &params, delay_samples, &mut |s| {
+        if keep {
+            trace.push(*s);
+        }
+    })?;
+    let elapsed = started.elapsed();
+    print!("{}", metrics_table(std::slice::from_ref(&report)));
+    if report.fixed_time_bounds.is_some() {
+        print!("{}", bounds_table(std::slice::from_ref(&report)));
+    }
+    if let Some(b) = report.final_b_hat {
+        println!("final b̂ = [{:.4}, {:.4}, {:.4}]", b[0], b[1], b[2]);
+    }
+    if let Some(z) = report.final_zeta {
+        println!("final ζ = [{:.6}, {:.6}]", z[0], z[1]);
+    }
+    println!("{} samples in {:.1} ms", report.samples, elapsed.as_secs_f64() * 1e3);
+    let out = Report::new(&scenario, &params, vec![report.clone()]);
+    finish(&out, opts, &[RunResult { report, trace }])?;
+    Ok(out)
+}
+
+/// `slidewire compare`: the paper's studies in one go.
+pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
+    let params = load_params(opts.params.as_ref())?;
+    let scenario = scenario_for(opts)?;
+    let specs = paper_studies();
+    let started = Instant::now();
+    let results = run_all(&specs, &scenario, &params, opts.plots.is_some())?;
+    let elapsed = started.elapsed();
+    let reports: Vec<_> = results.iter().map(|r| r.report.clone()).collect();
+    println!(
+        "{} runs × {} samples × {} RK4 sub-steps in {:.0} ms\n",
+        reports.len(),
+        scenario.samples(),
+        scenario.plant.substeps,
+        elapsed.as_secs_f64() * 1e3
+    );
+    print!("{}", metrics_table(&reports));
+    println!("\nFixed-time bounds (eqs. 34, 35, 82) beside the measured settling times:");
+    print!("{}", bounds_table(&reports));
+    let out = Report::new(&scenario, &params, reports);
+    finish(&out, opts, &results)?;
+    Ok(out)
+}
+
+fn finish(report: &Report, opts: &OfflineOptions, runs: &[RunResult]) -> anyhow::Result<()> {
+    if let Some(path) = &opts.json {
+        report.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(dir) = &opts.plots {
+        let files = write_figures(dir, runs)?;
+        println!("wrote {} figures to {}", files.len(), dir.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,21 @@
+//! slidewire glue: scenarios, offline runs, metrics, reports and figures. The control math
+//! lives in `slidewire-plant` and `slidewire-controller`; this crate wires them together and
+//! implements the commands of the `slidewire` binary.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`scenario`] | what a run simulates (Section 4 by default) |
+//! | [`offline`] | the closed loop in-process |
+//! | [`metrics`] | IAE, ECI, AICE (eqs. 89–91), settling time, peaks |
+//! | [`studies`] | the paper's runs and their reports |
+//! | [`report`] | `--json` and the printed tables |
+//! | [`plots`] | `--plots` figures |
+//! | [`commands`] | the `simulate` and `compare` commands |
+
+pub mod commands;
+pub mod metrics;
+pub mod offline;
+pub mod plots;
+pub mod report;
+pub mod scenario;
+pub mod studies;

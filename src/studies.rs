@@ -1,0 +1,251 @@
+//! The paper's simulation studies as runs: which controller, which actuator limit, which name.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use serde::Serialize;
+use slidewire_controller::bounds::{FixedTimeBounds, fixed_time_bounds};
+use slidewire_controller::{Controller, ControllerKind, ControllerParams, ParamError};
+use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
+
+use crate::metrics::Metrics;
+use crate::offline::{LoopSample, RunError, RunOutcome, run_closed_loop};
+use crate::scenario::Scenario;
+
+/// One run of a study.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSpec {
+    /// Run name in reports (`anfsmc`, `anfsmc_saturated`, …).
+    pub name: String,
+    /// The controller.
+    pub kind: ControllerKind,
+    /// Actuator limit, N·m (`None`: ideal actuator).
+    pub saturation_nm: Option<f64>,
+}
+
+impl RunSpec {
+    /// A run of `kind` with the conventional name: `<kind>` (with `-` as `_`), plus
+    /// `_saturated` for a limited actuator without compensation.
+    pub fn new(kind: ControllerKind, saturation_nm: Option<f64>) -> Self {
+        let base = kind.as_str().replace('-', "_");
+        let name = if saturation_nm.is_some() && kind != ControllerKind::AnfsmcAs {
+            format!("{base}_saturated")
+        } else {
+            base
+        };
+        Self { name, kind, saturation_nm }
+    }
+}
+
+/// The runs of `slidewire compare`: Section 4.3 (ANFSMC, SFSMC, ANFTSMC, FNTSMC), Section 4.1
+/// (NFSMC) and Section 4.4 (ANFSMC with ±50 N·m and no compensation, ANFSMC-AS with ±50 N·m;
+/// ANFSMC without saturation is the first run).
+pub fn paper_studies() -> Vec<RunSpec> {
+    let sat = Some(PAPER_TORQUE_LIMIT_NM);
+    vec![
+        RunSpec::new(ControllerKind::Anfsmc, None),
+        RunSpec::new(ControllerKind::Sfsmc, None),
+        RunSpec::new(ControllerKind::Anftsmc, None),
+        RunSpec::new(ControllerKind::Fntsmc, None),
+        RunSpec::new(ControllerKind::Nfsmc, None),
+        RunSpec::new(ControllerKind::Anfsmc, sat),
+        RunSpec::new(ControllerKind::AnfsmcAs, sat),
+    ]
+}
+
+/// The fixed-time bounds of a proposed design (`None` for the baselines).
+pub fn bounds_for(kind: ControllerKind, params: &ControllerParams) -> Option<FixedTimeBounds> {
+    match kind {
+        ControllerKind::Nfsmc => Some(fixed_time_bounds(&params.nfsmc.design, None)),
+        ControllerKind::Anfsmc => Some(fixed_time_bounds(&params.anfsmc.design, None)),
+        ControllerKind::AnfsmcAs => Some(fixed_time_bounds(
+            &params.anfsmc_as.anfsmc.design,
+            Some(&params.anfsmc_as.compensator),
+        )),
+        ControllerKind::Sfsmc | ControllerKind::Anftsmc | ControllerKind::Fntsmc => None,
+    }
+}
+
+/// The result of one run, in the shape of the `--json` report.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunReport {
+    /// Run name.
+    pub name: String,
+    /// Controller (`anfsmc`, `anfsmc-as`, …).
+    pub controller: ControllerKind,
+    /// Actuator limit, N·m, or `null`.
+    pub saturation: Option<f64>,
+    /// Eq. (89) per joint, rad.
+    pub iae: [f64; 2],
+    /// Eq. (90) per joint, N·m.
+    pub eci: [f64; 2],
+    /// Eq. (91) per joint, N·m.
+    pub aice: [f64; 2],
+    /// Settling time per joint, s (`null`: not settled by the end).
+    pub settling_time: [Option<f64>; 2],
+    /// Peak applied torque per joint, N·m.
+    pub max_abs_tau: [f64; 2],
+    /// `b̂` at the last sample (adaptive laws), else `null`.
+    pub final_b_hat: Option<[f64; 3]>,
+    /// `ζ` at the last sample (ANFSMC-AS), else `null`.
+    pub final_zeta: Option<[f64; 2]>,
+    /// Peak `|e|` after 1 s, rad.
+    pub max_abs_e_after_1s: [Option<f64>; 2],
+    /// Peak `|e|` after 2 s, rad.
+    pub max_abs_e_after_2s: [Option<f64>; 2],
+    /// Tolerance of `settling_time`, rad.
+    pub settling_tolerance_rad: f64,
+    /// Number of samples.
+    pub samples: u64,
+    /// Command delay of the loop, samples.
+    pub delay_samples: usize,
+    /// `T_r`, `T_s`, `T_as` of the proposed designs, else `null`.
+    pub fixed_time_bounds: Option<FixedTimeBounds>,
+}
+
+impl RunReport {
+    /// Assembles the report of `spec` from its outcome.
+    pub fn new(
+        spec: &RunSpec,
+        params: &ControllerParams,
+        outcome: &RunOutcome,
+        delay_samples: usize,
+    ) -> Self {
+        let Metrics {
+            samples,
+            iae,
+            eci,
+            aice,
+            settling_time,
+            settling_tolerance_rad,
+            max_abs_e_after_1s,
+            max_abs_e_after_2s,
+            max_abs_tau,
+        } = outcome.metrics.clone();
+        Self {
+            name: spec.name.clone(),
+            controller: spec.kind,
+            saturation: spec.saturation_nm,
+            iae,
+            eci,
+            aice,
+            settling_time,
+            max_abs_tau,
+            final_b_hat: outcome.final_b_hat,
+            final_zeta: outcome.final_zeta,
+            max_abs_e_after_1s,
+            max_abs_e_after_2s,
+            settling_tolerance_rad,
+            samples,
+            delay_samples,
+            fixed_time_bounds: bounds_for(spec.kind, params),
+        }
+    }
+}
+
+/// A run could not be set up or failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// Bad controller parameters.
+    #[error("run `{run}`: {source}")]
+    Params {
+        /// Run name.
+        run: String,
+        /// The violated rule.
+        source: ParamError,
+    },
+    /// The run failed.
+    #[error("run `{run}`: {source}")]
+    Run {
+        /// Run name.
+        run: String,
+        /// What failed.
+        source: RunError,
+    },
+}
+
+/// Builds the controller of `spec` for `scenario`.
+pub fn build_controller(
+    spec: &RunSpec,
+    scenario: &Scenario,
+    params: &ControllerParams,
+) -> Result<Box<dyn Controller>, StudyError> {
+    params
+        .build(spec.kind, scenario.nominal, spec.saturation_nm)
+        .map_err(|source| StudyError::Params { run: spec.name.clone(), source })
+}
+
+/// Runs one spec offline; `on_sample` sees every sample.
+pub fn run_offline(
+    spec: &RunSpec,
+    scenario: &Scenario,
+    params: &ControllerParams,
+    delay_samples: usize,
+    on_sample: &mut dyn FnMut(&LoopSample),
+) -> Result<RunReport, StudyError> {
+    let mut controller = build_controller(spec, scenario, params)?;
+    let run_scenario = scenario.clone().with_saturation(spec.saturation_nm);
+    let outcome = run_closed_loop(&run_scenario, controller.as_mut(), delay_samples, on_sample)
+        .map_err(|source| StudyError::Run { run: spec.name.clone(), source })?;
+    Ok(RunReport::new(spec, params, &outcome, delay_samples))
+}
+
+/// A finished run: its report and, when asked for, every sample.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    /// Metrics and bounds.
+    pub report: RunReport,
+    /// The samples (empty unless traces were kept).
+    pub trace: Vec<LoopSample>,
+}
+
+/// Runs every spec offline, in parallel over the machine's cores, keeping the spec order.
+/// With `keep_traces`, every run's samples are returned too (for figures and recordings).
+pub fn run_all(
+    specs: &[RunSpec],
+    scenario: &Scenario,
+    params: &ControllerParams,
+    keep_traces: bool,
+) -> Result<Vec<RunResult>, StudyError> {
+    let run_one = |spec: &RunSpec| {
+        let mut trace = Vec::new();
+        let report = run_offline(spec, scenario, params, 0, &mut |s| {
+            if keep_traces {
+                trace.push(*s);
+            }
+        })?;
+        Ok(RunResult { report, trace })
+    };
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(specs.len());
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<Result<RunResult, StudyError>>>> =
+        specs.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(spec) = specs.get(i) else { break };
+                    let result = run_one(spec);
+                    if let Ok(mut slot) = slots[i].lock() {
+                        *slot = Some(result);
+                    }
+                }
+            });
+        }
+    });
+    specs
+        .iter()
+        .zip(slots)
+        .map(|(spec, slot)| {
+            slot.into_inner().ok().flatten().unwrap_or_else(|| {
+                Err(StudyError::Run {
+                    run: spec.name.clone(),
+                    source: RunError::Scenario(crate::scenario::ScenarioError(
+                        "the worker running it did not report".into(),
+                    )),
+                })
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,123 @@
+//! Closed-loop behaviour of every controller on the paper's scenario (offline, in-process).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
+use slidewire::offline::LoopSample;
+use slidewire::scenario::Scenario;
+use slidewire::studies::{RunReport, RunResult, RunSpec, paper_studies, run_all, run_offline};
+use slidewire_controller::{ControllerKind, ControllerParams};
+
+fn run(kind: ControllerKind, saturation: Option<f64>) -> (RunReport, Vec<LoopSample>) {
+    let mut trace = Vec::new();
+    let report = run_offline(
+        &RunSpec::new(kind, saturation),
+        &Scenario::paper(),
+        &ControllerParams::default(),
+        0,
+        &mut |s| trace.push(*s),
+    )
+    .unwrap();
+    (report, trace)
+}
+
+#[test]
+fn every_controller_tracks_the_reference_under_the_disturbance() {
+    for (spec, RunResult { report, trace }) in paper_studies().iter().zip(
+        run_all(&paper_studies(), &Scenario::paper(), &ControllerParams::default(), true).unwrap(),
+    ) {
+        assert_eq!(trace.len(), 10_000, "{}", spec.name);
+        assert!(
+            trace.iter().all(|s| s.x.q.iter().chain(s.tau_cmd_nm.iter()).all(|v| v.is_finite())),
+            "{}: non-finite state or torque",
+            spec.name
+        );
+        let last = trace.last().unwrap();
+        let e_final = last.control.e.abs().max();
+        assert!(e_final < 1e-3, "{}: final |e| = {e_final}", spec.name);
+        // Tracking holds over the whole last second, not only at the last sample.
+        let late = trace.iter().filter(|s| s.t_s >= 9.0).map(|s| s.control.e.abs().max());
+        assert!(late.fold(0.0, f64::max) < 1e-3, "{}: |e| ≥ 1e-3 rad after 9 s", spec.name);
+        assert!(report.settling_time.iter().all(Option::is_some), "{}: not settled", spec.name);
+    }
+}
+
+#[test]
+fn the_proposed_controllers_settle_within_the_fixed_time_bound() {
+    let runs = [
+        (ControllerKind::Nfsmc, None),
+        (ControllerKind::Anfsmc, None),
+        (ControllerKind::Anfsmc, Some(50.0)),
+        (ControllerKind::AnfsmcAs, Some(50.0)),
+    ];
+    for (kind, sat) in runs {
+        let (report, _) = run(kind, sat);
+        let bound = report.fixed_time_bounds.unwrap().t_max_s;
+        for (j, t) in report.settling_time.iter().enumerate() {
+            let t = t.unwrap_or(f64::INFINITY);
+            assert!(
+                t <= bound,
+                "{}: joint {} settles at {t} s > T_r + T_s = {bound} s",
+                report.name,
+                j + 1
+            );
+        }
+    }
+}
+
+#[test]
+fn anfsmc_estimates_are_non_decreasing_and_end_finite() {
+    let (report, trace) = run(ControllerKind::Anfsmc, None);
+    let b: Vec<[f64; 3]> = trace.iter().map(|s| s.control.b_hat.unwrap()).collect();
+    assert_eq!(b[0], [0.0; 3], "b̂(0) = 0 (Section 4.2)");
+    for w in b.windows(2) {
+        for i in 0..3 {
+            assert!(w[1][i] >= w[0][i], "b̂{i} decreased: {} → {}", w[0][i], w[1][i]);
+        }
+    }
+    let last = report.final_b_hat.unwrap();
+    assert!(last.iter().all(|x| x.is_finite() && *x > 0.0), "{last:?}");
+    // They converge: the last second adds less than 1 % of the final value.
+    let at_9s = trace[9000].control.b_hat.unwrap();
+    for i in 0..3 {
+        assert!(
+            (last[i] - at_9s[i]) < 0.01 * last[i],
+            "b̂{i} still growing: {} → {}",
+            at_9s[i],
+            last[i]
+        );
+    }
+}
+
+#[test]
+fn anfsmc_as_keeps_zeta_finite_and_the_applied_torque_within_the_limit() {
+    let (report, trace) = run(ControllerKind::AnfsmcAs, Some(50.0));
+    // The command does saturate at the start (the case the compensator is for) …
+    assert!(trace.iter().any(|s| s.tau_cmd_nm.abs().max() > 500.0));
+    for s in &trace {
+        let zeta = s.control.zeta.unwrap();
+        assert!(zeta.iter().all(|z| z.is_finite()), "ζ non-finite at k = {}", s.k);
+        assert!(zeta.norm() <= 0.006 * 2f64.sqrt() + 1e-12, "‖ζ‖ grew at k = {}", s.k);
+        assert!(
+            s.tau_applied_nm.abs().max() <= 50.0,
+            "applied torque over the limit at k = {}",
+            s.k
+        );
+    }
+    assert!(report.max_abs_tau.iter().all(|t| *t <= 50.0));
+    assert!(report.final_zeta.unwrap().iter().all(|z| z.is_finite()));
+}
+
+#[test]
+fn runs_are_deterministic_to_the_bit() {
+    let (a_report, a) = run(ControllerKind::AnfsmcAs, Some(50.0));
+    let (b_report, b) = run(ControllerKind::AnfsmcAs, Some(50.0));
+    assert_eq!(a, b);
+    assert_eq!(a_report, b_report);
+}
+
+#[test]
+fn saturation_slows_anfsmc_down() {
+    let (free, _) = run(ControllerKind::Anfsmc, None);
+    let (sat, _) = run(ControllerKind::Anfsmc, Some(50.0));
+    assert!(sat.iae[0] > free.iae[0] && sat.settling_time[0] > free.settling_time[0]);
+}
