@@ -36,6 +36,13 @@ enum Command {
         #[command(flatten)]
         common: CommonArgs,
     },
+    /// Print the effective controller parameters as a TOML file (the paper's values, or those
+    /// of --params merged over them): a starting point for your own parameter file.
+    Params {
+        /// TOML file to merge over the paper's values.
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
+    },
 }
 
 #[derive(Args, Debug)]
@@ -73,6 +80,9 @@ fn main() -> ExitCode {
             commands::simulate(controller, saturation, delay_samples, &common.into()).map(drop)
         }
         Command::Compare { common } => commands::compare(&common.into()).map(drop),
+        Command::Params { params } => commands::load_params(params.as_ref()).map(|p| {
+            print!("{}", p.to_toml_string());
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

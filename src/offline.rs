@@ -50,7 +50,7 @@ pub enum RunError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
     /// The plant failed (non-finite state or command).
-    #[error("plant failed: {0}")]
+    #[error("the plant failed")]
     Plant(#[from] PlantError),
 }
 

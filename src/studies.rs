@@ -147,7 +147,7 @@ impl RunReport {
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
     /// Bad controller parameters.
-    #[error("run `{run}`: {source}")]
+    #[error("run `{run}`: cannot build the controller")]
     Params {
         /// Run name.
         run: String,
@@ -155,7 +155,7 @@ pub enum StudyError {
         source: ParamError,
     },
     /// The run failed.
-    #[error("run `{run}`: {source}")]
+    #[error("run `{run}` failed")]
     Run {
         /// Run name.
         run: String,

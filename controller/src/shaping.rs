@@ -40,6 +40,69 @@ pub fn d_pow(v: &Vec2, r: f64) -> Vec2 {
     v.map(|x| x.abs().powf(r))
 }
 
+/// `|x|^p` for an exponent fixed at construction. The exponents of Tables 1–2 that are
+/// multiples of ½ (v2 = 0.5, v1 = 2.5, …) are computed with `sqrt` and products, which is
+/// several times faster than `powf` on the controllers' hot path; other exponents use `powf`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Power {
+    p: f64,
+    kind: PowerKind,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum PowerKind {
+    /// `p = n/2` for a small integer `n ≥ 1`: `|x|^{⌊n/2⌋}·(√|x| if n odd)`.
+    HalfInteger(u8),
+    /// Anything else.
+    General,
+}
+
+impl Power {
+    /// The power `|x|^p`.
+    pub fn new(p: f64) -> Self {
+        let twice = 2.0 * p;
+        let kind = if twice.fract() == 0.0 && (1.0..=8.0).contains(&twice) {
+            PowerKind::HalfInteger(twice as u8)
+        } else {
+            PowerKind::General
+        };
+        Self { p, kind }
+    }
+
+    /// The exponent.
+    pub fn exponent(&self) -> f64 {
+        self.p
+    }
+
+    /// `|x|^p`.
+    #[inline]
+    pub fn abs_pow(&self, x: f64) -> f64 {
+        let a = x.abs();
+        match self.kind {
+            PowerKind::HalfInteger(n) => {
+                let mut r = if n % 2 == 1 { a.sqrt() } else { 1.0 };
+                for _ in 0..n / 2 {
+                    r *= a;
+                }
+                r
+            }
+            PowerKind::General => a.powf(self.p),
+        }
+    }
+
+    /// `sig^p(x) = |x|^p sign(x)`, eq. (1).
+    #[inline]
+    pub fn sig(&self, x: f64) -> f64 {
+        sign(x) * self.abs_pow(x)
+    }
+
+    /// `Sig^p(v)`, eq. (2).
+    #[inline]
+    pub fn sig_vec(&self, v: &Vec2) -> Vec2 {
+        v.map(|x| self.sig(x))
+    }
+}
+
 /// The nonsingular function of eqs. (17)–(19), with its constants precomputed:
 ///
 /// ```text
@@ -160,6 +223,22 @@ mod tests {
             Vec2::new(2e12, -2e12)
         );
         assert!((d_pow(&Vec2::new(-4.0, 9.0), 0.5) - Vec2::new(2.0, 3.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn power_shortcuts_agree_with_powf() {
+        for p in [0.5, 1.0, 1.5, 2.0, 2.5, 1.9, 5.0 / 3.0, 0.7, 4.0] {
+            let pw = Power::new(p);
+            for x in [0.0, 1e-9, 0.003, 0.3, 1.0, 2.7, -4.2, 123.0] {
+                let (got, want) = (pw.sig(x), sig(x, p));
+                assert!(
+                    (got - want).abs() <= 1e-14 * want.abs().max(1e-300),
+                    "p={p} x={x}: {got} vs {want}"
+                );
+            }
+        }
+        assert_eq!(Power::new(2.5).kind, PowerKind::HalfInteger(5));
+        assert_eq!(Power::new(1.9).kind, PowerKind::General);
     }
 
     #[test]

@@ -36,7 +36,7 @@ use slidewire_plant::{ArmParams, Vec2};
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
-use crate::shaping::sign;
+use crate::shaping::{Power, sign};
 
 /// α: this project's nonsingular reading (Table 2 prints 0.2).
 pub const ALPHA: f64 = 2.0;
@@ -140,13 +140,24 @@ pub struct Anftsmc {
     p: AnftsmcParams,
     nominal: ArmParams,
     b_hat: [f64; 3],
+    /// `|·|^{α−1}`, `|·|^α`, `|·|^{β−1}`.
+    alpha_minus_one: Power,
+    alpha_pow: Power,
+    beta_minus_one: Power,
 }
 
 impl Anftsmc {
     /// Validates `params`.
     pub fn new(params: AnftsmcParams, nominal: ArmParams) -> Result<Self, ParamError> {
         params.validate("anftsmc")?;
-        Ok(Self { b_hat: params.b_hat_init, p: params, nominal })
+        Ok(Self {
+            b_hat: params.b_hat_init,
+            alpha_minus_one: Power::new(params.alpha - 1.0),
+            alpha_pow: Power::new(params.alpha),
+            beta_minus_one: Power::new(params.beta - 1.0),
+            p: params,
+            nominal,
+        })
     }
 }
 
@@ -167,10 +178,10 @@ impl Controller for Anftsmc {
             let ae = e[i].abs();
             let ad = edot[i].abs();
             let ae_guarded = if alpha < 1.0 { ae.max(p.singularity_floor) } else { ae };
-            let ae_pow = ae_guarded.powf(alpha - 1.0); // |e_i|^{α−1}
-            let ad_pow = ad.powf(beta - 1.0); // |ė_i|^{β−1}
+            let ae_pow = self.alpha_minus_one.abs_pow(ae_guarded); // |e_i|^{α−1}
+            let ad_pow = self.beta_minus_one.abs_pow(ad); // |ė_i|^{β−1}
             // sig^α(e) = |e|^{α−1}·e (with the true |e| when no guard is active).
-            let sig_alpha_e = if alpha < 1.0 { sign(e[i]) * ae.powf(alpha) } else { ae_pow * e[i] };
+            let sig_alpha_e = if alpha < 1.0 { self.alpha_pow.sig(e[i]) } else { ae_pow * e[i] };
             s[i] = e[i] + p.k1 * sig_alpha_e + p.k2 * ad_pow * edot[i];
             // |ė|^{2−β} = |ė| / |ė|^{β−1} (0 when ė = 0).
             let ad_2mb = if ad > 0.0 { ad / ad_pow } else { 0.0 };

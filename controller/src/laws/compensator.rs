@@ -44,7 +44,7 @@ use serde::{Deserialize, Serialize};
 use slidewire_plant::Vec2;
 
 use crate::params::{Check, ParamError};
-use crate::shaping::sig_vec;
+use crate::shaping::Power;
 
 /// ka, Table 1.
 pub const KA: f64 = 0.5;
@@ -136,10 +136,12 @@ pub struct Compensator {
     zeta_threshold: f64,
     zeta_init: Vec2,
     integration: ZetaIntegration,
-    /// `α = 1 − δ` of the design.
-    alpha: f64,
-    /// `β` of the design.
-    beta: f64,
+    /// `|·|^α`, `α = 1 − δ` of the design.
+    alpha: Power,
+    /// `|·|^β`, `β` of the design.
+    beta: Power,
+    /// `|·|^{1−α}` of eq. (72).
+    one_minus_alpha: Power,
     /// Diagonal of `Kd M0⁻¹` (eq. 73), with `M0 = m0·I`.
     kd_m0_inv: Vec2,
     /// `ζ(k)`.
@@ -163,8 +165,9 @@ impl Compensator {
             zeta_threshold: params.zeta_threshold,
             zeta_init: params.zeta_init.into(),
             integration: params.integration,
-            alpha,
-            beta,
+            alpha: Power::new(alpha),
+            beta: Power::new(beta),
+            one_minus_alpha: Power::new(1.0 - alpha),
             kd_m0_inv: Vec2::from(kd) / m0,
             zeta: params.zeta_init.into(),
         }
@@ -199,12 +202,12 @@ impl Compensator {
         for i in 0..2 {
             if delta_u[i] != 0.0 {
                 s_omega_gamma[i] =
-                    s[i] * self.omega_inv[i] * edot[i].abs().powf(1.0 - self.alpha) * delta_u[i];
+                    s[i] * self.omega_inv[i] * self.one_minus_alpha.abs_pow(edot[i]) * delta_u[i];
             }
         }
         let a = s_omega_gamma.norm() + 0.5 * (delta_u.norm_squared() + self.ka * nz2);
-        let explicit = -sig_vec(&z, self.beta) * self.ka - sig_vec(&z, self.alpha) * self.kb
-            + delta_u * self.kc;
+        let explicit =
+            -self.beta.sig_vec(&z) * self.ka - self.alpha.sig_vec(&z) * self.kb + delta_u * self.kc;
         let next = match self.integration {
             ZetaIntegration::SemiImplicit => (z + explicit * dt_s) / (1.0 + dt_s * a / nz2),
             ZetaIntegration::ExplicitEuler => z + (explicit - z * (a / nz2)) * dt_s,

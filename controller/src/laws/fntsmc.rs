@@ -26,7 +26,7 @@ use slidewire_plant::{ArmParams, Vec2};
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
-use crate::shaping::{MatrixNorm, sign};
+use crate::shaping::{MatrixNorm, Power, sign};
 
 /// Diagonal of Γ1, Table 2.
 pub const GAMMA1: [f64; 2] = [2.0, 2.0];
@@ -103,13 +103,21 @@ impl FntsmcParams {
 pub struct Fntsmc {
     p: FntsmcParams,
     nominal: ArmParams,
+    /// `|·|^{Γ1,i − 1}` and `|·|^{Γ2,i − 1}` per joint.
+    gamma1_minus_one: [Power; 2],
+    gamma2_minus_one: [Power; 2],
 }
 
 impl Fntsmc {
     /// Validates `params`.
     pub fn new(params: FntsmcParams, nominal: ArmParams) -> Result<Self, ParamError> {
         params.validate("fntsmc")?;
-        Ok(Self { p: params, nominal })
+        Ok(Self {
+            gamma1_minus_one: params.gamma1.map(|g| Power::new(g - 1.0)),
+            gamma2_minus_one: params.gamma2.map(|g| Power::new(g - 1.0)),
+            p: params,
+            nominal,
+        })
     }
 }
 
@@ -126,9 +134,9 @@ impl Controller for Fntsmc {
         let mut shape = Vec2::zeros(); // Γ2⁻¹ (I + Γ1 D^{Γ1−1}(e)) Sig^{2−Γ2}(ė)
         for i in 0..2 {
             let (g1, g2) = (p.gamma1[i], p.gamma2[i]);
-            let ae_pow = e[i].abs().powf(g1 - 1.0); // |e_i|^{Γ1−1}
+            let ae_pow = self.gamma1_minus_one[i].abs_pow(e[i]); // |e_i|^{Γ1−1}
             let ad = edot[i].abs();
-            let ad_pow = ad.powf(g2 - 1.0); // |ė_i|^{Γ2−1}
+            let ad_pow = self.gamma2_minus_one[i].abs_pow(ad); // |ė_i|^{Γ2−1}
             s[i] = e[i] + ae_pow * e[i] + ad_pow * edot[i];
             let ad_2mg = if ad > 0.0 { ad / ad_pow } else { 0.0 }; // |ė_i|^{2−Γ2}
             shape[i] = (1.0 + g1 * ae_pow) * ad_2mg * sign(edot[i]) / g2;

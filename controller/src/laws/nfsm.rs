@@ -21,9 +21,7 @@ use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
 use crate::shaping::{MatrixNorm, sign_vec};
 
-use super::surface::{
-    BetaFactor, SlidingSurface, SurfaceValue, equivalent_torque, reaching_torque,
-};
+use super::surface::{BetaFactor, ReachingLaw, SlidingSurface, SurfaceValue, equivalent_torque};
 
 /// Lower bound m1 of ‖M⁻¹(q)‖ (Table 1 prints 0.2 and 0.09 the wrong way round; item 1).
 pub const M1: f64 = 0.09;
@@ -164,10 +162,7 @@ impl NfsmDesign {
 #[derive(Clone, Debug)]
 pub(crate) struct Nfsm {
     pub(crate) surface: SlidingSurface,
-    kp: Vec2,
-    kd: Vec2,
-    v1: f64,
-    v2: f64,
+    reaching: ReachingLaw,
     /// `m0` of eq. (47).
     pub(crate) m0: f64,
     /// `σ` of eq. (31).
@@ -197,10 +192,7 @@ impl Nfsm {
         let sigma = d.sigma();
         Self {
             surface: SlidingSurface::new(d.delta, d.beta, d.c1, d.c2, d.beta_factor),
-            kp: d.kp.into(),
-            kd: d.kd.into(),
-            v1: d.v1,
-            v2: d.v2,
+            reaching: ReachingLaw::new(d.kp, d.kd, d.v1, d.v2),
             m0,
             sigma,
             eta_gain: (m0_inv_norm.powf(eps) - 1.0).exp() / (1.0 - sigma),
@@ -214,7 +206,7 @@ impl Nfsm {
     pub(crate) fn terms(&self, x: &JointState, r: &ReferenceSample) -> NfsmTerms {
         let sv = self.surface.evaluate(x, r);
         let tau0 = equivalent_torque(self.m0, &self.nominal, x, r, &sv);
-        let tau1 = reaching_torque(&self.kp, &self.kd, self.v1, self.v2, &sv.s);
+        let tau1 = self.reaching.torque(&sv.s);
         NfsmTerms { sv, tau0, tau1 }
     }
 

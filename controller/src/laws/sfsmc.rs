@@ -28,7 +28,7 @@ use slidewire_plant::integrator::JointState;
 use slidewire_plant::{ArmParams, Vec2};
 
 use super::nfsm::{self, validate_inverse_inertia_bounds, validate_surface_powers};
-use super::surface::{BetaFactor, SlidingSurface, equivalent_torque, reaching_torque};
+use super::surface::{BetaFactor, ReachingLaw, SlidingSurface, equivalent_torque};
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
@@ -121,10 +121,7 @@ impl SfsmcParams {
 #[derive(Clone, Debug)]
 pub struct Sfsmc {
     surface: SlidingSurface,
-    k1: Vec2,
-    k2: Vec2,
-    v1: f64,
-    v2: f64,
+    reaching: ReachingLaw,
     a0: f64,
     a1: f64,
     m0: f64,
@@ -138,10 +135,7 @@ impl Sfsmc {
         p.validate("sfsmc")?;
         Ok(Self {
             surface: SlidingSurface::new(p.delta, p.beta, p.c1, p.c2, p.beta_factor),
-            k1: p.k1.into(),
-            k2: p.k2.into(),
-            v1: p.v1,
-            v2: p.v2,
+            reaching: ReachingLaw::new(p.k1, p.k2, p.v1, p.v2),
             a0: p.a0,
             a1: p.a1,
             m0: 2.0 / (p.m1 + p.m2),
@@ -159,7 +153,7 @@ impl Controller for Sfsmc {
     fn step(&mut self, x: &JointState, r: &ReferenceSample, _dt_s: f64) -> ControlOutput {
         let sv = self.surface.evaluate(x, r);
         let eta = equivalent_torque(self.m0, &self.nominal, x, r, &sv);
-        let tau0 = reaching_torque(&self.k1, &self.k2, self.v1, self.v2, &sv.s);
+        let tau0 = self.reaching.torque(&sv.s);
         let rho = (self.a0 + self.a1 * x.qdot.norm_squared() + self.sigma * (tau0 - eta).norm())
             / (1.0 - self.sigma);
         let ns = sv.s.norm();

@@ -14,7 +14,7 @@ use slidewire_plant::integrator::JointState;
 use slidewire_plant::{ArmParams, Vec2};
 
 use crate::reference::ReferenceSample;
-use crate::shaping::{NonsingularF, sig_vec};
+use crate::shaping::{NonsingularF, Power};
 
 /// Whether `d/dt Sig^β(e)` keeps its factor `β` (interpretation doc item 8).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -41,6 +41,7 @@ pub struct SlidingSurface {
     pub c2: Vec2,
     /// The factor in front of `C2 D^{β−1}(e) ė`: `β` or `1` (see [`BetaFactor`]).
     pub beta_coef: f64,
+    beta_minus_one: Power,
 }
 
 /// The surface evaluated at one sample.
@@ -63,7 +64,14 @@ impl SlidingSurface {
             BetaFactor::Included => beta,
             BetaFactor::Literal => 1.0,
         };
-        Self { f: NonsingularF::new(delta), beta, c1: c1.into(), c2: c2.into(), beta_coef }
+        Self {
+            f: NonsingularF::new(delta),
+            beta,
+            c1: c1.into(),
+            c2: c2.into(),
+            beta_coef,
+            beta_minus_one: Power::new(beta - 1.0),
+        }
     }
 
     /// Eqs. (16), (22), (23).
@@ -80,7 +88,7 @@ impl SlidingSurface {
         let mut sdot_shape = Vec2::zeros();
         for i in 0..2 {
             let (f, fdot) = self.f.value_and_derivative(e[i]);
-            let d = e[i].abs().powf(self.beta - 1.0); // |e_i|^{β−1}
+            let d = self.beta_minus_one.abs_pow(e[i]); // |e_i|^{β−1}
             let sig_beta = d * e[i]; // sig^β(e_i)
             s[i] = edot[i] + self.c1[i] * f + self.c2[i] * sig_beta;
             sdot_shape[i] = (self.c1[i] * fdot + self.beta_coef * self.c2[i] * d) * edot[i];
@@ -109,9 +117,29 @@ pub fn equivalent_torque(
 }
 
 /// The fixed-time reaching law of eq. (27): `τ1 = −Kp Sig^{v1}(s) − Kd Sig^{v2}(s)`.
-#[inline]
-pub fn reaching_torque(kp: &Vec2, kd: &Vec2, v1: f64, v2: f64, s: &Vec2) -> Vec2 {
-    -kp.component_mul(&sig_vec(s, v1)) - kd.component_mul(&sig_vec(s, v2))
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReachingLaw {
+    /// Diagonal of `Kp`.
+    pub kp: Vec2,
+    /// Diagonal of `Kd`.
+    pub kd: Vec2,
+    /// `|·|^{v1}`, `v1 > 1`.
+    pub v1: Power,
+    /// `|·|^{v2}`, `0 < v2 < 1`.
+    pub v2: Power,
+}
+
+impl ReachingLaw {
+    /// The law with gains `Kp`, `Kd` and powers `v1`, `v2`.
+    pub fn new(kp: [f64; 2], kd: [f64; 2], v1: f64, v2: f64) -> Self {
+        Self { kp: kp.into(), kd: kd.into(), v1: Power::new(v1), v2: Power::new(v2) }
+    }
+
+    /// `τ1` of eq. (27).
+    #[inline]
+    pub fn torque(&self, s: &Vec2) -> Vec2 {
+        -self.kp.component_mul(&self.v1.sig_vec(s)) - self.kd.component_mul(&self.v2.sig_vec(s))
+    }
 }
 
 #[cfg(test)]
