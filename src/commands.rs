@@ -22,6 +22,14 @@ pub struct OfflineOptions {
     pub json: Option<PathBuf>,
     /// Where to write PNG figures.
     pub plots: Option<PathBuf>,
+    /// Where to write a Rerun recording of the runs.
+    pub rrd: Option<PathBuf>,
+}
+
+impl OfflineOptions {
+    fn keep_traces(&self) -> bool {
+        self.plots.is_some() || self.rrd.is_some()
+    }
 }
 
 /// Loads the parameter file, or the paper's defaults.
@@ -54,7 +62,7 @@ pub fn simulate(
     let spec = RunSpec::new(kind, saturation_nm);
     let started = Instant::now();
     let mut trace = Vec::new();
-    let keep = opts.plots.is_some();
+    let keep = opts.keep_traces();
     let report = run_offline(&spec, &scenario, &params, delay_samples, &mut |s| {
         if keep {
             trace.push(*s);
@@ -73,7 +81,7 @@ pub fn simulate(
     }
     println!("{} samples in {:.1} ms", report.samples, elapsed.as_secs_f64() * 1e3);
     let out = Report::new(&scenario, &params, vec![report.clone()]);
-    finish(&out, opts, &[RunResult { report, trace }])?;
+    finish(&out, opts, &scenario, &params, &[RunResult { report, trace }])?;
     Ok(out)
 }
 
@@ -83,7 +91,7 @@ pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
     let scenario = scenario_for(opts)?;
     let specs = paper_studies();
     let started = Instant::now();
-    let results = run_all(&specs, &scenario, &params, opts.plots.is_some())?;
+    let results = run_all(&specs, &scenario, &params, opts.keep_traces())?;
     let elapsed = started.elapsed();
     let reports: Vec<_> = results.iter().map(|r| r.report.clone()).collect();
     println!(
@@ -97,11 +105,17 @@ pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
     println!("\nFixed-time bounds (eqs. 34, 35, 82) beside the measured settling times:");
     print!("{}", bounds_table(&reports));
     let out = Report::new(&scenario, &params, reports);
-    finish(&out, opts, &results)?;
+    finish(&out, opts, &scenario, &params, &results)?;
     Ok(out)
 }
 
-fn finish(report: &Report, opts: &OfflineOptions, runs: &[RunResult]) -> anyhow::Result<()> {
+fn finish(
+    report: &Report,
+    opts: &OfflineOptions,
+    scenario: &Scenario,
+    params: &ControllerParams,
+    runs: &[RunResult],
+) -> anyhow::Result<()> {
     if let Some(path) = &opts.json {
         report.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
         println!("wrote {}", path.display());
@@ -109,6 +123,10 @@ fn finish(report: &Report, opts: &OfflineOptions, runs: &[RunResult]) -> anyhow:
     if let Some(dir) = &opts.plots {
         let files = write_figures(dir, runs)?;
         println!("wrote {} figures to {}", files.len(), dir.display());
+    }
+    if let Some(path) = &opts.rrd {
+        crate::recording::write_offline_rrd(path, runs, scenario, params)?;
+        println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
     }
     Ok(())
 }

@@ -10,12 +10,18 @@
 //! | [`studies`] | the paper's runs and their reports |
 //! | [`report`] | `--json` and the printed tables |
 //! | [`plots`] | `--plots` figures |
+//! | [`recording`] | `--rrd` recordings of offline runs (through the dashboard's recorder) |
 //! | [`commands`] | the `simulate` and `compare` commands |
+//! | [`agents`] | the `plant` and `controller` commands (one Zenoh agent each) |
+//! | [`demo`] | `demo`: both agents on loopback, metrics and delays |
 
+pub mod agents;
 pub mod commands;
+pub mod demo;
 pub mod metrics;
 pub mod offline;
 pub mod plots;
+pub mod recording;
 pub mod report;
 pub mod scenario;
 pub mod studies;

@@ -2,12 +2,23 @@
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Duration;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use slidewire::commands::{self, OfflineOptions};
+use slidewire::demo::DemoOptions;
+use slidewire::scenario::Scenario;
 use slidewire_controller::ControllerKind;
+use slidewire_controller::agent::ControllerAgentConfig;
+use slidewire_plant::SafeTorque;
+use slidewire_plant::agent::Timing;
+use slidewire_protocol::inject::{LinkSpec, Span, parse_span};
+use slidewire_protocol::keys::{DEFAULT_PREFIX, DEFAULT_ROBOT};
+use slidewire_protocol::session::{Mode, SessionOptions};
+use slidewire_protocol::{Keys, LoopMode};
 
-/// Run the controllers of Sai et al. (ANFSMC and friends) on a simulated 2-link arm.
+/// Run the controllers of Sai et al. (ANFSMC and friends) on a simulated 2-link arm: offline,
+/// or as plant and controller agents talking over Zenoh.
 #[derive(Parser, Debug)]
 #[command(name = "slidewire", version, about, long_about = None)]
 struct Cli {
@@ -17,6 +28,64 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The paper's scenario over Zenoh on this machine: plant and controller agents with their
+    /// own sessions on loopback; prints the metrics and the delay figures.
+    Demo {
+        /// Controller: nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc or fntsmc.
+        #[arg(long, short, default_value = "anfsmc-as")]
+        controller: ControllerKind,
+        /// Symmetric actuator limit in N·m (eq. 3); the paper's saturation study uses 50.
+        #[arg(long, value_name = "NM")]
+        saturation: Option<f64>,
+        /// Pace the plant on the wall clock (1 kHz) instead of lockstep.
+        #[arg(long)]
+        realtime: bool,
+        /// Real-time pacing of the plant.
+        #[arg(long, value_enum, default_value = "spin")]
+        timing: TimingArg,
+        /// Lockstep: block on the command channel instead of spinning (saves a core, slower).
+        #[arg(long)]
+        no_busy_poll: bool,
+        /// Where the dashboard writes the recording (default:
+        /// recordings/<robot>-<controller>-<UTC time>.rrd).
+        #[arg(long, value_name = "PATH")]
+        rrd: Option<PathBuf>,
+        /// Stream to a running Rerun viewer instead of a file, e.g.
+        /// rerun+http://127.0.0.1:9876/proxy.
+        #[arg(long, value_name = "URL")]
+        viewer: Option<String>,
+        /// Run without the dashboard (no recording).
+        #[arg(long)]
+        no_dashboard: bool,
+        #[command(flatten)]
+        common: CommonArgs,
+        #[command(flatten)]
+        inject: InjectArgs,
+        #[command(flatten)]
+        names: NameArgs,
+    },
+    /// The dashboard agent: records every robot under the prefix into a Rerun recording until
+    /// SIGINT/SIGTERM.
+    Dashboard {
+        /// Output file (default: recordings/<robot>-<controller>-<UTC time>.rrd for one --robot,
+        /// else recordings/<prefix>-<UTC time>.rrd).
+        #[arg(long, value_name = "PATH")]
+        rrd: Option<PathBuf>,
+        /// Stream to a running Rerun viewer instead, e.g. rerun+http://127.0.0.1:9876/proxy.
+        #[arg(long, value_name = "URL", conflicts_with = "rrd")]
+        viewer: Option<String>,
+        /// Record only these robots (repeatable; default: all).
+        #[arg(long = "robot", value_name = "ID")]
+        robots: Vec<String>,
+        /// Key-expression prefix.
+        #[arg(long, default_value = DEFAULT_PREFIX)]
+        prefix: String,
+        /// Flush the recording at least this often.
+        #[arg(long, value_name = "DURATION", default_value = "1s", value_parser = parse_duration)]
+        flush_every: Duration,
+        #[command(flatten)]
+        zenoh: ZenohArgs,
+    },
     /// Run one controller offline (in-process) on the paper's scenario and print its metrics.
     Simulate {
         /// Controller: nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc or fntsmc.
@@ -30,11 +99,99 @@ enum Command {
         delay_samples: usize,
         #[command(flatten)]
         common: CommonArgs,
+        /// Write PNG figures into this directory.
+        #[arg(long, value_name = "DIR")]
+        plots: Option<PathBuf>,
+        /// Write a Rerun recording of the run (same entities as the dashboard's).
+        #[arg(long, value_name = "PATH")]
+        rrd: Option<PathBuf>,
     },
-    /// Run the paper's studies (Sections 4.1, 4.3, 4.4) and print one table.
+    /// Run the paper's studies (Sections 4.1, 4.3, 4.4) offline and print one table.
     Compare {
         #[command(flatten)]
         common: CommonArgs,
+        /// Write PNG figures into this directory.
+        #[arg(long, value_name = "DIR")]
+        plots: Option<PathBuf>,
+        /// Write a Rerun recording of every run (one entity tree per run name).
+        #[arg(long, value_name = "PATH")]
+        rrd: Option<PathBuf>,
+    },
+    /// The plant agent: simulates the arm and serves it over Zenoh.
+    Plant {
+        /// Symmetric actuator limit in N·m (the plant owns it; the controller learns it).
+        #[arg(long, value_name = "NM")]
+        saturation: Option<f64>,
+        /// Pace on the wall clock instead of lockstep.
+        #[arg(long)]
+        realtime: bool,
+        /// Real-time pacing: sleep (no CPU, OS wake-up jitter), hybrid (sleep, then spin the
+        /// last --spin-margin) or spin (least jitter, one core busy).
+        #[arg(long, value_enum, default_value = "hybrid")]
+        timing: TimingArg,
+        /// Hybrid timing: how long to spin before each deadline.
+        #[arg(long, value_name = "DURATION", default_value = "200us", value_parser = parse_duration)]
+        spin_margin: Duration,
+        /// Lockstep: spin on the command channel (lower latency, costs a core while running).
+        #[arg(long)]
+        busy_poll: bool,
+        /// Lockstep: how long to wait for each command before applying the safe torque.
+        #[arg(long, value_name = "DURATION", default_value = "500ms", value_parser = parse_duration)]
+        lockstep_timeout: Duration,
+        /// Real time: no valid command for this long trips the watchdog (safe torque).
+        #[arg(long, value_name = "DURATION", default_value = "20ms", value_parser = parse_duration)]
+        watchdog: Duration,
+        /// Real time: a period starting later than this after its deadline is a deadline miss.
+        #[arg(long, value_name = "DURATION", default_value = "100us", value_parser = parse_duration)]
+        deadline_tolerance: Duration,
+        /// What the actuator applies without a valid command.
+        #[arg(long, value_enum, default_value = "zero")]
+        safe_torque: SafeTorqueArg,
+        /// How long to wait for a controller before starting.
+        #[arg(long, value_name = "DURATION", default_value = "30s", value_parser = parse_duration)]
+        wait_for_controller: Duration,
+        /// Also wait for a dashboard before starting (it records from the first sample).
+        #[arg(long)]
+        wait_for_dashboard: bool,
+        /// Run length in seconds (default: the paper's 10 s).
+        #[arg(long, value_name = "S")]
+        duration: Option<f64>,
+        /// Write the metrics and network figures as JSON.
+        #[arg(long, value_name = "PATH")]
+        json: Option<PathBuf>,
+        /// Write every sample as CSV (floats in round-trip form).
+        #[arg(long, value_name = "PATH")]
+        trace: Option<PathBuf>,
+        #[command(flatten)]
+        zenoh: ZenohArgs,
+        #[command(flatten)]
+        inject: InjectArgs,
+        #[command(flatten)]
+        names: NameArgs,
+    },
+    /// The controller agent: answers the plant's states with torques over Zenoh.
+    Controller {
+        /// Controller: nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc or fntsmc.
+        #[arg(long, short, default_value = "anfsmc-as")]
+        controller: ControllerKind,
+        /// TOML file overriding controller parameters (see `slidewire params`).
+        #[arg(long, value_name = "FILE")]
+        params: Option<PathBuf>,
+        /// How long to wait for the plant.
+        #[arg(long, value_name = "DURATION", default_value = "30s", value_parser = parse_duration)]
+        wait_for_plant: Duration,
+        /// Keep running when the plant leaves (wait for the next one).
+        #[arg(long)]
+        stay: bool,
+        /// Wait for a dashboard before answering states (it records from the first sample).
+        #[arg(long)]
+        wait_for_dashboard: bool,
+        #[command(flatten)]
+        zenoh: ZenohArgs,
+        #[command(flatten)]
+        inject: InjectArgs,
+        #[command(flatten)]
+        names: NameArgs,
     },
     /// Print the effective controller parameters as a TOML file (the paper's values, or those
     /// of --params merged over them): a starting point for your own parameter file.
@@ -50,41 +207,298 @@ struct CommonArgs {
     /// Run length in seconds (default: the paper's 10 s).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
-    /// TOML file overriding controller parameters (see docs/PARAMETERS.md).
+    /// TOML file overriding controller parameters (see `slidewire params`).
     #[arg(long, value_name = "FILE")]
     params: Option<PathBuf>,
     /// Write the metrics as JSON to this file.
     #[arg(long, value_name = "PATH")]
     json: Option<PathBuf>,
-    /// Write PNG figures into this directory.
-    #[arg(long, value_name = "DIR")]
-    plots: Option<PathBuf>,
 }
 
-impl From<CommonArgs> for OfflineOptions {
-    fn from(a: CommonArgs) -> Self {
-        Self { duration_s: a.duration, params: a.params, json: a.json, plots: a.plots }
+/// Zenoh connection (the same flags on every agent).
+#[derive(Args, Debug)]
+struct ZenohArgs {
+    /// A zenoh JSON5 configuration file; the flags below override it.
+    #[arg(long, value_name = "FILE")]
+    zenoh_config: Option<PathBuf>,
+    /// Session mode.
+    #[arg(long, value_enum)]
+    mode: Option<ModeArg>,
+    /// Endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    listen: Vec<String>,
+    /// Endpoint to connect to, e.g. tcp/192.168.1.10:7447 (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    connect: Vec<String>,
+    /// Turn multicast scouting on (off by default).
+    #[arg(long)]
+    multicast_scouting: bool,
+}
+
+impl From<ZenohArgs> for SessionOptions {
+    fn from(a: ZenohArgs) -> Self {
+        Self {
+            config_file: a.zenoh_config,
+            mode: a.mode.map(|m| match m {
+                ModeArg::Peer => Mode::Peer,
+                ModeArg::Client => Mode::Client,
+                ModeArg::Router => Mode::Router,
+            }),
+            listen: a.listen,
+            connect: a.connect,
+            multicast_scouting: a.multicast_scouting,
+        }
+    }
+}
+
+/// Latency injection. Delays accept `5ms`, `250us`, `1.5s` or a number of samples (`3`,
+/// `3samples`); in lockstep a time is rounded to samples of the control period.
+#[derive(Args, Debug)]
+struct InjectArgs {
+    /// Fixed delay on what this agent sends (demo: on the command path).
+    #[arg(long, value_name = "DELAY", default_value = "0", value_parser = parse_span)]
+    inject_delay: Span,
+    /// Extra uniform delay in [0, JITTER] per message (seeded).
+    #[arg(long, value_name = "JITTER", default_value = "0", value_parser = parse_span)]
+    inject_jitter: Span,
+    /// Probability that a message is dropped.
+    #[arg(long, value_name = "P", default_value_t = 0.0)]
+    inject_loss: f64,
+    /// Fixed delay on what this agent receives.
+    #[arg(long, value_name = "DELAY", default_value = "0", value_parser = parse_span)]
+    inject_in_delay: Span,
+    /// Extra uniform delay on what this agent receives.
+    #[arg(long, value_name = "JITTER", default_value = "0", value_parser = parse_span)]
+    inject_in_jitter: Span,
+    /// Probability that a received message is dropped.
+    #[arg(long, value_name = "P", default_value_t = 0.0)]
+    inject_in_loss: f64,
+    /// Seed of the injected jitter and loss.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+impl InjectArgs {
+    fn outbound(&self) -> LinkSpec {
+        LinkSpec { delay: self.inject_delay, jitter: self.inject_jitter, loss: self.inject_loss }
+    }
+    fn inbound(&self) -> LinkSpec {
+        LinkSpec {
+            delay: self.inject_in_delay,
+            jitter: self.inject_in_jitter,
+            loss: self.inject_in_loss,
+        }
+    }
+    fn validate(&self) -> anyhow::Result<()> {
+        self.outbound().validate().map_err(|e| anyhow::anyhow!("--inject-loss: {e}"))?;
+        self.inbound().validate().map_err(|e| anyhow::anyhow!("--inject-in-loss: {e}"))
+    }
+}
+
+#[derive(Args, Debug)]
+struct NameArgs {
+    /// Robot id (one key chunk, e.g. arm1).
+    #[arg(long, default_value = DEFAULT_ROBOT)]
+    robot: String,
+    /// Key-expression prefix.
+    #[arg(long, default_value = DEFAULT_PREFIX)]
+    prefix: String,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ModeArg {
+    Peer,
+    Client,
+    Router,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum TimingArg {
+    Sleep,
+    Hybrid,
+    Spin,
+}
+
+impl From<TimingArg> for Timing {
+    fn from(t: TimingArg) -> Self {
+        match t {
+            TimingArg::Sleep => Timing::Sleep,
+            TimingArg::Hybrid => Timing::Hybrid,
+            TimingArg::Spin => Timing::Spin,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum SafeTorqueArg {
+    /// Zero torque.
+    Zero,
+    /// Hold against gravity with the nominal model.
+    GravityHold,
+}
+
+fn parse_duration(text: &str) -> Result<Duration, String> {
+    match parse_span(text)? {
+        Span::Zero => Ok(Duration::ZERO),
+        Span::Time(d) => Ok(d),
+        Span::Samples(_) => Err(format!("`{text}`: give a time with a unit, e.g. 20ms")),
+    }
+}
+
+fn offline(common: CommonArgs, plots: Option<PathBuf>, rrd: Option<PathBuf>) -> OfflineOptions {
+    OfflineOptions {
+        duration_s: common.duration,
+        params: common.params,
+        json: common.json,
+        plots,
+        rrd,
+    }
+}
+
+async fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Simulate { controller, saturation, delay_samples, common, plots, rrd } => {
+            commands::simulate(controller, saturation, delay_samples, &offline(common, plots, rrd))
+                .map(drop)
+        }
+        Command::Compare { common, plots, rrd } => {
+            commands::compare(&offline(common, plots, rrd)).map(drop)
+        }
+        Command::Dashboard { rrd, viewer, robots, prefix, flush_every, zenoh } => {
+            slidewire::agents::dashboard(&zenoh.into(), &prefix, robots, rrd, viewer, flush_every)
+                .await
+                .map(drop)
+        }
+        Command::Params { params } => {
+            commands::load_params(params.as_ref()).map(|p| print!("{}", p.to_toml_string()))
+        }
+        Command::Demo {
+            controller,
+            saturation,
+            realtime,
+            timing,
+            no_busy_poll,
+            rrd,
+            viewer,
+            no_dashboard,
+            common,
+            inject,
+            names,
+        } => {
+            inject.validate()?;
+            let opts = DemoOptions {
+                kind: controller,
+                saturation_nm: saturation,
+                real_time: realtime,
+                duration_s: common.duration,
+                params: common.params,
+                json: common.json,
+                inject: inject.outbound(),
+                seed: inject.seed,
+                prefix: names.prefix,
+                robot: names.robot,
+                timing: timing.into(),
+                busy_poll: !no_busy_poll,
+                dashboard: !no_dashboard,
+                rrd,
+                viewer,
+            };
+            slidewire::demo::demo(&opts).await.map(drop)
+        }
+        Command::Plant {
+            saturation,
+            realtime,
+            timing,
+            spin_margin,
+            busy_poll,
+            lockstep_timeout,
+            watchdog,
+            deadline_tolerance,
+            safe_torque,
+            wait_for_controller,
+            wait_for_dashboard,
+            duration,
+            json,
+            trace,
+            zenoh,
+            inject,
+            names,
+        } => {
+            inject.validate()?;
+            let mut scenario = Scenario::paper().with_saturation(saturation);
+            if let Some(d) = duration {
+                scenario = scenario.with_duration(d);
+            }
+            scenario.safe_torque = match safe_torque {
+                SafeTorqueArg::Zero => SafeTorque::Zero,
+                SafeTorqueArg::GravityHold => SafeTorque::GravityHold,
+            };
+            scenario.validate()?;
+            let keys = Keys::new(&names.prefix, &names.robot)?;
+            let mode = if realtime { LoopMode::RealTime } else { LoopMode::Lockstep };
+            let (mut config, _) = slidewire::demo::agent_configs(
+                &scenario,
+                &keys,
+                ControllerKind::Anfsmc,
+                Default::default(),
+                mode,
+            );
+            config.timing = timing.into();
+            config.spin_margin = spin_margin;
+            config.busy_poll = busy_poll;
+            config.lockstep_timeout = lockstep_timeout;
+            config.watchdog_timeout = watchdog;
+            config.deadline_tolerance = deadline_tolerance;
+            config.wait_for_controller = wait_for_controller;
+            config.wait_for_dashboard = wait_for_dashboard;
+            config.inject_out = inject.outbound();
+            config.inject_in = inject.inbound();
+            config.seed = inject.seed;
+            slidewire::agents::plant(&zenoh.into(), config, &scenario, json, trace).await.map(drop)
+        }
+        Command::Controller {
+            controller,
+            params,
+            wait_for_plant,
+            stay,
+            wait_for_dashboard,
+            zenoh,
+            inject,
+            names,
+        } => {
+            inject.validate()?;
+            let keys = Keys::new(&names.prefix, &names.robot)?;
+            let mut config = ControllerAgentConfig::new(keys, controller);
+            config.params = commands::load_params(params.as_ref())?;
+            config.wait_for_plant = wait_for_plant;
+            config.exit_when_plant_leaves = !stay;
+            config.wait_for_dashboard = wait_for_dashboard;
+            config.inject_in = inject.inbound();
+            config.inject_out = inject.outbound();
+            config.seed = inject.seed;
+            slidewire::agents::controller(&zenoh.into(), config).await.map(drop)
+        }
     }
 }
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()),
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,zenoh=error".into()),
         )
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
-    let result = match cli.command {
-        Command::Simulate { controller, saturation, delay_samples, common } => {
-            commands::simulate(controller, saturation, delay_samples, &common.into()).map(drop)
-        }
-        Command::Compare { common } => commands::compare(&common.into()).map(drop),
-        Command::Params { params } => commands::load_params(params.as_ref()).map(|p| {
-            print!("{}", p.to_toml_string());
-        }),
-    };
-    match result {
+    let runtime =
+        match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
+            Ok(rt) => rt,
+            Err(e) => {
+                eprintln!("error: cannot start the async runtime: {e}");
+                return ExitCode::FAILURE;
+            }
+        };
+    match runtime.block_on(run(cli)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -45,6 +45,24 @@ pub struct Report<N: Serialize = ()> {
     /// Network figures of a networked run.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub network: Option<N>,
+    /// The dashboard's recording, when one was made.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording: Option<RecordingReport>,
+}
+
+/// What the dashboard recorded.
+#[derive(Clone, Debug, Serialize)]
+pub struct RecordingReport {
+    /// The `.rrd` file (or viewer URL).
+    pub output: String,
+    /// File size, bytes.
+    pub bytes: Option<u64>,
+    /// Samples, gaps and disorder per robot and stream.
+    pub accounting: std::collections::BTreeMap<String, slidewire_dashboard::RobotAccounting>,
+    /// Samples the dashboard dropped because it could not keep up.
+    pub queue_drops: u64,
+    /// Payloads it could not decode.
+    pub malformed: u64,
 }
 
 impl<N: Serialize> Report<N> {
@@ -58,6 +76,7 @@ impl<N: Serialize> Report<N> {
             },
             runs,
             network: None,
+            recording: None,
         }
     }
 
@@ -148,4 +167,31 @@ pub fn bounds_table(runs: &[RunReport]) -> String {
         );
     }
     out
+}
+
+/// Writes any JSON value to `path` (creating parent directories).
+pub fn write_json_value(path: &Path, value: &serde_json::Value) -> Result<(), std::io::Error> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
+    std::fs::write(path, text + "\n")
+}
+
+/// A short human summary of one run's metrics.
+pub fn metrics_lines(m: &crate::metrics::Metrics, name: &str) -> String {
+    format!(
+        "{name}: {} samples; IAE {:.4e} / {:.4e} rad, ECI {:.3} / {:.3} N·m, AICE {:.4} / {:.4} N·m, settling {} / {} s, max |τ| {:.1} / {:.1} N·m\n",
+        m.samples,
+        m.iae[0],
+        m.iae[1],
+        m.eci[0],
+        m.eci[1],
+        m.aice[0],
+        m.aice[1],
+        opt(m.settling_time[0], 3),
+        opt(m.settling_time[1], 3),
+        m.max_abs_tau[0],
+        m.max_abs_tau[1],
+    )
 }

@@ -8,10 +8,12 @@
 //! | [`laws`] | one type per controller behind the [`Controller`] trait | Sections 3.1–3.3, eqs. (86)–(88) |
 //! | [`params`] | parameter sets (defaults = Tables 1–2), TOML, validation | Tables 1–2 |
 //! | [`bounds`] | fixed-time bounds `T_r`, `T_s`, `T_as` | eqs. (34), (35), (82) |
+//! | [`agent`] | a law behind a Zenoh session (the only I/O) | — |
 //!
-//! The control law of eq. (74) is in [`laws::anfsmc_as`]. Everything here is pure: no clock,
-//! no I/O, no allocation in `step`.
+//! The control law of eq. (74) is in [`laws::anfsmc_as`]. Everything but [`agent`] is pure: no
+//! clock, no I/O, no allocation in `step`.
 
+pub mod agent;
 pub mod bounds;
 pub mod laws;
 pub mod params;

@@ -1,6 +1,6 @@
 //! The plant of slidewire: the 2-link rigid manipulator of Sai et al., Section 4.
 //!
-//! Everything here is a pure library (no clock, no I/O):
+//! Everything but [`agent`] is a pure library (no clock, no I/O):
 //!
 //! | module | what | paper |
 //! |---|---|---|
@@ -10,17 +10,21 @@
 //! | [`saturation`] | actuator saturation `sat(τ)` | eq. (3) |
 //! | [`safe_torque`] | what the actuator applies when no valid command is known | — |
 //! | [`plant`] | the simulated arm: reset, step (zero-order hold, RK4 sub-steps), inspect | Section 4 |
+//! | [`supervisor`] | command validation and the watchdog | — |
+//! | [`agent`] | the plant behind a Zenoh session (the only I/O) | — |
 //!
 //! The paper's reference is: H. Sai, Z. Xu, S. He, E. Zhang, L. Zhu, "Adaptive nonsingular
 //! fixed-time sliding mode control for uncertain robotic manipulators under actuator
 //! saturation". How its typos are read is fixed by `shared/docs/paper-interpretation.md`.
 
+pub mod agent;
 pub mod disturbance;
 pub mod integrator;
 pub mod model;
 pub mod plant;
 pub mod safe_torque;
 pub mod saturation;
+pub mod supervisor;
 
 pub use disturbance::Disturbance;
 pub use model::ArmParams;

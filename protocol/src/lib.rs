@@ -1,1 +1,29 @@
-//! The wire protocol of slidewire (filled by the agents issue).
+//! The slidewire wire protocol: the single source of truth for what crosses the network between
+//! the plant, controller and dashboard agents. Wire format: `PROTOCOL.md`.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`messages`] | the message types (state, command, telemetry, run description) |
+//! | [`wire`] | the versioned envelope: `encode` / `decode`, never panicking on bad bytes |
+//! | [`keys`] | every Zenoh key expression, built from a prefix and a robot id |
+//! | [`inject`] | deterministic link emulation (delay, jitter, loss) for robustness tests |
+//! | `session` | (feature `zenoh`) connection options → zenoh configuration |
+//!
+//! This crate has no I/O and depends on nothing else of slidewire; zenoh is only used by the
+//! optional `session` module.
+
+pub mod inject;
+pub mod keys;
+pub mod messages;
+#[cfg(feature = "zenoh")]
+pub mod session;
+pub mod wire;
+
+pub use keys::{KeyError, Keys};
+pub use messages::{
+    AgentKind, Command, ControllerTelemetry, DelaySummary, LoopMode, PlantTelemetry, RejectCounts,
+    RunInfo, ScenarioInfo, StateSample, WatchdogState,
+};
+pub use wire::{
+    DecodeError, MessageKind, PROTOCOL_VERSION, WireMessage, decode, encode, encode_into,
+};

@@ -1,0 +1,341 @@
+//! Link emulation for robustness tests: a fixed delay, a uniformly distributed jitter and a
+//! loss probability, applied by an agent to one direction of its traffic. The kernel of the
+//! machines we test on has no `netem`, so slidewire emulates the link itself.
+//!
+//! [`LinkEmulator`] is clock-agnostic: its time unit is whatever the caller counts in. The
+//! lockstep loop counts control samples (a delay of `d` means the plant applies the command
+//! computed from state `k − d`), the real-time loop counts nanoseconds of wall clock. Randomness
+//! comes from a seeded SplitMix64, so a run is reproducible for a seed.
+
+use std::collections::VecDeque;
+use std::time::Duration;
+
+/// Delay, jitter and loss of one direction of one agent's traffic.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinkSpec {
+    /// Fixed delay.
+    pub delay: Span,
+    /// Extra delay drawn uniformly from `[0, jitter]` per message.
+    pub jitter: Span,
+    /// Probability in `[0, 1]` that a message is dropped.
+    pub loss: f64,
+}
+
+impl LinkSpec {
+    /// Whether this link changes nothing.
+    pub fn is_ideal(&self) -> bool {
+        self.delay.is_zero() && self.jitter.is_zero() && self.loss == 0.0
+    }
+
+    /// Checks the loss probability.
+    pub fn validate(&self) -> Result<(), String> {
+        if (0.0..=1.0).contains(&self.loss) {
+            Ok(())
+        } else {
+            Err(format!("loss probability {} is not in [0, 1]", self.loss))
+        }
+    }
+}
+
+/// A duration given either in wall-clock time or in control samples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Span {
+    /// Nothing.
+    #[default]
+    Zero,
+    /// Wall-clock time.
+    Time(Duration),
+    /// A number of control samples.
+    Samples(u64),
+}
+
+impl Span {
+    /// Whether the span is empty.
+    pub fn is_zero(&self) -> bool {
+        match self {
+            Self::Zero => true,
+            Self::Time(d) => d.is_zero(),
+            Self::Samples(n) => *n == 0,
+        }
+    }
+
+    /// In control samples of `period`: a time is rounded to the nearest sample.
+    pub fn samples(&self, period: Duration) -> u64 {
+        match self {
+            Self::Zero => 0,
+            Self::Samples(n) => *n,
+            Self::Time(d) if period.is_zero() => d.as_nanos().min(u128::from(u64::MAX)) as u64,
+            Self::Time(d) => ((d.as_secs_f64() / period.as_secs_f64()).round()).max(0.0) as u64,
+        }
+    }
+
+    /// In nanoseconds of wall clock, counting a sample as `period`.
+    pub fn nanos(&self, period: Duration) -> u64 {
+        let ns = match self {
+            Self::Zero => 0,
+            Self::Time(d) => d.as_nanos(),
+            Self::Samples(n) => period.as_nanos() * u128::from(*n),
+        };
+        ns.min(u128::from(u64::MAX)) as u64
+    }
+}
+
+impl std::fmt::Display for Span {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Zero => f.write_str("0"),
+            Self::Time(d) => write!(f, "{d:?}"),
+            Self::Samples(n) => write!(f, "{n} samples"),
+        }
+    }
+}
+
+/// Parses a span: `5ms`, `250us`, `1.5s`, `800ns`, `3samples` (or `3`: samples), `0`.
+pub fn parse_span(text: &str) -> Result<Span, String> {
+    let t = text.trim();
+    let err = || {
+        format!(
+            "cannot read `{text}` as a delay: use e.g. `5ms`, `250us`, `1.5s`, `800ns` or `3samples`"
+        )
+    };
+    let split = t.find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let value: f64 = num.parse().map_err(|_| err())?;
+    if !(value.is_finite() && value >= 0.0) {
+        return Err(err());
+    }
+    let secs = match unit.trim() {
+        "" | "samples" | "sample" => {
+            if value.fract() != 0.0 {
+                return Err(format!("`{text}`: a number of samples must be whole"));
+            }
+            return Ok(if value == 0.0 { Span::Zero } else { Span::Samples(value as u64) });
+        }
+        "s" => value,
+        "ms" => value * 1e-3,
+        "us" | "µs" => value * 1e-6,
+        "ns" => value * 1e-9,
+        _ => return Err(err()),
+    };
+    Ok(if secs == 0.0 { Span::Zero } else { Span::Time(Duration::from_secs_f64(secs)) })
+}
+
+/// SplitMix64 (Steele, Lea, Flood 2014): a tiny, fast, seedable generator. Deterministic across
+/// platforms and releases, which is all emulation needs.
+#[derive(Clone, Debug)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator for `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Uniform in `[0, n]`.
+    pub fn up_to(&mut self, n: u64) -> u64 {
+        if n == 0 { 0 } else { self.next_u64() % (n + 1) }
+    }
+}
+
+/// Derives independent seeds for the streams of one run from the user's `--seed`.
+pub fn stream_seed(seed: u64, stream: &str) -> u64 {
+    // FNV-1a of the stream name, mixed with the seed.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in stream.bytes() {
+        h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    SplitMix64::new(seed ^ h).next_u64()
+}
+
+/// What happened to a message given to the emulator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Admission {
+    /// Dropped (loss).
+    Dropped,
+    /// Will be delivered at this time.
+    Due(u64),
+}
+
+/// One direction of an emulated link: messages go in with the current time and come out when
+/// due, in due-time order (jitter can reorder them).
+#[derive(Clone, Debug)]
+pub struct LinkEmulator<T> {
+    delay: u64,
+    jitter: u64,
+    loss: f64,
+    rng: SplitMix64,
+    seq: u64,
+    queue: VecDeque<(u64, u64, T)>,
+    dropped: u64,
+}
+
+impl<T> LinkEmulator<T> {
+    /// An emulator with `delay` and `jitter` in the caller's time unit.
+    pub fn new(delay: u64, jitter: u64, loss: f64, seed: u64) -> Self {
+        Self {
+            delay,
+            jitter,
+            loss,
+            rng: SplitMix64::new(seed),
+            seq: 0,
+            queue: VecDeque::new(),
+            dropped: 0,
+        }
+    }
+
+    /// An emulator for `spec` counting control samples of `period`.
+    pub fn in_samples(spec: &LinkSpec, period: Duration, seed: u64) -> Self {
+        Self::new(spec.delay.samples(period), spec.jitter.samples(period), spec.loss, seed)
+    }
+
+    /// One emulator counting control samples for two links in series (for example an agent's
+    /// inbound and outbound emulation applied at one point): delays and jitters add, losses
+    /// compound.
+    pub fn in_samples_series(a: &LinkSpec, b: &LinkSpec, period: Duration, seed: u64) -> Self {
+        Self::new(
+            a.delay.samples(period) + b.delay.samples(period),
+            a.jitter.samples(period) + b.jitter.samples(period),
+            1.0 - (1.0 - a.loss) * (1.0 - b.loss),
+            seed,
+        )
+    }
+
+    /// An emulator for `spec` counting nanoseconds (a sample counts as `period`).
+    pub fn in_nanos(spec: &LinkSpec, period: Duration, seed: u64) -> Self {
+        Self::new(spec.delay.nanos(period), spec.jitter.nanos(period), spec.loss, seed)
+    }
+
+    /// Whether messages pass straight through (no delay, jitter or loss).
+    pub fn is_ideal(&self) -> bool {
+        self.delay == 0 && self.jitter == 0 && self.loss == 0.0
+    }
+
+    /// Offers `msg` at time `now`.
+    pub fn push(&mut self, now: u64, msg: T) -> Admission {
+        if self.loss > 0.0 && self.rng.next_f64() < self.loss {
+            self.dropped += 1;
+            return Admission::Dropped;
+        }
+        let due = now.saturating_add(self.delay).saturating_add(self.rng.up_to(self.jitter));
+        let seq = self.seq;
+        self.seq += 1;
+        let at =
+            self.queue.iter().rposition(|(d, s, _)| (*d, *s) <= (due, seq)).map_or(0, |i| i + 1);
+        self.queue.insert(at, (due, seq, msg));
+        Admission::Due(due)
+    }
+
+    /// The earliest message due at or before `now`.
+    pub fn pop_due(&mut self, now: u64) -> Option<T> {
+        if self.queue.front().is_some_and(|(due, _, _)| *due <= now) {
+            self.queue.pop_front().map(|(_, _, m)| m)
+        } else {
+            None
+        }
+    }
+
+    /// When the next message is due.
+    pub fn next_due(&self) -> Option<u64> {
+        self.queue.front().map(|(due, _, _)| *due)
+    }
+
+    /// Messages in flight.
+    pub fn in_flight(&self) -> usize {
+        self.queue.len()
+    }
+
+    /// Messages dropped so far.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fixed_delay_shifts_by_exactly_d() {
+        let mut link = LinkEmulator::new(3, 0, 0.0, 1);
+        let mut out = Vec::new();
+        for k in 0..10u64 {
+            assert_eq!(link.push(k, k), Admission::Due(k + 3));
+            out.push(link.pop_due(k));
+            assert_eq!(link.pop_due(k), None, "one message per tick");
+        }
+        assert_eq!(
+            out,
+            [None, None, None, Some(0), Some(1), Some(2), Some(3), Some(4), Some(5), Some(6)]
+        );
+    }
+
+    #[test]
+    fn loss_and_jitter_are_deterministic_for_a_seed_and_roughly_right() {
+        let run = |seed| {
+            let mut link = LinkEmulator::new(1_000, 500, 0.1, seed);
+            let mut delivered = Vec::new();
+            for t in 0..10_000u64 {
+                let _ = link.push(t * 100, t);
+                while let Some(m) = link.pop_due(t * 100) {
+                    delivered.push(m);
+                }
+            }
+            (delivered, link.dropped())
+        };
+        let (a, dropped) = run(7);
+        assert_eq!(run(7), (a.clone(), dropped));
+        assert_ne!(run(8).0, a);
+        assert!((850..1150).contains(&dropped), "dropped {dropped} of 10000 at p = 0.1");
+        // Jitter larger than the send interval reorders some messages.
+        assert!(a.windows(2).any(|w| w[1] < w[0]));
+    }
+
+    #[test]
+    fn spans_parse_and_convert() {
+        let ms = Duration::from_millis(1);
+        assert_eq!(parse_span("5ms").unwrap(), Span::Time(Duration::from_millis(5)));
+        assert_eq!(parse_span("250us").unwrap().nanos(ms), 250_000);
+        assert_eq!(parse_span("3samples").unwrap(), Span::Samples(3));
+        assert_eq!(parse_span("2").unwrap().nanos(ms), 2_000_000);
+        assert_eq!(parse_span("0").unwrap(), Span::Zero);
+        assert_eq!(parse_span("5ms").unwrap().samples(ms), 5);
+        assert_eq!(parse_span("1.5s").unwrap().samples(ms), 1500);
+        for bad in ["fast", "5 parsecs", "-1ms", "1.5samples", ""] {
+            assert!(parse_span(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn links_in_series_add_delays_and_compound_losses() {
+        let a = LinkSpec { delay: Span::Samples(2), jitter: Span::Zero, loss: 0.1 };
+        let b = LinkSpec {
+            delay: Span::Time(Duration::from_millis(3)),
+            jitter: Span::Samples(1),
+            loss: 0.5,
+        };
+        let link = LinkEmulator::<()>::in_samples_series(&a, &b, Duration::from_millis(1), 0);
+        assert_eq!((link.delay, link.jitter), (5, 1));
+        assert!((link.loss - 0.55).abs() < 1e-12);
+        assert!(LinkSpec::default().is_ideal());
+    }
+
+    #[test]
+    fn stream_seeds_differ_per_stream() {
+        assert_ne!(stream_seed(7, "plant/in"), stream_seed(7, "controller/in"));
+        assert_eq!(stream_seed(7, "plant/in"), stream_seed(7, "plant/in"));
+    }
+}

@@ -1,0 +1,248 @@
+//! The messages of protocol version 1. Field order is the wire order (postcard encodes structs
+//! as their fields in declaration order); `PROTOCOL.md` gives the byte layout.
+//!
+//! Timestamps (`*_time_ns`) are nanoseconds since the Unix epoch on the clock of the agent that
+//! took them; delays between hosts are estimated with a clock-offset estimate (see
+//! [`Command`]). Simulated time (`t_s`) is `k · control_period_s`.
+
+use serde::{Deserialize, Serialize};
+
+/// The plant's state at sample `k`, published once per control period on
+/// `<prefix>/<robot>/state`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StateSample {
+    /// Robot id (the `<robot>` of the key expression).
+    pub robot: String,
+    /// Sample index `k`.
+    pub k: u64,
+    /// Simulated time `t_k`, s.
+    pub t_s: f64,
+    /// Joint positions `q(t_k)`, rad.
+    pub q_rad: [f64; 2],
+    /// Joint velocities `q̇(t_k)`, rad/s.
+    pub qdot_rad_s: [f64; 2],
+    /// Torque the actuator applied over the previous period `[t_{k−1}, t_k)`, N·m.
+    pub tau_applied_prev_nm: [f64; 2],
+    /// Plant clock when this sample was sent, ns since the Unix epoch.
+    pub send_time_ns: u64,
+}
+
+/// The controller's answer to [`StateSample`] `k`, on `<prefix>/<robot>/cmd`.
+///
+/// The plant computes, with `t1 = state_send_time_ns`, `t2 = recv_time_ns`,
+/// `t3 = send_time_ns` (controller clock) and `t4` its own arrival time:
+/// round trip `(t4 − t1) − (t3 − t2)`, clock offset `((t2 − t1) + (t3 − t4)) / 2`, and one-way
+/// delays `t2 − t1 − offset` (state) and `t4 − t3 + offset` (command).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Command {
+    /// Robot id.
+    pub robot: String,
+    /// The state sample this answers.
+    pub k: u64,
+    /// The state sample the torque was computed from: `k` normally, older when a lockstep delay
+    /// is injected at the controller.
+    pub computed_from_k: u64,
+    /// The torque command `u`, N·m (not saturated; the plant owns the actuator limit).
+    /// `None` when the controller has no command yet (a delayed lockstep loop's first samples).
+    pub torque_nm: Option<[f64; 2]>,
+    /// `send_time_ns` of the state sample `k`, echoed (plant clock).
+    pub state_send_time_ns: u64,
+    /// Controller clock when state `k` arrived, ns since the Unix epoch.
+    pub recv_time_ns: u64,
+    /// Controller clock when this command was sent, ns since the Unix epoch.
+    pub send_time_ns: u64,
+}
+
+/// The controller's internal signals at one sample, on `<prefix>/<robot>/telemetry/controller`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerTelemetry {
+    /// Robot id.
+    pub robot: String,
+    /// The state sample these signals were computed from.
+    pub k: u64,
+    /// Its simulated time, s.
+    pub t_s: f64,
+    /// Reference position `q_d(t_k)`, rad.
+    pub q_ref_rad: [f64; 2],
+    /// Reference velocity `q̇_d(t_k)`, rad/s.
+    pub qdot_ref_rad_s: [f64; 2],
+    /// Position error `e = q − q_d`, rad.
+    pub e_rad: [f64; 2],
+    /// Velocity error `ė`, rad/s.
+    pub edot_rad_s: [f64; 2],
+    /// Sliding variable `s`.
+    pub s: [f64; 2],
+    /// Switching gain `η` (or the law's equivalent).
+    pub eta: f64,
+    /// Adaptive estimates `(b̂0, b̂1, b̂2)`, for the adaptive laws.
+    pub b_hat: Option<[f64; 3]>,
+    /// Compensator state `ζ`, for ANFSMC-AS.
+    pub zeta: Option<[f64; 2]>,
+    /// Compensation torque `τ_sa`, N·m.
+    pub tau_sa_nm: [f64; 2],
+    /// Saturation error `Δu = u − sat(u)` the compensator used, N·m.
+    pub delta_u_nm: Option<[f64; 2]>,
+    /// The unsaturated torque command `u`, N·m.
+    pub tau_cmd_nm: [f64; 2],
+    /// Time the control law took, ns.
+    pub compute_time_ns: u64,
+}
+
+/// The plant's watchdog.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum WatchdogState {
+    /// Valid commands arrive; the commanded torque is applied.
+    #[default]
+    Ok,
+    /// No valid command arrived in time; the safe torque is applied.
+    Tripped,
+}
+
+/// Messages the plant refused, by reason (cumulative counts).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RejectCounts {
+    /// Not decodable: truncated, garbage, bad magic, trailing bytes, unknown kind.
+    pub malformed: u64,
+    /// Encoded by a peer of another protocol version.
+    pub wrong_version: u64,
+    /// For another robot id.
+    pub wrong_robot: u64,
+    /// NaN or infinite torque.
+    pub non_finite: u64,
+    /// Answering a state older than the newest command already accepted.
+    pub stale: u64,
+    /// Answering a state the plant has not published yet.
+    pub future: u64,
+}
+
+impl RejectCounts {
+    /// All rejected messages.
+    pub fn total(&self) -> u64 {
+        self.malformed
+            + self.wrong_version
+            + self.wrong_robot
+            + self.non_finite
+            + self.stale
+            + self.future
+    }
+}
+
+/// Percentiles of a delay distribution, µs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DelaySummary {
+    /// Number of measurements.
+    pub count: u64,
+    /// Median, µs.
+    pub p50_us: f64,
+    /// 90th percentile, µs.
+    pub p90_us: f64,
+    /// 99th percentile, µs.
+    pub p99_us: f64,
+    /// Maximum, µs.
+    pub max_us: f64,
+}
+
+/// The plant's view of one control period, on `<prefix>/<robot>/telemetry/plant`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlantTelemetry {
+    /// Robot id.
+    pub robot: String,
+    /// Sample index `k` of the period `[t_k, t_{k+1})` this describes.
+    pub k: u64,
+    /// `t_k`, s.
+    pub t_s: f64,
+    /// The torque command held over the period (the safe torque when tripped), N·m.
+    pub tau_cmd_nm: [f64; 2],
+    /// The torque the actuator applied, `sat(tau_cmd)`, N·m.
+    pub tau_applied_nm: [f64; 2],
+    /// The state sample the applied command was computed from (`None`: safe torque).
+    pub command_from_k: Option<u64>,
+    /// Watchdog state during this period.
+    pub watchdog: WatchdogState,
+    /// Round trip of this period's command, µs (`None` if none arrived this period).
+    pub rtt_us: Option<f64>,
+    /// Estimated one-way delay plant → controller of that exchange, µs.
+    pub one_way_state_us: Option<f64>,
+    /// Estimated one-way delay controller → plant, µs.
+    pub one_way_cmd_us: Option<f64>,
+    /// Current controller-minus-plant clock offset estimate, µs.
+    pub clock_offset_us: Option<f64>,
+    /// How late this period started against its wall-clock deadline, µs (real-time mode).
+    pub period_lateness_us: Option<f64>,
+    /// Periods that started more than the tolerance after their deadline (cumulative).
+    pub deadline_misses: u64,
+    /// Periods whose newest command did not answer the previous state (cumulative, real-time).
+    pub late_commands: u64,
+    /// Lockstep waits that timed out (cumulative).
+    pub timeouts: u64,
+    /// Watchdog trips (cumulative).
+    pub watchdog_trips: u64,
+    /// Rejected messages by reason (cumulative).
+    pub rejected: RejectCounts,
+    /// Round-trip percentiles so far, sent about once a second.
+    pub rtt_summary: Option<DelaySummary>,
+}
+
+/// How the plant paces the loop.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LoopMode {
+    /// The plant advances only when the command for the current sample has arrived.
+    #[default]
+    Lockstep,
+    /// The plant advances on a wall-clock period and holds the newest valid command.
+    RealTime,
+}
+
+/// Which agent published a [`RunInfo`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AgentKind {
+    /// The plant agent.
+    Plant,
+    /// The controller agent.
+    Controller,
+    /// The dashboard agent.
+    Dashboard,
+}
+
+/// What the plant simulates (the scenario part of a [`RunInfo`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScenarioInfo {
+    /// Run length, s.
+    pub duration_s: f64,
+    /// Control period, s.
+    pub control_period_s: f64,
+    /// RK4 sub-steps per period.
+    pub substeps: u32,
+    /// Actuator limit, N·m (`None`: ideal actuator).
+    pub torque_limit_nm: Option<f64>,
+    /// Initial positions, rad.
+    pub q0_rad: [f64; 2],
+    /// Initial velocities, rad/s.
+    pub qdot0_rad_s: [f64; 2],
+    /// Loop pacing.
+    pub mode: LoopMode,
+    /// Free-form description: disturbance, reference, safe torque, watchdog (JSON text).
+    pub details_json: String,
+}
+
+/// A run description an agent answers on `<prefix>/<robot>/info/<agent>` so that late joiners
+/// (a dashboard started mid-run) learn what is running.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    /// The sender's protocol version (also in the envelope; repeated for humans).
+    pub protocol_version: u8,
+    /// Robot id.
+    pub robot: String,
+    /// Which agent answers.
+    pub agent: AgentKind,
+    /// The scenario (plant) — `None` from the controller.
+    pub scenario: Option<ScenarioInfo>,
+    /// Controller kind (`anfsmc-as`, …) — `None` from the plant.
+    pub controller: Option<String>,
+    /// Effective controller parameters as TOML text (empty from the plant).
+    pub parameters_toml: String,
+    /// When the agent started, ns since the Unix epoch.
+    pub started_time_ns: u64,
+    /// slidewire version of the sender.
+    pub software_version: String,
+}

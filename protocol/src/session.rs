@@ -1,0 +1,154 @@
+//! Connection options shared by every agent, turned into a zenoh [`Config`](zenoh::Config).
+//!
+//! Multicast scouting is off unless asked for (`multicast_scouting`), whatever a configuration
+//! file says: agents find each other through explicit `listen`/`connect` endpoints (and zenoh's
+//! gossip among connected peers).
+
+use std::path::PathBuf;
+
+/// The zenoh role of a session.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Peer-to-peer (zenoh's default).
+    Peer,
+    /// Client of a router.
+    Client,
+    /// A router other agents connect to.
+    Router,
+}
+
+impl Mode {
+    fn as_json5(&self) -> &'static str {
+        match self {
+            Self::Peer => "\"peer\"",
+            Self::Client => "\"client\"",
+            Self::Router => "\"router\"",
+        }
+    }
+}
+
+/// How an agent opens its zenoh session.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct SessionOptions {
+    /// A standard zenoh JSON5 configuration file; the options below override it.
+    pub config_file: Option<PathBuf>,
+    /// Session mode (default: the file's, else peer).
+    pub mode: Option<Mode>,
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447` (default: the file's, else zenoh's).
+    pub listen: Vec<String>,
+    /// Endpoints to connect to.
+    pub connect: Vec<String>,
+    /// Turn multicast scouting on (off by default).
+    pub multicast_scouting: bool,
+}
+
+/// The options do not make a valid zenoh configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionConfigError {
+    /// The configuration file could not be read or parsed.
+    #[error("cannot load zenoh configuration {path}: {message}")]
+    File {
+        /// Its path.
+        path: String,
+        /// zenoh's message.
+        message: String,
+    },
+    /// An endpoint or setting was refused.
+    #[error("invalid zenoh setting `{key}` = {value}: {message}")]
+    Setting {
+        /// Configuration key.
+        key: String,
+        /// The value.
+        value: String,
+        /// zenoh's message.
+        message: String,
+    },
+}
+
+fn json5_list(items: &[String]) -> String {
+    let quoted: Vec<String> = items.iter().map(|e| format!("{e:?}")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+impl SessionOptions {
+    /// Options that listen on `endpoint`.
+    pub fn listening(endpoint: impl Into<String>) -> Self {
+        Self { listen: vec![endpoint.into()], ..Self::default() }
+    }
+
+    /// Options that connect to `endpoints` and do not listen.
+    pub fn connecting(endpoints: impl IntoIterator<Item = impl Into<String>>) -> Self {
+        Self { connect: endpoints.into_iter().map(Into::into).collect(), ..Self::default() }
+    }
+
+    /// The zenoh configuration.
+    pub fn to_config(&self) -> Result<zenoh::Config, SessionConfigError> {
+        let mut config = match &self.config_file {
+            Some(path) => zenoh::Config::from_file(path).map_err(|e| SessionConfigError::File {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?,
+            None => zenoh::Config::default(),
+        };
+        let mut set = |key: &str, value: String| {
+            config.insert_json5(key, &value).map_err(|e| SessionConfigError::Setting {
+                key: key.to_owned(),
+                value: value.clone(),
+                message: e.to_string(),
+            })
+        };
+        if let Some(mode) = self.mode {
+            set("mode", mode.as_json5().to_owned())?;
+        }
+        if !self.listen.is_empty() {
+            set("listen/endpoints", json5_list(&self.listen))?;
+        }
+        if !self.connect.is_empty() {
+            set("connect/endpoints", json5_list(&self.connect))?;
+        }
+        set("scouting/multicast/enabled", self.multicast_scouting.to_string())?;
+        Ok(config)
+    }
+}
+
+/// Answers queries on `key` with `info` (a late joiner's `get` of the run description).
+pub fn declare_info_queryable(
+    session: &zenoh::Session,
+    key: String,
+    info: &crate::RunInfo,
+) -> Result<zenoh::query::Queryable<()>, String> {
+    use zenoh::Wait as _;
+    let bytes = crate::encode(info).map_err(|e| e.to_string())?;
+    session
+        .declare_queryable(key)
+        .callback(move |query| {
+            let _ = query.reply(query.key_expr().clone(), bytes.clone()).wait();
+        })
+        .wait()
+        .map_err(|e| e.to_string())
+}
+
+/// Asks for the run descriptions on `selector` (e.g. `<prefix>/<robot>/info/*`), waiting at
+/// most `timeout`; replies that do not decode are skipped (and logged by the caller if needed).
+pub fn fetch_run_info(
+    session: &zenoh::Session,
+    selector: &str,
+    timeout: std::time::Duration,
+) -> Result<Vec<Result<crate::RunInfo, crate::DecodeError>>, String> {
+    use zenoh::Wait as _;
+    let replies = session.get(selector).timeout(timeout).wait().map_err(|e| e.to_string())?;
+    let deadline = std::time::Instant::now() + timeout;
+    let mut out = Vec::new();
+    loop {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match replies.recv_timeout(left) {
+            Ok(Some(reply)) => {
+                if let Ok(sample) = reply.result() {
+                    out.push(crate::decode::<crate::RunInfo>(&sample.payload().to_bytes()));
+                }
+            }
+            // Timeout, or every replier answered (the channel closes).
+            Ok(None) | Err(_) => return Ok(out),
+        }
+    }
+}

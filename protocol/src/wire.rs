@@ -1,0 +1,421 @@
+//! The envelope: every payload on the wire is
+//!
+//! ```text
+//! offset 0  2 bytes  magic "SW" (0x53 0x57)
+//! offset 2  1 byte   protocol version (1)
+//! offset 3  1 byte   message kind (MessageKind)
+//! offset 4  …        the message, postcard-encoded
+//! ```
+//!
+//! Decoding never panics: truncated input, garbage, another version, another kind and trailing
+//! bytes are all [`DecodeError`] values.
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use crate::messages::{Command, ControllerTelemetry, PlantTelemetry, RunInfo, StateSample};
+
+/// The envelope's magic bytes.
+pub const MAGIC: [u8; 2] = *b"SW";
+/// The protocol version this crate speaks. Bumped on any incompatible change of a message.
+pub const PROTOCOL_VERSION: u8 = 1;
+/// Length of the envelope header, bytes.
+pub const HEADER_LEN: usize = 4;
+
+/// The kind byte of the envelope.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum MessageKind {
+    /// [`StateSample`].
+    State = 1,
+    /// [`Command`].
+    Command = 2,
+    /// [`ControllerTelemetry`].
+    ControllerTelemetry = 3,
+    /// [`PlantTelemetry`].
+    PlantTelemetry = 4,
+    /// [`RunInfo`].
+    RunInfo = 5,
+}
+
+impl MessageKind {
+    fn from_byte(b: u8) -> Option<Self> {
+        Some(match b {
+            1 => Self::State,
+            2 => Self::Command,
+            3 => Self::ControllerTelemetry,
+            4 => Self::PlantTelemetry,
+            5 => Self::RunInfo,
+            _ => return None,
+        })
+    }
+}
+
+/// A message type that can cross the wire.
+pub trait WireMessage: Serialize + DeserializeOwned {
+    /// Its kind byte.
+    const KIND: MessageKind;
+}
+
+impl WireMessage for StateSample {
+    const KIND: MessageKind = MessageKind::State;
+}
+impl WireMessage for Command {
+    const KIND: MessageKind = MessageKind::Command;
+}
+impl WireMessage for ControllerTelemetry {
+    const KIND: MessageKind = MessageKind::ControllerTelemetry;
+}
+impl WireMessage for PlantTelemetry {
+    const KIND: MessageKind = MessageKind::PlantTelemetry;
+}
+impl WireMessage for RunInfo {
+    const KIND: MessageKind = MessageKind::RunInfo;
+}
+
+/// Bytes that are not a valid message of the expected kind and version.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DecodeError {
+    /// Shorter than the envelope header.
+    #[error("message too short: {len} bytes, the envelope header alone is {HEADER_LEN}")]
+    TooShort {
+        /// Length received.
+        len: usize,
+    },
+    /// The first two bytes are not "SW": not a slidewire message.
+    #[error("not a slidewire message (bad magic {found:02x?})")]
+    BadMagic {
+        /// The bytes found.
+        found: [u8; 2],
+    },
+    /// Another protocol version: the peer must be upgraded (or this agent).
+    #[error(
+        "protocol version mismatch: peer speaks v{found}, this agent speaks v{expected}; run the same slidewire version on both sides"
+    )]
+    VersionMismatch {
+        /// Version in the envelope.
+        found: u8,
+        /// [`PROTOCOL_VERSION`].
+        expected: u8,
+    },
+    /// A kind byte this version does not know.
+    #[error("unknown message kind {0}")]
+    UnknownKind(u8),
+    /// A valid message, but not of the kind expected on this key.
+    #[error("expected a {expected:?} message, got {found:?}")]
+    WrongKind {
+        /// What the caller expected.
+        expected: MessageKind,
+        /// What the envelope says.
+        found: MessageKind,
+    },
+    /// The body does not decode as the message (truncated or corrupted).
+    #[error("malformed {kind:?} body: {reason}")]
+    Malformed {
+        /// Declared kind.
+        kind: MessageKind,
+        /// postcard's reason.
+        reason: String,
+    },
+    /// The body decoded but bytes are left over.
+    #[error("{extra} unexpected trailing bytes after a {kind:?} message")]
+    TrailingBytes {
+        /// Declared kind.
+        kind: MessageKind,
+        /// Left-over bytes.
+        extra: usize,
+    },
+}
+
+/// A message could not be encoded (only possible for values postcard cannot represent).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("cannot encode a {kind:?} message: {reason}")]
+pub struct EncodeError {
+    /// Kind being encoded.
+    pub kind: MessageKind,
+    /// postcard's reason.
+    pub reason: String,
+}
+
+/// Encodes `msg` with its envelope into `buf` (cleared first; reuse it to avoid allocating).
+pub fn encode_into<M: WireMessage>(msg: &M, buf: &mut Vec<u8>) -> Result<(), EncodeError> {
+    buf.clear();
+    buf.extend_from_slice(&MAGIC);
+    buf.push(PROTOCOL_VERSION);
+    buf.push(M::KIND as u8);
+    let taken = std::mem::take(buf);
+    match postcard::to_extend(msg, taken) {
+        Ok(full) => {
+            *buf = full;
+            Ok(())
+        }
+        Err(e) => Err(EncodeError { kind: M::KIND, reason: e.to_string() }),
+    }
+}
+
+/// Encodes `msg` with its envelope.
+pub fn encode<M: WireMessage>(msg: &M) -> Result<Vec<u8>, EncodeError> {
+    let mut buf = Vec::with_capacity(128);
+    encode_into(msg, &mut buf)?;
+    Ok(buf)
+}
+
+/// Reads the envelope header: the version must be ours and the kind known.
+pub fn peek_kind(bytes: &[u8]) -> Result<MessageKind, DecodeError> {
+    if bytes.len() < HEADER_LEN {
+        return Err(DecodeError::TooShort { len: bytes.len() });
+    }
+    if bytes[0..2] != MAGIC {
+        return Err(DecodeError::BadMagic { found: [bytes[0], bytes[1]] });
+    }
+    if bytes[2] != PROTOCOL_VERSION {
+        return Err(DecodeError::VersionMismatch { found: bytes[2], expected: PROTOCOL_VERSION });
+    }
+    MessageKind::from_byte(bytes[3]).ok_or(DecodeError::UnknownKind(bytes[3]))
+}
+
+/// Decodes a message of type `M`, checking magic, version, kind and that nothing is left over.
+pub fn decode<M: WireMessage>(bytes: &[u8]) -> Result<M, DecodeError> {
+    let kind = peek_kind(bytes)?;
+    if kind != M::KIND {
+        return Err(DecodeError::WrongKind { expected: M::KIND, found: kind });
+    }
+    match postcard::take_from_bytes::<M>(&bytes[HEADER_LEN..]) {
+        Ok((msg, [])) => Ok(msg),
+        Ok((_, rest)) => Err(DecodeError::TrailingBytes { kind, extra: rest.len() }),
+        Err(e) => Err(DecodeError::Malformed { kind, reason: e.to_string() }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::*;
+
+    fn state() -> StateSample {
+        StateSample {
+            robot: "arm1".into(),
+            k: 42,
+            t_s: 0.042,
+            q_rad: [1.0, -1.5],
+            qdot_rad_s: [0.25, f64::MIN_POSITIVE],
+            tau_applied_prev_nm: [-50.0, 12.5],
+            send_time_ns: 1_765_000_000_123_456_789,
+        }
+    }
+
+    fn command() -> Command {
+        Command {
+            robot: "arm1".into(),
+            k: 42,
+            computed_from_k: 40,
+            torque_nm: Some([1234.5, -0.001]),
+            state_send_time_ns: 1,
+            recv_time_ns: 2,
+            send_time_ns: u64::MAX,
+        }
+    }
+
+    fn controller_telemetry() -> ControllerTelemetry {
+        ControllerTelemetry {
+            robot: "arm-2_b".into(),
+            k: 7,
+            t_s: 0.007,
+            q_ref_rad: [0.2, 2.0],
+            qdot_ref_rad_s: [0.01, -0.02],
+            e_rad: [0.8, -0.5],
+            edot_rad_s: [0.0, 0.0],
+            s: [1.4, -0.75],
+            eta: 12.5,
+            b_hat: Some([0.1, 0.2, 0.3]),
+            zeta: Some([0.006, 0.006]),
+            tau_sa_nm: [-0.003, -0.003],
+            delta_u_nm: Some([950.0, -1200.0]),
+            tau_cmd_nm: [1000.0, -1250.0],
+            compute_time_ns: 310,
+        }
+    }
+
+    fn plant_telemetry() -> PlantTelemetry {
+        PlantTelemetry {
+            robot: "arm1".into(),
+            k: 9999,
+            t_s: 9.999,
+            tau_cmd_nm: [1.0, 2.0],
+            tau_applied_nm: [1.0, 2.0],
+            command_from_k: Some(9998),
+            watchdog: WatchdogState::Tripped,
+            rtt_us: Some(61.5),
+            one_way_state_us: Some(30.0),
+            one_way_cmd_us: None,
+            clock_offset_us: Some(-0.5),
+            period_lateness_us: Some(3.25),
+            deadline_misses: 3,
+            late_commands: 2,
+            timeouts: 1,
+            watchdog_trips: 1,
+            rejected: RejectCounts {
+                malformed: 1,
+                wrong_version: 2,
+                wrong_robot: 3,
+                non_finite: 4,
+                stale: 5,
+                future: 6,
+            },
+            rtt_summary: Some(DelaySummary {
+                count: 10,
+                p50_us: 60.0,
+                p90_us: 80.0,
+                p99_us: 120.0,
+                max_us: 900.0,
+            }),
+        }
+    }
+
+    fn run_info() -> RunInfo {
+        RunInfo {
+            protocol_version: PROTOCOL_VERSION,
+            robot: "arm1".into(),
+            agent: AgentKind::Controller,
+            scenario: Some(ScenarioInfo {
+                duration_s: 10.0,
+                control_period_s: 1e-3,
+                substeps: 10,
+                torque_limit_nm: Some(50.0),
+                q0_rad: [1.0, 1.5],
+                qdot0_rad_s: [0.0, 0.0],
+                mode: LoopMode::RealTime,
+                details_json: "{\"disturbance\":\"paper\"}".into(),
+            }),
+            controller: Some("anfsmc-as".into()),
+            parameters_toml: "[anfsmc_as.compensator]\nka = 0.5\n".into(),
+            started_time_ns: 5,
+            software_version: "0.1.0".into(),
+        }
+    }
+
+    fn round_trip<M: WireMessage + PartialEq + std::fmt::Debug>(msg: &M) -> Vec<u8> {
+        let bytes = encode(msg).unwrap();
+        assert_eq!(&bytes[..2], b"SW");
+        assert_eq!(bytes[2], PROTOCOL_VERSION);
+        assert_eq!(bytes[3], M::KIND as u8);
+        let back: M = decode(&bytes).unwrap();
+        assert_eq!(&back, msg);
+        bytes
+    }
+
+    #[test]
+    fn every_message_round_trips() {
+        round_trip(&state());
+        round_trip(&command());
+        round_trip(&Command { torque_nm: None, ..command() });
+        round_trip(&controller_telemetry());
+        round_trip(&ControllerTelemetry {
+            b_hat: None,
+            zeta: None,
+            delta_u_nm: None,
+            ..controller_telemetry()
+        });
+        round_trip(&plant_telemetry());
+        round_trip(&run_info());
+        round_trip(&RunInfo {
+            scenario: None,
+            controller: None,
+            agent: AgentKind::Plant,
+            ..run_info()
+        });
+    }
+
+    #[test]
+    fn floats_cross_the_wire_bit_for_bit() {
+        let mut s = state();
+        s.q_rad = [f64::from_bits(0x3ff0_0000_0000_0001), -0.0];
+        let back: StateSample = decode(&encode(&s).unwrap()).unwrap();
+        assert_eq!(back.q_rad[0].to_bits(), s.q_rad[0].to_bits());
+        assert_eq!(back.q_rad[1].to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        for bytes in [
+            encode(&state()).unwrap(),
+            encode(&plant_telemetry()).unwrap(),
+            encode(&run_info()).unwrap(),
+        ] {
+            for n in 0..bytes.len() {
+                let r = decode::<StateSample>(&bytes[..n])
+                    .err()
+                    .or_else(|| decode::<PlantTelemetry>(&bytes[..n]).err());
+                assert!(r.is_some(), "truncation to {n} bytes decoded");
+            }
+        }
+        let bytes = encode(&command()).unwrap();
+        for n in 0..bytes.len() {
+            assert!(decode::<Command>(&bytes[..n]).is_err(), "truncation to {n} bytes decoded");
+        }
+    }
+
+    #[test]
+    fn random_bytes_never_panic_and_rarely_decode() {
+        // A fixed-seed xorshift: deterministic garbage of every length up to 256.
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let mut decoded = 0;
+        for len in 0..256 {
+            for _ in 0..40 {
+                let bytes: Vec<u8> = (0..len).map(|_| next() as u8).collect();
+                decoded += usize::from(decode::<Command>(&bytes).is_ok());
+                decoded += usize::from(decode::<StateSample>(&bytes).is_ok());
+                // Garbage behind a valid header exercises the body decoder.
+                let mut framed = vec![b'S', b'W', PROTOCOL_VERSION, MessageKind::Command as u8];
+                framed.extend_from_slice(&bytes);
+                let _ = decode::<Command>(&framed);
+            }
+        }
+        assert_eq!(decoded, 0, "random bytes decoded as a message");
+    }
+
+    #[test]
+    fn header_errors_are_specific() {
+        let good = encode(&command()).unwrap();
+        assert_eq!(decode::<Command>(&good[..3]), Err(DecodeError::TooShort { len: 3 }));
+        let mut bad = good.clone();
+        bad[0] = b'X';
+        assert!(matches!(decode::<Command>(&bad), Err(DecodeError::BadMagic { .. })));
+        let mut other = good.clone();
+        other[2] = PROTOCOL_VERSION + 1;
+        let err = decode::<Command>(&other).unwrap_err();
+        assert_eq!(
+            err,
+            DecodeError::VersionMismatch {
+                found: PROTOCOL_VERSION + 1,
+                expected: PROTOCOL_VERSION
+            }
+        );
+        assert!(err.to_string().contains("same slidewire version"));
+        let mut unknown = good.clone();
+        unknown[3] = 200;
+        assert_eq!(decode::<Command>(&unknown), Err(DecodeError::UnknownKind(200)));
+        assert!(matches!(decode::<StateSample>(&good), Err(DecodeError::WrongKind { .. })));
+        let mut long = good.clone();
+        long.push(0);
+        assert!(matches!(
+            decode::<Command>(&long),
+            Err(DecodeError::TrailingBytes { extra: 1, .. })
+        ));
+    }
+
+    #[test]
+    fn encode_into_reuses_the_buffer() {
+        let mut buf = Vec::new();
+        encode_into(&state(), &mut buf).unwrap();
+        let first = buf.clone();
+        encode_into(&state(), &mut buf).unwrap();
+        assert_eq!(buf, first);
+    }
+}

@@ -1,0 +1,309 @@
+//! The networked commands: `slidewire plant` and `slidewire controller` (each one agent with its
+//! own Zenoh session), and the helpers the demo shares with them.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context as _;
+use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controller};
+use slidewire_plant::agent::{
+    NetworkReport, PlantAgentConfig, PlantRecord, PlantRunReport, run_plant,
+};
+use slidewire_protocol::session::SessionOptions;
+use tracing::info;
+
+use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::scenario::Scenario;
+
+/// Opens a zenoh session for `opts`.
+pub async fn open_session(opts: &SessionOptions) -> anyhow::Result<zenoh::Session> {
+    let config = opts.to_config().context("building the zenoh configuration")?;
+    zenoh::open(config).await.map_err(|e| anyhow::anyhow!("cannot open the zenoh session: {e}"))
+}
+
+/// The endpoints a session listens on (`tcp/127.0.0.1:41235`, …).
+pub async fn locators(session: &zenoh::Session) -> Vec<String> {
+    session.info().locators().await.iter().map(ToString::to_string).collect()
+}
+
+/// Resolves when SIGINT or SIGTERM arrives.
+pub async fn shutdown_signal() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = ctrl_c => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = ctrl_c.await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = ctrl_c.await;
+    }
+}
+
+/// Runs `work` on its own OS thread (agents' loops are blocking), setting its stop flag on
+/// SIGINT/SIGTERM, and returns its result.
+pub async fn run_blocking_until_signal<T, F>(
+    name: &str,
+    stop: Arc<AtomicBool>,
+    work: F,
+) -> anyhow::Result<T>
+where
+    T: Send + 'static,
+    F: FnOnce(&AtomicBool) -> T + Send + 'static,
+{
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    let flag = stop.clone();
+    std::thread::Builder::new()
+        .name(name.to_owned())
+        .spawn(move || {
+            let _ = tx.send(work(&flag));
+        })
+        .context("spawning the agent thread")?;
+    tokio::pin!(rx);
+    tokio::select! {
+        result = &mut rx => result.context("the agent thread died"),
+        _ = shutdown_signal() => {
+            info!("signal received: stopping");
+            stop.store(true, Ordering::Relaxed);
+            rx.await.context("the agent thread died")
+        }
+    }
+}
+
+/// Metrics of a networked run, from the plant's records, with the same code as offline runs.
+pub fn metrics_of(records: &[PlantRecord], scenario: &Scenario) -> Metrics {
+    let mut acc = MetricsAccumulator::new(scenario.settling_tolerance_rad);
+    for r in records {
+        let e = r.q - scenario.reference.sample(r.t_s).q;
+        acc.push(r.t_s, &e, &r.tau_applied_nm);
+    }
+    acc.finish()
+}
+
+/// Writes the plant's samples as CSV with every float in shortest round-trip form (reading it
+/// back gives the same bits).
+pub fn write_trace(path: &PathBuf, records: &[PlantRecord]) -> anyhow::Result<()> {
+    use std::fmt::Write as _;
+    let mut text = String::from(
+        "k,t_s,q1_rad,q2_rad,qdot1_rad_s,qdot2_rad_s,tau_cmd1_nm,tau_cmd2_nm,tau_applied1_nm,tau_applied2_nm,command_from_k\n",
+    );
+    for r in records {
+        let _ = writeln!(
+            text,
+            "{},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{}",
+            r.k,
+            r.t_s,
+            r.q[0],
+            r.q[1],
+            r.qdot[0],
+            r.qdot[1],
+            r.tau_cmd_nm[0],
+            r.tau_cmd_nm[1],
+            r.tau_applied_nm[0],
+            r.tau_applied_nm[1],
+            r.command_from_k.map_or_else(String::new, |k| k.to_string())
+        );
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)?;
+    }
+    std::fs::write(path, text).with_context(|| format!("writing --trace {}", path.display()))
+}
+
+/// The network summary printed at the end of a run.
+pub fn network_table(n: &NetworkReport) -> String {
+    let row = |name: &str, d: &slidewire_protocol::DelaySummary| {
+        format!(
+            "{name:<22} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1}\n",
+            d.count, d.p50_us, d.p90_us, d.p99_us, d.max_us
+        )
+    };
+    let mut out = format!(
+        "{:<22} {:>8} {:>9} {:>9} {:>9} {:>9}\n",
+        "delay (µs)", "count", "p50", "p90", "p99", "max"
+    );
+    out += &row("round trip", &n.rtt_us);
+    out += &row("one way, state", &n.one_way_state_us);
+    out += &row("one way, command", &n.one_way_cmd_us);
+    if let Some(l) = &n.period_lateness_us {
+        out += &row("period lateness", l);
+    }
+    out += &format!(
+        "mode {}: {} states sent, {} commands received, {} rejected ({} malformed, {} other version, {} other robot, {} non-finite, {} stale, {} future), {} dropped by injection\n",
+        n.mode,
+        n.messages_sent,
+        n.messages_received,
+        n.messages_rejected,
+        n.rejected.malformed,
+        n.rejected.wrong_version,
+        n.rejected.wrong_robot,
+        n.rejected.non_finite,
+        n.rejected.stale,
+        n.rejected.future,
+        n.injected_drops
+    );
+    out += &format!(
+        "deadline misses {}, late commands {}, lockstep timeouts {}, watchdog trips {}, safe-torque periods {}; {:.0} steps/s over {:.2} s\n",
+        n.deadline_misses,
+        n.late_commands,
+        n.timeouts,
+        n.watchdog_trips,
+        n.safe_torque_periods,
+        n.steps_per_s,
+        n.wall_time_s
+    );
+    out
+}
+
+/// `slidewire plant`: runs the plant agent until the scenario ends or a signal arrives.
+pub async fn plant(
+    session_opts: &SessionOptions,
+    config: PlantAgentConfig,
+    scenario: &Scenario,
+    json: Option<PathBuf>,
+    trace: Option<PathBuf>,
+) -> anyhow::Result<PlantRunReport> {
+    let session = open_session(session_opts).await?;
+    for l in locators(&session).await {
+        println!("plant {} listening on {l}", config.keys.robot());
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = session.clone();
+    let report = run_blocking_until_signal("plant", stop, move |stop| run_plant(&s, &config, stop))
+        .await??;
+    let metrics = metrics_of(&report.records, scenario);
+    print!("{}", crate::report::metrics_lines(&metrics, "plant"));
+    print!("{}", network_table(&report.network));
+    if let Some(path) = &trace {
+        write_trace(path, &report.records)?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &json {
+        let doc = serde_json::json!({ "metrics": metrics, "network": report.network, "interrupted": report.interrupted });
+        crate::report::write_json_value(path, &doc)?;
+        println!("wrote {}", path.display());
+    }
+    let _ = session.close().await;
+    Ok(report)
+}
+
+/// `slidewire controller`: runs the controller agent until the plant leaves or a signal arrives.
+pub async fn controller(
+    session_opts: &SessionOptions,
+    config: ControllerAgentConfig,
+) -> anyhow::Result<ControllerRunReport> {
+    let session = open_session(session_opts).await?;
+    for l in locators(&session).await {
+        println!("controller {} listening on {l}", config.keys.robot());
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = session.clone();
+    let report = run_blocking_until_signal("controller", stop, move |stop| {
+        run_controller(&s, &config, stop)
+    })
+    .await??;
+    println!(
+        "controller: {} states received, {} rejected, {} laws steps, {} commands sent, {} dropped by injection",
+        report.states_received,
+        report.states_rejected,
+        report.steps,
+        report.commands_sent,
+        report.injected_drops
+    );
+    let _ = session.close().await;
+    Ok(report)
+}
+
+/// `slidewire dashboard`: records until SIGINT/SIGTERM, then prints the accounting.
+pub async fn dashboard(
+    session_opts: &SessionOptions,
+    prefix: &str,
+    robots: Vec<String>,
+    rrd: Option<PathBuf>,
+    viewer: Option<String>,
+    flush_every: std::time::Duration,
+) -> anyhow::Result<slidewire_dashboard::DashboardReport> {
+    use slidewire_dashboard::agent::{default_rrd_path, report_text, utc_stamp};
+    use slidewire_dashboard::{DashboardConfig, DashboardControl, Output, run_dashboard};
+    slidewire_protocol::keys::validate_prefix(prefix)?;
+    for r in &robots {
+        slidewire_protocol::keys::validate_robot(r)?;
+    }
+    let session = open_session(session_opts).await?;
+    let output = match (viewer, rrd) {
+        (Some(url), _) => Output::Viewer(url),
+        (None, Some(path)) => Output::File(path),
+        (None, None) => Output::File(match robots.as_slice() {
+            [robot] => {
+                // Name the file after the controller, if the robot's controller answers.
+                let selector = slidewire_protocol::Keys::new(prefix, robot)?
+                    .info(slidewire_protocol::AgentKind::Controller);
+                let s = session.clone();
+                let controller = tokio::task::spawn_blocking(move || {
+                    slidewire_protocol::session::fetch_run_info(
+                        &s,
+                        &selector,
+                        std::time::Duration::from_secs(2),
+                    )
+                })
+                .await
+                .ok()
+                .and_then(Result::ok)
+                .and_then(|replies| {
+                    replies.into_iter().find_map(|r| r.ok().and_then(|i| i.controller))
+                })
+                .unwrap_or_else(|| "unknown".to_owned());
+                default_rrd_path(robot, &controller, std::time::SystemTime::now())
+            }
+            _ => PathBuf::from("recordings").join(format!(
+                "{}-{}.rrd",
+                prefix.replace('/', "_"),
+                utc_stamp(std::time::SystemTime::now())
+            )),
+        }),
+    };
+    let mut config = DashboardConfig::new(prefix, output.clone());
+    config.robots = robots;
+    config.flush_every = flush_every;
+    let control = Arc::new(DashboardControl::default());
+    let (tx, rx) = tokio::sync::oneshot::channel();
+    {
+        let (s, control) = (session.clone(), control.clone());
+        std::thread::Builder::new()
+            .name("dashboard".into())
+            .spawn(move || {
+                let _ = tx.send(run_dashboard(&s, &config, &control, None));
+            })
+            .context("spawning the dashboard")?;
+    }
+    match &output {
+        Output::File(p) => println!("dashboard recording to {}", p.display()),
+        Output::Viewer(u) => println!("dashboard streaming to {u}"),
+    }
+    tokio::pin!(rx);
+    let report = tokio::select! {
+        r = &mut rx => r,
+        _ = shutdown_signal() => {
+            info!("signal received: closing the recording");
+            control.stop();
+            rx.await
+        }
+    }
+    .context("the dashboard thread died")??;
+    print!("{}", report_text(&report));
+    if let Output::File(p) = &output {
+        println!("wrote {} (open it with `rerun {}`)", p.display(), p.display());
+    }
+    let _ = session.close().await;
+    Ok(report)
+}

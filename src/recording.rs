@@ -1,0 +1,155 @@
+//! Rerun recordings of offline runs, through the dashboard's own recorder: each sample is turned
+//! into the messages the agents would have sent, so a networked recording and an offline one
+//! have the same entities and meaning.
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use slidewire_controller::ControllerParams;
+use slidewire_dashboard::{Output, Recorder};
+use slidewire_protocol::messages::ScenarioInfo;
+use slidewire_protocol::{
+    AgentKind, ControllerTelemetry, LoopMode, PROTOCOL_VERSION, PlantTelemetry, RejectCounts,
+    RunInfo, StateSample, WatchdogState,
+};
+
+use crate::offline::LoopSample;
+use crate::scenario::Scenario;
+use crate::studies::RunResult;
+
+/// The run description a plant of `scenario` would publish, for robot `robot`.
+pub fn plant_info(
+    robot: &str,
+    scenario: &Scenario,
+    saturation_nm: Option<f64>,
+    mode: LoopMode,
+) -> RunInfo {
+    RunInfo {
+        protocol_version: PROTOCOL_VERSION,
+        robot: robot.to_owned(),
+        agent: AgentKind::Plant,
+        scenario: Some(ScenarioInfo {
+            duration_s: scenario.duration_s,
+            control_period_s: scenario.plant.control_period_s,
+            substeps: scenario.plant.substeps,
+            torque_limit_nm: saturation_nm,
+            q0_rad: scenario.plant.q0_rad,
+            qdot0_rad_s: scenario.plant.qdot0_rad_s,
+            mode,
+            details_json: scenario_details(scenario),
+        }),
+        controller: None,
+        parameters_toml: String::new(),
+        started_time_ns: 0,
+        software_version: env!("CARGO_PKG_VERSION").to_owned(),
+    }
+}
+
+/// The free-form part of the scenario the plant describes (`details_json`).
+pub fn scenario_details(scenario: &Scenario) -> String {
+    serde_json::json!({
+        "arm": scenario.plant.arm,
+        "nominal": scenario.nominal,
+        "disturbance": scenario.plant.disturbance,
+        "reference": scenario.reference,
+        "safe_torque": scenario.safe_torque,
+    })
+    .to_string()
+}
+
+/// The messages of one offline sample, as the agents would publish them.
+pub fn sample_messages(
+    robot: &str,
+    s: &LoopSample,
+    prev_applied: [f64; 2],
+    delay: usize,
+) -> (StateSample, ControllerTelemetry, PlantTelemetry) {
+    let c = &s.control;
+    let state = StateSample {
+        robot: robot.to_owned(),
+        k: s.k,
+        t_s: s.t_s,
+        q_rad: s.x.q.into(),
+        qdot_rad_s: s.x.qdot.into(),
+        tau_applied_prev_nm: prev_applied,
+        send_time_ns: 0,
+    };
+    let controller = ControllerTelemetry {
+        robot: robot.to_owned(),
+        k: s.k,
+        t_s: s.t_s,
+        q_ref_rad: s.reference.q.into(),
+        qdot_ref_rad_s: s.reference.qdot.into(),
+        e_rad: c.e.into(),
+        edot_rad_s: c.edot.into(),
+        s: c.s.into(),
+        eta: c.eta,
+        b_hat: c.b_hat,
+        zeta: c.zeta.map(Into::into),
+        tau_sa_nm: c.tau_sa_nm.into(),
+        delta_u_nm: c.delta_u_nm.map(Into::into),
+        tau_cmd_nm: c.tau_nm.into(),
+        compute_time_ns: 0,
+    };
+    let plant = PlantTelemetry {
+        robot: robot.to_owned(),
+        k: s.k,
+        t_s: s.t_s,
+        tau_cmd_nm: s.tau_cmd_nm.into(),
+        tau_applied_nm: s.tau_applied_nm.into(),
+        command_from_k: (!s.safe_torque).then(|| s.k - delay as u64),
+        watchdog: WatchdogState::Ok,
+        rtt_us: None,
+        one_way_state_us: None,
+        one_way_cmd_us: None,
+        clock_offset_us: None,
+        period_lateness_us: None,
+        deadline_misses: 0,
+        late_commands: 0,
+        timeouts: 0,
+        watchdog_trips: 0,
+        rejected: RejectCounts::default(),
+        rtt_summary: None,
+    };
+    (state, controller, plant)
+}
+
+/// Writes `runs` (with their traces) into one `.rrd`, one robot entity tree per run name.
+pub fn write_offline_rrd(
+    path: &Path,
+    runs: &[RunResult],
+    scenario: &Scenario,
+    params: &ControllerParams,
+) -> anyhow::Result<()> {
+    let mut recorder =
+        Recorder::create(&Output::File(path.to_owned()), "slidewire offline runs", false)
+            .with_context(|| format!("creating --rrd {}", path.display()))?;
+    for run in runs {
+        let robot = run.report.name.as_str();
+        recorder.run_info(&plant_info(
+            robot,
+            scenario,
+            run.report.saturation,
+            LoopMode::Lockstep,
+        ))?;
+        recorder.run_info(&RunInfo {
+            agent: AgentKind::Controller,
+            scenario: None,
+            controller: Some(run.report.controller.as_str().to_owned()),
+            parameters_toml: params.to_toml_string_for(run.report.controller),
+            ..plant_info(robot, scenario, None, LoopMode::Lockstep)
+        })?;
+        let mut prev = [0.0; 2];
+        for s in &run.trace {
+            let (state, controller, plant) =
+                sample_messages(robot, s, prev, run.report.delay_samples);
+            recorder.state(&state, None)?;
+            recorder.controller_telemetry(&controller, None)?;
+            recorder.plant_telemetry(&plant, None)?;
+            prev = s.tau_applied_nm.into();
+        }
+        recorder.flush()?;
+    }
+    recorder.finish("offline runs\n")?;
+    Ok(())
+}

@@ -1,0 +1,252 @@
+//! Plant and controller as agents with their own Zenoh sessions on loopback (in one process):
+//! lockstep equivalence with the offline loop, injected delays, rejected garbage.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
+
+use slidewire::demo::{PairOutcome, agent_configs, run_pair, start_pair};
+use slidewire::scenario::Scenario;
+use slidewire::studies::{RunSpec, run_offline};
+use slidewire_controller::agent::ControllerAgentConfig;
+use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_plant::Vec2;
+use slidewire_plant::agent::PlantAgentConfig;
+use slidewire_protocol::inject::{LinkSpec, Span};
+use slidewire_protocol::session::SessionOptions;
+use slidewire_protocol::{Command, Keys, LoopMode, PlantTelemetry, decode, encode};
+
+static NEXT_ROBOT: AtomicU64 = AtomicU64::new(0);
+
+/// A fresh robot id per test, so concurrent tests never hear each other.
+fn keys(tag: &str) -> Keys {
+    let n = NEXT_ROBOT.fetch_add(1, Ordering::Relaxed);
+    Keys::new("slidewire-test", &format!("{tag}-{}-{n}", std::process::id())).unwrap()
+}
+
+fn configs(
+    tag: &str,
+    kind: ControllerKind,
+    scenario: &Scenario,
+) -> (PlantAgentConfig, ControllerAgentConfig) {
+    let (mut plant, mut controller) =
+        agent_configs(scenario, &keys(tag), kind, ControllerParams::default(), LoopMode::Lockstep);
+    plant.wait_for_controller = Duration::from_secs(20);
+    plant.lockstep_timeout = Duration::from_secs(5);
+    controller.wait_for_plant = Duration::from_secs(20);
+    (plant, controller)
+}
+
+fn offline_torques(
+    kind: ControllerKind,
+    scenario: &Scenario,
+    saturation: Option<f64>,
+    delay: usize,
+) -> Vec<Vec2> {
+    let mut out = Vec::new();
+    run_offline(
+        &RunSpec::new(kind, saturation),
+        scenario,
+        &ControllerParams::default(),
+        delay,
+        &mut |s| out.push(s.tau_applied_nm),
+    )
+    .unwrap();
+    out
+}
+
+fn networked_torques(outcome: &PairOutcome) -> Vec<Vec2> {
+    outcome.plant.records.iter().map(|r| r.tau_applied_nm).collect()
+}
+
+fn assert_bit_identical(a: &[Vec2], b: &[Vec2], what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: sample counts differ");
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(
+            x[0].to_bits() == y[0].to_bits() && x[1].to_bits() == y[1].to_bits(),
+            "{what}: torque differs at k = {k}: {x:?} vs {y:?}"
+        );
+    }
+}
+
+async fn pair(plant: PlantAgentConfig, controller: ControllerAgentConfig) -> PairOutcome {
+    tokio::time::timeout(
+        Duration::from_secs(120),
+        run_pair(plant, controller, Arc::new(AtomicBool::new(false))),
+    )
+    .await
+    .expect("networked run timed out")
+    .unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn lockstep_over_zenoh_is_bit_identical_to_offline() {
+    for (kind, saturation, busy_poll) in
+        [(ControllerKind::Anfsmc, None, false), (ControllerKind::AnfsmcAs, Some(50.0), true)]
+    {
+        let scenario = Scenario::paper().with_saturation(saturation);
+        let (mut plant, controller) = configs("bitexact", kind, &scenario);
+        plant.busy_poll = busy_poll;
+        let outcome = pair(plant, controller).await;
+        assert_eq!(outcome.plant.network.timeouts, 0);
+        assert_eq!(outcome.plant.network.messages_rejected, 0);
+        assert_eq!(outcome.controller.steps, 10_000);
+        let offline = offline_torques(kind, &scenario, saturation, 0);
+        assert_bit_identical(&networked_torques(&outcome), &offline, kind.as_str());
+        // And so the metrics are exactly the offline ones.
+        let networked = slidewire::agents::metrics_of(&outcome.plant.records, &scenario);
+        let mut offline_report = None;
+        let _ = run_offline(
+            &RunSpec::new(kind, saturation),
+            &scenario,
+            &ControllerParams::default(),
+            0,
+            &mut |_| {},
+        )
+        .map(|r| offline_report = Some(r));
+        let offline_report = offline_report.unwrap();
+        assert_eq!(networked.iae, offline_report.iae);
+        assert_eq!(networked.eci, offline_report.eci);
+        assert_eq!(networked.aice, offline_report.aice);
+        assert_eq!(networked.settling_time, offline_report.settling_time);
+        // The delay was measured on every loop.
+        assert_eq!(outcome.plant.network.rtt_us.count, 10_000);
+        assert!(outcome.plant.network.rtt_us.p50_us > 0.0);
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn lockstep_with_an_injected_delay_equals_the_offline_delayed_loop() {
+    // FNTSMC: its tracking degrades monotonically with the delay. (ANFSMC's IAE does not: the
+    // zero safe torque of the first d samples lets gravity pull joint 1 towards the reference,
+    // and the delay damps its sign chattering; see docs/REPRODUCTION.md. ANFTSMC diverges from
+    // 3 samples on.)
+    let scenario = Scenario::paper().with_duration(4.0);
+    let kind = ControllerKind::Fntsmc;
+    let mut iae = Vec::new();
+    for d in [0u64, 1, 2, 5] {
+        let (mut plant, controller) = configs("delay", kind, &scenario);
+        plant.inject_in = LinkSpec { delay: Span::Samples(d), ..LinkSpec::default() };
+        let outcome = pair(plant, controller).await;
+        let offline = offline_torques(kind, &scenario, None, d as usize);
+        assert_bit_identical(&networked_torques(&outcome), &offline, &format!("d = {d}"));
+        let metrics = slidewire::agents::metrics_of(&outcome.plant.records, &scenario);
+        iae.push(metrics.iae[0] + metrics.iae[1]);
+    }
+    assert!(
+        iae.windows(2).all(|w| w[1] >= w[0]),
+        "IAE should not decrease with the delay: {iae:?}"
+    );
+    assert!(iae[3] > iae[0], "a 5-sample delay should degrade tracking: {iae:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_delay_anywhere_on_the_loop_is_the_same_delay() {
+    // Two samples injected at each of the four points (plant in/out, controller in/out), or
+    // split 1 + 1 between the agents, all equal the offline loop delayed by two samples.
+    let scenario = Scenario::paper().with_duration(2.0);
+    let kind = ControllerKind::AnfsmcAs;
+    let offline = offline_torques(kind, &scenario, None, 2);
+    let two = LinkSpec { delay: Span::Samples(2), ..LinkSpec::default() };
+    let one = LinkSpec { delay: Span::Time(Duration::from_millis(1)), ..LinkSpec::default() };
+    for place in ["plant-in", "plant-out", "controller-in", "controller-out", "split"] {
+        let (mut plant, mut controller) = configs("placement", kind, &scenario);
+        match place {
+            "plant-in" => plant.inject_in = two,
+            "plant-out" => plant.inject_out = two,
+            "controller-in" => controller.inject_in = two,
+            "controller-out" => controller.inject_out = two,
+            _ => {
+                plant.inject_out = one;
+                controller.inject_out = one;
+            }
+        }
+        let outcome = pair(plant, controller).await;
+        assert_bit_identical(&networked_torques(&outcome), &offline, place);
+    }
+}
+
+/// The next plant telemetry message (bounded wait).
+async fn next(
+    sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+) -> PlantTelemetry {
+    let s = tokio::time::timeout(Duration::from_secs(30), sub.recv_async())
+        .await
+        .expect("no plant telemetry")
+        .unwrap();
+    decode::<PlantTelemetry>(&s.payload().to_bytes()).unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn garbage_and_foreign_commands_are_rejected_counted_and_the_loop_goes_on() {
+    let scenario = Scenario::paper().with_duration(1000.0);
+    let kind = ControllerKind::Anfsmc;
+    let (plant_cfg, controller_cfg) = configs("garbage", kind, &scenario);
+    let keys = plant_cfg.keys.clone();
+    let stop = Arc::new(AtomicBool::new(false));
+    let handle = start_pair(plant_cfg, controller_cfg, stop.clone()).await.unwrap();
+
+    // A saboteur with its own session, connected to the plant.
+    let saboteur = slidewire::agents::open_session(&SessionOptions::connecting(
+        handle.plant_endpoints.clone(),
+    ))
+    .await
+    .unwrap();
+    let telemetry = saboteur.declare_subscriber(keys.plant_telemetry()).await.unwrap();
+    let publisher = saboteur.declare_publisher(keys.command()).await.unwrap();
+    while next(&telemetry).await.k < 100 {}
+    let good = |robot: &str, torque: [f64; 2]| {
+        encode(&Command {
+            robot: robot.into(),
+            k: 0,
+            computed_from_k: 0,
+            torque_nm: Some(torque),
+            state_send_time_ns: 0,
+            recv_time_ns: 0,
+            send_time_ns: 0,
+        })
+        .unwrap()
+    };
+    for i in 0..50u8 {
+        publisher.put(vec![i; usize::from(i)]).await.unwrap(); // garbage, 0..49 bytes
+        let mut other_version = good(keys.robot(), [1.0, 2.0]);
+        other_version[2] = 2;
+        publisher.put(other_version).await.unwrap();
+    }
+    for _ in 0..10 {
+        publisher.put(good("another-robot", [1.0, 2.0])).await.unwrap();
+        publisher.put(good(keys.robot(), [f64::NAN, 2.0])).await.unwrap();
+    }
+    // Wait (by message) until the plant has counted all of them, then check it keeps going.
+    let counted = loop {
+        let t = next(&telemetry).await;
+        let r = t.rejected;
+        if r.malformed >= 50 && r.wrong_version >= 50 && r.wrong_robot >= 10 && r.non_finite >= 10 {
+            break t;
+        }
+    };
+    assert_eq!(
+        (
+            counted.rejected.malformed,
+            counted.rejected.wrong_version,
+            counted.rejected.wrong_robot,
+            counted.rejected.non_finite
+        ),
+        (50, 50, 10, 10)
+    );
+    while next(&telemetry).await.k < counted.k + 500 {}
+    stop.store(true, Ordering::Relaxed);
+    let outcome =
+        tokio::time::timeout(Duration::from_secs(60), handle.join()).await.unwrap().unwrap();
+    assert!(outcome.plant.interrupted);
+    assert_eq!(outcome.plant.network.timeouts, 0, "the loop never stalled");
+    assert_eq!(outcome.plant.network.rejected.total(), 120);
+    // The rejected commands never reached the actuator: the run is the offline one.
+    let n = outcome.plant.records.len();
+    assert!(n > 600);
+    let offline = offline_torques(kind, &Scenario::paper().with_duration(n as f64 * 1e-3), None, 0);
+    assert_bit_identical(&networked_torques(&outcome), &offline, "with garbage");
+    let _ = saboteur.close().await;
+}

@@ -1,0 +1,281 @@
+//! Plant and controller as two real `slidewire` processes talking over Zenoh on loopback, as in
+//! the README's two-terminal form.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+use slidewire::scenario::Scenario;
+use slidewire::studies::{RunSpec, run_offline};
+use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_protocol::session::SessionOptions;
+use slidewire_protocol::{Keys, PlantTelemetry, WatchdogState, decode};
+
+static NEXT: AtomicU64 = AtomicU64::new(0);
+
+fn robot(tag: &str) -> String {
+    format!("{tag}-{}-{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed))
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("slidewire-proc-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A child process killed when dropped, with its stdout lines on a channel.
+struct Agent {
+    child: Child,
+    lines: Receiver<String>,
+}
+
+impl Agent {
+    fn spawn(args: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap();
+        let stdout = child.stdout.take().unwrap();
+        let (tx, lines) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Self { child, lines }
+    }
+
+    /// The endpoint from the "listening on" line (readiness by message, bounded wait).
+    fn endpoint(&self) -> String {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let line =
+                self.lines.recv_timeout(left).expect("the agent never reported its endpoint");
+            if let Some((_, ep)) = line.split_once("listening on ") {
+                return ep.trim().to_owned();
+            }
+        }
+    }
+
+    /// Waits for the process to exit (bounded), returning whether it succeeded.
+    fn wait(&mut self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return status.success();
+            }
+            assert!(Instant::now() < deadline, "the agent did not exit within {timeout:?}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    fn interrupt(&mut self) {
+        let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
+    }
+}
+
+impl Drop for Agent {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+fn read_trace(path: &Path) -> Vec<[f64; 2]> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            [f[8].parse().unwrap(), f[9].parse().unwrap()]
+        })
+        .collect()
+}
+
+#[test]
+fn two_processes_in_lockstep_give_exactly_the_offline_torques() {
+    let dir = temp_dir("lockstep");
+    for (kind, saturation) in
+        [(ControllerKind::Anfsmc, None), (ControllerKind::AnfsmcAs, Some(50.0))]
+    {
+        let robot = robot("procs");
+        let trace = dir.join(format!("{robot}.csv"));
+        let mut plant_args = vec![
+            "plant",
+            "--robot",
+            &robot,
+            "--listen",
+            "tcp/127.0.0.1:0",
+            "--busy-poll",
+            "--trace",
+        ];
+        let trace_s = trace.to_string_lossy().into_owned();
+        plant_args.push(&trace_s);
+        let sat = saturation.map(|s| s.to_string());
+        if let Some(s) = &sat {
+            plant_args.extend(["--saturation", s]);
+        }
+        let mut plant = Agent::spawn(&plant_args);
+        let endpoint = plant.endpoint();
+        let _controller = Agent::spawn(&[
+            "controller",
+            "--robot",
+            &robot,
+            "-c",
+            kind.as_str(),
+            "--connect",
+            &endpoint,
+        ]);
+        assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
+        let networked = read_trace(&trace);
+        let mut offline = Vec::new();
+        run_offline(
+            &RunSpec::new(kind, saturation),
+            &Scenario::paper(),
+            &ControllerParams::default(),
+            0,
+            &mut |s| offline.push([s.tau_applied_nm[0], s.tau_applied_nm[1]]),
+        )
+        .unwrap();
+        assert_eq!(networked.len(), 10_000);
+        for (k, (a, b)) in networked.iter().zip(&offline).enumerate() {
+            assert!(
+                a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(),
+                "{kind}: k = {k}: {a:?} vs {b:?}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn two_processes_in_real_time_track_and_measure_the_delay() {
+    let dir = temp_dir("realtime");
+    let robot = robot("rt");
+    let json = dir.join("plant.json");
+    let json_s = json.to_string_lossy().into_owned();
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--realtime",
+        "--duration",
+        "3",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--json",
+        &json_s,
+    ]);
+    let endpoint = plant.endpoint();
+    let _controller =
+        Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
+    assert!(plant.wait(Duration::from_secs(60)), "the plant failed");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let m = &v["metrics"];
+    assert_eq!(m["samples"], 3000);
+    // It tracks: bounded error after the transient.
+    for j in 0..2 {
+        let e = m["max_abs_e_after_2s"][j].as_f64().unwrap();
+        assert!(e < 0.02, "joint {j}: max |e| after 2 s = {e}");
+    }
+    let n = &v["network"];
+    assert_eq!(n["mode"], "real_time");
+    for key in ["rtt_us", "one_way_state_us", "one_way_cmd_us"] {
+        let p50 = n[key]["p50_us"].as_f64().unwrap();
+        let p99 = n[key]["p99_us"].as_f64().unwrap();
+        assert!(p50 > 0.0 && p99 < 50_000.0, "{key}: p50 {p50} µs, p99 {p99} µs");
+    }
+    assert!(
+        n["rtt_us"]["count"].as_u64().unwrap() > 2500,
+        "delay measured on (almost) every loop: {n}"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control() {
+    let robot = robot("watchdog");
+    let watchdog_ms = 50;
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--realtime",
+        "--duration",
+        "120",
+        "--watchdog",
+        &format!("{watchdog_ms}ms"),
+        "--safe-torque",
+        "gravity-hold",
+        "--listen",
+        "tcp/127.0.0.1:0",
+    ]);
+    let endpoint = plant.endpoint();
+    let observer = slidewire::agents::open_session(&SessionOptions::connecting([endpoint.clone()]))
+        .await
+        .unwrap();
+    let keys = Keys::new("slidewire", &robot).unwrap();
+    let telemetry = observer.declare_subscriber(keys.plant_telemetry()).await.unwrap();
+    let next = || {
+        let s =
+            telemetry.recv_timeout(Duration::from_secs(30)).unwrap().expect("no plant telemetry");
+        decode::<PlantTelemetry>(&s.payload().to_bytes()).unwrap()
+    };
+    let wait_for = |what: &str, f: &dyn Fn(&PlantTelemetry) -> bool| {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        loop {
+            let t = next();
+            if f(&t) {
+                return t;
+            }
+            assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        }
+    };
+    let mut controller =
+        Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
+    let controlled =
+        |t: &PlantTelemetry| t.watchdog == WatchdogState::Ok && t.command_from_k.is_some();
+    let first = wait_for("control", &controlled);
+    // Under control for a while.
+    wait_for("steady control", &|t| t.k > first.k + 500 && controlled(t));
+    while let Ok(Some(_)) = telemetry.try_recv() {}
+    controller.kill();
+    let killed_at = next();
+    let tripped = wait_for("the watchdog", &|t| t.watchdog == WatchdogState::Tripped);
+    let trip_after_ms = (tripped.k - killed_at.k) as f64;
+    assert!(
+        trip_after_ms <= watchdog_ms as f64 + 20.0,
+        "tripped {trip_after_ms} ms after the kill (watchdog {watchdog_ms} ms)"
+    );
+    assert_eq!(tripped.command_from_k, None, "safe torque while tripped");
+    assert!(
+        tripped.tau_cmd_nm.iter().any(|t| t.abs() > 0.1),
+        "gravity hold is not zero: {:?}",
+        tripped.tau_cmd_nm
+    );
+    assert_eq!(tripped.watchdog_trips, 1);
+    // A new controller process takes over.
+    let _controller =
+        Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
+    let resumed = wait_for("control again", &controlled);
+    assert!(resumed.k > tripped.k);
+    wait_for("steady control again", &|t| t.k > resumed.k + 200 && controlled(t));
+    plant.interrupt();
+    assert!(plant.wait(Duration::from_secs(30)), "the plant did not stop cleanly on SIGINT");
+    let _ = observer.close().await;
+}
