@@ -343,7 +343,7 @@ impl<P: Fn(&SyncSender<Event>, Event) + Clone + Send + 'static> Loop<'_, P> {
                     Err(err) => {
                         self.malformed += 1;
                         // Rate-limited: the first few, then every 1000th.
-                        if self.malformed <= 10 || self.malformed % 1000 == 0 {
+                        if self.malformed <= 10 || self.malformed.is_multiple_of(1000) {
                             let text =
                                 format!("unreadable message #{} on {key}: {err}", self.malformed);
                             recorder.event(&robot, None, "WARN", &text)

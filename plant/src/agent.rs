@@ -648,7 +648,7 @@ impl<'a> LoopState<'a> {
         }
         self.plant.step(tau_cmd)?;
         if self.config.telemetry {
-            let summary_due = s.k % 1000 == 999;
+            let summary_due = (s.k + 1).is_multiple_of(1000);
             let x = self.last_exchange.take();
             let msg = PlantTelemetry {
                 robot: self.config.keys.robot().to_owned(),

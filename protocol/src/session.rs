@@ -107,6 +107,16 @@ impl SessionOptions {
             set("connect/endpoints", json5_list(&self.connect))?;
         }
         set("scouting/multicast/enabled", self.multicast_scouting.to_string())?;
+        if self.config_file.is_none() {
+            // Deeper transmit queues than zenoh's default (2 batches per priority): express
+            // messages take a batch each, so two queued messages already made a 1 kHz stream
+            // drop samples whenever a sending thread was descheduled for a few milliseconds.
+            // 16 batches ride out 16 ms. (With a configuration file, its settings rule.)
+            set(
+                "transport/link/tx/queue/size",
+                "{control: 16, real_time: 16, interactive_high: 16, interactive_low: 16, data_high: 16, data: 16, data_low: 16, background: 16}".to_owned(),
+            )?;
+        }
         Ok(config)
     }
 }
@@ -119,10 +129,13 @@ pub fn declare_info_queryable(
 ) -> Result<zenoh::query::Queryable<()>, String> {
     use zenoh::Wait as _;
     let bytes = crate::encode(info).map_err(|e| e.to_string())?;
+    let reply_key = key.clone();
     session
         .declare_queryable(key)
         .callback(move |query| {
-            let _ = query.reply(query.key_expr().clone(), bytes.clone()).wait();
+            // Reply on our own key (not the query's, which may be a wildcard): replies of
+            // several agents to `…/info/*` must not be consolidated into one.
+            let _ = query.reply(reply_key.clone(), bytes.clone()).wait();
         })
         .wait()
         .map_err(|e| e.to_string())
@@ -136,7 +149,14 @@ pub fn fetch_run_info(
     timeout: std::time::Duration,
 ) -> Result<Vec<Result<crate::RunInfo, crate::DecodeError>>, String> {
     use zenoh::Wait as _;
-    let replies = session.get(selector).timeout(timeout).wait().map_err(|e| e.to_string())?;
+    // Every matching queryable answers (the plant's and the controller's), not only the "best".
+    let replies = session
+        .get(selector)
+        .target(zenoh::query::QueryTarget::All)
+        .consolidation(zenoh::query::ConsolidationMode::None)
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| e.to_string())?;
     let deadline = std::time::Instant::now() + timeout;
     let mut out = Vec::new();
     loop {

@@ -16,6 +16,14 @@ import numpy as np
 from rerun.experimental import RrdReader
 
 
+def first(value):
+    """A property cell is a list of one value (or a numpy array): its element, as text."""
+    try:
+        return str(list(value)[0])
+    except (TypeError, IndexError):
+        return str(value)
+
+
 def main():
     path, robots = sys.argv[1], sys.argv[2:]
     store = RrdReader(path).stream().collect()
@@ -45,11 +53,14 @@ def main():
     out = {"entities": {}, "robots": {}, "static": sorted(static_entities)}
     for entity, n in rows.items():
         ks = samples.get(entity, [])
+        distinct = sorted(set(ks))
+        missing = sorted(set(range(distinct[0], distinct[-1] + 1)) - set(distinct)) if distinct else []
         out["entities"][entity] = {
             "rows": n,
-            "first_sample": min(ks) if ks else None,
-            "last_sample": max(ks) if ks else None,
-            "distinct_samples": len(set(ks)),
+            "first_sample": distinct[0] if distinct else None,
+            "last_sample": distinct[-1] if distinct else None,
+            "distinct_samples": len(distinct),
+            "missing_samples": missing[:20],
         }
     for robot in robots:
         metrics = {"iae": [], "eci": [], "aice": []}
@@ -65,7 +76,7 @@ def main():
             entity = f"/__properties/{robot}/{agent}"
             try:
                 df = store.reader(index=None, contents=entity).to_pandas()
-                props[agent] = {c.split(":")[-1]: str(df[c].iloc[0]) for c in df.columns if c.startswith("property:")}
+                props[agent] = {c.split(":")[-1]: first(df[c].iloc[0]) for c in df.columns if c.startswith("property:")}
             except Exception as exc:  # the entity is missing
                 props[agent] = {"error": str(exc)}
         out["robots"][robot] = {"metrics": metrics, "properties": props}
