@@ -1,5 +1,9 @@
 //! One control step of each controller (criterion). Target: ≤ 300 ns for ANFSMC-AS.
 //!
+//! Each step is followed by a `reset`, so the memory (b̂, ζ) is the initial one every time:
+//! for ANFSMC-AS that is the worst case, with the compensator active and the actuator
+//! saturated. The `(dead zone)` case is the step of the rest of a run.
+//!
 //! `cargo bench --bench control_step`
 
 #![allow(missing_docs)] // criterion_group! generates undocumented items
@@ -27,6 +31,16 @@ fn control_step(c: &mut Criterion) {
                 law.reset();
                 black_box(out)
             })
+        });
+    }
+    // ANFSMC-AS as it runs after its first sample: ζ on the dead-zone boundary (ζ̇ = 0), the
+    // compensator reduced to τ_sa = −Kd M0⁻¹ ζ.
+    if let Ok(mut law) =
+        params.build(ControllerKind::AnfsmcAs, ArmParams::PAPER_NOMINAL, Some(50.0))
+    {
+        let _ = law.step(&x, &r, 1e-3);
+        group.bench_function("anfsmc-as (dead zone)", |b| {
+            b.iter(|| black_box(law.step(black_box(&x), black_box(&r), 1e-3)))
         });
     }
     group.finish();

@@ -213,7 +213,7 @@ pub async fn controller(
     })
     .await??;
     println!(
-        "controller: {} states received, {} rejected, {} laws steps, {} commands sent, {} dropped by injection",
+        "controller: {} states received, {} rejected, {} law steps, {} commands sent, {} dropped by injection",
         report.states_received,
         report.states_rejected,
         report.steps,
@@ -240,6 +240,9 @@ pub async fn dashboard(
         slidewire_protocol::keys::validate_robot(r)?;
     }
     let session = open_session(session_opts).await?;
+    for l in locators(&session).await {
+        println!("dashboard listening on {l}");
+    }
     let output = match (viewer, rrd) {
         (Some(url), _) => Output::Viewer(url),
         (None, Some(path)) => Output::File(path),

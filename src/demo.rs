@@ -52,8 +52,6 @@ pub struct DemoOptions {
     pub robot: String,
     /// Real-time pacing.
     pub timing: Timing,
-    /// Lockstep: spin on the command channel.
-    pub busy_poll: bool,
     /// Record with a dashboard agent.
     pub dashboard: bool,
     /// Where the dashboard writes (default `recordings/<robot>-<controller>-<UTC>.rrd`).
@@ -110,12 +108,17 @@ pub async fn start_pair(
     controller: ControllerAgentConfig,
     stop: Arc<AtomicBool>,
 ) -> anyhow::Result<PairHandle> {
-    let plant_session = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await?;
+    let plant_session = open_session(&SessionOptions {
+        low_latency: true,
+        ..SessionOptions::listening("tcp/127.0.0.1:0")
+    })
+    .await?;
     let plant_endpoints = locators(&plant_session).await;
     anyhow::ensure!(!plant_endpoints.is_empty(), "the plant session has no listening endpoint");
     let controller_session = open_session(&SessionOptions {
         listen: vec!["tcp/127.0.0.1:0".into()],
         connect: plant_endpoints.clone(),
+        low_latency: true,
         ..SessionOptions::default()
     })
     .await?;
@@ -203,7 +206,11 @@ pub async fn start_dashboard(
     output: Output,
     recording_name: &str,
 ) -> anyhow::Result<DashboardHandle> {
-    let session = open_session(&SessionOptions::connecting(endpoints)).await?;
+    let session = open_session(&SessionOptions {
+        low_latency: true,
+        ..SessionOptions::connecting(endpoints)
+    })
+    .await?;
     let mut config = DashboardConfig::new(prefix, output.clone());
     config.recording_name = recording_name.to_owned();
     let control = Arc::new(DashboardControl::default());
@@ -288,7 +295,6 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     plant.inject_in = opts.inject;
     plant.seed = opts.seed;
     plant.timing = opts.timing;
-    plant.busy_poll = opts.busy_poll;
     plant.wait_for_dashboard = opts.dashboard;
     controller.wait_for_dashboard = opts.dashboard;
     controller.seed = opts.seed;

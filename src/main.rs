@@ -40,12 +40,9 @@ enum Command {
         /// Pace the plant on the wall clock (1 kHz) instead of lockstep.
         #[arg(long)]
         realtime: bool,
-        /// Real-time pacing of the plant.
+        /// Real-time pacing of the plant: spin (least jitter, one core busy), hybrid or sleep.
         #[arg(long, value_enum, default_value = "spin")]
         timing: TimingArg,
-        /// Lockstep: block on the command channel instead of spinning (saves a core, slower).
-        #[arg(long)]
-        no_busy_poll: bool,
         /// Where the dashboard writes the recording (default:
         /// recordings/<robot>-<controller>-<UTC time>.rrd).
         #[arg(long, value_name = "PATH")]
@@ -125,16 +122,14 @@ enum Command {
         /// Pace on the wall clock instead of lockstep.
         #[arg(long)]
         realtime: bool,
-        /// Real-time pacing: sleep (no CPU, OS wake-up jitter), hybrid (sleep, then spin the
-        /// last --spin-margin) or spin (least jitter, one core busy).
-        #[arg(long, value_enum, default_value = "hybrid")]
+        /// Real-time pacing: spin (the only one that meets 0.1 % deadline misses and 100 µs
+        /// p99 jitter here; one core busy), hybrid (sleep, then spin the last --spin-margin) or
+        /// sleep (no CPU cost, OS wake-up jitter of ~0.1-1 ms).
+        #[arg(long, value_enum, default_value = "spin")]
         timing: TimingArg,
         /// Hybrid timing: how long to spin before each deadline.
         #[arg(long, value_name = "DURATION", default_value = "200us", value_parser = parse_duration)]
         spin_margin: Duration,
-        /// Lockstep: spin on the command channel (lower latency, costs a core while running).
-        #[arg(long)]
-        busy_poll: bool,
         /// Lockstep: how long to wait for each command before applying the safe torque.
         #[arg(long, value_name = "DURATION", default_value = "500ms", value_parser = parse_duration)]
         lockstep_timeout: Duration,
@@ -233,6 +228,10 @@ struct ZenohArgs {
     /// Turn multicast scouting on (off by default).
     #[arg(long)]
     multicast_scouting: bool,
+    /// Use zenoh's low-latency transport (no QoS queues, no fragmentation); effective on a
+    /// link when both ends set it. About 15 % less round trip on loopback.
+    #[arg(long)]
+    low_latency: bool,
 }
 
 impl From<ZenohArgs> for SessionOptions {
@@ -247,6 +246,7 @@ impl From<ZenohArgs> for SessionOptions {
             listen: a.listen,
             connect: a.connect,
             multicast_scouting: a.multicast_scouting,
+            low_latency: a.low_latency,
         }
     }
 }
@@ -377,7 +377,6 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             saturation,
             realtime,
             timing,
-            no_busy_poll,
             rrd,
             viewer,
             no_dashboard,
@@ -398,7 +397,6 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
                 prefix: names.prefix,
                 robot: names.robot,
                 timing: timing.into(),
-                busy_poll: !no_busy_poll,
                 dashboard: !no_dashboard,
                 rrd,
                 viewer,
@@ -410,7 +408,6 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             realtime,
             timing,
             spin_margin,
-            busy_poll,
             lockstep_timeout,
             watchdog,
             deadline_tolerance,
@@ -445,7 +442,6 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             );
             config.timing = timing.into();
             config.spin_margin = spin_margin;
-            config.busy_poll = busy_poll;
             config.lockstep_timeout = lockstep_timeout;
             config.watchdog_timeout = watchdog;
             config.deadline_tolerance = deadline_tolerance;

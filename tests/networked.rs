@@ -83,12 +83,11 @@ async fn pair(plant: PlantAgentConfig, controller: ControllerAgentConfig) -> Pai
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn lockstep_over_zenoh_is_bit_identical_to_offline() {
-    for (kind, saturation, busy_poll) in
-        [(ControllerKind::Anfsmc, None, false), (ControllerKind::AnfsmcAs, Some(50.0), true)]
+    for (kind, saturation) in
+        [(ControllerKind::Anfsmc, None), (ControllerKind::AnfsmcAs, Some(50.0))]
     {
         let scenario = Scenario::paper().with_saturation(saturation);
-        let (mut plant, controller) = configs("bitexact", kind, &scenario);
-        plant.busy_poll = busy_poll;
+        let (plant, controller) = configs("bitexact", kind, &scenario);
         let outcome = pair(plant, controller).await;
         assert_eq!(outcome.plant.network.timeouts, 0);
         assert_eq!(outcome.plant.network.messages_rejected, 0);

@@ -115,15 +115,8 @@ fn two_processes_in_lockstep_give_exactly_the_offline_torques() {
     {
         let robot = robot("procs");
         let trace = dir.join(format!("{robot}.csv"));
-        let mut plant_args = vec![
-            "plant",
-            "--robot",
-            &robot,
-            "--listen",
-            "tcp/127.0.0.1:0",
-            "--busy-poll",
-            "--trace",
-        ];
+        let mut plant_args =
+            vec!["plant", "--robot", &robot, "--listen", "tcp/127.0.0.1:0", "--trace"];
         let trace_s = trace.to_string_lossy().into_owned();
         plant_args.push(&trace_s);
         let sat = saturation.map(|s| s.to_string());
@@ -174,6 +167,8 @@ fn two_processes_in_real_time_track_and_measure_the_delay() {
         "--robot",
         &robot,
         "--realtime",
+        "--timing",
+        "hybrid",
         "--duration",
         "3",
         "--listen",
@@ -216,6 +211,8 @@ async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control
         "--robot",
         &robot,
         "--realtime",
+        "--timing",
+        "hybrid",
         "--duration",
         "120",
         "--watchdog",

@@ -325,6 +325,8 @@ async fn a_dashboard_killed_mid_run_leaves_a_file_readable_up_to_its_last_flush(
         "--robot",
         &robot,
         "--realtime",
+        "--timing",
+        "hybrid",
         "--duration",
         "60",
         "--wait-for-dashboard",

@@ -51,6 +51,8 @@ pub struct Power {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum PowerKind {
+    /// `p = 0`.
+    Zero,
     /// `p = n/2` for a small integer `n ≥ 1`: `|x|^{⌊n/2⌋}·(√|x| if n odd)`.
     HalfInteger(u8),
     /// Anything else.
@@ -61,7 +63,9 @@ impl Power {
     /// The power `|x|^p`.
     pub fn new(p: f64) -> Self {
         let twice = 2.0 * p;
-        let kind = if twice.fract() == 0.0 && (1.0..=8.0).contains(&twice) {
+        let kind = if p == 0.0 {
+            PowerKind::Zero
+        } else if twice.fract() == 0.0 && (1.0..=8.0).contains(&twice) {
             PowerKind::HalfInteger(twice as u8)
         } else {
             PowerKind::General
@@ -79,6 +83,7 @@ impl Power {
     pub fn abs_pow(&self, x: f64) -> f64 {
         let a = x.abs();
         match self.kind {
+            PowerKind::Zero => 1.0,
             PowerKind::HalfInteger(n) => {
                 let mut r = if n % 2 == 1 { a.sqrt() } else { 1.0 };
                 for _ in 0..n / 2 {
@@ -87,6 +92,17 @@ impl Power {
                 r
             }
             PowerKind::General => a.powf(self.p),
+        }
+    }
+
+    /// `|x|^p` given `a = |x|` and `ln_a = ln |x|`: several powers of one base then cost one
+    /// `ln` and one `exp` each instead of one `powf` each (`powf` is about the price of `ln` and
+    /// `exp` together). `ln 0 = −∞` gives `0` for `p > 0`, as `powf` does.
+    #[inline]
+    pub fn abs_pow_ln(&self, a: f64, ln_a: f64) -> f64 {
+        match self.kind {
+            PowerKind::General => (self.p * ln_a).exp(),
+            _ => self.abs_pow(a),
         }
     }
 
@@ -149,20 +165,27 @@ impl NonsingularF {
         }
     }
 
-    /// `(f(x), ḟ(x))`, sharing the one `powf` both need.
+    /// `(f(x), ḟ(x))`, sharing the one power both need.
     #[inline]
     pub fn value_and_derivative(&self, x: f64) -> (f64, f64) {
         let ax = x.abs();
+        self.value_and_derivative_ln(x, ax.ln())
+    }
+
+    /// `(f(x), ḟ(x))` given `ln |x|` (shared with other powers of `|x|`).
+    #[inline]
+    pub fn value_and_derivative_ln(&self, x: f64, ln_ax: f64) -> (f64, f64) {
+        let ax = x.abs();
         if ax < self.delta {
             // |x|^{r−1} = |x|^{1−δ} = |x|^α, and sig^r(x) = |x|^{r−1}·x.
-            let p = ax.powf(self.alpha);
+            let p = if ax == 0.0 { 0.0 } else { (self.alpha * ln_ax).exp() };
             let d_ax = (ax * self.ln_delta).exp(); // δ^{|x|}
             let value = self.k1 * p * x + self.k2 * d_ax * x;
             let deriv = self.k1 * self.r * p + self.k2 * (ax * self.ln_delta + 1.0) * d_ax;
             (value, deriv)
         } else {
             // |x|^{α−1}; sig^α(x) = |x|^{α−1}·x.
-            let p = ax.powf(self.alpha - 1.0);
+            let p = ((self.alpha - 1.0) * ln_ax).exp();
             (x * p, self.alpha * p)
         }
     }
@@ -238,6 +261,14 @@ mod tests {
             }
         }
         assert_eq!(Power::new(2.5).kind, PowerKind::HalfInteger(5));
+        assert_eq!(Power::new(0.0).abs_pow(0.0), 1.0);
+        for p in [0.5, 0.9, 1.9, 0.3] {
+            let pw = Power::new(p);
+            for x in [0.0f64, 1e-12, 0.2, 7.5] {
+                let (a, b) = (pw.abs_pow_ln(x, x.ln()), x.powf(p));
+                assert!((a - b).abs() <= 1e-14 * b.max(1e-300), "p={p} x={x}: {a} vs {b}");
+            }
+        }
         assert_eq!(Power::new(1.9).kind, PowerKind::General);
     }
 

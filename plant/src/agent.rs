@@ -21,8 +21,9 @@
 //! needed); command samples are handed from zenoh's receive thread through a bounded channel,
 //! stamped on arrival.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use serde::Serialize;
@@ -48,9 +49,10 @@ pub enum Timing {
     /// `thread::sleep` until the deadline: no CPU cost, late by the OS wake-up latency.
     Sleep,
     /// Sleep until `spin_margin` before the deadline, then spin.
-    #[default]
     Hybrid,
-    /// Spin the whole period: the least jitter, one core busy.
+    /// Spin the whole period: the least jitter, one core busy. The default: the only strategy
+    /// that met ≤ 0.1 % deadline misses and ≤ 100 µs p99 lateness on our 2-core machines.
+    #[default]
     Spin,
 }
 
@@ -79,8 +81,6 @@ pub struct PlantAgentConfig {
     pub timing: Timing,
     /// Real time, hybrid timing: spin this long before each deadline.
     pub spin_margin: Duration,
-    /// Lockstep: spin on the command channel instead of blocking (lower latency, one core).
-    pub busy_poll: bool,
     /// Wait this long for a controller before starting (then start anyway in real time, fail
     /// in lockstep).
     pub wait_for_controller: Duration,
@@ -115,9 +115,8 @@ impl PlantAgentConfig {
             lockstep_timeout: Duration::from_millis(500),
             watchdog_timeout: Duration::from_millis(20),
             deadline_tolerance: Duration::from_micros(100),
-            timing: Timing::Hybrid,
+            timing: Timing::Spin,
             spin_margin: Duration::from_micros(200),
-            busy_poll: false,
             wait_for_controller: Duration::from_secs(30),
             wait_for_dashboard: false,
             inject_out: LinkSpec::default(),
@@ -327,20 +326,15 @@ impl ClockSync {
     }
 }
 
-/// What the zenoh side of the plant hands to the loop.
-struct Link {
-    state_pub: zenoh::pubsub::Publisher<'static>,
-    telemetry_pub: zenoh::pubsub::Publisher<'static>,
-    commands: Receiver<(Vec<u8>, u64)>,
+/// The plant's publishers and its encode buffer.
+struct Publishers {
+    state: zenoh::pubsub::Publisher<'static>,
+    telemetry: zenoh::pubsub::Publisher<'static>,
     buf: Vec<u8>,
-    received: std::sync::Arc<std::sync::atomic::AtomicU64>,
-    _command_sub: zenoh::pubsub::Subscriber<()>,
-    _token: zenoh::liveliness::LivelinessToken,
-    _info: zenoh::query::Queryable<()>,
 }
 
-/// Capacity of the command hand-off channel; beyond it, samples are dropped (and counted as
-/// received but never seen), so zenoh's receive thread never blocks on the plant.
+/// Capacity of the real-time command hand-off channel; beyond it, samples are dropped (and
+/// counted as received but never seen), so zenoh's receive thread never blocks on the plant.
 const COMMAND_QUEUE: usize = 1024;
 
 fn run_info(config: &PlantAgentConfig) -> RunInfo {
@@ -365,47 +359,23 @@ fn run_info(config: &PlantAgentConfig) -> RunInfo {
     }
 }
 
-fn declare(session: &zenoh::Session, config: &PlantAgentConfig) -> Result<Link, PlantAgentError> {
-    let keys = &config.keys;
-    let state_pub = session
+fn declare_publishers(
+    session: &zenoh::Session,
+    keys: &Keys,
+) -> Result<Publishers, PlantAgentError> {
+    let state = session
         .declare_publisher(keys.state())
         .express(true)
         .priority(Priority::RealTime)
         .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(zerr)?;
-    let telemetry_pub = session
+    let telemetry = session
         .declare_publisher(keys.plant_telemetry())
         .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(zerr)?;
-    let (tx, commands): (SyncSender<(Vec<u8>, u64)>, _) =
-        std::sync::mpsc::sync_channel(COMMAND_QUEUE);
-    let received = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(0));
-    let counter = received.clone();
-    let command_sub = session
-        .declare_subscriber(keys.command())
-        .callback(move |sample| {
-            let arrival = now_unix_ns();
-            counter.fetch_add(1, Ordering::Relaxed);
-            let _ = tx.try_send((sample.payload().to_bytes().into_owned(), arrival));
-        })
-        .wait()
-        .map_err(zerr)?;
-    let token =
-        session.liveliness().declare_token(keys.alive(AgentKind::Plant)).wait().map_err(zerr)?;
-    let info = declare_info_queryable(session, keys.info(AgentKind::Plant), &run_info(config))
-        .map_err(PlantAgentError::Zenoh)?;
-    Ok(Link {
-        state_pub,
-        telemetry_pub,
-        commands,
-        buf: Vec::with_capacity(256),
-        received,
-        _command_sub: command_sub,
-        _token: token,
-        _info: info,
-    })
+    Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256) })
 }
 
 /// Waits until a controller's liveliness token is visible and our state publisher has a
@@ -413,7 +383,7 @@ fn declare(session: &zenoh::Session, config: &PlantAgentConfig) -> Result<Link, 
 fn wait_for_controller(
     session: &zenoh::Session,
     config: &PlantAgentConfig,
-    link: &Link,
+    state_matching: &dyn Fn() -> bool,
     stop: &AtomicBool,
 ) -> Result<bool, PlantAgentError> {
     let deadline = Instant::now() + config.wait_for_controller;
@@ -429,7 +399,6 @@ fn wait_for_controller(
         .history(true)
         .wait()
         .map_err(zerr)?;
-    let listener = link.state_pub.matching_listener().wait().map_err(zerr)?;
     let mut controller_alive = false;
     let mut dashboard_alive = !config.wait_for_dashboard;
     let mut logged = false;
@@ -440,8 +409,7 @@ fn wait_for_controller(
         while let Ok(Some(s)) = dashboards.try_recv() {
             dashboard_alive |= s.kind() == SampleKind::Put;
         }
-        let matching = link.state_pub.matching_status().wait().map_err(zerr)?.matching();
-        if controller_alive && matching && dashboard_alive {
+        if controller_alive && dashboard_alive && state_matching() {
             return Ok(true);
         }
         let now = Instant::now();
@@ -456,15 +424,18 @@ fn wait_for_controller(
             );
             logged = true;
         }
-        // Wake on a matching change or a liveliness change, whichever comes first.
-        let slice = (deadline - now).min(Duration::from_millis(20));
-        let _ = listener.recv_timeout(slice);
+        // Wake on the controller's liveliness, or re-check every 20 ms.
+        if let Ok(Some(s)) = alive.recv_timeout((deadline - now).min(Duration::from_millis(20))) {
+            controller_alive = s.kind() == SampleKind::Put;
+        }
     }
 }
 
 /// The loop state shared by both modes.
-struct LoopState<'a> {
-    config: &'a PlantAgentConfig,
+struct LoopState {
+    config: PlantAgentConfig,
+    pubs: Publishers,
+    received: Arc<AtomicU64>,
     plant: Plant,
     gate: CommandGate,
     clock: ClockSync,
@@ -479,12 +450,17 @@ struct LoopState<'a> {
     last_exchange: Option<Exchange>,
     out_link: LinkEmulator<StateSample>,
     in_link: LinkEmulator<ValidCommand>,
+    pending_telemetry: Option<PlantTelemetry>,
     progress_at: Instant,
     started: Instant,
 }
 
-impl<'a> LoopState<'a> {
-    fn new(config: &'a PlantAgentConfig) -> Result<Self, PlantAgentError> {
+impl LoopState {
+    fn new(
+        config: PlantAgentConfig,
+        pubs: Publishers,
+        received: Arc<AtomicU64>,
+    ) -> Result<Self, PlantAgentError> {
         let period = config.period();
         let (out_link, in_link) = match config.mode {
             LoopMode::Lockstep => (
@@ -514,7 +490,6 @@ impl<'a> LoopState<'a> {
         };
         let capacity = if config.record { usize::try_from(config.samples).unwrap_or(0) } else { 0 };
         Ok(Self {
-            config,
             plant: Plant::new(config.plant.clone())?,
             gate: CommandGate::new(config.keys.robot()),
             clock: ClockSync::default(),
@@ -535,8 +510,12 @@ impl<'a> LoopState<'a> {
             last_exchange: None,
             out_link,
             in_link,
+            pending_telemetry: None,
             progress_at: Instant::now() + config.progress_every,
             started: Instant::now(),
+            config,
+            pubs,
+            received,
         })
     }
 
@@ -568,12 +547,7 @@ impl<'a> LoopState<'a> {
     /// Offers the current state to the outbound emulator (or sends it at once on an ideal
     /// link) and sends whatever is due at `now` (in the emulator's unit). Returns the last `k`
     /// sent, if any.
-    fn publish_state(
-        &mut self,
-        link: &mut Link,
-        now: u64,
-        tau_prev: Vec2,
-    ) -> Result<Option<u64>, PlantAgentError> {
+    fn publish_state(&mut self, now: u64, tau_prev: Vec2) -> Result<Option<u64>, PlantAgentError> {
         let s = self.plant.state();
         let msg = StateSample {
             robot: self.config.keys.robot().to_owned(),
@@ -585,32 +559,40 @@ impl<'a> LoopState<'a> {
             // Stamped when the state is produced: an emulated delay counts as network delay.
             send_time_ns: now_unix_ns(),
         };
-        if self.out_link.is_ideal() {
+        let sent = if self.out_link.is_ideal() {
             let k = msg.k;
-            self.send_state(link, msg)?;
-            return Ok(Some(k));
+            self.send_state(msg)?;
+            Some(k)
+        } else {
+            let _ = self.out_link.push(now, msg);
+            self.release_states(now)?
+        };
+        self.flush_telemetry()?;
+        Ok(sent)
+    }
+
+    /// Publishes the telemetry of the last period, if not yet sent.
+    fn flush_telemetry(&mut self) -> Result<(), PlantAgentError> {
+        if let Some(msg) = self.pending_telemetry.take() {
+            encode_into(&msg, &mut self.pubs.buf)?;
+            self.pubs.telemetry.put(self.pubs.buf.as_slice()).wait().map_err(zerr)?;
         }
-        let _ = self.out_link.push(now, msg);
-        self.release_states(link, now)
+        Ok(())
     }
 
     /// Sends every emulated state due at `now`; returns the last `k` sent.
-    fn release_states(
-        &mut self,
-        link: &mut Link,
-        now: u64,
-    ) -> Result<Option<u64>, PlantAgentError> {
+    fn release_states(&mut self, now: u64) -> Result<Option<u64>, PlantAgentError> {
         let mut last = None;
         while let Some(m) = self.out_link.pop_due(now) {
             last = Some(m.k);
-            self.send_state(link, m)?;
+            self.send_state(m)?;
         }
         Ok(last)
     }
 
-    fn send_state(&mut self, link: &mut Link, msg: StateSample) -> Result<(), PlantAgentError> {
-        encode_into(&msg, &mut link.buf)?;
-        link.state_pub.put(link.buf.as_slice()).wait().map_err(zerr)?;
+    fn send_state(&mut self, msg: StateSample) -> Result<(), PlantAgentError> {
+        encode_into(&msg, &mut self.pubs.buf)?;
+        self.pubs.state.put(self.pubs.buf.as_slice()).wait().map_err(zerr)?;
         self.last_published_k = Some(self.last_published_k.map_or(msg.k, |p| p.max(msg.k)));
         self.net.messages_sent += 1;
         Ok(())
@@ -620,7 +602,6 @@ impl<'a> LoopState<'a> {
     /// publishes telemetry.
     fn step(
         &mut self,
-        link: &mut Link,
         command: Option<&ValidCommand>,
         watchdog: WatchdogState,
         lateness_us: Option<f64>,
@@ -670,8 +651,8 @@ impl<'a> LoopState<'a> {
                 rejected: self.gate.rejected(),
                 rtt_summary: summary_due.then(|| self.rtt.summary()),
             };
-            encode_into(&msg, &mut link.buf)?;
-            link.telemetry_pub.put(link.buf.as_slice()).wait().map_err(zerr)?;
+            // Sent after the next state (see `publish_state`): off the loop's critical path.
+            self.pending_telemetry = Some(msg);
         }
         if Instant::now() >= self.progress_at {
             self.progress_at += self.config.progress_every;
@@ -690,7 +671,7 @@ impl<'a> LoopState<'a> {
         Ok(tau_applied)
     }
 
-    fn finish(mut self, link: &Link, interrupted: bool) -> PlantRunReport {
+    fn finish(mut self, interrupted: bool) -> PlantRunReport {
         let wall = self.started.elapsed().as_secs_f64();
         let steps = self.plant.state().k;
         self.net.rtt_us = self.rtt.summary();
@@ -699,7 +680,7 @@ impl<'a> LoopState<'a> {
         if self.config.mode == LoopMode::RealTime {
             self.net.period_lateness_us = Some(self.lateness.summary());
         }
-        self.net.messages_received = link.received.load(Ordering::Relaxed);
+        self.net.messages_received = self.received.load(Ordering::Relaxed);
         self.net.rejected = self.gate.rejected();
         self.net.messages_rejected = self.net.rejected.total();
         self.net.injected_drops = self.out_link.dropped() + self.in_link.dropped();
@@ -717,126 +698,258 @@ pub fn run_plant(
     config: &PlantAgentConfig,
     stop: &AtomicBool,
 ) -> Result<PlantRunReport, PlantAgentError> {
-    let mut link = declare(session, config)?;
-    let ready = wait_for_controller(session, config, &link, stop)?;
-    if !ready && !stop.load(Ordering::Relaxed) {
-        if config.mode == LoopMode::Lockstep {
-            return Err(PlantAgentError::NoController {
-                robot: config.keys.robot().to_owned(),
-                waited: config.wait_for_controller,
-            });
+    let keys = &config.keys;
+    let pubs = declare_publishers(session, keys)?;
+    let received = Arc::new(AtomicU64::new(0));
+    let state = LoopState::new(config.clone(), pubs, received.clone())?;
+    match config.mode {
+        LoopMode::Lockstep => {
+            let driver = Arc::new(Mutex::new(Lockstep::new(state)));
+            let sub = {
+                let driver = driver.clone();
+                session
+                    .declare_subscriber(keys.command())
+                    .callback(move |sample| {
+                        let arrival = now_unix_ns();
+                        received.fetch_add(1, Ordering::Relaxed);
+                        if let Ok(mut d) = driver.lock() {
+                            d.on_command(&sample.payload().to_bytes(), arrival);
+                        }
+                    })
+                    .wait()
+                    .map_err(zerr)?
+            };
+            let _announced = announce(session, config)?;
+            let matching = || driver.lock().ok().and_then(|d| d.matching()).unwrap_or(false);
+            if !wait_for_controller(session, config, &matching, stop)? {
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(take_state(&driver)?.finish(true));
+                }
+                return Err(PlantAgentError::NoController {
+                    robot: keys.robot().to_owned(),
+                    waited: config.wait_for_controller,
+                });
+            }
+            info!(robot = keys.robot(), mode = ?config.mode, samples = config.samples, "plant running");
+            let interrupted = run_lockstep(&driver, config, stop)?;
+            drop(sub);
+            let mut state = take_state(&driver)?;
+            state.flush_telemetry()?;
+            Ok(state.finish(interrupted))
         }
-        warn!(robot = config.keys.robot(), "no controller yet; starting with the safe torque");
+        LoopMode::RealTime => {
+            let (tx, commands): (SyncSender<(Vec<u8>, u64)>, _) =
+                std::sync::mpsc::sync_channel(COMMAND_QUEUE);
+            let _sub = session
+                .declare_subscriber(keys.command())
+                .callback(move |sample| {
+                    let arrival = now_unix_ns();
+                    received.fetch_add(1, Ordering::Relaxed);
+                    let _ = tx.try_send((sample.payload().to_bytes().into_owned(), arrival));
+                })
+                .wait()
+                .map_err(zerr)?;
+            let _announced = announce(session, config)?;
+            let mut state = state;
+            let matching = || state.pubs.state.matching_status().wait().is_ok_and(|m| m.matching());
+            if !wait_for_controller(session, config, &matching, stop)?
+                && !stop.load(Ordering::Relaxed)
+            {
+                warn!(robot = keys.robot(), "no controller yet; starting with the safe torque");
+            }
+            info!(robot = keys.robot(), mode = ?config.mode, samples = config.samples, "plant running");
+            let interrupted =
+                stop.load(Ordering::Relaxed) || run_real_time(&mut state, &commands, stop)?;
+            state.flush_telemetry()?;
+            Ok(state.finish(interrupted))
+        }
     }
-    info!(
-        robot = config.keys.robot(),
-        mode = ?config.mode,
-        samples = config.samples,
-        "plant running"
-    );
-    let mut state = LoopState::new(config)?;
-    let interrupted = match config.mode {
-        LoopMode::Lockstep => run_lockstep(&mut state, &mut link, stop)?,
-        LoopMode::RealTime => run_real_time(&mut state, &mut link, stop)?,
-    };
-    Ok(state.finish(&link, interrupted))
 }
 
-/// Waits for the command answering `k`, bounded by the lockstep timeout; returns it with its
-/// arrival time.
-fn await_command(
-    state: &mut LoopState<'_>,
-    link: &Link,
-    k: u64,
-    stop: &AtomicBool,
-) -> Option<(ValidCommand, u64)> {
-    let deadline = Instant::now() + state.config.lockstep_timeout;
-    loop {
-        let next = if state.config.busy_poll {
-            match link.commands.try_recv() {
-                Ok(m) => Some(m),
-                Err(TryRecvError::Empty) => {
-                    if Instant::now() >= deadline || stop.load(Ordering::Relaxed) {
-                        return None;
-                    }
-                    std::hint::spin_loop();
-                    continue;
+/// The plant's liveliness token and run-description queryable, declared once its command
+/// subscription exists (a controller that sees them can send commands right away).
+fn announce(
+    session: &zenoh::Session,
+    config: &PlantAgentConfig,
+) -> Result<(zenoh::liveliness::LivelinessToken, zenoh::query::Queryable<()>), PlantAgentError> {
+    let keys = &config.keys;
+    let token =
+        session.liveliness().declare_token(keys.alive(AgentKind::Plant)).wait().map_err(zerr)?;
+    let info = declare_info_queryable(session, keys.info(AgentKind::Plant), &run_info(config))
+        .map_err(PlantAgentError::Zenoh)?;
+    Ok((token, info))
+}
+
+fn take_state(driver: &Mutex<Lockstep>) -> Result<LoopState, PlantAgentError> {
+    driver
+        .lock()
+        .ok()
+        .and_then(|mut d| d.state.take())
+        .ok_or_else(|| PlantAgentError::Zenoh("the lockstep state was lost".into()))
+}
+
+/// The lockstep loop, driven by command arrivals: zenoh's receive callback closes the current
+/// sample with the command that answers it, integrates, and publishes the next state, so the
+/// loop costs no thread wake-up beyond zenoh's own. A monitor (the calling thread) applies the
+/// safe torque when a command is overdue.
+struct Lockstep {
+    state: Option<LoopState>,
+    /// The state sample whose command we wait for.
+    awaiting: Option<u64>,
+    tick: u64,
+    tau_prev: Vec2,
+    done: bool,
+    error: Option<PlantAgentError>,
+}
+
+impl Lockstep {
+    fn new(state: LoopState) -> Self {
+        Self {
+            state: Some(state),
+            awaiting: None,
+            tick: 0,
+            tau_prev: Vec2::zeros(),
+            done: false,
+            error: None,
+        }
+    }
+
+    fn matching(&self) -> Option<bool> {
+        let st = self.state.as_ref()?;
+        st.pubs.state.matching_status().wait().ok().map(|m| m.matching())
+    }
+
+    fn fail(&mut self, e: PlantAgentError) {
+        self.error = Some(e);
+        self.done = true;
+    }
+
+    /// Integrates the current sample with the command that answered it (or none), and moves
+    /// to the next one.
+    fn close_tick(
+        &mut self,
+        cmd: Option<(ValidCommand, u64)>,
+        timed_out: bool,
+    ) -> Result<(), PlantAgentError> {
+        let Some(st) = self.state.as_mut() else { return Ok(()) };
+        let k = self.tick;
+        if let Some((c, arrival)) = cmd {
+            st.account(&c, arrival);
+            if c.torque_nm.is_some() {
+                if st.in_link.is_ideal() {
+                    st.held = Some(c);
+                } else {
+                    let _ = st.in_link.push(k, c);
                 }
-                Err(TryRecvError::Disconnected) => return None,
             }
-        } else {
-            let now = Instant::now();
-            if now >= deadline {
-                return None;
+        }
+        while let Some(c) = st.in_link.pop_due(k) {
+            st.held = Some(c);
+        }
+        let held = if timed_out { None } else { st.held };
+        self.tau_prev = st.step(held.as_ref(), WatchdogState::Ok, None)?;
+        self.tick += 1;
+        Ok(())
+    }
+
+    /// Publishes states until one is actually sent (and awaits its command) or the run ends.
+    fn open_tick(&mut self) -> Result<(), PlantAgentError> {
+        loop {
+            let Some(st) = self.state.as_mut() else { return Ok(()) };
+            if self.tick >= st.config.samples {
+                self.done = true;
+                self.awaiting = None;
+                return Ok(());
             }
-            match link.commands.recv_timeout((deadline - now).min(Duration::from_millis(50))) {
-                Ok(m) => Some(m),
-                Err(RecvTimeoutError::Timeout) => {
-                    if stop.load(Ordering::Relaxed) {
-                        return None;
-                    }
-                    continue;
+            match st.publish_state(self.tick, self.tau_prev)? {
+                Some(k) => {
+                    self.awaiting = Some(k);
+                    return Ok(());
                 }
-                Err(RecvTimeoutError::Disconnected) => return None,
+                // Nothing sent this sample (emulated delay or loss): nothing to wait for.
+                None => self.close_tick(None, false)?,
             }
-        };
-        if let Some((bytes, arrival)) = next
-            && let Some(cmd) = state.admit(&bytes)
-            && cmd.k == k
+        }
+    }
+
+    fn on_command(&mut self, bytes: &[u8], arrival: u64) {
+        if self.done {
+            return;
+        }
+        let Some(st) = self.state.as_mut() else { return };
+        let Some(cmd) = st.admit(bytes) else { return };
+        if Some(cmd.k) != self.awaiting {
+            return;
+        }
+        self.awaiting = None;
+        if let Err(e) = self.close_tick(Some((cmd, arrival)), false).and_then(|()| self.open_tick())
         {
-            return Some((cmd, arrival));
+            self.fail(e);
+        }
+    }
+
+    fn on_timeout(&mut self) {
+        let Some(st) = self.state.as_mut() else { return };
+        st.net.timeouts += 1;
+        warn!(
+            robot = st.config.keys.robot(),
+            k = self.tick,
+            "no command within {:?}: safe torque",
+            st.config.lockstep_timeout
+        );
+        self.awaiting = None;
+        if let Err(e) = self.close_tick(None, true).and_then(|()| self.open_tick()) {
+            self.fail(e);
         }
     }
 }
 
+/// Starts the lockstep loop and watches it: applies the safe torque when a command is overdue,
+/// stops on `stop`. Returns whether it was interrupted.
 fn run_lockstep(
-    state: &mut LoopState<'_>,
-    link: &mut Link,
+    driver: &Mutex<Lockstep>,
+    config: &PlantAgentConfig,
     stop: &AtomicBool,
 ) -> Result<bool, PlantAgentError> {
-    let mut tau_prev = Vec2::zeros();
-    for k in 0..state.config.samples {
+    let lock = || {
+        driver.lock().map_err(|_| PlantAgentError::Zenoh("the lockstep state was poisoned".into()))
+    };
+    {
+        let mut d = lock()?;
+        if let Err(e) = d.open_tick() {
+            d.fail(e);
+        }
+    }
+    // The monitor checks progress at a fraction of the timeout (a timeout fires within
+    // [timeout, 1.1 × timeout]).
+    let check =
+        (config.lockstep_timeout / 10).clamp(Duration::from_micros(500), Duration::from_millis(20));
+    let mut last = (u64::MAX, Instant::now());
+    loop {
+        std::thread::sleep(check);
+        let mut d = lock()?;
+        if d.done {
+            return match d.error.take() {
+                Some(e) => Err(e),
+                None => Ok(false),
+            };
+        }
         if stop.load(Ordering::Relaxed) {
+            d.done = true;
             return Ok(true);
         }
-        let sent = state.publish_state(link, k, tau_prev)?;
-        let mut timed_out = false;
-        if let Some(sent_k) = sent {
-            match await_command(state, link, sent_k, stop) {
-                Some((cmd, arrival)) => {
-                    state.account(&cmd, arrival);
-                    if cmd.torque_nm.is_some() {
-                        if state.in_link.is_ideal() {
-                            state.held = Some(cmd);
-                        } else {
-                            let _ = state.in_link.push(k, cmd);
-                        }
-                    }
-                }
-                None if stop.load(Ordering::Relaxed) => return Ok(true),
-                None => {
-                    timed_out = true;
-                    state.net.timeouts += 1;
-                    warn!(
-                        robot = state.config.keys.robot(),
-                        k, "no command within {:?}: safe torque", state.config.lockstep_timeout
-                    );
-                }
-            }
+        if d.tick != last.0 {
+            last = (d.tick, Instant::now());
+        } else if last.1.elapsed() >= config.lockstep_timeout {
+            d.on_timeout();
+            last = (d.tick, Instant::now());
         }
-        while let Some(cmd) = state.in_link.pop_due(k) {
-            state.held = Some(cmd);
-        }
-        let held = if timed_out { None } else { state.held };
-        tau_prev = state.step(link, held.as_ref(), WatchdogState::Ok, None)?;
     }
-    Ok(false)
 }
 
 /// Waits for `deadline` with the configured timing, sending emulated states as they fall due.
 fn wait_until(
-    state: &mut LoopState<'_>,
-    link: &mut Link,
+    state: &mut LoopState,
     deadline: Instant,
     origin: Instant,
 ) -> Result<(), PlantAgentError> {
@@ -851,7 +964,7 @@ fn wait_until(
             let due = origin + Duration::from_nanos(due_ns);
             if due <= now {
                 let now_ns = nanos_since(origin);
-                state.release_states(link, now_ns)?;
+                state.release_states(now_ns)?;
                 continue;
             }
             until = until.min(due);
@@ -870,11 +983,11 @@ fn nanos_since(origin: Instant) -> u64 {
 }
 
 fn run_real_time(
-    state: &mut LoopState<'_>,
-    link: &mut Link,
+    state: &mut LoopState,
+    commands: &Receiver<(Vec<u8>, u64)>,
     stop: &AtomicBool,
 ) -> Result<bool, PlantAgentError> {
-    let config = state.config;
+    let config = state.config.clone();
     let period = config.period();
     let watchdog_ns = u64::try_from(config.watchdog_timeout.as_nanos()).unwrap_or(u64::MAX);
     let tolerance = config.deadline_tolerance;
@@ -884,13 +997,13 @@ fn run_real_time(
     let start = origin + Duration::from_millis(1);
     let mut watchdog = Watchdog::new(watchdog_ns, 0);
     // Tick 0: the initial state.
-    wait_until(state, link, start, origin)?;
+    wait_until(state, start, origin)?;
     let mut tau_prev = Vec2::zeros();
-    state.publish_state(link, nanos_since(origin), tau_prev)?;
+    state.publish_state(nanos_since(origin), tau_prev)?;
     for k in 0..config.samples {
         // Tick k + 1 closes period k.
         let deadline = start + period.mul_f64((k + 1) as f64);
-        wait_until(state, link, deadline, origin)?;
+        wait_until(state, deadline, origin)?;
         if stop.load(Ordering::Relaxed) {
             return Ok(true);
         }
@@ -901,7 +1014,7 @@ fn run_real_time(
         }
         let now = nanos_since(origin);
         // Every command that arrived during the period that just ended.
-        while let Ok((bytes, arrival)) = link.commands.try_recv() {
+        while let Ok((bytes, arrival)) = commands.try_recv() {
             let Some(cmd) = state.admit(&bytes) else { continue };
             if state.in_link.is_ideal() {
                 state.account(&cmd, arrival);
@@ -942,9 +1055,9 @@ fn run_real_time(
         }
         let held = state.held;
         let lateness_us = late.as_secs_f64() * 1e6;
-        tau_prev = state.step(link, held.as_ref(), watchdog.state(), Some(lateness_us))?;
+        tau_prev = state.step(held.as_ref(), watchdog.state(), Some(lateness_us))?;
         if k + 1 < config.samples {
-            state.publish_state(link, now, tau_prev)?;
+            state.publish_state(now, tau_prev)?;
         }
     }
     Ok(false)

@@ -40,6 +40,11 @@ pub struct SessionOptions {
     pub connect: Vec<String>,
     /// Turn multicast scouting on (off by default).
     pub multicast_scouting: bool,
+    /// Use zenoh's low-latency transport (`transport/unicast/lowlatency`, with QoS off): no
+    /// per-priority queues and no fragmentation (messages must stay below 64 KiB; slidewire's
+    /// are below 2 KiB). Used on a link only when both ends enable it; otherwise the link falls
+    /// back to the default transport.
+    pub low_latency: bool,
 }
 
 /// The options do not make a valid zenoh configuration.
@@ -107,6 +112,10 @@ impl SessionOptions {
             set("connect/endpoints", json5_list(&self.connect))?;
         }
         set("scouting/multicast/enabled", self.multicast_scouting.to_string())?;
+        if self.low_latency {
+            set("transport/unicast/qos/enabled", "false".to_owned())?;
+            set("transport/unicast/lowlatency", "true".to_owned())?;
+        }
         if self.config_file.is_none() {
             // Deeper transmit queues than zenoh's default (2 batches per priority): express
             // messages take a batch each, so two queued messages already made a 1 kHz stream

@@ -201,8 +201,11 @@ impl Compensator {
         let mut s_omega_gamma = Vec2::zeros();
         for i in 0..2 {
             if delta_u[i] != 0.0 {
-                s_omega_gamma[i] =
-                    s[i] * self.omega_inv[i] * self.one_minus_alpha.abs_pow(edot[i]) * delta_u[i];
+                let a = edot[i].abs();
+                s_omega_gamma[i] = s[i]
+                    * self.omega_inv[i]
+                    * self.one_minus_alpha.abs_pow_ln(a, a.ln())
+                    * delta_u[i];
             }
         }
         let a = s_omega_gamma.norm() + 0.5 * (delta_u.norm_squared() + self.ka * nz2);

@@ -87,8 +87,11 @@ impl SlidingSurface {
         let mut s = Vec2::zeros();
         let mut sdot_shape = Vec2::zeros();
         for i in 0..2 {
-            let (f, fdot) = self.f.value_and_derivative(e[i]);
-            let d = self.beta_minus_one.abs_pow(e[i]); // |e_i|^{β−1}
+            // One ln |e_i| serves f, ḟ and |e_i|^{β−1}.
+            let ae = e[i].abs();
+            let ln_ae = ae.ln();
+            let (f, fdot) = self.f.value_and_derivative_ln(e[i], ln_ae);
+            let d = self.beta_minus_one.abs_pow_ln(ae, ln_ae); // |e_i|^{β−1}
             let sig_beta = d * e[i]; // sig^β(e_i)
             s[i] = edot[i] + self.c1[i] * f + self.c2[i] * sig_beta;
             sdot_shape[i] = (self.c1[i] * fdot + self.beta_coef * self.c2[i] * d) * edot[i];

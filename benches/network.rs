@@ -1,0 +1,459 @@
+//! Network benchmark: the closed loop over Zenoh against raw ping/pongs, in one run.
+//!
+//! `cargo bench --bench network` measures, side by side on loopback, with two processes each:
+//!
+//! 1. raw TCP ping/pong (the floor);
+//! 2. raw Zenoh ping/pong, both sides blocking on their subscriber;
+//! 3. raw Zenoh ping/pong, the ping side spinning on its subscriber, the pong side answering in
+//!    zenoh's callback (the best raw Zenoh figure, and the structure of slidewire's loop);
+//! 4. slidewire's lockstep closed loop (`slidewire plant` + `slidewire controller`),
+//!    its round trip and its throughput over the 10 s scenario;
+//! 5. slidewire's real-time loop at 1 kHz, per timing strategy: late commands, deadline misses,
+//!    period lateness;
+//! 6. the dashboard recording 10 robot/controller pairs at 1 kHz: gaps, CPU, bytes per
+//!    robot-second, memory over time.
+//!
+//! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
+//! Filters: `cargo bench --bench network -- raw loop realtime dashboard` (any subset).
+//! Durations: `SLIDEWIRE_BENCH_RT_S` (real time, default 60), `SLIDEWIRE_BENCH_DASH_S`
+//! (dashboard, default 60).
+
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)] // a benchmark binary
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::channel;
+use std::time::{Duration, Instant};
+
+use slidewire_protocol::session::SessionOptions;
+use zenoh::Wait as _;
+use zenoh::qos::{CongestionControl, Priority};
+
+const ROUND_TRIPS: usize = 20_000;
+const WARM_UP: usize = 2_000;
+
+fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64, f64) {
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| v[((v.len() as f64 - 1.0) * p).round() as usize];
+    (q(0.5), q(0.9), q(0.99), *v.last().unwrap())
+}
+
+fn row(name: &str, rtt_us: (f64, f64, f64, f64)) {
+    println!("{name:<44} {:>9.1} {:>9.1} {:>9.1} {:>9.1}", rtt_us.0, rtt_us.1, rtt_us.2, rtt_us.3);
+}
+
+fn self_exe() -> std::path::PathBuf {
+    std::env::current_exe().unwrap()
+}
+
+fn spawn_role(args: &[&str]) -> Child {
+    Command::new(self_exe()).arg("__role").args(args).stdout(Stdio::piped()).spawn().unwrap()
+}
+
+fn first_line(child: &mut Child) -> String {
+    let mut line = String::new();
+    BufReader::new(child.stdout.as_mut().unwrap()).read_line(&mut line).unwrap();
+    line.trim().to_owned()
+}
+
+// ---------------------------------------------------------------- raw TCP
+
+fn tcp_pong(port: u16, size: usize) {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    s.set_nodelay(true).unwrap();
+    let mut buf = vec![0u8; size];
+    while s.read_exact(&mut buf).is_ok() {
+        if s.write_all(&buf).is_err() {
+            break;
+        }
+    }
+}
+
+fn tcp_ping(size: usize) -> Vec<f64> {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = listener.local_addr().unwrap().port();
+    let mut child = spawn_role(&["tcp-pong", &port.to_string(), &size.to_string()]);
+    let (mut s, _) = listener.accept().unwrap();
+    s.set_nodelay(true).unwrap();
+    let mut buf = vec![7u8; size];
+    let mut out = Vec::with_capacity(ROUND_TRIPS);
+    for i in 0..WARM_UP + ROUND_TRIPS {
+        let t = Instant::now();
+        s.write_all(&buf).unwrap();
+        s.read_exact(&mut buf).unwrap();
+        if i >= WARM_UP {
+            out.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    drop(s);
+    let _ = child.wait();
+    out
+}
+
+// ---------------------------------------------------------------- raw Zenoh
+
+/// Both the raw ping/pongs and slidewire's agents use zenoh's low-latency transport.
+fn zenoh_session(opts: &SessionOptions) -> zenoh::Session {
+    let opts = SessionOptions { low_latency: true, ..opts.clone() };
+    zenoh::open(opts.to_config().unwrap()).wait().unwrap()
+}
+
+/// Pong: answers every ping, in zenoh's callback (`callback`) or from a blocking receive.
+fn zenoh_pong(endpoint: &str, id: &str, callback: bool) {
+    let session = zenoh_session(&SessionOptions::connecting([endpoint.to_owned()]));
+    let publisher = session
+        .declare_publisher(format!("bench/{id}/pong"))
+        .express(true)
+        .priority(Priority::RealTime)
+        .congestion_control(CongestionControl::Drop)
+        .wait()
+        .unwrap();
+    if callback {
+        let _sub = session
+            .declare_subscriber(format!("bench/{id}/ping"))
+            .callback(move |s| {
+                let _ = publisher.put(s.payload().to_bytes().into_owned()).wait();
+            })
+            .wait()
+            .unwrap();
+        println!("ready");
+        std::thread::park();
+    } else {
+        let sub = session.declare_subscriber(format!("bench/{id}/ping")).wait().unwrap();
+        println!("ready");
+        while let Ok(s) = sub.recv() {
+            let _ = publisher.put(s.payload().to_bytes().into_owned()).wait();
+        }
+    }
+}
+
+/// Ping: `spin` polls a channel fed by zenoh's callback; otherwise blocks on the subscriber.
+fn zenoh_ping(size: usize, spin: bool, pong_callback: bool) -> Vec<f64> {
+    let session = zenoh_session(&SessionOptions::listening("tcp/127.0.0.1:0"));
+    let endpoint = session.info().locators().wait()[0].to_string();
+    let id = format!("{}-{spin}-{pong_callback}", std::process::id());
+    let publisher = session
+        .declare_publisher(format!("bench/{id}/ping"))
+        .express(true)
+        .priority(Priority::RealTime)
+        .congestion_control(CongestionControl::Drop)
+        .wait()
+        .unwrap();
+    let (tx, rx) = channel::<()>();
+    let fifo = if spin {
+        let sub = session
+            .declare_subscriber(format!("bench/{id}/pong"))
+            .callback(move |_| {
+                let _ = tx.send(());
+            })
+            .wait()
+            .unwrap();
+        std::mem::forget(sub);
+        None
+    } else {
+        Some(session.declare_subscriber(format!("bench/{id}/pong")).wait().unwrap())
+    };
+    let mut child = spawn_role(&[
+        "zenoh-pong",
+        &endpoint,
+        &id,
+        if pong_callback { "callback" } else { "block" },
+    ]);
+    assert_eq!(first_line(&mut child), "ready");
+    while !publisher.matching_status().wait().unwrap().matching() {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let payload = vec![3u8; size];
+    let mut out = Vec::with_capacity(ROUND_TRIPS);
+    let mut lost = 0;
+    for i in 0..WARM_UP + ROUND_TRIPS {
+        let t = Instant::now();
+        publisher.put(payload.clone()).wait().unwrap();
+        let got = match &fifo {
+            Some(sub) => sub.recv_timeout(Duration::from_secs(1)).ok().flatten().is_some(),
+            None => loop {
+                match rx.try_recv() {
+                    Ok(()) => break true,
+                    Err(_) if t.elapsed() > Duration::from_secs(1) => break false,
+                    Err(_) => std::hint::spin_loop(),
+                }
+            },
+        };
+        if !got {
+            lost += 1;
+            continue;
+        }
+        if i >= WARM_UP {
+            out.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    assert!(lost < 10, "{lost} pings lost");
+    let _ = child.kill();
+    let _ = child.wait();
+    out
+}
+
+// ---------------------------------------------------------------- slidewire agents
+
+struct Agent(Child);
+
+impl Drop for Agent {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn slidewire(args: &[&str]) -> (Agent, std::sync::mpsc::Receiver<String>) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(args)
+        .env("RUST_LOG", "error")
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    (Agent(child), rx)
+}
+
+fn endpoint(lines: &std::sync::mpsc::Receiver<String>) -> String {
+    loop {
+        let line = lines.recv_timeout(Duration::from_secs(30)).expect("no endpoint");
+        if let Some((_, ep)) = line.split_once("listening on ") {
+            return ep.trim().to_owned();
+        }
+    }
+}
+
+/// Runs a plant (with `plant_args`) and a controller; returns the plant's JSON report.
+fn run_loop(plant_args: &[&str]) -> serde_json::Value {
+    let json = std::env::temp_dir().join(format!("slidewire-bench-{}.json", std::process::id()));
+    let json_s = json.to_string_lossy().into_owned();
+    let robot = format!("bench{}", std::process::id());
+    let mut args =
+        vec!["plant", "--robot", &robot, "--listen", "tcp/127.0.0.1:0", "--json", &json_s];
+    args.extend_from_slice(plant_args);
+    let (mut plant, lines) = slidewire(&args);
+    let ep = endpoint(&lines);
+    let _controller =
+        slidewire(&["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep]);
+    let status = plant.0.wait().unwrap();
+    assert!(status.success(), "plant failed");
+    let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let _ = std::fs::remove_file(json);
+    v
+}
+
+fn summary(v: &serde_json::Value) -> (f64, f64, f64, f64) {
+    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    (f("p50_us"), f("p90_us"), f("p99_us"), f("max_us"))
+}
+
+// ---------------------------------------------------------------- dashboard
+
+fn proc_stat(pid: u32) -> Option<(f64, u64)> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let rss_kb = status
+        .lines()
+        .find(|l| l.starts_with("VmRSS:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()?;
+    Some((ticks / 100.0, rss_kb))
+}
+
+fn bench_dashboard(pairs: usize, seconds: u64) {
+    println!(
+        "\n## dashboard: {pairs} robot/controller pairs, real time 1 kHz, {seconds} s (pairs in one process, sleep timing)"
+    );
+    let dir = std::env::temp_dir().join(format!("slidewire-bench-dash-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rrd = dir.join("bench.rrd");
+    // The dashboard listens; every agent connects to it.
+    let (dash, lines) = slidewire(&[
+        "dashboard",
+        "--rrd",
+        rrd.to_str().unwrap(),
+        "--prefix",
+        "benchdash",
+        "--listen",
+        "tcp/127.0.0.1:0",
+    ]);
+    let dash_pid = dash.0.id();
+    let ep = endpoint(&lines);
+    let mut agents = Vec::new();
+    for i in 0..pairs {
+        let robot = format!("r{i}");
+        let duration = seconds.to_string();
+        let (plant, plines) = slidewire(&[
+            "plant",
+            "--robot",
+            &robot,
+            "--prefix",
+            "benchdash",
+            "--realtime",
+            "--timing",
+            "sleep",
+            "--duration",
+            &duration,
+            "--wait-for-dashboard",
+            "--listen",
+            "tcp/127.0.0.1:0",
+            "--connect",
+            &ep,
+        ]);
+        let pep = endpoint(&plines);
+        let (controller, _) = slidewire(&[
+            "controller",
+            "--robot",
+            &robot,
+            "--prefix",
+            "benchdash",
+            "-c",
+            "anfsmc",
+            "--wait-for-dashboard",
+            "--connect",
+            &pep,
+            "--connect",
+            &ep,
+        ]);
+        agents.push((plant, controller));
+    }
+    let start = proc_stat(dash_pid).unwrap_or((0.0, 0));
+    let t0 = Instant::now();
+    let mut rss = Vec::new();
+    while agents.iter_mut().any(|(p, _)| p.0.try_wait().ok().flatten().is_none()) {
+        std::thread::sleep(Duration::from_secs(5));
+        if let Some((_, r)) = proc_stat(dash_pid) {
+            rss.push((t0.elapsed().as_secs(), r));
+        }
+    }
+    let end = proc_stat(dash_pid).unwrap_or((0.0, 0));
+    let wall = t0.elapsed().as_secs_f64();
+    let _ = Command::new("kill").args(["-INT", &dash_pid.to_string()]).status();
+    let mut dash = dash;
+    let _ = dash.0.wait();
+    let mut accounting = String::new();
+    while let Ok(l) = lines.try_recv() {
+        accounting.push_str(&l);
+        accounting.push('\n');
+    }
+    let gaps: u64 = accounting
+        .lines()
+        .filter_map(|l| l.split(", ").nth(1)?.strip_suffix(" gaps")?.parse::<u64>().ok())
+        .sum();
+    let bytes = std::fs::metadata(&rrd).map_or(0, |m| m.len());
+    println!(
+        "dashboard CPU: {:.1} % of one core over {wall:.0} s",
+        100.0 * (end.0 - start.0) / wall
+    );
+    println!(
+        "recording: {bytes} bytes, {:.0} bytes per robot-second",
+        bytes as f64 / (pairs as f64 * seconds as f64)
+    );
+    println!("sequence gaps over all robots and streams: {gaps}");
+    println!(
+        "dashboard RSS over time (s: MiB): {}",
+        rss.iter()
+            .map(|(t, r)| format!("{t}: {:.0}", *r as f64 / 1024.0))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    print!("{accounting}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+fn env_secs(name: &str, default: u64) -> u64 {
+    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("__role") {
+        match args[1].as_str() {
+            "tcp-pong" => tcp_pong(args[2].parse().unwrap(), args[3].parse().unwrap()),
+            "zenoh-pong" => zenoh_pong(&args[2], &args[3], args[4] == "callback"),
+            _ => unreachable!(),
+        }
+        return;
+    }
+    let filters: Vec<&str> =
+        args.iter().map(String::as_str).filter(|a| !a.starts_with('-')).collect();
+    let wanted = |name: &str| filters.is_empty() || filters.contains(&name);
+    // Message sizes of the closed loop (envelope included).
+    let state_size = 4 + 1 + 5 + 8 + 32 + 16 + 9; // robot "benchNNNNN" ≈ 10 B; k, t, q, q̇, τ, time
+    let size = state_size.max(64);
+
+    if wanted("raw") || wanted("loop") {
+        println!(
+            "## round trips on loopback, {ROUND_TRIPS} each after {WARM_UP} warm-up, payload {size} B (µs)"
+        );
+        println!("{:<44} {:>9} {:>9} {:>9} {:>9}", "", "p50", "p90", "p99", "max");
+        let tcp = percentiles(tcp_ping(size));
+        row("raw TCP ping/pong (floor)", tcp);
+        let block = percentiles(zenoh_ping(size, false, false));
+        row("raw zenoh, both sides blocking", block);
+        let poll = percentiles(zenoh_ping(size, true, true));
+        row("raw zenoh, ping spins, pong in callback", poll);
+        let poll_block = percentiles(zenoh_ping(size, true, false));
+        row("raw zenoh, ping spins, pong blocking", poll_block);
+        let best_raw =
+            if poll.0 <= poll_block.0 { (poll.0, poll.2) } else { (poll_block.0, poll_block.2) };
+        if wanted("loop") {
+            let v = run_loop(&[]);
+            let rtt = summary(&v["network"]["rtt_us"]);
+            row("slidewire lockstep closed loop", rtt);
+            let steps = v["network"]["steps_per_s"].as_f64().unwrap();
+            println!(
+                "\nclosed loop vs best raw zenoh: p50 {:.2}×, p99 {:.2}× (targets ≤ 1.2×, ≤ 1.5×); vs raw TCP p50 {:.2}×",
+                rtt.0 / best_raw.0,
+                rtt.2 / best_raw.1,
+                rtt.0 / tcp.0
+            );
+            println!(
+                "lockstep throughput: {steps:.0} steps/s ({:.2} s for the 10 s scenario); ratio to 1/(best raw p50) = {:.2} (target ≥ 0.8)",
+                10_000.0 / steps,
+                steps * best_raw.0 * 1e-6,
+            );
+        }
+    }
+    if wanted("realtime") {
+        let secs = env_secs("SLIDEWIRE_BENCH_RT_S", 60);
+        println!("\n## real time 1 kHz, {secs} s, two processes (deadline tolerance 100 µs)");
+        println!(
+            "{:<10} {:>12} {:>14} {:>15} {:>10} {:>10} {:>10}",
+            "timing", "late cmds", "deadline miss", "lateness p50", "p99", "max", "rtt p99"
+        );
+        for timing in ["sleep", "hybrid", "spin"] {
+            let d = secs.to_string();
+            let v = run_loop(&["--realtime", "--timing", timing, "--duration", &d]);
+            let n = &v["network"];
+            let samples = (secs * 1000) as f64;
+            let l = summary(&n["period_lateness_us"]);
+            println!(
+                "{timing:<10} {:>6} ({:.2}%) {:>7} ({:.2}%) {:>12.1} µs {:>7.1} µs {:>7.1} µs {:>7.1} µs",
+                n["late_commands"],
+                100.0 * n["late_commands"].as_f64().unwrap() / samples,
+                n["deadline_misses"],
+                100.0 * n["deadline_misses"].as_f64().unwrap() / samples,
+                l.0,
+                l.2,
+                l.3,
+                n["rtt_us"]["p99_us"].as_f64().unwrap()
+            );
+        }
+    }
+    if wanted("dashboard") {
+        bench_dashboard(10, env_secs("SLIDEWIRE_BENCH_DASH_S", 60));
+    }
+}
