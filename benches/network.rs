@@ -16,7 +16,9 @@
 //! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
 //! Filters: `cargo bench --bench network -- raw loop realtime dashboard` (any subset).
 //! Durations: `SLIDEWIRE_BENCH_RT_S` (real time, default 60), `SLIDEWIRE_BENCH_DASH_S`
-//! (dashboard, default 60).
+//! (dashboard, default 60). `SLIDEWIRE_BENCH_LOW_LATENCY=1` runs the raw ping/pongs and the
+//! closed loop on zenoh's experimental low-latency transport; `SLIDEWIRE_BENCH_NO_FOOTER=1`
+//! records the dashboard run without the RRD footer.
 
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)] // a benchmark binary
 
@@ -93,10 +95,15 @@ fn tcp_ping(size: usize) -> Vec<f64> {
 
 // ---------------------------------------------------------------- raw Zenoh
 
-/// Both the raw ping/pongs and slidewire's agents use zenoh's low-latency transport.
+/// The raw ping/pongs use the same zenoh configuration as slidewire's agents (`LOW_LATENCY`
+/// switches both to zenoh's experimental low-latency transport).
 fn zenoh_session(opts: &SessionOptions) -> zenoh::Session {
-    let opts = SessionOptions { low_latency: true, ..opts.clone() };
+    let opts = SessionOptions { low_latency: low_latency(), ..opts.clone() };
     zenoh::open(opts.to_config().unwrap()).wait().unwrap()
+}
+
+fn low_latency() -> bool {
+    std::env::var("SLIDEWIRE_BENCH_LOW_LATENCY").is_ok_and(|v| v == "1")
 }
 
 /// Pong: answers every ping, in zenoh's callback (`callback`) or from a blocking receive.
@@ -272,74 +279,137 @@ fn proc_stat(pid: u32) -> Option<(f64, u64)> {
     Some((ticks / 100.0, rss_kb))
 }
 
-fn bench_dashboard(pairs: usize, seconds: u64) {
+/// Role: the message streams of `robots` robot/controller pairs at 1 kHz for `seconds`,
+/// published from one session: every tick, each robot's state, command, controller and plant
+/// telemetry (taken from an offline ANFSMC run, with the robot's id and increasing `k`).
+/// Prints its endpoint, waits for a dashboard, runs, prints `done`.
+fn run_load(robots: usize, seconds: u64) {
+    use slidewire::recording::sample_messages;
+    use slidewire::scenario::Scenario;
+    use slidewire::studies::{RunSpec, run_offline};
+    use slidewire_controller::{ControllerKind, ControllerParams};
+    use slidewire_protocol::{Command, Keys, encode};
+    let session = zenoh_session(&SessionOptions::listening("tcp/127.0.0.1:0"));
+    println!("listening on {}", session.info().locators().wait()[0]);
+    let mut trace = Vec::new();
+    run_offline(
+        &RunSpec::new(ControllerKind::Anfsmc, None),
+        &Scenario::paper(),
+        &ControllerParams::default(),
+        0,
+        &mut |s| trace.push(*s),
+    )
+    .unwrap();
+    let pubs: Vec<_> = (0..robots)
+        .map(|i| {
+            let keys = Keys::new("benchdash", &format!("r{i}")).unwrap();
+            let p = |k: String| {
+                session
+                    .declare_publisher(k)
+                    .congestion_control(CongestionControl::Drop)
+                    .wait()
+                    .unwrap()
+            };
+            (
+                format!("r{i}"),
+                [
+                    p(keys.state()),
+                    p(keys.command()),
+                    p(keys.controller_telemetry()),
+                    p(keys.plant_telemetry()),
+                ],
+            )
+        })
+        .collect();
+    let dash = session
+        .liveliness()
+        .declare_subscriber("benchdash/_dashboard/*/alive")
+        .history(true)
+        .wait()
+        .unwrap();
+    let _ = dash.recv();
+    std::thread::sleep(Duration::from_millis(200));
+    let start = Instant::now();
+    let n = seconds * 1000;
+    let mut late = 0u64;
+    for k in 0..n {
+        let deadline = start + Duration::from_millis(k);
+        while Instant::now() < deadline {
+            std::thread::sleep(Duration::from_micros(100));
+        }
+        if Instant::now() > deadline + Duration::from_millis(1) {
+            late += 1;
+        }
+        let s = &trace[(k % trace.len() as u64) as usize];
+        let mut s = *s;
+        s.k = k;
+        s.t_s = k as f64 * 1e-3;
+        for (robot, p) in &pubs {
+            let (state, ctrl, plant) = sample_messages(robot, &s, [0.0; 2], 0);
+            let cmd = Command {
+                robot: robot.clone(),
+                k,
+                computed_from_k: k,
+                torque_nm: Some(s.control.tau_nm.into()),
+                state_send_time_ns: 1,
+                recv_time_ns: 2,
+                send_time_ns: 3,
+            };
+            p[0].put(encode(&state).unwrap()).wait().unwrap();
+            p[1].put(encode(&cmd).unwrap()).wait().unwrap();
+            p[2].put(encode(&ctrl).unwrap()).wait().unwrap();
+            p[3].put(encode(&plant).unwrap()).wait().unwrap();
+        }
+    }
+    println!("done {late}");
+}
+
+fn bench_dashboard(robots: usize, seconds: u64) {
     println!(
-        "\n## dashboard: {pairs} robot/controller pairs, real time 1 kHz, {seconds} s (pairs in one process, sleep timing)"
+        "\n## dashboard: the streams of {robots} robot/controller pairs at 1 kHz for {seconds} s (one load process; dashboard in its own)"
     );
     let dir = std::env::temp_dir().join(format!("slidewire-bench-dash-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let rrd = dir.join("bench.rrd");
-    // The dashboard listens; every agent connects to it.
+    let mut load = spawn_role(&["load", &robots.to_string(), &seconds.to_string()]);
+    let mut out = BufReader::new(load.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let ep = line.trim().split_once("listening on ").unwrap().1.to_owned();
     let (dash, lines) = slidewire(&[
         "dashboard",
         "--rrd",
         rrd.to_str().unwrap(),
         "--prefix",
         "benchdash",
-        "--listen",
-        "tcp/127.0.0.1:0",
+        "--connect",
+        &ep,
     ]);
     let dash_pid = dash.0.id();
-    let ep = endpoint(&lines);
-    let mut agents = Vec::new();
-    for i in 0..pairs {
-        let robot = format!("r{i}");
-        let duration = seconds.to_string();
-        let (plant, plines) = slidewire(&[
-            "plant",
-            "--robot",
-            &robot,
-            "--prefix",
-            "benchdash",
-            "--realtime",
-            "--timing",
-            "sleep",
-            "--duration",
-            &duration,
-            "--wait-for-dashboard",
-            "--listen",
-            "tcp/127.0.0.1:0",
-            "--connect",
-            &ep,
-        ]);
-        let pep = endpoint(&plines);
-        let (controller, _) = slidewire(&[
-            "controller",
-            "--robot",
-            &robot,
-            "--prefix",
-            "benchdash",
-            "-c",
-            "anfsmc",
-            "--wait-for-dashboard",
-            "--connect",
-            &pep,
-            "--connect",
-            &ep,
-        ]);
-        agents.push((plant, controller));
-    }
     let start = proc_stat(dash_pid).unwrap_or((0.0, 0));
     let t0 = Instant::now();
     let mut rss = Vec::new();
-    while agents.iter_mut().any(|(p, _)| p.0.try_wait().ok().flatten().is_none()) {
-        std::thread::sleep(Duration::from_secs(5));
-        if let Some((_, r)) = proc_stat(dash_pid) {
-            rss.push((t0.elapsed().as_secs(), r));
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = out.read_line(&mut line);
+        let _ = tx.send(line);
+    });
+    let done = loop {
+        match rx.recv_timeout(Duration::from_secs(5)) {
+            Ok(l) => break l,
+            Err(_) => {
+                if let Some((_, r)) = proc_stat(dash_pid) {
+                    rss.push((t0.elapsed().as_secs(), r));
+                }
+            }
         }
-    }
+    };
     let end = proc_stat(dash_pid).unwrap_or((0.0, 0));
     let wall = t0.elapsed().as_secs_f64();
+    let _ = load.wait();
+    // Let the last samples arrive, then close the recording.
+    std::thread::sleep(Duration::from_millis(500));
     let _ = Command::new("kill").args(["-INT", &dash_pid.to_string()]).status();
     let mut dash = dash;
     let _ = dash.0.wait();
@@ -348,20 +418,20 @@ fn bench_dashboard(pairs: usize, seconds: u64) {
         accounting.push_str(&l);
         accounting.push('\n');
     }
-    let gaps: u64 = accounting
-        .lines()
-        .filter_map(|l| l.split(", ").nth(1)?.strip_suffix(" gaps")?.parse::<u64>().ok())
-        .sum();
+    let field = |l: &str, i: usize, suffix: &str| {
+        l.split(": ").nth(1)?.split(", ").nth(i)?.strip_suffix(suffix)?.parse::<u64>().ok()
+    };
+    let gaps: u64 = accounting.lines().filter_map(|l| field(l, 1, " gaps")).sum();
+    let received: u64 = accounting.lines().filter_map(|l| field(l, 0, " samples")).sum();
     let bytes = std::fs::metadata(&rrd).map_or(0, |m| m.len());
-    println!(
-        "dashboard CPU: {:.1} % of one core over {wall:.0} s",
-        100.0 * (end.0 - start.0) / wall
-    );
+    println!("load generator: {}", done.trim());
+    println!("messages recorded: {received} of {}", robots as u64 * 4 * seconds * 1000);
+    println!("sequence gaps over all robots and streams: {gaps}");
+    println!("dashboard CPU: {:.1} % of one core", 100.0 * (end.0 - start.0) / wall);
     println!(
         "recording: {bytes} bytes, {:.0} bytes per robot-second",
-        bytes as f64 / (pairs as f64 * seconds as f64)
+        bytes as f64 / (robots as f64 * seconds as f64)
     );
-    println!("sequence gaps over all robots and streams: {gaps}");
     println!(
         "dashboard RSS over time (s: MiB): {}",
         rss.iter()
@@ -369,7 +439,9 @@ fn bench_dashboard(pairs: usize, seconds: u64) {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    print!("{accounting}");
+    if let Some(l) = accounting.lines().find(|l| l.contains("dropped")) {
+        println!("{l}");
+    }
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -383,6 +455,7 @@ fn main() {
         match args[1].as_str() {
             "tcp-pong" => tcp_pong(args[2].parse().unwrap(), args[3].parse().unwrap()),
             "zenoh-pong" => zenoh_pong(&args[2], &args[3], args[4] == "callback"),
+            "load" => run_load(args[2].parse().unwrap(), args[3].parse().unwrap()),
             _ => unreachable!(),
         }
         return;

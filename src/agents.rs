@@ -232,6 +232,7 @@ pub async fn dashboard(
     rrd: Option<PathBuf>,
     viewer: Option<String>,
     flush_every: std::time::Duration,
+    footer: bool,
 ) -> anyhow::Result<slidewire_dashboard::DashboardReport> {
     use slidewire_dashboard::agent::{default_rrd_path, report_text, utc_stamp};
     use slidewire_dashboard::{DashboardConfig, DashboardControl, Output, run_dashboard};
@@ -243,10 +244,11 @@ pub async fn dashboard(
     for l in locators(&session).await {
         println!("dashboard listening on {l}");
     }
+    let file = |p: PathBuf| if footer { Output::File(p) } else { Output::FileWithoutFooter(p) };
     let output = match (viewer, rrd) {
         (Some(url), _) => Output::Viewer(url),
-        (None, Some(path)) => Output::File(path),
-        (None, None) => Output::File(match robots.as_slice() {
+        (None, Some(path)) => file(path),
+        (None, None) => file(match robots.as_slice() {
             [robot] => {
                 // Name the file after the controller, if the robot's controller answers.
                 let selector = slidewire_protocol::Keys::new(prefix, robot)?
@@ -289,10 +291,7 @@ pub async fn dashboard(
             })
             .context("spawning the dashboard")?;
     }
-    match &output {
-        Output::File(p) => println!("dashboard recording to {}", p.display()),
-        Output::Viewer(u) => println!("dashboard streaming to {u}"),
-    }
+    println!("dashboard recording to {}", output.describe());
     tokio::pin!(rx);
     let report = tokio::select! {
         r = &mut rx => r,
@@ -304,8 +303,11 @@ pub async fn dashboard(
     }
     .context("the dashboard thread died")??;
     print!("{}", report_text(&report));
-    if let Output::File(p) = &output {
+    if let Some(p) = output.path() {
         println!("wrote {} (open it with `rerun {}`)", p.display(), p.display());
+        if !footer {
+            println!("no footer: add one with `rerun rrd optimize {} -o <out.rrd>`", p.display());
+        }
     }
     let _ = session.close().await;
     Ok(report)

@@ -118,7 +118,6 @@ pub async fn start_pair(
     let controller_session = open_session(&SessionOptions {
         listen: vec!["tcp/127.0.0.1:0".into()],
         connect: plant_endpoints.clone(),
-        low_latency: true,
         ..SessionOptions::default()
     })
     .await?;
@@ -243,10 +242,7 @@ impl DashboardHandle {
         self.control.stop_after(expect);
         let report = self.rx.await.context("the dashboard thread died")??;
         let _ = self.session.close().await;
-        let output = match &self.output {
-            Output::File(p) => p.display().to_string(),
-            Output::Viewer(u) => u.clone(),
-        };
+        let output = self.output.describe();
         Ok((
             RecordingReport {
                 output,

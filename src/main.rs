@@ -80,6 +80,10 @@ enum Command {
         /// Flush the recording at least this often.
         #[arg(long, value_name = "DURATION", default_value = "1s", value_parser = parse_duration)]
         flush_every: Duration,
+        /// Write no RRD footer: memory stays flat on long runs (the footer's chunk index grows
+        /// by ≈ 60 MB per robot-hour); add it afterwards with `rerun rrd optimize`.
+        #[arg(long)]
+        no_footer: bool,
         #[command(flatten)]
         zenoh: ZenohArgs,
     },
@@ -229,7 +233,8 @@ struct ZenohArgs {
     #[arg(long)]
     multicast_scouting: bool,
     /// Use zenoh's low-latency transport (no QoS queues, no fragmentation); effective on a
-    /// link when both ends set it. About 15 % less round trip on loopback.
+    /// link when both ends set it. Experimental: about 15 % less round trip on loopback, but
+    /// seen to deadlock with many sessions in one process.
     #[arg(long)]
     low_latency: bool,
 }
@@ -364,10 +369,19 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compare { common, plots, rrd } => {
             commands::compare(&offline(common, plots, rrd)).map(drop)
         }
-        Command::Dashboard { rrd, viewer, robots, prefix, flush_every, zenoh } => {
-            slidewire::agents::dashboard(&zenoh.into(), &prefix, robots, rrd, viewer, flush_every)
-                .await
-                .map(drop)
+        Command::Dashboard { rrd, viewer, robots, prefix, flush_every, no_footer, zenoh } => {
+            let session = zenoh.into();
+            slidewire::agents::dashboard(
+                &session,
+                &prefix,
+                robots,
+                rrd,
+                viewer,
+                flush_every,
+                !no_footer,
+            )
+            .await
+            .map(drop)
         }
         Command::Params { params } => {
             commands::load_params(params.as_ref()).map(|p| print!("{}", p.to_toml_string()))

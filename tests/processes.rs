@@ -3,12 +3,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
 
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+mod common;
+
+use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
+
+use common::{Agent, temp_dir};
 
 use slidewire::scenario::Scenario;
 use slidewire::studies::{RunSpec, run_offline};
@@ -20,80 +21,6 @@ static NEXT: AtomicU64 = AtomicU64::new(0);
 
 fn robot(tag: &str) -> String {
     format!("{tag}-{}-{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed))
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("slidewire-proc-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// A child process killed when dropped, with its stdout lines on a channel.
-struct Agent {
-    child: Child,
-    lines: Receiver<String>,
-}
-
-impl Agent {
-    fn spawn(args: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_slidewire"))
-            .args(args)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
-            .spawn()
-            .unwrap();
-        let stdout = child.stdout.take().unwrap();
-        let (tx, lines) = channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        Self { child, lines }
-    }
-
-    /// The endpoint from the "listening on" line (readiness by message, bounded wait).
-    fn endpoint(&self) -> String {
-        let deadline = Instant::now() + Duration::from_secs(30);
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            let line =
-                self.lines.recv_timeout(left).expect("the agent never reported its endpoint");
-            if let Some((_, ep)) = line.split_once("listening on ") {
-                return ep.trim().to_owned();
-            }
-        }
-    }
-
-    /// Waits for the process to exit (bounded), returning whether it succeeded.
-    fn wait(&mut self, timeout: Duration) -> bool {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status.success();
-            }
-            assert!(Instant::now() < deadline, "the agent did not exit within {timeout:?}");
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-
-    fn kill(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-
-    fn interrupt(&mut self) {
-        let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
-    }
-}
-
-impl Drop for Agent {
-    fn drop(&mut self) {
-        self.kill();
-    }
 }
 
 fn read_trace(path: &Path) -> Vec<[f64; 2]> {
@@ -109,7 +36,7 @@ fn read_trace(path: &Path) -> Vec<[f64; 2]> {
 
 #[test]
 fn two_processes_in_lockstep_give_exactly_the_offline_torques() {
-    let dir = temp_dir("lockstep");
+    let dir = temp_dir("proc-lockstep");
     for (kind, saturation) in
         [(ControllerKind::Anfsmc, None), (ControllerKind::AnfsmcAs, Some(50.0))]
     {
@@ -158,7 +85,7 @@ fn two_processes_in_lockstep_give_exactly_the_offline_torques() {
 
 #[test]
 fn two_processes_in_real_time_track_and_measure_the_delay() {
-    let dir = temp_dir("realtime");
+    let dir = temp_dir("proc-realtime");
     let robot = robot("rt");
     let json = dir.join("plant.json");
     let json_s = json.to_string_lossy().into_owned();

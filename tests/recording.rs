@@ -4,8 +4,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
@@ -16,6 +18,8 @@ use slidewire_controller::{ControllerKind, ControllerParams};
 use slidewire_dashboard::Output;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{Keys, LoopMode, PlantTelemetry, decode};
+
+use common::{Agent, temp_dir};
 
 /// The pinned Rerun Python SDK (it ships the `rerun` CLI and the reader).
 const RERUN_SDK: &str = "rerun-sdk[datafusion]==0.36.3";
@@ -65,58 +69,39 @@ fn inspect(rrd: &Path, robots: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("slidewire-rec-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-12)
 }
 
-/// Every scalar entity of a robot that must hold one row per sample, for a lockstep run of the
-/// given controller kind.
+/// Every entity of a robot that must hold one row per sample, for a lockstep run.
 fn documented_entities(robot: &str, adaptive: bool, compensator: bool) -> Vec<String> {
-    let mut v = Vec::new();
-    for j in 1..=2 {
-        for s in ["q", "q_ref", "qdot", "qdot_ref", "e", "edot", "tau_cmd", "tau_applied"] {
-            v.push(format!("/{robot}/joint_{j}/{s}"));
-        }
-        v.push(format!("/{robot}/controller/sliding_s/{j}"));
-        if compensator {
-            v.push(format!("/{robot}/controller/zeta/{j}"));
-            v.push(format!("/{robot}/controller/tau_sa/{j}"));
-            v.push(format!("/{robot}/controller/delta_u/{j}"));
-        }
-    }
-    if adaptive {
-        v.extend((0..3).map(|i| format!("/{robot}/controller/b_hat/{i}")));
-    }
-    if compensator {
-        v.push(format!("/{robot}/controller/zeta_norm"));
-    }
-    for s in [
+    let mut v: Vec<String> =
+        ["q", "q_ref", "qdot", "qdot_ref", "e", "edot", "tau_cmd", "tau_applied"]
+            .iter()
+            .map(|s| format!("/{robot}/joints/{s}"))
+            .collect();
+    let mut more = vec![
+        "controller/s",
         "controller/eta",
         "controller/compute_time_us",
-        "network/rtt_us",
-        "network/one_way_state_us",
-        "network/one_way_cmd_us",
+        "network/delay_us",
         "network/clock_offset_us",
-        "plant/watchdog_tripped",
-        "plant/deadline_misses",
-        "plant/rejected",
         "arm/links",
         "arm/reference",
-    ] {
-        v.push(format!("/{robot}/{s}"));
+    ];
+    if adaptive {
+        more.push("controller/b_hat");
     }
+    if compensator {
+        more.extend(["controller/zeta", "controller/tau_sa", "controller/delta_u"]);
+    }
+    v.extend(more.iter().map(|s| format!("/{robot}/{s}")));
     v
 }
 
 #[test]
 fn the_demo_recording_passes_rerun_verify_and_holds_every_signal_of_every_sample() {
-    let dir = temp_dir("demo");
+    let dir = temp_dir("rec-demo");
     let rrd = dir.join("demo.rrd");
     let json = dir.join("demo.json");
     let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
@@ -179,12 +164,18 @@ fn the_demo_recording_passes_rerun_verify_and_holds_every_signal_of_every_sample
         "agents joining are events"
     );
     assert!(seen["entities"]["/dashboard/accounting"]["rows"].as_u64().unwrap() >= 1);
+    // The default layout travels in the file, and every series has its name.
+    assert!(seen["blueprints"].as_u64().unwrap() >= 1, "no blueprint in the recording");
+    assert!(
+        seen["static"].as_array().unwrap().iter().any(|e| e == "/arm1/joints/q"),
+        "series styles"
+    );
     let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]
 fn offline_runs_record_through_the_same_code() {
-    let dir = temp_dir("offline");
+    let dir = temp_dir("rec-offline");
     let rrd = dir.join("compare.rrd");
     let json = dir.join("compare.json");
     let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
@@ -202,7 +193,7 @@ fn offline_runs_record_through_the_same_code() {
     let seen = inspect(&rrd, &names);
     for run in report["runs"].as_array().unwrap() {
         let name = run["name"].as_str().unwrap();
-        assert_eq!(seen["entities"][format!("/{name}/joint_1/e")]["rows"], 2000, "{name}");
+        assert_eq!(seen["entities"][format!("/{name}/joints/e")]["rows"], 2000, "{name}");
         let m = &seen["robots"][name]["metrics"];
         for key in ["iae", "eci", "aice"] {
             for j in 0..2 {
@@ -211,14 +202,15 @@ fn offline_runs_record_through_the_same_code() {
             }
         }
     }
-    // Offline recordings have no wall-clock timeline and no network entities.
-    assert!(seen["entities"].get("/anfsmc/network/rtt_us").is_none());
+    // Offline recordings have no network entities; the plant's status is logged on change only.
+    assert!(seen["entities"].get("/anfsmc/network/delay_us").is_none());
+    assert_eq!(seen["entities"]["/anfsmc/plant/status"]["rows"], 1);
     let _ = std::fs::remove_dir_all(dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_robots_are_recorded_into_one_file_without_mixing() {
-    let dir = temp_dir("two");
+    let dir = temp_dir("rec-two");
     let rrd = dir.join("two.rrd");
     let scenario = Scenario::paper().with_duration(3.0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
@@ -266,58 +258,15 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
         }
     }
     // SFSMC has no adaptive estimates: nothing of ANFSMC's leaked into it.
-    assert!(seen["entities"].get(format!("/{b}/controller/b_hat/0")).is_none());
+    assert!(seen["entities"].get(format!("/{b}/controller/b_hat")).is_none());
     let _ = std::fs::remove_dir_all(dir);
 }
 
 static NEXT: AtomicU64 = AtomicU64::new(0);
 
-/// A child process killed on drop, with its stdout lines.
-struct Agent(Child, std::sync::mpsc::Receiver<String>);
-
-impl Agent {
-    fn spawn(args: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_slidewire"))
-            .args(args)
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let stdout = child.stdout.take().unwrap();
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            use std::io::BufRead;
-            for line in std::io::BufReader::new(stdout).lines().map_while(Result::ok) {
-                let _ = tx.send(line);
-            }
-        });
-        Self(child, rx)
-    }
-
-    fn endpoint(&self) -> String {
-        let deadline = Instant::now() + Duration::from_secs(30);
-        loop {
-            let line = self
-                .1
-                .recv_timeout(deadline.saturating_duration_since(Instant::now()))
-                .expect("no endpoint");
-            if let Some((_, ep)) = line.split_once("listening on ") {
-                return ep.trim().to_owned();
-            }
-        }
-    }
-}
-
-impl Drop for Agent {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_dashboard_killed_mid_run_leaves_a_file_readable_up_to_its_last_flush() {
-    let dir = temp_dir("kill");
+    let dir = temp_dir("rec-kill");
     let rrd = dir.join("killed.rrd");
     let robot = format!("killed-{}", std::process::id());
     let plant = Agent::spawn(&[
@@ -372,13 +321,12 @@ async fn a_dashboard_killed_mid_run_leaves_a_file_readable_up_to_its_last_flush(
         }
         assert!(Instant::now() < deadline);
     };
-    dashboard.0.kill().unwrap();
-    let _ = dashboard.0.wait();
+    dashboard.kill();
     // No footer: strict verification fails, the lenient one and the reader work.
     let path = rrd.to_str().unwrap();
     assert!(rerun_cli(&["rrd", "verify", "--check-footers=false", path]).status.success());
     let seen = inspect(&rrd, &[&robot]);
-    let q = &seen["entities"][format!("/{robot}/joint_1/q")];
+    let q = &seen["entities"][format!("/{robot}/joints/q")];
     let rows = q["rows"].as_u64().unwrap();
     // Flushed at least once a second: at most ~1 s (plus delivery) is lost, and what is there
     // is every sample from the first, without holes.

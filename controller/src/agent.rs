@@ -15,12 +15,12 @@
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use slidewire_plant::ArmParams;
 use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
-use slidewire_protocol::session::{declare_info_queryable, fetch_run_info};
+use slidewire_protocol::session::{declare_info_queryable, fetch_run_info, now_unix_ns};
 use slidewire_protocol::{
     AgentKind, Command, ControllerTelemetry, Keys, LoopMode, PROTOCOL_VERSION, RunInfo,
     ScenarioInfo, StateSample, decode, encode_into,
@@ -126,12 +126,6 @@ pub enum ControllerAgentError {
 
 fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
     ControllerAgentError::Zenoh(e.to_string())
-}
-
-fn now_unix_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
 }
 
 /// Everything the receive path needs, behind one lock (uncontended: one state at a time).

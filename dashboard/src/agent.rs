@@ -15,7 +15,7 @@ use std::sync::mpsc::{RecvTimeoutError, SyncSender, TrySendError};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use slidewire_protocol::keys::{self, Topic};
-use slidewire_protocol::session::fetch_run_info;
+use slidewire_protocol::session::{fetch_run_info, now_unix_ns};
 use slidewire_protocol::{
     AgentKind, Command, ControllerTelemetry, PlantTelemetry, StateSample, decode,
 };
@@ -65,6 +65,8 @@ pub struct DashboardReport {
     pub queue_drops: u64,
     /// Payloads that did not decode.
     pub malformed: u64,
+    /// The most messages ever waiting in the queue at a flush (how far behind the recorder was).
+    pub max_queue_depth: u64,
     /// Size of the file written, bytes.
     pub file_bytes: Option<u64>,
     /// Wall time recorded, s.
@@ -90,12 +92,6 @@ enum Event {
     Sample { key: String, bytes: Vec<u8>, arrival_ns: u64 },
     Alive { key: String, alive: bool },
     Info(slidewire_protocol::RunInfo),
-}
-
-fn now_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
 }
 
 /// `recordings/<robot>-<controller>-<UTC time>.rrd`, e.g.
@@ -173,12 +169,17 @@ pub fn run_dashboard(
     let mut recorder = Recorder::create(&config.output, &config.recording_name, true)?;
     let (tx, rx) = std::sync::mpsc::sync_channel::<Event>(config.queue_capacity);
     let drops = Arc::new(AtomicU64::new(0));
+    let queued = Arc::new(AtomicU64::new(0));
     let push = {
-        let drops = drops.clone();
-        move |tx: &SyncSender<Event>, e: Event| {
-            if let Err(TrySendError::Full(_)) = tx.try_send(e) {
+        let (drops, queued) = (drops.clone(), queued.clone());
+        move |tx: &SyncSender<Event>, e: Event| match tx.try_send(e) {
+            Ok(()) => {
+                queued.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(TrySendError::Full(_)) => {
                 drops.fetch_add(1, Ordering::Relaxed);
             }
+            Err(TrySendError::Disconnected(_)) => {}
         }
     };
     let data_sub = {
@@ -189,7 +190,7 @@ pub fn run_dashboard(
                 let e = Event::Sample {
                     key: s.key_expr().as_str().to_owned(),
                     bytes: s.payload().to_bytes().into_owned(),
-                    arrival_ns: now_ns(),
+                    arrival_ns: now_unix_ns(),
                 };
                 push(&tx, e);
             })
@@ -226,6 +227,7 @@ pub fn run_dashboard(
     let mut state = Loop { config, session, tx, push, asked: BTreeSet::new(), malformed: 0 };
     let mut next_flush = Instant::now() + config.flush_every;
     let mut drain_deadline = None;
+    let (mut handled, mut max_depth) = (0u64, 0u64);
     loop {
         if control.stopping() {
             let deadline = *drain_deadline.get_or_insert_with(|| Instant::now() + DRAIN_TIMEOUT);
@@ -240,11 +242,16 @@ pub fn run_dashboard(
         let wait =
             next_flush.saturating_duration_since(Instant::now()).min(Duration::from_millis(100));
         match rx.recv_timeout(wait) {
-            Ok(e) => state.handle(&mut recorder, e),
+            Ok(e) => {
+                handled += 1;
+                state.handle(&mut recorder, e);
+            }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
         }
         if Instant::now() >= next_flush {
+            // How far behind the recorder is (messages queued, not yet logged).
+            max_depth = max_depth.max(queued.load(Ordering::Relaxed).saturating_sub(handled));
             if let Err(e) = recorder.flush() {
                 warn!("flushing the recording failed: {e}");
             }
@@ -259,19 +266,17 @@ pub fn run_dashboard(
     }
     let queue_drops = drops.load(Ordering::Relaxed);
     let extra = format!(
-        "dashboard: {queue_drops} samples dropped (queue full), {} malformed payloads\n",
+        "dashboard: {queue_drops} samples dropped (queue full), {} malformed payloads, at most {max_depth} messages queued\n",
         state.malformed
     );
     let malformed = state.malformed;
     let accounting = recorder.finish(&extra)?;
-    let file_bytes = match &config.output {
-        Output::File(p) => file_size(p),
-        Output::Viewer(_) => None,
-    };
+    let file_bytes = config.output.path().and_then(file_size);
     Ok(DashboardReport {
         accounting,
         queue_drops,
         malformed,
+        max_queue_depth: max_depth,
         file_bytes,
         wall_time_s: started.elapsed().as_secs_f64(),
     })
@@ -384,9 +389,10 @@ impl<P: Fn(&SyncSender<Event>, Event) + Clone + Send + 'static> Loop<'_, P> {
 /// The accounting as text (what the dashboard prints at the end).
 pub fn report_text(r: &DashboardReport) -> String {
     let extra = format!(
-        "dashboard: {} samples dropped (queue full), {} malformed payloads{}\n",
+        "dashboard: {} samples dropped (queue full), {} malformed payloads, at most {} messages queued{}\n",
         r.queue_drops,
         r.malformed,
+        r.max_queue_depth,
         r.file_bytes.map_or_else(String::new, |b| format!(", {b} bytes written"))
     );
     accounting_text(&r.accounting, &extra)

@@ -16,53 +16,52 @@ const RED: [u8; 3] = [214, 39, 40];
 const PURPLE: [u8; 3] = [148, 103, 189];
 const GREY: [u8; 3] = [127, 127, 127];
 
-/// Static names and colours of every scalar series of `robot` (joint 1 solid colours, joint 2
-/// the companion colour; references grey).
+/// Static names and colours of every scalar series of `robot` (joint 1 blue, joint 2 orange;
+/// references dashed-grey tones).
 pub fn log_series_styles(rec: &RecordingStream, robot: &str) -> rerun::RecordingStreamResult<()> {
-    let style = |entity: String, name: String, color: [u8; 3]| {
-        rec.log_static(entity, &rerun::SeriesLines::new().with_names([name]).with_colors([color]))
+    let style = |path: &str, names: &[&str], colors: &[[u8; 3]]| {
+        rec.log_static(
+            format!("{robot}/{path}"),
+            &rerun::SeriesLines::new()
+                .with_names(names.iter().copied())
+                .with_colors(colors.iter().copied()),
+        )
     };
-    for j in 1..=2 {
-        let (main, other) = if j == 1 { (BLUE, ORANGE) } else { (GREEN, RED) };
-        for (signal, label, color) in [
-            ("q", "q", main),
-            ("q_ref", "q_d", GREY),
-            ("qdot", "q̇", main),
-            ("qdot_ref", "q̇_d", GREY),
-            ("e", "e", main),
-            ("edot", "ė", other),
-            ("tau_cmd", "τ commanded", other),
-            ("tau_applied", "τ applied", main),
-        ] {
-            style(format!("{robot}/joint_{j}/{signal}"), format!("{label}{j}"), color)?;
-        }
-        for (path, label) in
-            [("sliding_s", "s"), ("zeta", "ζ"), ("tau_sa", "τ_sa"), ("delta_u", "Δu")]
-        {
-            style(format!("{robot}/controller/{path}/{j}"), format!("{label}{j}"), main)?;
-        }
-    }
-    for (i, color) in [BLUE, ORANGE, GREEN].into_iter().enumerate() {
-        style(format!("{robot}/controller/b_hat/{i}"), format!("b̂{i}"), color)?;
-    }
-    for (path, label, color) in [
-        ("controller/zeta_norm", "‖ζ‖", PURPLE),
-        ("controller/eta", "η", PURPLE),
-        ("controller/compute_time_us", "compute µs", GREY),
-        ("network/rtt_us", "round trip µs", BLUE),
-        ("network/one_way_state_us", "one way state µs", GREEN),
-        ("network/one_way_cmd_us", "one way command µs", ORANGE),
-        ("network/clock_offset_us", "clock offset µs", GREY),
-        ("plant/period_lateness_us", "period lateness µs", PURPLE),
-        ("plant/watchdog_tripped", "watchdog tripped", RED),
-        ("plant/deadline_misses", "deadline misses", RED),
-        ("plant/late_commands", "late commands", ORANGE),
-        ("plant/timeouts", "lockstep timeouts", RED),
-        ("plant/rejected", "rejected commands", RED),
-    ] {
-        style(format!("{robot}/{path}"), label.to_owned(), color)?;
-    }
-    Ok(())
+    let joints = [BLUE, ORANGE];
+    let refs = [GREY, [90, 90, 90]];
+    style("joints/q", &["q1", "q2"], &joints)?;
+    style("joints/q_ref", &["q_d1", "q_d2"], &refs)?;
+    style("joints/qdot", &["q̇1", "q̇2"], &joints)?;
+    style("joints/qdot_ref", &["q̇_d1", "q̇_d2"], &refs)?;
+    style("joints/e", &["e1", "e2"], &joints)?;
+    style("joints/edot", &["ė1", "ė2"], &joints)?;
+    style("joints/tau_cmd", &["τ1 commanded", "τ2 commanded"], &[GREEN, RED])?;
+    style("joints/tau_applied", &["τ1 applied", "τ2 applied"], &joints)?;
+    style("controller/s", &["s1", "s2"], &joints)?;
+    style("controller/b_hat", &["b̂0", "b̂1", "b̂2"], &[BLUE, ORANGE, GREEN])?;
+    style("controller/zeta", &["ζ1", "ζ2", "‖ζ‖"], &[BLUE, ORANGE, PURPLE])?;
+    style("controller/tau_sa", &["τ_sa1", "τ_sa2"], &joints)?;
+    style("controller/delta_u", &["Δu1", "Δu2"], &joints)?;
+    style("controller/eta", &["η"], &[PURPLE])?;
+    style("controller/compute_time_us", &["compute µs"], &[GREY])?;
+    style(
+        "network/delay_us",
+        &["round trip", "one way state", "one way command"],
+        &[BLUE, GREEN, ORANGE],
+    )?;
+    style("network/clock_offset_us", &["clock offset"], &[GREY])?;
+    style("plant/period_lateness_us", &["period lateness"], &[PURPLE])?;
+    style(
+        "plant/status",
+        &[
+            "watchdog tripped",
+            "deadline misses",
+            "late commands",
+            "lockstep timeouts",
+            "rejected commands",
+        ],
+        &[RED, PURPLE, ORANGE, GREY, GREEN],
+    )
 }
 
 fn series(name: &str, robot: &str, contents: &[String]) -> ContainerLike {
@@ -72,8 +71,8 @@ fn series(name: &str, robot: &str, contents: &[String]) -> ContainerLike {
         .into()
 }
 
-fn both_joints(robot: &str, signals: &[&str]) -> Vec<String> {
-    (1..=2).flat_map(|j| signals.iter().map(move |s| format!("/{robot}/joint_{j}/{s}"))).collect()
+fn entities(robot: &str, paths: &[&str]) -> Vec<String> {
+    paths.iter().map(|p| format!("/{robot}/{p}")).collect()
 }
 
 /// The layout of one robot.
@@ -84,22 +83,22 @@ fn robot_layout(robot: &str) -> ContainerLike {
         TextLogView::new(format!("{robot}: events")).with_origin(format!("/{robot}/events")).into();
     let left = Vertical::new([arm, events]).with_row_shares([2.0, 1.0]);
     let plots = Grid::new([
-        series("tracking q vs q_d (rad)", robot, &both_joints(robot, &["q", "q_ref"])),
-        series("errors e (rad)", robot, &both_joints(robot, &["e"])),
+        series("tracking q vs q_d (rad)", robot, &entities(robot, &["joints/q", "joints/q_ref"])),
+        series("errors e (rad)", robot, &entities(robot, &["joints/e"])),
         series(
             "torques: commanded vs applied (N·m)",
             robot,
-            &both_joints(robot, &["tau_cmd", "tau_applied"]),
+            &entities(robot, &["joints/tau_cmd", "joints/tau_applied"]),
         ),
-        series("sliding variable s", robot, &[format!("/{robot}/controller/sliding_s/**")]),
-        series("adaptive estimates b̂", robot, &[format!("/{robot}/controller/b_hat/**")]),
+        series("sliding variable s", robot, &entities(robot, &["controller/s"])),
+        series("adaptive estimates b̂", robot, &entities(robot, &["controller/b_hat"])),
+        series("compensator ζ", robot, &entities(robot, &["controller/zeta"])),
+        series("network delay (µs)", robot, &entities(robot, &["network/delay_us"])),
         series(
-            "compensator ζ",
+            "plant health",
             robot,
-            &[format!("/{robot}/controller/zeta/**"), format!("/{robot}/controller/zeta_norm")],
+            &entities(robot, &["plant/status", "plant/period_lateness_us"]),
         ),
-        series("network delay (µs)", robot, &[format!("/{robot}/network/**")]),
-        series("plant health", robot, &[format!("/{robot}/plant/**")]),
     ])
     .with_grid_columns(2);
     Horizontal::new([ContainerLike::from(left), ContainerLike::from(plots)])

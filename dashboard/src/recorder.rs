@@ -6,28 +6,31 @@
 //! keeps up with many robots at 1 kHz; buffers are emptied at every [`Recorder::flush`], so memory
 //! stays bounded by the flush interval.
 //!
-//! # Entities (per robot `<r>`; joints `j` = 1, 2)
+//! # Entities (per robot `<r>`)
 //!
-//! | entity | value | source |
-//! |---|---|---|
-//! | `<r>/joint_j/q`, `q_ref` | position and reference, rad | state, controller telemetry |
-//! | `<r>/joint_j/qdot`, `qdot_ref` | velocity and reference, rad/s | state, controller telemetry |
-//! | `<r>/joint_j/e`, `edot` | position and velocity error | controller telemetry |
-//! | `<r>/joint_j/tau_cmd`, `tau_applied` | commanded (held) and applied torque, N·m | plant telemetry |
-//! | `<r>/controller/sliding_s/j` | sliding variable s | controller telemetry |
-//! | `<r>/controller/b_hat/0..2` | adaptive estimates b̂ | controller telemetry (adaptive laws) |
-//! | `<r>/controller/zeta/j`, `zeta_norm` | compensator ζ, ‖ζ‖ | controller telemetry (ANFSMC-AS) |
-//! | `<r>/controller/tau_sa/j`, `delta_u/j` | compensation torque, saturation error | controller telemetry (ANFSMC-AS) |
-//! | `<r>/controller/eta` | switching gain η | controller telemetry |
-//! | `<r>/controller/compute_time_us` | time the law took | controller telemetry |
-//! | `<r>/network/rtt_us`, `one_way_state_us`, `one_way_cmd_us`, `clock_offset_us` | delays of each exchange | plant telemetry |
-//! | `<r>/plant/period_lateness_us` | real-time lateness of each period | plant telemetry |
-//! | `<r>/plant/watchdog_tripped` | 0 / 1 | plant telemetry |
-//! | `<r>/plant/deadline_misses`, `late_commands`, `timeouts`, `rejected` | cumulative counts | plant telemetry |
-//! | `<r>/arm/links`, `<r>/arm/reference` | the arm and the reference pose (ghost), line strips in the plane | state, controller telemetry |
-//! | `<r>/events` | watchdog trips, rejections, agents joining and leaving | all |
-//! | `/__properties/<r>` | run description: scenario, controller, parameters, protocol version | run info |
-//! | `dashboard/accounting` | samples and sequence gaps per stream | the recorder |
+//! Scalar entities hold one series per joint (or per component), named in the recording
+//! (`q1`, `q2`, …); each has one row per sample of its source message.
+//!
+//! | entity | series | unit | source |
+//! |---|---|---|---|
+//! | `<r>/joints/q`, `q_ref` | q1, q2 / q_d1, q_d2 | rad | state / controller telemetry |
+//! | `<r>/joints/qdot`, `qdot_ref` | q̇1, q̇2 / q̇_d1, q̇_d2 | rad/s | state / controller telemetry |
+//! | `<r>/joints/e`, `edot` | e1, e2 / ė1, ė2 | rad, rad/s | controller telemetry |
+//! | `<r>/joints/tau_cmd`, `tau_applied` | commanded (held) and applied torque per joint | N·m | plant telemetry |
+//! | `<r>/controller/s` | s1, s2 | — | controller telemetry |
+//! | `<r>/controller/b_hat` | b̂0, b̂1, b̂2 | — | controller telemetry (adaptive laws) |
+//! | `<r>/controller/zeta` | ζ1, ζ2, ‖ζ‖ | — | controller telemetry (ANFSMC-AS) |
+//! | `<r>/controller/tau_sa`, `delta_u` | per joint | N·m | controller telemetry (ANFSMC-AS) |
+//! | `<r>/controller/eta` | η | — | controller telemetry |
+//! | `<r>/controller/compute_time_us` | time the law took | µs | controller telemetry |
+//! | `<r>/network/delay_us` | round trip, one way state, one way command | µs | plant telemetry (each exchange) |
+//! | `<r>/network/clock_offset_us` | controller − plant clock estimate | µs | plant telemetry |
+//! | `<r>/plant/period_lateness_us` | lateness of each real-time period | µs | plant telemetry (real time) |
+//! | `<r>/plant/status` | watchdog tripped (0/1), deadline misses, late commands, lockstep timeouts, rejected commands | — | plant telemetry, **on change** |
+//! | `<r>/arm/links`, `<r>/arm/reference` | the arm and the reference pose (ghost), line strips in the plane | m | state / controller telemetry |
+//! | `<r>/events` | watchdog trips, rejections, agents joining and leaving | text | all |
+//! | `/__properties/<r>/plant`, `…/controller` | run description: scenario, controller, parameters, protocol version | text | run info |
+//! | `dashboard/accounting` | samples and sequence gaps per stream | text | the recorder |
 //!
 //! Timelines: `sample` (k), `sim_time` (k·T), and `wall_time` (arrival at the dashboard; absent
 //! from offline recordings).
@@ -113,9 +116,10 @@ impl RobotAccounting {
     }
 }
 
-/// A buffered scalar column.
+/// A buffered column of one scalar entity with `width` series.
 #[derive(Default)]
 struct Column {
+    width: usize,
     sample: Vec<i64>,
     sim_s: Vec<f64>,
     wall_ns: Vec<i64>,
@@ -132,13 +136,15 @@ struct PoseColumn {
 }
 
 struct RobotLog {
-    scalars: BTreeMap<String, Column>,
+    /// Keyed by the entity path below the robot (`joints/q`, …).
+    scalars: BTreeMap<&'static str, Column>,
     arm: PoseColumn,
     ghost: PoseColumn,
     links_m: [f64; 2],
     accounting: RobotAccounting,
     last_watchdog: WatchdogState,
     last_rejected: u64,
+    last_status: Option<[f64; 5]>,
 }
 
 impl RobotLog {
@@ -151,6 +157,7 @@ impl RobotLog {
             accounting: RobotAccounting::default(),
             last_watchdog: WatchdogState::Ok,
             last_rejected: 0,
+            last_status: None,
         }
     }
 }
@@ -187,8 +194,31 @@ pub fn arm_points(q: [f64; 2], links_m: [f64; 2]) -> Vec<[f32; 2]> {
 pub enum Output {
     /// An `.rrd` file (parent directories are created).
     File(std::path::PathBuf),
+    /// An `.rrd` file without the footer: the file sink then keeps no per-chunk index in
+    /// memory (which grows by a few hundred bytes per chunk, ≈ 60 MB per robot-hour at 1 kHz),
+    /// for long runs. Readable as it is (`rerun`, the stream reader); `rerun rrd optimize`
+    /// adds the footer afterwards.
+    FileWithoutFooter(std::path::PathBuf),
     /// A running Rerun viewer, e.g. `rerun+http://127.0.0.1:9876/proxy`.
     Viewer(String),
+}
+
+impl Output {
+    /// The file or URL, for messages.
+    pub fn describe(&self) -> String {
+        match self {
+            Self::File(p) | Self::FileWithoutFooter(p) => p.display().to_string(),
+            Self::Viewer(u) => u.clone(),
+        }
+    }
+
+    /// The file written, if any.
+    pub fn path(&self) -> Option<&std::path::Path> {
+        match self {
+            Self::File(p) | Self::FileWithoutFooter(p) => Some(p),
+            Self::Viewer(_) => None,
+        }
+    }
 }
 
 impl Recorder {
@@ -201,16 +231,23 @@ impl Recorder {
     ) -> Result<Self, RecordError> {
         let builder = rerun::RecordingStreamBuilder::new(APPLICATION_ID)
             .recording_name(recording_name.to_owned());
+        if let Some(dir) =
+            output.path().and_then(|p| p.parent()).filter(|d| !d.as_os_str().is_empty())
+        {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| RecordError(format!("cannot create {}: {e}", dir.display())))?;
+        }
         let rec = match output {
-            Output::File(path) => {
-                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    std::fs::create_dir_all(dir).map_err(|e| {
-                        RecordError(format!("cannot create {}: {e}", dir.display()))
-                    })?;
-                }
-                builder
-                    .save(path)
-                    .map_err(|e| RecordError(format!("cannot create {}: {e}", path.display())))?
+            Output::File(path) => builder
+                .save(path)
+                .map_err(|e| RecordError(format!("cannot create {}: {e}", path.display())))?,
+            Output::FileWithoutFooter(path) => {
+                let options = rerun::sink::FileSinkOptions { write_footer: false };
+                let sink = rerun::sink::FileSink::with_options(path, options)
+                    .map_err(|e| RecordError(format!("cannot create {}: {e}", path.display())))?;
+                let rec = builder.buffered().map_err(rerr)?;
+                rec.set_sink(Box::new(sink));
+                rec
             }
             Output::Viewer(url) => builder
                 .connect_grpc_opts(url.as_str())
@@ -246,31 +283,14 @@ impl Recorder {
         self.robots.get_mut(robot).ok_or_else(|| RecordError("robot table".into()))
     }
 
-    fn push(log: &mut RobotLog, entity: String, at: &Stamp, value: f64) {
-        let c = log.scalars.entry(entity).or_default();
+    /// Appends one row of `values` to the entity `<robot>/<path>`.
+    fn push(log: &mut RobotLog, path: &'static str, at: &Stamp, values: &[f64]) {
+        let c = log.scalars.entry(path).or_default();
+        c.width = values.len();
         c.sample.push(at.k as i64);
         c.sim_s.push(at.t_s);
         c.wall_ns.push(at.wall_ns.map_or(0, |w| w as i64));
-        c.values.push(value);
-    }
-
-    fn push_joints(log: &mut RobotLog, robot: &str, name: &str, at: &Stamp, v: [f64; 2]) {
-        for (j, x) in v.iter().enumerate() {
-            Self::push(log, format!("{robot}/joint_{}/{name}", j + 1), at, *x);
-        }
-    }
-
-    fn push_indexed(
-        log: &mut RobotLog,
-        robot: &str,
-        path: &str,
-        at: &Stamp,
-        v: &[f64],
-        first: usize,
-    ) {
-        for (i, x) in v.iter().enumerate() {
-            Self::push(log, format!("{robot}/{path}/{}", i + first), at, *x);
-        }
+        c.values.extend_from_slice(values);
     }
 
     fn push_pose(col: &mut PoseColumn, at: &Stamp, q: [f64; 2], links: [f64; 2]) {
@@ -286,8 +306,8 @@ impl Recorder {
         let robot = m.robot.clone();
         let log = self.robot(&robot)?;
         log.accounting.state.see(m.k);
-        Self::push_joints(log, &robot, "q", &at, m.q_rad);
-        Self::push_joints(log, &robot, "qdot", &at, m.qdot_rad_s);
+        Self::push(log, "joints/q", &at, &m.q_rad);
+        Self::push(log, "joints/qdot", &at, &m.qdot_rad_s);
         let links = log.links_m;
         Self::push_pose(&mut log.arm, &at, m.q_rad, links);
         self.maybe_flush(&robot)
@@ -311,28 +331,22 @@ impl Recorder {
         let robot = m.robot.clone();
         let log = self.robot(&robot)?;
         log.accounting.controller_telemetry.see(m.k);
-        Self::push_joints(log, &robot, "q_ref", &at, m.q_ref_rad);
-        Self::push_joints(log, &robot, "qdot_ref", &at, m.qdot_ref_rad_s);
-        Self::push_joints(log, &robot, "e", &at, m.e_rad);
-        Self::push_joints(log, &robot, "edot", &at, m.edot_rad_s);
-        Self::push_indexed(log, &robot, "controller/sliding_s", &at, &m.s, 1);
-        Self::push(log, format!("{robot}/controller/eta"), &at, m.eta);
-        Self::push(
-            log,
-            format!("{robot}/controller/compute_time_us"),
-            &at,
-            m.compute_time_ns as f64 / 1e3,
-        );
+        Self::push(log, "joints/q_ref", &at, &m.q_ref_rad);
+        Self::push(log, "joints/qdot_ref", &at, &m.qdot_ref_rad_s);
+        Self::push(log, "joints/e", &at, &m.e_rad);
+        Self::push(log, "joints/edot", &at, &m.edot_rad_s);
+        Self::push(log, "controller/s", &at, &m.s);
+        Self::push(log, "controller/eta", &at, &[m.eta]);
+        Self::push(log, "controller/compute_time_us", &at, &[m.compute_time_ns as f64 / 1e3]);
         if let Some(b) = m.b_hat {
-            Self::push_indexed(log, &robot, "controller/b_hat", &at, &b, 0);
+            Self::push(log, "controller/b_hat", &at, &b);
         }
         if let Some(z) = m.zeta {
-            Self::push_indexed(log, &robot, "controller/zeta", &at, &z, 1);
-            Self::push(log, format!("{robot}/controller/zeta_norm"), &at, z[0].hypot(z[1]));
-            Self::push_indexed(log, &robot, "controller/tau_sa", &at, &m.tau_sa_nm, 1);
+            Self::push(log, "controller/zeta", &at, &[z[0], z[1], z[0].hypot(z[1])]);
+            Self::push(log, "controller/tau_sa", &at, &m.tau_sa_nm);
         }
         if let Some(du) = m.delta_u_nm {
-            Self::push_indexed(log, &robot, "controller/delta_u", &at, &du, 1);
+            Self::push(log, "controller/delta_u", &at, &du);
         }
         let links = log.links_m;
         Self::push_pose(&mut log.ghost, &at, m.q_ref_rad, links);
@@ -349,31 +363,32 @@ impl Recorder {
         let robot = m.robot.clone();
         let log = self.robot(&robot)?;
         log.accounting.plant_telemetry.see(m.k);
-        Self::push_joints(log, &robot, "tau_cmd", &at, m.tau_cmd_nm);
-        Self::push_joints(log, &robot, "tau_applied", &at, m.tau_applied_nm);
-        for (name, v) in [
-            ("network/rtt_us", m.rtt_us),
-            ("network/one_way_state_us", m.one_way_state_us),
-            ("network/one_way_cmd_us", m.one_way_cmd_us),
-            ("network/clock_offset_us", m.clock_offset_us),
-            ("plant/period_lateness_us", m.period_lateness_us),
-        ] {
-            if let Some(v) = v {
-                Self::push(log, format!("{robot}/{name}"), &at, v);
-            }
+        Self::push(log, "joints/tau_cmd", &at, &m.tau_cmd_nm);
+        Self::push(log, "joints/tau_applied", &at, &m.tau_applied_nm);
+        if let (Some(rtt), Some(up), Some(down)) = (m.rtt_us, m.one_way_state_us, m.one_way_cmd_us)
+        {
+            Self::push(log, "network/delay_us", &at, &[rtt, up, down]);
+        }
+        if let Some(offset) = m.clock_offset_us {
+            Self::push(log, "network/clock_offset_us", &at, &[offset]);
+        }
+        if let Some(late) = m.period_lateness_us {
+            Self::push(log, "plant/period_lateness_us", &at, &[late]);
         }
         let tripped = m.watchdog == WatchdogState::Tripped;
-        Self::push(
-            log,
-            format!("{robot}/plant/watchdog_tripped"),
-            &at,
-            f64::from(u8::from(tripped)),
-        );
-        Self::push(log, format!("{robot}/plant/deadline_misses"), &at, m.deadline_misses as f64);
-        Self::push(log, format!("{robot}/plant/late_commands"), &at, m.late_commands as f64);
-        Self::push(log, format!("{robot}/plant/timeouts"), &at, m.timeouts as f64);
         let rejected = m.rejected.total();
-        Self::push(log, format!("{robot}/plant/rejected"), &at, rejected as f64);
+        let status = [
+            f64::from(u8::from(tripped)),
+            m.deadline_misses as f64,
+            m.late_commands as f64,
+            m.timeouts as f64,
+            rejected as f64,
+        ];
+        // Cumulative counters: a row when something changes (and the first one).
+        if log.last_status != Some(status) {
+            Self::push(log, "plant/status", &at, &status);
+            log.last_status = Some(status);
+        }
         let mut events = Vec::new();
         if m.watchdog != log.last_watchdog {
             events.push(match m.watchdog {
@@ -519,11 +534,14 @@ impl Recorder {
     fn send_robot(&mut self, robot: &str) -> Result<(), RecordError> {
         let Some(mut log) = self.robots.remove(robot) else { return Ok(()) };
         let result = (|| {
-            for (entity, c) in log.scalars.iter_mut().filter(|(_, c)| !c.values.is_empty()) {
+            for (path, c) in log.scalars.iter_mut().filter(|(_, c)| !c.values.is_empty()) {
+                let rows = c.sample.len();
                 let times = self.time_columns(&mut c.sample, &mut c.sim_s, &mut c.wall_ns);
                 let values = std::mem::take(&mut c.values);
-                let cols = rerun::Scalars::new(values).columns_of_unit_batches().map_err(rerr)?;
-                self.rec.send_columns(entity.as_str(), times, cols).map_err(rerr)?;
+                let cols = rerun::Scalars::new(values)
+                    .columns(std::iter::repeat_n(c.width, rows))
+                    .map_err(rerr)?;
+                self.rec.send_columns(format!("{robot}/{path}"), times, cols).map_err(rerr)?;
             }
             for (path, col, color) in [
                 ("arm/links", &mut log.arm, rerun::Color::from_rgb(255, 160, 40)),
@@ -618,9 +636,7 @@ pub fn accounting_text(accounting: &BTreeMap<String, RobotAccounting>, extra: &s
 }
 
 fn now_ns() -> i64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+    i64::try_from(slidewire_protocol::session::now_unix_ns()).unwrap_or(i64::MAX)
 }
 
 /// Link lengths from a run description's `details_json` (`{"arm": {"l1_m": …, "l2_m": …}}`).

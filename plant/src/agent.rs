@@ -24,12 +24,12 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use serde::Serialize;
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
 use slidewire_protocol::messages::ScenarioInfo;
-use slidewire_protocol::session::declare_info_queryable;
+use slidewire_protocol::session::{declare_info_queryable, now_unix_ns};
 use slidewire_protocol::{
     AgentKind, DelaySummary, Keys, LoopMode, PROTOCOL_VERSION, PlantTelemetry, RejectCounts,
     RunInfo, StateSample, WatchdogState, encode_into,
@@ -229,13 +229,6 @@ pub enum PlantAgentError {
 
 fn zerr(e: impl std::fmt::Display) -> PlantAgentError {
     PlantAgentError::Zenoh(e.to_string())
-}
-
-/// Nanoseconds since the Unix epoch on this host's clock.
-pub fn now_unix_ns() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
 }
 
 /// Delay percentiles accumulated in an HDR histogram (ns resolution, 3 significant digits).

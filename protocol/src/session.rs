@@ -43,7 +43,8 @@ pub struct SessionOptions {
     /// Use zenoh's low-latency transport (`transport/unicast/lowlatency`, with QoS off): no
     /// per-priority queues and no fragmentation (messages must stay below 64 KiB; slidewire's
     /// are below 2 KiB). Used on a link only when both ends enable it; otherwise the link falls
-    /// back to the default transport.
+    /// back to the default transport. Experimental: with zenoh 1.10 we saw it deadlock on
+    /// undeclaration with twenty sessions in one process, so it is off by default.
     pub low_latency: bool,
 }
 
@@ -128,6 +129,14 @@ impl SessionOptions {
         }
         Ok(config)
     }
+}
+
+/// Nanoseconds since the Unix epoch on this host's clock: the timestamps of the protocol
+/// (`*_time_ns`). Saturates at `u64::MAX`, and reads 0 before 1970.
+pub fn now_unix_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
 }
 
 /// Answers queries on `key` with `info` (a late joiner's `get` of the run description).

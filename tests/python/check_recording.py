@@ -3,8 +3,8 @@
     python check_recording.py FILE.rrd ROBOT [ROBOT...]
 
 For each robot: rows, first/last and distinct sample indices per entity, the metrics the
-recorded signals imply (IAE from joint_j/e, ECI and AICE from joint_j/tau_applied, ordered by
-sample), and the recording properties of its agents. Uses `RrdReader.stream()`, which also reads
+recorded signals imply (IAE from joints/e, ECI and AICE from joints/tau_applied, per joint,
+ordered by sample), and the recording properties of its agents. Uses `RrdReader.stream()`, which also reads
 files cut short by a kill (no footer).
 """
 
@@ -26,7 +26,8 @@ def first(value):
 
 def main():
     path, robots = sys.argv[1], sys.argv[2:]
-    store = RrdReader(path).stream().collect()
+    reader = RrdReader(path)
+    store = reader.stream().collect()
     rows = collections.Counter()
     samples = collections.defaultdict(list)
     values = collections.defaultdict(list)
@@ -44,13 +45,18 @@ def main():
         scalar_cols = [n for n in names if n.endswith("Scalars:scalars")]
         if scalar_cols and "sample" in names:
             for k, v in zip(batch.column("sample").to_pylist(), batch.column(scalar_cols[0]).to_pylist()):
-                values[entity].append((k, v[0] if v else None))
+                values[entity].append((k, v))
 
-    def series(entity):
-        pairs = sorted(values.get(entity, []))
-        return np.array([v for _, v in pairs], dtype=float)
+    def series(entity, index):
+        pairs = sorted(values.get(entity, []), key=lambda p: p[0])
+        return np.array([v[index] for _, v in pairs], dtype=float)
 
-    out = {"entities": {}, "robots": {}, "static": sorted(static_entities)}
+    out = {
+        "entities": {},
+        "robots": {},
+        "static": sorted(static_entities),
+        "blueprints": len(reader.blueprints()),
+    }
     for entity, n in rows.items():
         ks = samples.get(entity, [])
         distinct = sorted(set(ks))
@@ -65,8 +71,8 @@ def main():
     for robot in robots:
         metrics = {"iae": [], "eci": [], "aice": []}
         for j in (1, 2):
-            e = series(f"/{robot}/joint_{j}/e")
-            tau = series(f"/{robot}/joint_{j}/tau_applied")
+            e = series(f"/{robot}/joints/e", j - 1)
+            tau = series(f"/{robot}/joints/tau_applied", j - 1)
             n = len(tau)
             metrics["iae"].append(float(np.abs(e).sum() / len(e)) if len(e) else None)
             metrics["eci"].append(float(np.abs(tau).sum() / n) if n else None)
