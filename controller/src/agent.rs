@@ -20,14 +20,16 @@ use std::time::{Duration, Instant};
 use slidewire_plant::ArmParams;
 use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
-use slidewire_protocol::session::{declare_info_queryable, fetch_run_info, now_unix_ns};
+use slidewire_protocol::session::{
+    declare_info_queryable, declare_loop_publisher, declare_telemetry_publisher, fetch_run_info,
+    now_unix_ns,
+};
 use slidewire_protocol::{
     AgentKind, Command, ControllerTelemetry, Keys, LoopMode, PROTOCOL_VERSION, RunInfo,
     ScenarioInfo, StateSample, decode, encode_into,
 };
 use tracing::{debug, info, warn};
 use zenoh::Wait as _;
-use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 
 use crate::laws::{ControlOutput, Controller, ControllerKind};
@@ -343,18 +345,10 @@ pub fn run_controller(
         limit_nm = ?scenario.torque_limit_nm,
         "controller running"
     );
-    let cmd_pub = session
-        .declare_publisher(keys.command())
-        .express(true)
-        .priority(Priority::RealTime)
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(zerr)?;
-    let telemetry_pub = session
-        .declare_publisher(keys.controller_telemetry())
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(zerr)?;
+    let cmd_pub =
+        declare_loop_publisher(session, keys.command()).map_err(ControllerAgentError::Zenoh)?;
+    let telemetry_pub = declare_telemetry_publisher(session, keys.controller_telemetry())
+        .map_err(ControllerAgentError::Zenoh)?;
     if config.wait_for_dashboard {
         let dashboards = session
             .liveliness()

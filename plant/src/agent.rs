@@ -29,14 +29,15 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
 use slidewire_protocol::messages::ScenarioInfo;
-use slidewire_protocol::session::{declare_info_queryable, now_unix_ns};
+use slidewire_protocol::session::{
+    declare_info_queryable, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
+};
 use slidewire_protocol::{
     AgentKind, DelaySummary, Keys, LoopMode, PROTOCOL_VERSION, PlantTelemetry, RejectCounts,
     RunInfo, StateSample, WatchdogState, encode_into,
 };
 use tracing::{debug, info, trace, warn};
 use zenoh::Wait as _;
-use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 
 use crate::supervisor::{CommandGate, Rejection, ValidCommand, Watchdog, WatchdogEvent};
@@ -356,18 +357,9 @@ fn declare_publishers(
     session: &zenoh::Session,
     keys: &Keys,
 ) -> Result<Publishers, PlantAgentError> {
-    let state = session
-        .declare_publisher(keys.state())
-        .express(true)
-        .priority(Priority::RealTime)
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(zerr)?;
-    let telemetry = session
-        .declare_publisher(keys.plant_telemetry())
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(zerr)?;
+    let state = declare_loop_publisher(session, keys.state()).map_err(PlantAgentError::Zenoh)?;
+    let telemetry = declare_telemetry_publisher(session, keys.plant_telemetry())
+        .map_err(PlantAgentError::Zenoh)?;
     Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256) })
 }
 

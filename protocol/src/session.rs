@@ -131,6 +131,36 @@ impl SessionOptions {
     }
 }
 
+/// A publisher for the loop's own messages (states, commands): sent at once (`express`), at the
+/// real-time priority, dropped rather than blocking the loop when a link is congested.
+pub fn declare_loop_publisher(
+    session: &zenoh::Session,
+    key: String,
+) -> Result<zenoh::pubsub::Publisher<'static>, String> {
+    use zenoh::Wait as _;
+    session
+        .declare_publisher(key)
+        .express(true)
+        .priority(zenoh::qos::Priority::RealTime)
+        .congestion_control(zenoh::qos::CongestionControl::Drop)
+        .wait()
+        .map_err(|e| e.to_string())
+}
+
+/// A publisher for telemetry: default priority and batching, dropped when congested (the loop
+/// never waits for an observer).
+pub fn declare_telemetry_publisher(
+    session: &zenoh::Session,
+    key: String,
+) -> Result<zenoh::pubsub::Publisher<'static>, String> {
+    use zenoh::Wait as _;
+    session
+        .declare_publisher(key)
+        .congestion_control(zenoh::qos::CongestionControl::Drop)
+        .wait()
+        .map_err(|e| e.to_string())
+}
+
 /// Nanoseconds since the Unix epoch on this host's clock: the timestamps of the protocol
 /// (`*_time_ns`). Saturates at `u64::MAX`, and reads 0 before 1970.
 pub fn now_unix_ns() -> u64 {

@@ -136,16 +136,10 @@ impl Controller for Anfsmc {
         let b_hat = self.b_hat;
         let a = self.torque_terms(x, r);
         self.adapt(x, &a.terms.sv.s, dt_s);
+        let tau = -a.terms.tau0 + a.terms.tau1 + a.tau2; // (62)
         ControlOutput {
-            tau_nm: -a.terms.tau0 + a.terms.tau1 + a.tau2, // (62)
-            e: a.terms.sv.e,
-            edot: a.terms.sv.edot,
-            s: a.terms.sv.s,
-            eta: a.eta,
-            tau_sa_nm: Vec2::zeros(),
             b_hat: Some(b_hat),
-            zeta: None,
-            delta_u_nm: None,
+            ..ControlOutput::new(tau, a.terms.sv.e, a.terms.sv.edot, a.terms.sv.s, a.eta)
         }
     }
 

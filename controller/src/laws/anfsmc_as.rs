@@ -110,15 +110,11 @@ impl Controller for AnfsmcAs {
         self.anfsmc.adapt(x, &a.terms.sv.s, dt_s); // (61)
         self.compensator.advance(&a.terms.sv.s, &a.terms.sv.edot, &delta_u, dt_s); // (71)
         ControlOutput {
-            tau_nm: u,
-            e: a.terms.sv.e,
-            edot: a.terms.sv.edot,
-            s: a.terms.sv.s,
-            eta: a.eta,
             tau_sa_nm: tau_sa,
             b_hat: Some(b_hat),
             zeta: Some(zeta),
             delta_u_nm: Some(delta_u),
+            ..ControlOutput::new(u, a.terms.sv.e, a.terms.sv.edot, a.terms.sv.s, a.eta)
         }
     }
 

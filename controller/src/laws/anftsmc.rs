@@ -200,17 +200,7 @@ impl Controller for Anftsmc {
         for i in 0..3 {
             self.b_hat[i] += dt_s * p.lambda[i] * rate[i];
         }
-        ControlOutput {
-            tau_nm: tau_eq + tau_asw,
-            e,
-            edot,
-            s,
-            eta: rho,
-            tau_sa_nm: Vec2::zeros(),
-            b_hat: Some(b),
-            zeta: None,
-            delta_u_nm: None,
-        }
+        ControlOutput { b_hat: Some(b), ..ControlOutput::new(tau_eq + tau_asw, e, edot, s, rho) }
     }
 
     fn reset(&mut self) {

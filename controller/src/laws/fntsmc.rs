@@ -151,17 +151,7 @@ impl Controller for Fntsmc {
         let unit = if ns > 0.0 { s / ns } else { Vec2::zeros() };
         let eta = zeta + p.big_m1;
         let v = s * p.big_m2 + unit * eta + f2 + shape;
-        ControlOutput {
-            tau_nm: -(m0 * v),
-            e,
-            edot,
-            s,
-            eta,
-            tau_sa_nm: Vec2::zeros(),
-            b_hat: None,
-            zeta: None,
-            delta_u_nm: None,
-        }
+        ControlOutput::new(-(m0 * v), e, edot, s, eta)
     }
 
     fn reset(&mut self) {}

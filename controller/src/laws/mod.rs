@@ -72,6 +72,24 @@ pub struct ControlOutput {
     pub delta_u_nm: Option<Vec2>,
 }
 
+impl ControlOutput {
+    /// The output of a law without adaptive estimates or compensator (those fields `None`,
+    /// `τ_sa = 0`); the laws that have them set them with struct update syntax.
+    pub fn new(tau_nm: Vec2, e: Vec2, edot: Vec2, s: Vec2, eta: f64) -> Self {
+        Self {
+            tau_nm,
+            e,
+            edot,
+            s,
+            eta,
+            tau_sa_nm: Vec2::zeros(),
+            b_hat: None,
+            zeta: None,
+            delta_u_nm: None,
+        }
+    }
+}
+
 /// A sampled controller: state and reference in, torque and signals out.
 pub trait Controller: Send {
     /// Which law this is.

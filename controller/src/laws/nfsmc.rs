@@ -15,8 +15,8 @@
 //! | the rest | [`NfsmcParams::design`] | see [`super::nfsm`] |
 
 use serde::{Deserialize, Serialize};
+use slidewire_plant::ArmParams;
 use slidewire_plant::integrator::JointState;
-use slidewire_plant::{ArmParams, Vec2};
 
 use super::nfsm::{Nfsm, NfsmDesign};
 use super::{ControlOutput, Controller, ControllerKind};
@@ -75,17 +75,7 @@ impl Controller for Nfsmc {
         let t = self.nfsm.terms(x, r);
         let eta = self.nfsm.eta(&self.b, x, &t); // (29)
         let tau2 = self.nfsm.switching_torque(&t.sv.s, eta); // (28)
-        ControlOutput {
-            tau_nm: -t.tau0 + t.tau1 + tau2, // (25)
-            e: t.sv.e,
-            edot: t.sv.edot,
-            s: t.sv.s,
-            eta,
-            tau_sa_nm: Vec2::zeros(),
-            b_hat: None,
-            zeta: None,
-            delta_u_nm: None,
-        }
+        ControlOutput::new(-t.tau0 + t.tau1 + tau2, t.sv.e, t.sv.edot, t.sv.s, eta) // (25)
     }
 
     fn reset(&mut self) {}

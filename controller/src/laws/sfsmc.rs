@@ -158,17 +158,7 @@ impl Controller for Sfsmc {
             / (1.0 - self.sigma);
         let ns = sv.s.norm();
         let tau1 = if ns > 0.0 { -sv.s * (rho / ns) } else { Vec2::zeros() };
-        ControlOutput {
-            tau_nm: -eta + tau0 + tau1,
-            e: sv.e,
-            edot: sv.edot,
-            s: sv.s,
-            eta: rho,
-            tau_sa_nm: Vec2::zeros(),
-            b_hat: None,
-            zeta: None,
-            delta_u_nm: None,
-        }
+        ControlOutput::new(-eta + tau0 + tau1, sv.e, sv.edot, sv.s, rho)
     }
 
     fn reset(&mut self) {}
