@@ -7,7 +7,8 @@
 //! 3. raw Zenoh ping/pong, the ping side spinning on its subscriber, the pong side answering in
 //!    zenoh's callback (the best raw Zenoh figure, and the structure of slidewire's loop);
 //! 4. slidewire's lockstep closed loop (`slidewire plant` + `slidewire controller`),
-//!    its round trip and its throughput over the 10 s scenario;
+//!    its round trip and its throughput over the 10 s scenario, with the plant driven by
+//!    zenoh's callback (the default) and busy-polling (`--busy-poll`);
 //! 5. slidewire's real-time loop at 1 kHz, per timing strategy: late commands, deadline misses,
 //!    period lateness;
 //! 6. the dashboard recording 10 robot/controller pairs at 1 kHz: gaps, CPU, bytes per
@@ -41,8 +42,11 @@ fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64, f64) {
     (q(0.5), q(0.9), q(0.99), *v.last().unwrap())
 }
 
-fn row(name: &str, rtt_us: (f64, f64, f64, f64)) {
-    println!("{name:<44} {:>9.1} {:>9.1} {:>9.1} {:>9.1}", rtt_us.0, rtt_us.1, rtt_us.2, rtt_us.3);
+fn row(name: &str, rtt_us: (f64, f64, f64, f64), steal: f64) {
+    println!(
+        "{name:<44} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {steal:>8.1}",
+        rtt_us.0, rtt_us.1, rtt_us.2, rtt_us.3
+    );
 }
 
 fn self_exe() -> std::path::PathBuf {
@@ -255,6 +259,26 @@ fn run_loop(plant_args: &[&str]) -> serde_json::Value {
     let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let _ = std::fs::remove_file(json);
     v
+}
+
+/// CPU time of the whole machine from `/proc/stat`: (steal, total) in ticks. Steal is time the
+/// hypervisor gave our virtual CPUs to someone else: the noise these figures suffer from.
+fn cpu_ticks() -> Option<(u64, u64)> {
+    let stat = std::fs::read_to_string("/proc/stat").ok()?;
+    let cpu = stat.lines().next()?.strip_prefix("cpu ")?;
+    let v: Vec<u64> = cpu.split_whitespace().filter_map(|x| x.parse().ok()).collect();
+    Some((*v.get(7)?, v.iter().take(8).sum()))
+}
+
+/// Runs `f` and returns its result with the share of CPU time stolen meanwhile, in percent.
+fn with_steal<T>(f: impl FnOnce() -> T) -> (T, f64) {
+    let before = cpu_ticks();
+    let out = f();
+    let steal = match (before, cpu_ticks()) {
+        (Some((s0, t0)), Some((s1, t1))) if t1 > t0 => 100.0 * (s1 - s0) as f64 / (t1 - t0) as f64,
+        _ => f64::NAN,
+    };
+    (out, steal)
 }
 
 fn summary(v: &serde_json::Value) -> (f64, f64, f64, f64) {
@@ -471,50 +495,72 @@ fn main() {
         println!(
             "## round trips on loopback, {ROUND_TRIPS} each after {WARM_UP} warm-up, payload {size} B (µs)"
         );
-        println!("{:<44} {:>9} {:>9} {:>9} {:>9}", "", "p50", "p90", "p99", "max");
-        let tcp = percentiles(tcp_ping(size));
-        row("raw TCP ping/pong (floor)", tcp);
-        let block = percentiles(zenoh_ping(size, false, false));
-        row("raw zenoh, both sides blocking", block);
-        let poll = percentiles(zenoh_ping(size, true, true));
-        row("raw zenoh, ping spins, pong in callback", poll);
-        let poll_block = percentiles(zenoh_ping(size, true, false));
-        row("raw zenoh, ping spins, pong blocking", poll_block);
+        println!("{:<44} {:>9} {:>9} {:>9} {:>9} {:>8}", "", "p50", "p90", "p99", "max", "steal %");
+        let (tcp, st) = with_steal(|| percentiles(tcp_ping(size)));
+        row("raw TCP ping/pong (floor)", tcp, st);
+        let (block, st) = with_steal(|| percentiles(zenoh_ping(size, false, false)));
+        row("raw zenoh, both sides blocking", block, st);
+        let (poll, st) = with_steal(|| percentiles(zenoh_ping(size, true, true)));
+        row("raw zenoh, ping spins, pong in callback", poll, st);
+        let (poll_block, st) = with_steal(|| percentiles(zenoh_ping(size, true, false)));
+        row("raw zenoh, ping spins, pong blocking", poll_block, st);
         let best_raw =
             if poll.0 <= poll_block.0 { (poll.0, poll.2) } else { (poll_block.0, poll_block.2) };
         if wanted("loop") {
-            let v = run_loop(&[]);
-            let rtt = summary(&v["network"]["rtt_us"]);
-            row("slidewire lockstep closed loop", rtt);
-            let steps = v["network"]["steps_per_s"].as_f64().unwrap();
-            println!(
-                "\nclosed loop vs best raw zenoh: p50 {:.2}×, p99 {:.2}× (targets ≤ 1.2×, ≤ 1.5×); vs raw TCP p50 {:.2}×",
-                rtt.0 / best_raw.0,
-                rtt.2 / best_raw.1,
-                rtt.0 / tcp.0
-            );
-            println!(
-                "lockstep throughput: {steps:.0} steps/s ({:.2} s for the 10 s scenario); ratio to 1/(best raw p50) = {:.2} (target ≥ 0.8)",
-                10_000.0 / steps,
-                steps * best_raw.0 * 1e-6,
-            );
+            let loops = [
+                ("slidewire lockstep closed loop", with_steal(|| run_loop(&[]))),
+                (
+                    "slidewire lockstep, plant --busy-poll",
+                    with_steal(|| run_loop(&["--busy-poll"])),
+                ),
+            ];
+            let mut ratios = Vec::new();
+            for (name, (v, st)) in &loops {
+                let rtt = summary(&v["network"]["rtt_us"]);
+                row(name, rtt, *st);
+                ratios.push((name, rtt, v["network"]["steps_per_s"].as_f64().unwrap()));
+            }
+            println!();
+            for (name, rtt, steps) in ratios {
+                println!(
+                    "{name}: vs best raw zenoh p50 {:.2}×, p99 {:.2}× (targets ≤ 1.2×, ≤ 1.5×); vs raw TCP p50 {:.2}×",
+                    rtt.0 / best_raw.0,
+                    rtt.2 / best_raw.1,
+                    rtt.0 / tcp.0
+                );
+                println!(
+                    "{:>w$}  throughput {steps:.0} steps/s ({:.2} s for the 10 s scenario); ratio to 1/(best raw p50) = {:.2} (target ≥ 0.8)",
+                    "",
+                    10_000.0 / steps,
+                    steps * best_raw.0 * 1e-6,
+                    w = name.len(),
+                );
+            }
         }
     }
     if wanted("realtime") {
         let secs = env_secs("SLIDEWIRE_BENCH_RT_S", 60);
         println!("\n## real time 1 kHz, {secs} s, two processes (deadline tolerance 100 µs)");
         println!(
-            "{:<10} {:>12} {:>14} {:>15} {:>10} {:>10} {:>10}",
-            "timing", "late cmds", "deadline miss", "lateness p50", "p99", "max", "rtt p99"
+            "{:<10} {:>12} {:>14} {:>15} {:>10} {:>10} {:>10} {:>8}",
+            "timing",
+            "late cmds",
+            "deadline miss",
+            "lateness p50",
+            "p99",
+            "max",
+            "rtt p99",
+            "steal %"
         );
         for timing in ["sleep", "hybrid", "spin"] {
             let d = secs.to_string();
-            let v = run_loop(&["--realtime", "--timing", timing, "--duration", &d]);
+            let (v, steal) =
+                with_steal(|| run_loop(&["--realtime", "--timing", timing, "--duration", &d]));
             let n = &v["network"];
             let samples = (secs * 1000) as f64;
             let l = summary(&n["period_lateness_us"]);
             println!(
-                "{timing:<10} {:>6} ({:.2}%) {:>7} ({:.2}%) {:>12.1} µs {:>7.1} µs {:>7.1} µs {:>7.1} µs",
+                "{timing:<10} {:>6} ({:.2}%) {:>7} ({:.2}%) {:>12.1} µs {:>7.1} µs {:>7.1} µs {:>7.1} µs {steal:>8.1}",
                 n["late_commands"],
                 100.0 * n["late_commands"].as_f64().unwrap() / samples,
                 n["deadline_misses"],
@@ -527,6 +573,8 @@ fn main() {
         }
     }
     if wanted("dashboard") {
-        bench_dashboard(10, env_secs("SLIDEWIRE_BENCH_DASH_S", 60));
+        let ((), steal) =
+            with_steal(|| bench_dashboard(10, env_secs("SLIDEWIRE_BENCH_DASH_S", 60)));
+        println!("host steal during the dashboard run: {steal:.1} %");
     }
 }

@@ -108,11 +108,7 @@ pub async fn start_pair(
     controller: ControllerAgentConfig,
     stop: Arc<AtomicBool>,
 ) -> anyhow::Result<PairHandle> {
-    let plant_session = open_session(&SessionOptions {
-        low_latency: true,
-        ..SessionOptions::listening("tcp/127.0.0.1:0")
-    })
-    .await?;
+    let plant_session = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await?;
     let plant_endpoints = locators(&plant_session).await;
     anyhow::ensure!(!plant_endpoints.is_empty(), "the plant session has no listening endpoint");
     let controller_session = open_session(&SessionOptions {
@@ -205,11 +201,7 @@ pub async fn start_dashboard(
     output: Output,
     recording_name: &str,
 ) -> anyhow::Result<DashboardHandle> {
-    let session = open_session(&SessionOptions {
-        low_latency: true,
-        ..SessionOptions::connecting(endpoints)
-    })
-    .await?;
+    let session = open_session(&SessionOptions::connecting(endpoints)).await?;
     let mut config = DashboardConfig::new(prefix, output.clone());
     config.recording_name = recording_name.to_owned();
     let control = Arc::new(DashboardControl::default());
@@ -295,9 +287,13 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     controller.wait_for_dashboard = opts.dashboard;
     controller.seed = opts.seed;
     println!(
-        "demo: {} on robot `{}`, {} mode, {} samples{}",
+        "demo: {} on robot `{}`, {}, {} mode, {} samples{}",
         opts.kind.paper_name(),
         opts.robot,
+        match opts.saturation_nm {
+            Some(limit) => format!("actuator limit ±{limit} N·m"),
+            None => "ideal actuator".to_owned(),
+        },
         if opts.real_time { "real-time" } else { "lockstep" },
         scenario.samples(),
         if opts.inject.is_ideal() {

@@ -12,6 +12,7 @@ use slidewire_controller::ControllerKind;
 use slidewire_controller::agent::ControllerAgentConfig;
 use slidewire_plant::SafeTorque;
 use slidewire_plant::agent::Timing;
+use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
 use slidewire_protocol::inject::{LinkSpec, Span, parse_span};
 use slidewire_protocol::keys::{DEFAULT_PREFIX, DEFAULT_ROBOT};
 use slidewire_protocol::session::{Mode, SessionOptions};
@@ -34,9 +35,13 @@ enum Command {
         /// Controller: nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc or fntsmc.
         #[arg(long, short, default_value = "anfsmc-as")]
         controller: ControllerKind,
-        /// Symmetric actuator limit in N·m (eq. 3); the paper's saturation study uses 50.
-        #[arg(long, value_name = "NM")]
+        /// Symmetric actuator limit in N·m (eq. 3). Default: 50 (the paper's Section 4.4) for
+        /// anfsmc-as, whose compensator exists for a saturated actuator; none for the others.
+        #[arg(long, value_name = "NM", conflicts_with = "no_saturation")]
         saturation: Option<f64>,
+        /// An ideal actuator, also for anfsmc-as.
+        #[arg(long)]
+        no_saturation: bool,
         /// Pace the plant on the wall clock (1 kHz) instead of lockstep.
         #[arg(long)]
         realtime: bool,
@@ -137,6 +142,11 @@ enum Command {
         /// Lockstep: how long to wait for each command before applying the safe torque.
         #[arg(long, value_name = "DURATION", default_value = "500ms", value_parser = parse_duration)]
         lockstep_timeout: Duration,
+        /// Lockstep: spin on the command queue instead of waking up on each command. Costs a
+        /// core for the whole run; lower and steadier round trips when the machine's thread
+        /// wake-ups are slow (see the README's Speed section). Off by default.
+        #[arg(long)]
+        busy_poll: bool,
         /// Real time: no valid command for this long trips the watchdog (safe torque).
         #[arg(long, value_name = "DURATION", default_value = "20ms", value_parser = parse_duration)]
         watchdog: Duration,
@@ -389,6 +399,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demo {
             controller,
             saturation,
+            no_saturation,
             realtime,
             timing,
             rrd,
@@ -399,6 +410,11 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             names,
         } => {
             inject.validate()?;
+            let saturation = match (saturation, no_saturation, controller) {
+                (Some(limit), _, _) => Some(limit),
+                (None, false, ControllerKind::AnfsmcAs) => Some(PAPER_TORQUE_LIMIT_NM),
+                _ => None,
+            };
             let opts = DemoOptions {
                 kind: controller,
                 saturation_nm: saturation,
@@ -423,6 +439,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             timing,
             spin_margin,
             lockstep_timeout,
+            busy_poll,
             watchdog,
             deadline_tolerance,
             safe_torque,
@@ -457,6 +474,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             config.timing = timing.into();
             config.spin_margin = spin_margin;
             config.lockstep_timeout = lockstep_timeout;
+            config.busy_poll = busy_poll;
             config.watchdog_timeout = watchdog;
             config.deadline_tolerance = deadline_tolerance;
             config.wait_for_controller = wait_for_controller;

@@ -167,6 +167,28 @@ async fn a_delay_anywhere_on_the_loop_is_the_same_delay() {
     }
 }
 
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_busy_polling_plant_runs_the_same_lockstep_loop() {
+    // `--busy-poll` changes who drives the loop (the plant's thread spinning on a queue instead
+    // of zenoh's callback), never what it computes: the same torques, with and without delay.
+    let scenario = Scenario::paper().with_duration(2.0).with_saturation(Some(50.0));
+    let kind = ControllerKind::AnfsmcAs;
+    for d in [0u64, 2] {
+        let (mut plant, controller) = configs("busy-poll", kind, &scenario);
+        plant.busy_poll = true;
+        plant.inject_in = LinkSpec { delay: Span::Samples(d), ..LinkSpec::default() };
+        let outcome = pair(plant, controller).await;
+        assert_eq!(outcome.plant.network.timeouts, 0);
+        assert_eq!(outcome.plant.records.len(), 2_000);
+        let offline = offline_torques(kind, &scenario, Some(50.0), d as usize);
+        assert_bit_identical(
+            &networked_torques(&outcome),
+            &offline,
+            &format!("busy-poll, d = {d}"),
+        );
+    }
+}
+
 /// The next plant telemetry message (bounded wait).
 async fn next(
     sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,

@@ -74,6 +74,9 @@ pub struct PlantAgentConfig {
     pub safe_torque: SafeTorque,
     /// Lockstep: how long to wait for each command.
     pub lockstep_timeout: Duration,
+    /// Lockstep: the calling thread spins on the command queue instead of letting zenoh's
+    /// receive callback drive the loop. Costs a core; see `README.md` (Speed) for when it pays.
+    pub busy_poll: bool,
     /// Real time: no valid command for this long trips the watchdog.
     pub watchdog_timeout: Duration,
     /// Real time: a period starting later than this after its deadline is a deadline miss.
@@ -114,6 +117,7 @@ impl PlantAgentConfig {
             mode: LoopMode::Lockstep,
             safe_torque: SafeTorque::Zero,
             lockstep_timeout: Duration::from_millis(500),
+            busy_poll: false,
             watchdog_timeout: Duration::from_millis(20),
             deadline_tolerance: Duration::from_micros(100),
             timing: Timing::Spin,
@@ -690,14 +694,20 @@ pub fn run_plant(
     match config.mode {
         LoopMode::Lockstep => {
             let driver = Arc::new(Mutex::new(Lockstep::new(state)));
+            // Busy-poll: the callback only queues; the calling thread spins on the queue.
+            let (tx, commands) = std::sync::mpsc::sync_channel::<(Vec<u8>, u64)>(COMMAND_QUEUE);
             let sub = {
                 let driver = driver.clone();
+                let busy_poll = config.busy_poll;
                 session
                     .declare_subscriber(keys.command())
                     .callback(move |sample| {
                         let arrival = now_unix_ns();
                         received.fetch_add(1, Ordering::Relaxed);
-                        if let Ok(mut d) = driver.lock() {
+                        if busy_poll {
+                            let _ =
+                                tx.try_send((sample.payload().to_bytes().into_owned(), arrival));
+                        } else if let Ok(mut d) = driver.lock() {
                             d.on_command(&sample.payload().to_bytes(), arrival);
                         }
                     })
@@ -715,8 +725,15 @@ pub fn run_plant(
                     waited: config.wait_for_controller,
                 });
             }
-            info!(robot = keys.robot(), mode = ?config.mode, samples = config.samples, "plant running");
-            let interrupted = run_lockstep(&driver, config, stop)?;
+            info!(
+                robot = keys.robot(),
+                mode = ?config.mode,
+                samples = config.samples,
+                busy_poll = config.busy_poll,
+                "plant running"
+            );
+            let commands = config.busy_poll.then_some(&commands);
+            let interrupted = run_lockstep(&driver, config, commands, stop)?;
             drop(sub);
             let mut state = take_state(&driver)?;
             state.flush_telemetry()?;
@@ -890,10 +907,12 @@ impl Lockstep {
 }
 
 /// Starts the lockstep loop and watches it: applies the safe torque when a command is overdue,
-/// stops on `stop`. Returns whether it was interrupted.
+/// stops on `stop`. With `commands` (busy-poll), the calling thread also spins on that queue and
+/// feeds the loop itself. Returns whether it was interrupted.
 fn run_lockstep(
     driver: &Mutex<Lockstep>,
     config: &PlantAgentConfig,
+    commands: Option<&Receiver<(Vec<u8>, u64)>>,
     stop: &AtomicBool,
 ) -> Result<bool, PlantAgentError> {
     let lock = || {
@@ -910,8 +929,22 @@ fn run_lockstep(
     let check =
         (config.lockstep_timeout / 10).clamp(Duration::from_micros(500), Duration::from_millis(20));
     let mut last = (u64::MAX, Instant::now());
+    let mut next_check = Instant::now() + check;
     loop {
-        std::thread::sleep(check);
+        match commands {
+            None => std::thread::sleep(check),
+            Some(commands) => match commands.try_recv() {
+                Ok((bytes, arrival)) => {
+                    lock()?.on_command(&bytes, arrival);
+                    continue;
+                }
+                Err(_) if Instant::now() < next_check => {
+                    std::hint::spin_loop();
+                    continue;
+                }
+                Err(_) => next_check = Instant::now() + check,
+            },
+        }
         let mut d = lock()?;
         if d.done {
             return match d.error.take() {
