@@ -88,10 +88,12 @@ fn zerr(e: impl std::fmt::Display) -> DashboardError {
     DashboardError::Zenoh(e.to_string())
 }
 
+/// What zenoh's callbacks hand to the recorder thread. Kept small (the rare run description is
+/// boxed): the bounded queue allocates `queue_capacity` slots of this size up front.
 enum Event {
     Sample { key: String, bytes: Vec<u8>, arrival_ns: u64 },
     Alive { key: String, alive: bool },
-    Info(slidewire_protocol::RunInfo),
+    Info(Box<slidewire_protocol::RunInfo>),
 }
 
 /// `recordings/<robot>-<controller>-<UTC time>.rrd`, e.g.
@@ -313,7 +315,7 @@ impl<P: Fn(&SyncSender<Event>, Event) + Clone + Send + 'static> Loop<'_, P> {
                 Ok(replies) => {
                     for r in replies {
                         match r {
-                            Ok(info) => push(&tx, Event::Info(info)),
+                            Ok(info) => push(&tx, Event::Info(Box::new(info))),
                             Err(e) => warn!("unreadable run description on {selector}: {e}"),
                         }
                     }
@@ -413,5 +415,11 @@ mod tests {
             default_rrd_path("arm1", "anfsmc-as", t),
             PathBuf::from("recordings/arm1-anfsmc-as-20261214T172320Z.rrd")
         );
+    }
+
+    #[test]
+    fn the_queue_slots_stay_small() {
+        // 2^17 slots: 8 MiB at 64 B, where an unboxed run description made it 28 MiB.
+        assert!(std::mem::size_of::<Event>() <= 64, "{} B", std::mem::size_of::<Event>());
     }
 }
