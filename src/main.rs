@@ -145,7 +145,7 @@ enum Command {
         /// Lockstep: spin on the command queue instead of waking up on each command. Costs a
         /// core for the whole run; lower and steadier round trips when the machine's thread
         /// wake-ups are slow (see the README's Speed section). Off by default.
-        #[arg(long)]
+        #[arg(long, conflicts_with = "realtime")]
         busy_poll: bool,
         /// Real time: no valid command for this long trips the watchdog (safe torque).
         #[arg(long, value_name = "DURATION", default_value = "20ms", value_parser = parse_duration)]
