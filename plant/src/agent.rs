@@ -17,9 +17,11 @@
 //! in samples in lockstep and in wall-clock nanoseconds in real time (see
 //! [`slidewire_protocol::inject`]).
 //!
-//! The loop runs on the calling thread with zenoh's synchronous API (no async runtime is
-//! needed); command samples are handed from zenoh's receive thread through a bounded channel,
-//! stamped on arrival.
+//! Zenoh's synchronous API throughout (no async runtime is needed); commands are stamped on
+//! arrival. In lockstep, zenoh's receive callback runs the loop (closes the sample with its
+//! command, integrates, publishes the next state) while the calling thread watches for timeouts;
+//! with `busy_poll` the callback only queues and the calling thread spins on the queue. In real
+//! time, the callback queues into a bounded channel and the calling thread paces the loop.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
@@ -451,32 +453,21 @@ impl LoopState {
         received: Arc<AtomicU64>,
     ) -> Result<Self, PlantAgentError> {
         let period = config.period();
-        let (out_link, in_link) = match config.mode {
-            LoopMode::Lockstep => (
-                LinkEmulator::in_samples(
-                    &config.inject_out,
-                    period,
-                    stream_seed(config.seed, "plant/out"),
-                ),
-                LinkEmulator::in_samples(
-                    &config.inject_in,
-                    period,
-                    stream_seed(config.seed, "plant/in"),
-                ),
-            ),
-            LoopMode::RealTime => (
-                LinkEmulator::in_nanos(
-                    &config.inject_out,
-                    period,
-                    stream_seed(config.seed, "plant/out"),
-                ),
-                LinkEmulator::in_nanos(
-                    &config.inject_in,
-                    period,
-                    stream_seed(config.seed, "plant/in"),
-                ),
-            ),
-        };
+        // Lockstep counts emulated delays in samples, real time in wall-clock nanoseconds.
+        fn link<T>(
+            mode: LoopMode,
+            spec: &LinkSpec,
+            period: Duration,
+            seed: u64,
+        ) -> LinkEmulator<T> {
+            match mode {
+                LoopMode::Lockstep => LinkEmulator::in_samples(spec, period, seed),
+                LoopMode::RealTime => LinkEmulator::in_nanos(spec, period, seed),
+            }
+        }
+        let seed = |stream| stream_seed(config.seed, stream);
+        let out_link = link(config.mode, &config.inject_out, period, seed("plant/out"));
+        let in_link = link(config.mode, &config.inject_in, period, seed("plant/in"));
         let capacity = if config.record { usize::try_from(config.samples).unwrap_or(0) } else { 0 };
         Ok(Self {
             plant: Plant::new(config.plant.clone())?,
