@@ -54,10 +54,10 @@ enum Command {
         rrd: Option<PathBuf>,
         /// Stream to a running Rerun viewer instead of a file, e.g.
         /// rerun+http://127.0.0.1:9876/proxy.
-        #[arg(long, value_name = "URL")]
+        #[arg(long, value_name = "URL", conflicts_with = "rrd")]
         viewer: Option<String>,
         /// Run without the dashboard (no recording).
-        #[arg(long)]
+        #[arg(long, conflicts_with_all = ["rrd", "viewer"])]
         no_dashboard: bool,
         #[command(flatten)]
         common: CommonArgs,
@@ -410,6 +410,12 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             names,
         } => {
             inject.validate()?;
+            anyhow::ensure!(
+                inject.inbound().is_ideal(),
+                "the demo injects on the command path with --inject-delay, --inject-jitter and \
+                 --inject-loss; --inject-in-* are per-agent options of `slidewire plant` and \
+                 `slidewire controller`"
+            );
             let saturation = match (saturation, no_saturation, controller) {
                 (Some(limit), _, _) => Some(limit),
                 (None, false, ControllerKind::AnfsmcAs) => Some(PAPER_TORQUE_LIMIT_NM),

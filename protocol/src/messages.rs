@@ -179,7 +179,8 @@ pub struct PlantTelemetry {
     pub watchdog_trips: u64,
     /// Rejected messages by reason (cumulative).
     pub rejected: RejectCounts,
-    /// Round-trip percentiles so far, sent about once a second.
+    /// Round-trip percentiles so far, sent on every 1000th sample (once a second of simulated
+    /// time at 1 kHz; more often in wall time when lockstep runs faster than real time).
     pub rtt_summary: Option<DelaySummary>,
 }
 
