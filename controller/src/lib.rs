@@ -13,6 +13,7 @@
 //! The control law of eq. (74) is in [`laws::anfsmc_as`]. Everything but [`agent`] is pure: no
 //! clock, no I/O, no allocation in `step`.
 
+#[cfg(feature = "agent")]
 pub mod agent;
 pub mod bounds;
 pub mod laws;

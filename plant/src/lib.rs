@@ -17,6 +17,7 @@
 //! fixed-time sliding mode control for uncertain robotic manipulators under actuator
 //! saturation". How its typos are read is fixed by `shared/docs/paper-interpretation.md`.
 
+#[cfg(feature = "agent")]
 pub mod agent;
 pub mod disturbance;
 pub mod integrator;

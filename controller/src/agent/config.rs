@@ -1,0 +1,61 @@
+//! What the controller agent is told: the law, its parameters, injection, waits.
+
+use std::time::Duration;
+
+use slidewire_plant::ArmParams;
+use slidewire_protocol::Keys;
+use slidewire_protocol::inject::LinkSpec;
+
+use crate::laws::ControllerKind;
+use crate::params::ControllerParams;
+use crate::reference::Reference;
+
+/// Everything the controller agent needs.
+#[derive(Clone, Debug)]
+pub struct ControllerAgentConfig {
+    /// Keys of this robot.
+    pub keys: Keys,
+    /// Which law.
+    pub kind: ControllerKind,
+    /// Its parameters.
+    pub params: ControllerParams,
+    /// The nominal model the law uses.
+    pub nominal: ArmParams,
+    /// The reference to track.
+    pub reference: Reference,
+    /// Emulation of the state direction (inbound).
+    pub inject_in: LinkSpec,
+    /// Emulation of the command direction (outbound).
+    pub inject_out: LinkSpec,
+    /// Seed of the emulation.
+    pub seed: u64,
+    /// Publish [`ControllerTelemetry`] for every state.
+    pub telemetry: bool,
+    /// How long to wait for the plant's run description before giving up.
+    pub wait_for_plant: Duration,
+    /// Stop when the plant's liveliness token goes away (after it was seen).
+    pub exit_when_plant_leaves: bool,
+    /// Wait for a dashboard's liveliness token before answering states (so that it records the
+    /// controller's telemetry from the first sample).
+    pub wait_for_dashboard: bool,
+}
+
+impl ControllerAgentConfig {
+    /// Defaults for `keys` and `kind`: the paper's parameters and reference, no injection.
+    pub fn new(keys: Keys, kind: ControllerKind) -> Self {
+        Self {
+            keys,
+            kind,
+            params: ControllerParams::default(),
+            nominal: ArmParams::PAPER_NOMINAL,
+            reference: Reference::Paper,
+            inject_in: LinkSpec::default(),
+            inject_out: LinkSpec::default(),
+            seed: 0,
+            telemetry: true,
+            wait_for_plant: Duration::from_secs(30),
+            exit_when_plant_leaves: true,
+            wait_for_dashboard: false,
+        }
+    }
+}

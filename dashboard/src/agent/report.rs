@@ -1,0 +1,60 @@
+//! What a dashboard run recorded ([`DashboardReport`]) and its text ([`report_text`]).
+
+use std::collections::BTreeMap;
+
+use crate::recorder::{RobotAccounting, accounting_text};
+
+/// What a dashboard run recorded.
+#[derive(Clone, Debug, Default)]
+pub struct DashboardReport {
+    /// Samples, gaps and disorder per robot and stream.
+    pub accounting: BTreeMap<String, RobotAccounting>,
+    /// Samples dropped because the queue was full (the recorder could not keep up).
+    pub queue_drops: u64,
+    /// Payloads that did not decode.
+    pub malformed: u64,
+    /// The most messages ever waiting in the queue at a flush (how far behind the recorder was).
+    pub max_queue_depth: u64,
+    /// Size of the file written, bytes.
+    pub file_bytes: Option<u64>,
+    /// Wall time recorded, s.
+    pub wall_time_s: f64,
+}
+
+/// The dashboard's own line below the accounting: queue drops, malformed payloads, queue
+/// depth, and the bytes written when known.
+pub(super) fn dashboard_line(
+    queue_drops: u64,
+    malformed: u64,
+    max_queue_depth: u64,
+    file_bytes: Option<u64>,
+) -> String {
+    format!(
+        "dashboard: {queue_drops} samples dropped (queue full), {malformed} malformed payloads, at most {max_queue_depth} messages queued{}\n",
+        file_bytes.map_or_else(String::new, |b| format!(", {b} bytes written"))
+    )
+}
+
+/// The accounting as text (what the dashboard prints at the end).
+pub fn report_text(r: &DashboardReport) -> String {
+    let line = dashboard_line(r.queue_drops, r.malformed, r.max_queue_depth, r.file_bytes);
+    accounting_text(&r.accounting, &line)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_dashboard_line_says_bytes_only_when_known() {
+        assert_eq!(
+            dashboard_line(1, 2, 3, None),
+            "dashboard: 1 samples dropped (queue full), 2 malformed payloads, at most 3 messages queued\n"
+        );
+        let r = DashboardReport { file_bytes: Some(10), ..DashboardReport::default() };
+        assert_eq!(
+            report_text(&r),
+            "dashboard: 0 samples dropped (queue full), 0 malformed payloads, at most 0 messages queued, 10 bytes written\n"
+        );
+    }
+}

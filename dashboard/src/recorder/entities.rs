@@ -1,0 +1,90 @@
+//! Which message field goes to which entity: the sampled messages (state, command, controller
+//! and plant telemetry) → rows of the scalar entities, the arm poses and the stream accounting.
+//! The entity table is in the [`recorder`](super) module documentation.
+
+use slidewire_protocol::{Command, ControllerTelemetry, PlantTelemetry, StateSample};
+
+use super::{RecordError, Recorder, Stamp};
+
+impl Recorder {
+    /// A state sample: joint positions and velocities, and the arm's pose.
+    pub fn state(&mut self, m: &StateSample, wall_ns: Option<u64>) -> Result<(), RecordError> {
+        let at = Stamp { k: m.k, t_s: m.t_s, wall_ns };
+        let log = self.robot(&m.robot)?;
+        log.accounting.state.see(m.k);
+        log.push("joints/q", &at, &m.q_rad);
+        log.push("joints/qdot", &at, &m.qdot_rad_s);
+        let links = log.links_m;
+        log.arm.push(&at, m.q_rad, links);
+        self.maybe_flush(&m.robot)
+    }
+
+    /// A command (counted; its torque is recorded from the plant's telemetry, which says what
+    /// was actually applied when).
+    pub fn command(&mut self, m: &Command) -> Result<(), RecordError> {
+        self.robot(&m.robot)?.accounting.command.see(m.k);
+        Ok(())
+    }
+
+    /// The controller's signals, and the reference pose (ghost).
+    pub fn controller_telemetry(
+        &mut self,
+        m: &ControllerTelemetry,
+        wall_ns: Option<u64>,
+    ) -> Result<(), RecordError> {
+        let at = Stamp { k: m.k, t_s: m.t_s, wall_ns };
+        let log = self.robot(&m.robot)?;
+        log.accounting.controller_telemetry.see(m.k);
+        log.push("joints/q_ref", &at, &m.q_ref_rad);
+        log.push("joints/qdot_ref", &at, &m.qdot_ref_rad_s);
+        log.push("joints/e", &at, &m.e_rad);
+        log.push("joints/edot", &at, &m.edot_rad_s);
+        log.push("controller/s", &at, &m.s);
+        log.push("controller/eta", &at, &[m.eta]);
+        log.push("controller/compute_time_us", &at, &[m.compute_time_ns as f64 / 1e3]);
+        if let Some(b) = m.b_hat {
+            log.push("controller/b_hat", &at, &b);
+        }
+        if let Some(z) = m.zeta {
+            log.push("controller/zeta", &at, &[z[0], z[1], z[0].hypot(z[1])]);
+            log.push("controller/tau_sa", &at, &m.tau_sa_nm);
+        }
+        if let Some(du) = m.delta_u_nm {
+            log.push("controller/delta_u", &at, &du);
+        }
+        let links = log.links_m;
+        log.ghost.push(&at, m.q_ref_rad, links);
+        self.maybe_flush(&m.robot)
+    }
+
+    /// The plant's view of one period: torques, delays, counters; events on changes.
+    pub fn plant_telemetry(
+        &mut self,
+        m: &PlantTelemetry,
+        wall_ns: Option<u64>,
+    ) -> Result<(), RecordError> {
+        let at = Stamp { k: m.k, t_s: m.t_s, wall_ns };
+        let log = self.robot(&m.robot)?;
+        log.accounting.plant_telemetry.see(m.k);
+        log.push("joints/tau_cmd", &at, &m.tau_cmd_nm);
+        log.push("joints/tau_applied", &at, &m.tau_applied_nm);
+        if let (Some(rtt), Some(up), Some(down)) = (m.rtt_us, m.one_way_state_us, m.one_way_cmd_us)
+        {
+            log.push("network/delay_us", &at, &[rtt, up, down]);
+        }
+        if let Some(offset) = m.clock_offset_us {
+            log.push("network/clock_offset_us", &at, &[offset]);
+        }
+        if let Some(late) = m.period_lateness_us {
+            log.push("plant/period_lateness_us", &at, &[late]);
+        }
+        let change = log.status.update(m);
+        if let Some(row) = change.row {
+            log.push("plant/status", &at, &row);
+        }
+        for e in change.events {
+            self.event(&m.robot, Some(&at), e.level, &e.text)?;
+        }
+        self.maybe_flush(&m.robot)
+    }
+}

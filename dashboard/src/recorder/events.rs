@@ -1,0 +1,164 @@
+//! Text events on `<r>/events`, and the changes of the plant's status that raise them.
+//!
+//! The plant's telemetry carries cumulative counters (watchdog, deadline misses, late commands,
+//! lockstep timeouts, rejected commands). [`StatusWatch`] remembers the last values so that
+//! `<r>/plant/status` gets a row only when one of them changes, and a watchdog trip or recovery,
+//! or new rejections, become a text event.
+
+use slidewire_protocol::{PlantTelemetry, WatchdogState};
+
+use super::{RecordError, Recorder, Stamp, now_ns, rerr};
+
+/// The series of `<r>/plant/status`: watchdog tripped (0/1), deadline misses, late commands,
+/// lockstep timeouts, rejected commands.
+pub(super) type StatusRow = [f64; 5];
+
+/// One text event: a Rerun log level (`INFO`, `WARN`) and the text.
+pub(super) struct TextEvent {
+    pub(super) level: &'static str,
+    pub(super) text: String,
+}
+
+/// What one plant telemetry message changed.
+pub(super) struct StatusChange {
+    /// The new `<r>/plant/status` row, if a counter changed (or for the first message).
+    pub(super) row: Option<StatusRow>,
+    /// Events to log, in order.
+    pub(super) events: Vec<TextEvent>,
+}
+
+/// The plant's status as last recorded, per robot.
+pub(super) struct StatusWatch {
+    last_watchdog: WatchdogState,
+    last_rejected: u64,
+    last_status: Option<StatusRow>,
+}
+
+impl Default for StatusWatch {
+    fn default() -> Self {
+        Self { last_watchdog: WatchdogState::Ok, last_rejected: 0, last_status: None }
+    }
+}
+
+impl StatusWatch {
+    /// Compares `m` with the last status and remembers it.
+    pub(super) fn update(&mut self, m: &PlantTelemetry) -> StatusChange {
+        let tripped = m.watchdog == WatchdogState::Tripped;
+        let rejected = m.rejected.total();
+        let status = [
+            f64::from(u8::from(tripped)),
+            m.deadline_misses as f64,
+            m.late_commands as f64,
+            m.timeouts as f64,
+            rejected as f64,
+        ];
+        // Cumulative counters: a row when something changes (and the first one).
+        let row = (self.last_status != Some(status)).then_some(status);
+        self.last_status = Some(status);
+        let mut events = Vec::new();
+        if m.watchdog != self.last_watchdog {
+            events.push(match m.watchdog {
+                WatchdogState::Tripped => TextEvent {
+                    level: "WARN",
+                    text: format!("watchdog tripped at k = {}: safe torque", m.k),
+                },
+                WatchdogState::Ok => {
+                    TextEvent { level: "INFO", text: format!("watchdog recovered at k = {}", m.k) }
+                }
+            });
+            self.last_watchdog = m.watchdog;
+        }
+        if rejected > self.last_rejected {
+            let r = m.rejected;
+            events.push(TextEvent {
+                level: "WARN",
+                text: format!(
+                    "{} command(s) rejected (total {rejected}: {} malformed, {} other version, {} other robot, {} non-finite, {} stale, {} future)",
+                    rejected - self.last_rejected,
+                    r.malformed,
+                    r.wrong_version,
+                    r.wrong_robot,
+                    r.non_finite,
+                    r.stale,
+                    r.future
+                ),
+            });
+            self.last_rejected = rejected;
+        }
+        StatusChange { row, events }
+    }
+}
+
+impl Recorder {
+    /// A text event on `<robot>/events` (`at`: when in the run, if known).
+    pub fn event(
+        &mut self,
+        robot: &str,
+        at: Option<&Stamp>,
+        level: &str,
+        text: &str,
+    ) -> Result<(), RecordError> {
+        self.rec.reset_time();
+        if let Some(at) = at {
+            self.rec.set_time_sequence("sample", at.k as i64);
+            self.rec.set_duration_secs("sim_time", at.t_s);
+            if let Some(w) = at.wall_ns {
+                self.rec.set_timestamp_nanos_since_epoch("wall_time", w as i64);
+            }
+        } else if self.wall_timeline {
+            self.rec.set_timestamp_nanos_since_epoch("wall_time", now_ns());
+        }
+        let r =
+            self.rec.log(format!("{robot}/events"), &rerun::TextLog::new(text).with_level(level));
+        self.rec.reset_time();
+        r.map_err(rerr)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn telemetry(k: u64, watchdog: WatchdogState, stale: u64) -> PlantTelemetry {
+        let mut m = PlantTelemetry {
+            robot: "arm1".into(),
+            k,
+            t_s: 0.0,
+            tau_cmd_nm: [0.0; 2],
+            tau_applied_nm: [0.0; 2],
+            command_from_k: None,
+            watchdog,
+            rtt_us: None,
+            one_way_state_us: None,
+            one_way_cmd_us: None,
+            clock_offset_us: None,
+            period_lateness_us: None,
+            deadline_misses: 0,
+            late_commands: 0,
+            timeouts: 0,
+            watchdog_trips: 0,
+            rejected: Default::default(),
+            rtt_summary: None,
+        };
+        m.rejected.stale = stale;
+        m
+    }
+
+    #[test]
+    fn status_rows_and_events_only_on_change() {
+        let mut w = StatusWatch::default();
+        let first = w.update(&telemetry(0, WatchdogState::Ok, 0));
+        assert_eq!(first.row, Some([0.0; 5]));
+        assert!(first.events.is_empty());
+        let same = w.update(&telemetry(1, WatchdogState::Ok, 0));
+        assert!(same.row.is_none() && same.events.is_empty());
+        let tripped = w.update(&telemetry(2, WatchdogState::Tripped, 3));
+        assert_eq!(tripped.row, Some([1.0, 0.0, 0.0, 0.0, 3.0]));
+        let texts: Vec<_> = tripped.events.iter().map(|e| (e.level, e.text.as_str())).collect();
+        assert_eq!(texts[0], ("WARN", "watchdog tripped at k = 2: safe torque"));
+        assert!(texts[1].1.starts_with("3 command(s) rejected (total 3: 0 malformed"), "{texts:?}");
+        let recovered = w.update(&telemetry(3, WatchdogState::Ok, 3));
+        assert_eq!(recovered.events.len(), 1);
+        assert_eq!(recovered.events[0].text, "watchdog recovered at k = 3");
+    }
+}

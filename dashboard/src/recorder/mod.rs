@@ -1,0 +1,198 @@
+//! Protocol messages → a Rerun recording. No network here: the dashboard agent feeds it what it
+//! receives, and offline runs feed it the same messages built from their samples, so every
+//! recording is written by this one piece of code.
+//!
+//! Scalars are buffered per entity and sent as columns (one chunk per entity and flush), which
+//! keeps up with many robots at 1 kHz; buffers are emptied at every [`Recorder::flush`], so memory
+//! stays bounded by the flush interval.
+//!
+//! # Entities (per robot `<r>`)
+//!
+//! Scalar entities hold one series per joint (or per component), named in the recording
+//! (`q1`, `q2`, …); each has one row per sample of its source message.
+//!
+//! | entity | series | unit | source |
+//! |---|---|---|---|
+//! | `<r>/joints/q`, `q_ref` | q1, q2 / q_d1, q_d2 | rad | state / controller telemetry |
+//! | `<r>/joints/qdot`, `qdot_ref` | q̇1, q̇2 / q̇_d1, q̇_d2 | rad/s | state / controller telemetry |
+//! | `<r>/joints/e`, `edot` | e1, e2 / ė1, ė2 | rad, rad/s | controller telemetry |
+//! | `<r>/joints/tau_cmd`, `tau_applied` | commanded (held) and applied torque per joint | N·m | plant telemetry |
+//! | `<r>/controller/s` | s1, s2 | — | controller telemetry |
+//! | `<r>/controller/b_hat` | b̂0, b̂1, b̂2 | — | controller telemetry (adaptive laws) |
+//! | `<r>/controller/zeta` | ζ1, ζ2, ‖ζ‖ | — | controller telemetry (ANFSMC-AS) |
+//! | `<r>/controller/tau_sa`, `delta_u` | per joint | N·m | controller telemetry (ANFSMC-AS) |
+//! | `<r>/controller/eta` | η | — | controller telemetry |
+//! | `<r>/controller/compute_time_us` | time the law took | µs | controller telemetry |
+//! | `<r>/network/delay_us` | round trip, one way state, one way command | µs | plant telemetry (each exchange) |
+//! | `<r>/network/clock_offset_us` | controller − plant clock estimate | µs | plant telemetry |
+//! | `<r>/plant/period_lateness_us` | lateness of each real-time period | µs | plant telemetry (real time) |
+//! | `<r>/plant/status` | watchdog tripped (0/1), deadline misses, late commands, lockstep timeouts, rejected commands | — | plant telemetry, **on change** |
+//! | `<r>/arm/links`, `<r>/arm/reference` | the arm and the reference pose (ghost), line strips in the plane | m | state / controller telemetry |
+//! | `<r>/events` | watchdog trips, rejections, agents joining and leaving | text | all |
+//! | `/__properties/<r>/plant`, `…/controller` | run description: scenario, controller, parameters, protocol version | text | run info |
+//! | `dashboard/accounting` | samples and sequence gaps per stream | text | the recorder |
+//!
+//! Timelines: `sample` (k), `sim_time` (k·T), and `wall_time` (arrival at the dashboard; absent
+//! from offline recordings).
+//!
+//! # Files
+//!
+//! | file | what |
+//! |---|---|
+//! | `mod.rs` | [`Recorder`]: the per-robot table, flush, accounting and finish |
+//! | `output.rs` | [`Output`]: file, file without footer or viewer; opening the stream |
+//! | `entities.rs` | which message field goes to which entity (the table above) |
+//! | `columns.rs` | buffering rows per entity and sending them as columns |
+//! | `arm.rs` | drawing the arm: forward kinematics, pose columns, line strips |
+//! | `accounting.rs` | how samples, gaps and disorder are counted per stream |
+//! | `events.rs` | text events, and the plant-status changes that raise them |
+//! | `run_info.rs` | run descriptions → properties, `scenario_json`, link lengths |
+
+mod accounting;
+mod arm;
+mod columns;
+mod entities;
+mod events;
+mod output;
+mod run_info;
+
+use std::collections::BTreeMap;
+
+use rerun::RecordingStream;
+
+pub use accounting::{RobotAccounting, StreamCount, accounting_text};
+pub use arm::{DEFAULT_LINKS_M, arm_points};
+pub use output::Output;
+pub(crate) use run_info::agent_name;
+
+use crate::blueprint;
+
+/// The Rerun application id of every slidewire recording.
+pub const APPLICATION_ID: &str = "slidewire";
+
+/// A recorder could not write.
+#[derive(Debug, thiserror::Error)]
+#[error("recording: {0}")]
+pub struct RecordError(pub String);
+
+fn rerr(e: impl std::fmt::Display) -> RecordError {
+    RecordError(e.to_string())
+}
+
+/// When a message was taken: sample index, simulated time, arrival wall time (ns since the
+/// Unix epoch; `None` offline).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stamp {
+    /// Sample index.
+    pub k: u64,
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// Arrival at the dashboard, Unix ns.
+    pub wall_ns: Option<u64>,
+}
+
+/// What the recorder keeps per robot: buffered columns, geometry, accounting, last status.
+struct RobotLog {
+    /// Keyed by the entity path below the robot (`joints/q`, …).
+    scalars: BTreeMap<&'static str, columns::Column>,
+    /// `arm/links`.
+    arm: arm::PoseColumn,
+    /// `arm/reference`.
+    ghost: arm::PoseColumn,
+    /// For drawing, from the run description (else [`DEFAULT_LINKS_M`]).
+    links_m: [f64; 2],
+    accounting: RobotAccounting,
+    status: events::StatusWatch,
+}
+
+impl RobotLog {
+    fn new() -> Self {
+        Self {
+            scalars: BTreeMap::new(),
+            arm: arm::PoseColumn::default(),
+            ghost: arm::PoseColumn::default(),
+            links_m: DEFAULT_LINKS_M,
+            accounting: RobotAccounting::default(),
+            status: events::StatusWatch::default(),
+        }
+    }
+}
+
+/// Writes slidewire messages into a Rerun recording.
+pub struct Recorder {
+    rec: RecordingStream,
+    robots: BTreeMap<String, RobotLog>,
+    wall_timeline: bool,
+}
+
+impl Recorder {
+    /// Records into `rec`. `wall_timeline`: messages carry arrival times (networked).
+    pub fn new(rec: RecordingStream, wall_timeline: bool) -> Self {
+        rec.set_log_time_enabled(false);
+        Self { rec, robots: BTreeMap::new(), wall_timeline }
+    }
+
+    /// The underlying stream.
+    pub fn stream(&self) -> &RecordingStream {
+        &self.rec
+    }
+
+    /// Robots seen so far.
+    pub fn robots(&self) -> impl Iterator<Item = &str> {
+        self.robots.keys().map(String::as_str)
+    }
+
+    /// The log of `robot`; a new robot gets its series styles and the blueprint is re-sent.
+    fn robot(&mut self, robot: &str) -> Result<&mut RobotLog, RecordError> {
+        if !self.robots.contains_key(robot) {
+            blueprint::log_series_styles(&self.rec, robot).map_err(rerr)?;
+            self.robots.insert(robot.to_owned(), RobotLog::new());
+            let names: Vec<String> = self.robots.keys().cloned().collect();
+            blueprint::send(&self.rec, &names).map_err(rerr)?;
+        }
+        // Inserted above when missing.
+        self.robots.get_mut(robot).ok_or_else(|| RecordError("robot table".into()))
+    }
+
+    /// Sends every buffered column and flushes the recording to its sink.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        let names: Vec<String> = self.robots.keys().cloned().collect();
+        for r in names {
+            self.send_robot(&r)?;
+        }
+        self.rec.flush_blocking().map_err(rerr)
+    }
+
+    /// Per-robot accounting so far.
+    pub fn accounting(&self) -> BTreeMap<String, RobotAccounting> {
+        self.robots.iter().map(|(r, l)| (r.clone(), l.accounting.clone())).collect()
+    }
+
+    /// Flushes, logs the accounting into the recording, and closes it (the file gets its footer).
+    pub fn finish(mut self, extra: &str) -> Result<BTreeMap<String, RobotAccounting>, RecordError> {
+        self.flush()?;
+        let accounting = self.accounting();
+        let text = accounting_text(&accounting, extra);
+        if self.wall_timeline {
+            self.rec.set_timestamp_nanos_since_epoch("wall_time", now_ns());
+        }
+        self.rec
+            .log("dashboard/accounting", &rerun::TextLog::new(text.clone()).with_level("INFO"))
+            .map_err(rerr)?;
+        self.rec
+            .send_property(
+                "accounting",
+                &rerun::AnyValues::default()
+                    .with_component::<rerun::components::Text>("summary", [text]),
+            )
+            .map_err(rerr)?;
+        self.rec.flush_blocking().map_err(rerr)?;
+        drop(self.rec);
+        Ok(accounting)
+    }
+}
+
+/// Now, ns since the Unix epoch (saturating).
+fn now_ns() -> i64 {
+    i64::try_from(slidewire_protocol::session::now_unix_ns()).unwrap_or(i64::MAX)
+}

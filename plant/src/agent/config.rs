@@ -1,0 +1,105 @@
+//! What the plant agent is told: loop mode, timeouts, pacing, injection, recording.
+
+use std::time::Duration;
+
+use serde::Serialize;
+use slidewire_protocol::inject::LinkSpec;
+use slidewire_protocol::{Keys, LoopMode};
+
+use crate::{ArmParams, PlantConfig, SafeTorque};
+
+/// How the real-time loop waits for each period's deadline.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Timing {
+    /// `thread::sleep` until the deadline: no CPU cost, late by the OS wake-up latency.
+    Sleep,
+    /// Sleep until `spin_margin` before the deadline, then spin.
+    Hybrid,
+    /// Spin the whole period: the least jitter, one core busy. The default: the only strategy
+    /// that met ≤ 0.1 % deadline misses and ≤ 100 µs p99 lateness on our 2-core machines.
+    #[default]
+    Spin,
+}
+
+/// Everything the plant agent needs.
+#[derive(Clone, Debug)]
+pub struct PlantAgentConfig {
+    /// Keys of this robot.
+    pub keys: Keys,
+    /// The simulated arm (its actuator limit is the plant's: the controller learns it).
+    pub plant: PlantConfig,
+    /// Nominal model, for the gravity-hold safe torque.
+    pub nominal: ArmParams,
+    /// Samples to run (`duration / period`).
+    pub samples: u64,
+    /// Loop pacing.
+    pub mode: LoopMode,
+    /// Torque applied without a valid command.
+    pub safe_torque: SafeTorque,
+    /// Lockstep: how long to wait for each command.
+    pub lockstep_timeout: Duration,
+    /// Lockstep: the calling thread spins on the command queue instead of letting zenoh's
+    /// receive callback drive the loop. Costs a core; see `README.md` (Speed) for when it pays.
+    pub busy_poll: bool,
+    /// Real time: no valid command for this long trips the watchdog.
+    pub watchdog_timeout: Duration,
+    /// Real time: a period starting later than this after its deadline is a deadline miss.
+    pub deadline_tolerance: Duration,
+    /// Real time: how to wait for deadlines.
+    pub timing: Timing,
+    /// Real time, hybrid timing: spin this long before each deadline.
+    pub spin_margin: Duration,
+    /// Wait this long for a controller before starting (then start anyway in real time, fail
+    /// in lockstep).
+    pub wait_for_controller: Duration,
+    /// Also wait (as long) for a dashboard, so that it records from the first sample.
+    pub wait_for_dashboard: bool,
+    /// Emulation of the state direction (outbound).
+    pub inject_out: LinkSpec,
+    /// Emulation of the command direction (inbound).
+    pub inject_in: LinkSpec,
+    /// Seed of the emulation.
+    pub seed: u64,
+    /// Publish [`PlantTelemetry`] every period.
+    pub telemetry: bool,
+    /// Keep every sample in the report (for metrics and traces).
+    pub record: bool,
+    /// Free-form scenario description for the run info (JSON text).
+    pub details_json: String,
+    /// Log progress this often.
+    pub progress_every: Duration,
+}
+
+impl PlantAgentConfig {
+    /// Defaults for `keys` and a plant configuration, running `samples` samples.
+    pub fn new(keys: Keys, plant: PlantConfig, samples: u64) -> Self {
+        Self {
+            keys,
+            plant,
+            nominal: ArmParams::PAPER_NOMINAL,
+            samples,
+            mode: LoopMode::Lockstep,
+            safe_torque: SafeTorque::Zero,
+            lockstep_timeout: Duration::from_millis(500),
+            busy_poll: false,
+            watchdog_timeout: Duration::from_millis(20),
+            deadline_tolerance: Duration::from_micros(100),
+            timing: Timing::Spin,
+            spin_margin: Duration::from_micros(200),
+            wait_for_controller: Duration::from_secs(30),
+            wait_for_dashboard: false,
+            inject_out: LinkSpec::default(),
+            inject_in: LinkSpec::default(),
+            seed: 0,
+            telemetry: true,
+            record: true,
+            details_json: String::from("{}"),
+            progress_every: Duration::from_secs(1),
+        }
+    }
+
+    pub(crate) fn period(&self) -> Duration {
+        Duration::from_secs_f64(self.plant.control_period_s)
+    }
+}

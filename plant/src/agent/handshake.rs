@@ -1,0 +1,103 @@
+//! Start-up: the run description the plant serves, its liveliness token, and the wait for a
+//! controller (and optionally a dashboard) before the first state is published.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use slidewire_protocol::messages::ScenarioInfo;
+use slidewire_protocol::session::{declare_info_queryable, now_unix_ns};
+use slidewire_protocol::{AgentKind, PROTOCOL_VERSION, RunInfo};
+use tracing::info;
+use zenoh::Wait as _;
+use zenoh::sample::SampleKind;
+
+use super::{PlantAgentConfig, PlantAgentError, zerr};
+
+pub(super) fn run_info(config: &PlantAgentConfig) -> RunInfo {
+    RunInfo {
+        protocol_version: PROTOCOL_VERSION,
+        robot: config.keys.robot().to_owned(),
+        agent: AgentKind::Plant,
+        scenario: Some(ScenarioInfo {
+            duration_s: config.samples as f64 * config.plant.control_period_s,
+            control_period_s: config.plant.control_period_s,
+            substeps: config.plant.substeps,
+            torque_limit_nm: config.plant.torque_limit_nm,
+            q0_rad: config.plant.q0_rad,
+            qdot0_rad_s: config.plant.qdot0_rad_s,
+            mode: config.mode,
+            details_json: config.details_json.clone(),
+        }),
+        controller: None,
+        parameters_toml: String::new(),
+        started_time_ns: now_unix_ns(),
+        software_version: env!("CARGO_PKG_VERSION").to_owned(),
+    }
+}
+
+/// Waits until a controller's liveliness token is visible and our state publisher has a
+/// matching subscriber (so state 0 is not lost).
+pub(super) fn wait_for_controller(
+    session: &zenoh::Session,
+    config: &PlantAgentConfig,
+    state_matching: &dyn Fn() -> bool,
+    stop: &AtomicBool,
+) -> Result<bool, PlantAgentError> {
+    let deadline = Instant::now() + config.wait_for_controller;
+    let alive = session
+        .liveliness()
+        .declare_subscriber(config.keys.alive(AgentKind::Controller))
+        .history(true)
+        .wait()
+        .map_err(zerr)?;
+    let dashboards = session
+        .liveliness()
+        .declare_subscriber(slidewire_protocol::keys::dashboard_alive(config.keys.prefix(), "*"))
+        .history(true)
+        .wait()
+        .map_err(zerr)?;
+    let mut controller_alive = false;
+    let mut dashboard_alive = !config.wait_for_dashboard;
+    let mut logged = false;
+    loop {
+        while let Ok(Some(s)) = alive.try_recv() {
+            controller_alive = s.kind() == SampleKind::Put;
+        }
+        while let Ok(Some(s)) = dashboards.try_recv() {
+            dashboard_alive |= s.kind() == SampleKind::Put;
+        }
+        if controller_alive && dashboard_alive && state_matching() {
+            return Ok(true);
+        }
+        let now = Instant::now();
+        if now >= deadline || stop.load(Ordering::Relaxed) {
+            return Ok(false);
+        }
+        if !logged {
+            info!(
+                robot = config.keys.robot(),
+                "waiting for a controller{}",
+                if config.wait_for_dashboard { " and a dashboard" } else { "" }
+            );
+            logged = true;
+        }
+        // Wake on the controller's liveliness, or re-check every 20 ms.
+        if let Ok(Some(s)) = alive.recv_timeout((deadline - now).min(Duration::from_millis(20))) {
+            controller_alive = s.kind() == SampleKind::Put;
+        }
+    }
+}
+
+/// The plant's liveliness token and run-description queryable, declared once its command
+/// subscription exists (a controller that sees them can send commands right away).
+pub(super) fn announce(
+    session: &zenoh::Session,
+    config: &PlantAgentConfig,
+) -> Result<(zenoh::liveliness::LivelinessToken, zenoh::query::Queryable<()>), PlantAgentError> {
+    let keys = &config.keys;
+    let token =
+        session.liveliness().declare_token(keys.alive(AgentKind::Plant)).wait().map_err(zerr)?;
+    let info = declare_info_queryable(session, keys.info(AgentKind::Plant), &run_info(config))
+        .map_err(PlantAgentError::Zenoh)?;
+    Ok((token, info))
+}

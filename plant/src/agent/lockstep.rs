@@ -1,0 +1,200 @@
+//! The lockstep loop: publish state `k`, wait (bounded by `lockstep_timeout`) for the command
+//! that answers it, apply it over `[t_k, t_{k+1})`, advance. With no injected delay this is the
+//! offline loop to the bit; a timeout applies the safe torque for that sample.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+use slidewire_protocol::WatchdogState;
+use tracing::warn;
+use zenoh::Wait as _;
+
+use super::loop_state::LoopState;
+use super::{PlantAgentConfig, PlantAgentError};
+use crate::Vec2;
+use crate::supervisor::ValidCommand;
+
+pub(super) fn take_state(driver: &Mutex<Lockstep>) -> Result<LoopState, PlantAgentError> {
+    driver
+        .lock()
+        .ok()
+        .and_then(|mut d| d.state.take())
+        .ok_or_else(|| PlantAgentError::Zenoh("the lockstep state was lost".into()))
+}
+
+/// The lockstep loop, driven by command arrivals: zenoh's receive callback closes the current
+/// sample with the command that answers it, integrates, and publishes the next state, so the
+/// loop costs no thread wake-up beyond zenoh's own. A monitor (the calling thread) applies the
+/// safe torque when a command is overdue.
+pub(super) struct Lockstep {
+    pub(super) state: Option<LoopState>,
+    /// The state sample whose command we wait for.
+    pub(super) awaiting: Option<u64>,
+    pub(super) tick: u64,
+    pub(super) tau_prev: Vec2,
+    pub(super) done: bool,
+    pub(super) error: Option<PlantAgentError>,
+}
+
+impl Lockstep {
+    pub(super) fn new(state: LoopState) -> Self {
+        Self {
+            state: Some(state),
+            awaiting: None,
+            tick: 0,
+            tau_prev: Vec2::zeros(),
+            done: false,
+            error: None,
+        }
+    }
+
+    pub(super) fn matching(&self) -> Option<bool> {
+        let st = self.state.as_ref()?;
+        st.pubs.state.matching_status().wait().ok().map(|m| m.matching())
+    }
+
+    pub(super) fn fail(&mut self, e: PlantAgentError) {
+        self.error = Some(e);
+        self.done = true;
+    }
+
+    /// Integrates the current sample with the command that answered it (or none), and moves
+    /// to the next one.
+    pub(super) fn close_tick(
+        &mut self,
+        cmd: Option<(ValidCommand, u64)>,
+        timed_out: bool,
+    ) -> Result<(), PlantAgentError> {
+        let Some(st) = self.state.as_mut() else { return Ok(()) };
+        let k = self.tick;
+        if let Some((c, arrival)) = cmd {
+            st.account(&c, arrival);
+            if c.torque_nm.is_some() {
+                if st.in_link.is_ideal() {
+                    st.held = Some(c);
+                } else {
+                    let _ = st.in_link.push(k, c);
+                }
+            }
+        }
+        while let Some(c) = st.in_link.pop_due(k) {
+            st.held = Some(c);
+        }
+        let held = if timed_out { None } else { st.held };
+        self.tau_prev = st.step(held.as_ref(), WatchdogState::Ok, None)?;
+        self.tick += 1;
+        Ok(())
+    }
+
+    /// Publishes states until one is actually sent (and awaits its command) or the run ends.
+    pub(super) fn open_tick(&mut self) -> Result<(), PlantAgentError> {
+        loop {
+            let Some(st) = self.state.as_mut() else { return Ok(()) };
+            if self.tick >= st.config.samples {
+                self.done = true;
+                self.awaiting = None;
+                return Ok(());
+            }
+            match st.publish_state(self.tick, self.tau_prev)? {
+                Some(k) => {
+                    self.awaiting = Some(k);
+                    return Ok(());
+                }
+                // Nothing sent this sample (emulated delay or loss): nothing to wait for.
+                None => self.close_tick(None, false)?,
+            }
+        }
+    }
+
+    pub(super) fn on_command(&mut self, bytes: &[u8], arrival: u64) {
+        if self.done {
+            return;
+        }
+        let Some(st) = self.state.as_mut() else { return };
+        let Some(cmd) = st.admit(bytes) else { return };
+        if Some(cmd.k) != self.awaiting {
+            return;
+        }
+        self.awaiting = None;
+        if let Err(e) = self.close_tick(Some((cmd, arrival)), false).and_then(|()| self.open_tick())
+        {
+            self.fail(e);
+        }
+    }
+
+    pub(super) fn on_timeout(&mut self) {
+        let Some(st) = self.state.as_mut() else { return };
+        st.net.timeouts += 1;
+        warn!(
+            robot = st.config.keys.robot(),
+            k = self.tick,
+            "no command within {:?}: safe torque",
+            st.config.lockstep_timeout
+        );
+        self.awaiting = None;
+        if let Err(e) = self.close_tick(None, true).and_then(|()| self.open_tick()) {
+            self.fail(e);
+        }
+    }
+}
+
+/// Starts the lockstep loop and watches it: applies the safe torque when a command is overdue,
+/// stops on `stop`. With `commands` (busy-poll), the calling thread also spins on that queue and
+/// feeds the loop itself. Returns whether it was interrupted.
+pub(super) fn run_lockstep(
+    driver: &Mutex<Lockstep>,
+    config: &PlantAgentConfig,
+    commands: Option<&Receiver<(Vec<u8>, u64)>>,
+    stop: &AtomicBool,
+) -> Result<bool, PlantAgentError> {
+    let lock = || {
+        driver.lock().map_err(|_| PlantAgentError::Zenoh("the lockstep state was poisoned".into()))
+    };
+    {
+        let mut d = lock()?;
+        if let Err(e) = d.open_tick() {
+            d.fail(e);
+        }
+    }
+    // The monitor checks progress at a fraction of the timeout (a timeout fires within
+    // [timeout, 1.1 × timeout]).
+    let check =
+        (config.lockstep_timeout / 10).clamp(Duration::from_micros(500), Duration::from_millis(20));
+    let mut last = (u64::MAX, Instant::now());
+    let mut next_check = Instant::now() + check;
+    loop {
+        match commands {
+            None => std::thread::sleep(check),
+            Some(commands) => match commands.try_recv() {
+                Ok((bytes, arrival)) => {
+                    lock()?.on_command(&bytes, arrival);
+                    continue;
+                }
+                Err(_) if Instant::now() < next_check => {
+                    std::hint::spin_loop();
+                    continue;
+                }
+                Err(_) => next_check = Instant::now() + check,
+            },
+        }
+        let mut d = lock()?;
+        if d.done {
+            return match d.error.take() {
+                Some(e) => Err(e),
+                None => Ok(false),
+            };
+        }
+        if stop.load(Ordering::Relaxed) {
+            d.done = true;
+            return Ok(true);
+        }
+        if d.tick != last.0 {
+            last = (d.tick, Instant::now());
+        } else if last.1.elapsed() >= config.lockstep_timeout {
+            d.on_timeout();
+            last = (d.tick, Instant::now());
+        }
+    }
+}

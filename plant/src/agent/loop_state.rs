@@ -1,0 +1,287 @@
+//! The loop state both modes share: the plant core, the command gate, the emulated links, the
+//! delay statistics, and what one sample does (admit a command, integrate, publish state and
+//! telemetry, record).
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
+use slidewire_protocol::session::{
+    declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
+};
+use slidewire_protocol::{Keys, LoopMode, PlantTelemetry, StateSample, WatchdogState, encode_into};
+use tracing::{debug, info, trace};
+use zenoh::Wait as _;
+
+use super::clock::{ClockSync, Exchange};
+use super::delay::DelayHistogram;
+use super::report::{NetworkReport, PlantRecord, PlantRunReport};
+use super::{PlantAgentConfig, PlantAgentError, zerr};
+use crate::supervisor::{CommandGate, Rejection, ValidCommand};
+use crate::{Plant, Vec2, saturate};
+
+/// The plant's publishers and its encode buffer.
+pub(super) struct Publishers {
+    pub(super) state: zenoh::pubsub::Publisher<'static>,
+    pub(super) telemetry: zenoh::pubsub::Publisher<'static>,
+    pub(super) buf: Vec<u8>,
+}
+
+pub(super) fn declare_publishers(
+    session: &zenoh::Session,
+    keys: &Keys,
+) -> Result<Publishers, PlantAgentError> {
+    let state = declare_loop_publisher(session, keys.state()).map_err(PlantAgentError::Zenoh)?;
+    let telemetry = declare_telemetry_publisher(session, keys.plant_telemetry())
+        .map_err(PlantAgentError::Zenoh)?;
+    Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256) })
+}
+
+/// The loop state shared by both modes.
+pub(super) struct LoopState {
+    pub(super) config: PlantAgentConfig,
+    pub(super) pubs: Publishers,
+    pub(super) received: Arc<AtomicU64>,
+    pub(super) plant: Plant,
+    pub(super) gate: CommandGate,
+    pub(super) clock: ClockSync,
+    pub(super) rtt: DelayHistogram,
+    pub(super) one_way_state: DelayHistogram,
+    pub(super) one_way_cmd: DelayHistogram,
+    pub(super) lateness: DelayHistogram,
+    pub(super) records: Vec<PlantRecord>,
+    pub(super) net: NetworkReport,
+    pub(super) last_published_k: Option<u64>,
+    pub(super) held: Option<ValidCommand>,
+    pub(super) last_exchange: Option<Exchange>,
+    pub(super) out_link: LinkEmulator<StateSample>,
+    pub(super) in_link: LinkEmulator<ValidCommand>,
+    pub(super) pending_telemetry: Option<PlantTelemetry>,
+    pub(super) progress_at: Instant,
+    pub(super) started: Instant,
+}
+
+impl LoopState {
+    pub(super) fn new(
+        config: PlantAgentConfig,
+        pubs: Publishers,
+        received: Arc<AtomicU64>,
+    ) -> Result<Self, PlantAgentError> {
+        let period = config.period();
+        // Lockstep counts emulated delays in samples, real time in wall-clock nanoseconds.
+        fn link<T>(
+            mode: LoopMode,
+            spec: &LinkSpec,
+            period: Duration,
+            seed: u64,
+        ) -> LinkEmulator<T> {
+            match mode {
+                LoopMode::Lockstep => LinkEmulator::in_samples(spec, period, seed),
+                LoopMode::RealTime => LinkEmulator::in_nanos(spec, period, seed),
+            }
+        }
+        let seed = |stream| stream_seed(config.seed, stream);
+        let out_link = link(config.mode, &config.inject_out, period, seed("plant/out"));
+        let in_link = link(config.mode, &config.inject_in, period, seed("plant/in"));
+        let capacity = if config.record { usize::try_from(config.samples).unwrap_or(0) } else { 0 };
+        Ok(Self {
+            plant: Plant::new(config.plant.clone())?,
+            gate: CommandGate::new(config.keys.robot()),
+            clock: ClockSync::default(),
+            rtt: DelayHistogram::default(),
+            one_way_state: DelayHistogram::default(),
+            one_way_cmd: DelayHistogram::default(),
+            lateness: DelayHistogram::default(),
+            records: Vec::with_capacity(capacity),
+            net: NetworkReport {
+                mode: match config.mode {
+                    LoopMode::Lockstep => "lockstep".into(),
+                    LoopMode::RealTime => "real_time".into(),
+                },
+                ..NetworkReport::default()
+            },
+            last_published_k: None,
+            held: None,
+            last_exchange: None,
+            out_link,
+            in_link,
+            pending_telemetry: None,
+            progress_at: Instant::now() + config.progress_every,
+            started: Instant::now(),
+            config,
+            pubs,
+            received,
+        })
+    }
+
+    /// Checks one received command; returns it if valid, logging refusals at debug level.
+    pub(super) fn admit(&mut self, bytes: &[u8]) -> Option<ValidCommand> {
+        match self.gate.check(bytes, self.last_published_k) {
+            Ok(cmd) => Some(cmd),
+            Err(rejection) => {
+                match &rejection {
+                    Rejection::Stale { .. } => trace!("{rejection}"),
+                    _ => debug!(robot = self.config.keys.robot(), "rejected command: {rejection}"),
+                }
+                None
+            }
+        }
+    }
+
+    /// Records the delays of the exchange that `cmd` closes, `t4_ns` being when it reached the
+    /// plant (after any emulated delay), Unix ns.
+    pub(super) fn account(&mut self, cmd: &ValidCommand, t4_ns: u64) {
+        let x =
+            self.clock.exchange(cmd.state_send_time_ns, cmd.recv_time_ns, cmd.send_time_ns, t4_ns);
+        self.rtt.record_ns(x.rtt_ns);
+        self.one_way_state.record_ns(x.one_way_state_ns);
+        self.one_way_cmd.record_ns(x.one_way_cmd_ns);
+        self.last_exchange = Some(x);
+    }
+
+    /// Offers the current state to the outbound emulator (or sends it at once on an ideal
+    /// link) and sends whatever is due at `now` (in the emulator's unit). Returns the last `k`
+    /// sent, if any.
+    pub(super) fn publish_state(&mut self, now: u64, tau_prev: Vec2) -> Result<Option<u64>, PlantAgentError> {
+        let s = self.plant.state();
+        let msg = StateSample {
+            robot: self.config.keys.robot().to_owned(),
+            k: s.k,
+            t_s: s.t_s,
+            q_rad: s.q.into(),
+            qdot_rad_s: s.qdot.into(),
+            tau_applied_prev_nm: tau_prev.into(),
+            // Stamped when the state is produced: an emulated delay counts as network delay.
+            send_time_ns: now_unix_ns(),
+        };
+        let sent = if self.out_link.is_ideal() {
+            let k = msg.k;
+            self.send_state(msg)?;
+            Some(k)
+        } else {
+            let _ = self.out_link.push(now, msg);
+            self.release_states(now)?
+        };
+        self.flush_telemetry()?;
+        Ok(sent)
+    }
+
+    /// Publishes the telemetry of the last period, if not yet sent.
+    pub(super) fn flush_telemetry(&mut self) -> Result<(), PlantAgentError> {
+        if let Some(msg) = self.pending_telemetry.take() {
+            encode_into(&msg, &mut self.pubs.buf)?;
+            self.pubs.telemetry.put(self.pubs.buf.as_slice()).wait().map_err(zerr)?;
+        }
+        Ok(())
+    }
+
+    /// Sends every emulated state due at `now`; returns the last `k` sent.
+    pub(super) fn release_states(&mut self, now: u64) -> Result<Option<u64>, PlantAgentError> {
+        let mut last = None;
+        while let Some(m) = self.out_link.pop_due(now) {
+            last = Some(m.k);
+            self.send_state(m)?;
+        }
+        Ok(last)
+    }
+
+    pub(super) fn send_state(&mut self, msg: StateSample) -> Result<(), PlantAgentError> {
+        encode_into(&msg, &mut self.pubs.buf)?;
+        self.pubs.state.put(self.pubs.buf.as_slice()).wait().map_err(zerr)?;
+        self.last_published_k = Some(self.last_published_k.map_or(msg.k, |p| p.max(msg.k)));
+        self.net.messages_sent += 1;
+        Ok(())
+    }
+
+    /// Integrates the current period with `tau_cmd` (or the safe torque), records and
+    /// publishes telemetry.
+    pub(super) fn step(
+        &mut self,
+        command: Option<&ValidCommand>,
+        watchdog: WatchdogState,
+        lateness_us: Option<f64>,
+    ) -> Result<Vec2, PlantAgentError> {
+        let s = self.plant.state();
+        let (tau_cmd, from_k) =
+            match command.and_then(|c| c.torque_nm.map(|t| (t, c.computed_from_k))) {
+                Some((t, k)) if watchdog == WatchdogState::Ok => (t, Some(k)),
+                _ => {
+                    self.net.safe_torque_periods += 1;
+                    (self.config.safe_torque.torque(&self.config.nominal, &s.q), None)
+                }
+            };
+        let tau_applied = saturate(&tau_cmd, self.config.plant.torque_limit_nm);
+        if self.config.record {
+            self.records.push(PlantRecord {
+                k: s.k,
+                t_s: s.t_s,
+                q: s.q,
+                qdot: s.qdot,
+                tau_cmd_nm: tau_cmd,
+                tau_applied_nm: tau_applied,
+                command_from_k: from_k,
+            });
+        }
+        self.plant.step(tau_cmd)?;
+        if self.config.telemetry {
+            let summary_due = (s.k + 1).is_multiple_of(1000);
+            let x = self.last_exchange.take();
+            let msg = PlantTelemetry {
+                robot: self.config.keys.robot().to_owned(),
+                k: s.k,
+                t_s: s.t_s,
+                tau_cmd_nm: tau_cmd.into(),
+                tau_applied_nm: tau_applied.into(),
+                command_from_k: from_k,
+                watchdog,
+                rtt_us: x.map(|x| x.rtt_ns / 1e3),
+                one_way_state_us: x.map(|x| x.one_way_state_ns / 1e3),
+                one_way_cmd_us: x.map(|x| x.one_way_cmd_ns / 1e3),
+                clock_offset_us: x.map(|x| x.offset_ns / 1e3),
+                period_lateness_us: lateness_us,
+                deadline_misses: self.net.deadline_misses,
+                late_commands: self.net.late_commands,
+                timeouts: self.net.timeouts,
+                watchdog_trips: self.net.watchdog_trips,
+                rejected: self.gate.rejected(),
+                rtt_summary: summary_due.then(|| self.rtt.summary()),
+            };
+            // Sent after the next state (see `publish_state`): off the loop's critical path.
+            self.pending_telemetry = Some(msg);
+        }
+        if Instant::now() >= self.progress_at {
+            self.progress_at += self.config.progress_every;
+            let r = self.rtt.summary();
+            info!(
+                robot = self.config.keys.robot(),
+                "t = {:.1} s / {:.1} s, rtt p50 {:.0} µs p99 {:.0} µs, rejected {}, safe-torque periods {}",
+                s.t_s,
+                self.config.samples as f64 * self.config.plant.control_period_s,
+                r.p50_us,
+                r.p99_us,
+                self.gate.rejected().total(),
+                self.net.safe_torque_periods
+            );
+        }
+        Ok(tau_applied)
+    }
+
+    pub(super) fn finish(mut self, interrupted: bool) -> PlantRunReport {
+        let wall = self.started.elapsed().as_secs_f64();
+        let steps = self.plant.state().k;
+        self.net.rtt_us = self.rtt.summary();
+        self.net.one_way_state_us = self.one_way_state.summary();
+        self.net.one_way_cmd_us = self.one_way_cmd.summary();
+        if self.config.mode == LoopMode::RealTime {
+            self.net.period_lateness_us = Some(self.lateness.summary());
+        }
+        self.net.messages_received = self.received.load(Ordering::Relaxed);
+        self.net.rejected = self.gate.rejected();
+        self.net.messages_rejected = self.net.rejected.total();
+        self.net.injected_drops = self.out_link.dropped() + self.in_link.dropped();
+        self.net.wall_time_s = wall;
+        self.net.steps_per_s = if wall > 0.0 { steps as f64 / wall } else { 0.0 };
+        PlantRunReport { records: self.records, network: self.net, interrupted }
+    }
+}

@@ -1,0 +1,186 @@
+//! The plant agent: the simulated arm behind a Zenoh session.
+//!
+//! Thin shell around [`Plant`](crate::Plant), [`CommandGate`] and [`Watchdog`]: it publishes
+//! [`StateSample`]s, receives [`Command`](slidewire_protocol::Command)s, applies them, and
+//! publishes [`PlantTelemetry`]. Key expressions come from [`Keys`]. Two loop modes:
+//!
+//! - **lockstep**: publish state `k`, wait (bounded by `lockstep_timeout`) for the command that
+//!   answers it, apply it over `[t_k, t_{k+1})`, advance. With no injected delay this is the
+//!   offline loop to the bit. A timeout is a fault: the safe torque is applied for that sample.
+//! - **real-time**: every `control_period` of wall clock, integrate the period that just ended
+//!   with the newest valid command (zero-order hold), then publish the next state. A command
+//!   that arrives within its period gives the offline result; a later one is counted as late
+//!   and the previous command is held. No valid command for `watchdog_timeout` trips the
+//!   watchdog (safe torque) until commands return.
+//!
+//! Latency injection: an outbound emulator on states and an inbound one on commands, counted
+//! in samples in lockstep and in wall-clock nanoseconds in real time (see
+//! [`slidewire_protocol::inject`]).
+//!
+//! Zenoh's synchronous API throughout (no async runtime is needed); commands are stamped on
+//! arrival. In lockstep, zenoh's receive callback runs the loop (closes the sample with its
+//! command, integrates, publishes the next state) while the calling thread watches for timeouts;
+//! with `busy_poll` the callback only queues and the calling thread spins on the queue. In real
+//! time, the callback queues into a bounded channel and the calling thread paces the loop.
+//!
+//! | file | concern |
+//! |---|---|
+//! | `config.rs` | [`PlantAgentConfig`], [`Timing`] |
+//! | `handshake.rs` | run description, liveliness, waiting for the controller |
+//! | `loop_state.rs` | what one sample does, shared by both loops |
+//! | `lockstep.rs` | the lockstep loop |
+//! | `realtime.rs` | the real-time loop |
+//! | `clock.rs` | clock-offset estimate ([`ClockSync`]) |
+//! | `delay.rs` | delay percentiles ([`DelayHistogram`]) |
+//! | `report.rs` | [`PlantRunReport`], [`NetworkReport`], [`PlantRecord`] |
+
+mod clock;
+mod config;
+mod delay;
+mod handshake;
+mod lockstep;
+mod loop_state;
+mod realtime;
+mod report;
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::SyncSender;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use slidewire_protocol::LoopMode;
+use slidewire_protocol::session::now_unix_ns;
+use tracing::{info, warn};
+use zenoh::Wait as _;
+
+pub use clock::{ClockSync, Exchange};
+pub use config::{PlantAgentConfig, Timing};
+pub use delay::DelayHistogram;
+pub use report::{NetworkReport, PlantRecord, PlantRunReport};
+
+use crate::PlantError;
+use handshake::{announce, wait_for_controller};
+use lockstep::{Lockstep, run_lockstep, take_state};
+use loop_state::{LoopState, declare_publishers};
+use realtime::run_real_time;
+
+/// The plant agent failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantAgentError {
+    /// The plant core failed (non-finite state).
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    /// A zenoh declaration or publication failed.
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// No controller appeared in time (lockstep).
+    #[error(
+        "no controller for robot `{robot}` appeared within {waited:?}; start `slidewire controller --robot {robot}` and connect it to this plant"
+    )]
+    NoController {
+        /// Robot id.
+        robot: String,
+        /// How long we waited.
+        waited: Duration,
+    },
+    /// A message could not be encoded.
+    #[error(transparent)]
+    Encode(#[from] slidewire_protocol::wire::EncodeError),
+}
+
+pub(super) fn zerr(e: impl std::fmt::Display) -> PlantAgentError {
+    PlantAgentError::Zenoh(e.to_string())
+}
+
+/// Capacity of the real-time command hand-off channel; beyond it, samples are dropped (and
+/// counted as received but never seen), so zenoh's receive thread never blocks on the plant.
+const COMMAND_QUEUE: usize = 1024;
+
+/// Runs the plant agent on `session` until `config.samples` samples are done or `stop` is set.
+///
+/// Blocks the calling thread (run it on a dedicated thread from async code).
+pub fn run_plant(
+    session: &zenoh::Session,
+    config: &PlantAgentConfig,
+    stop: &AtomicBool,
+) -> Result<PlantRunReport, PlantAgentError> {
+    let keys = &config.keys;
+    let pubs = declare_publishers(session, keys)?;
+    let received = Arc::new(AtomicU64::new(0));
+    let state = LoopState::new(config.clone(), pubs, received.clone())?;
+    match config.mode {
+        LoopMode::Lockstep => {
+            let driver = Arc::new(Mutex::new(Lockstep::new(state)));
+            // Busy-poll: the callback only queues; the calling thread spins on the queue.
+            let (tx, commands) = std::sync::mpsc::sync_channel::<(Vec<u8>, u64)>(COMMAND_QUEUE);
+            let sub = {
+                let driver = driver.clone();
+                let busy_poll = config.busy_poll;
+                session
+                    .declare_subscriber(keys.command())
+                    .callback(move |sample| {
+                        let arrival = now_unix_ns();
+                        received.fetch_add(1, Ordering::Relaxed);
+                        if busy_poll {
+                            let _ =
+                                tx.try_send((sample.payload().to_bytes().into_owned(), arrival));
+                        } else if let Ok(mut d) = driver.lock() {
+                            d.on_command(&sample.payload().to_bytes(), arrival);
+                        }
+                    })
+                    .wait()
+                    .map_err(zerr)?
+            };
+            let _announced = announce(session, config)?;
+            let matching = || driver.lock().ok().and_then(|d| d.matching()).unwrap_or(false);
+            if !wait_for_controller(session, config, &matching, stop)? {
+                if stop.load(Ordering::Relaxed) {
+                    return Ok(take_state(&driver)?.finish(true));
+                }
+                return Err(PlantAgentError::NoController {
+                    robot: keys.robot().to_owned(),
+                    waited: config.wait_for_controller,
+                });
+            }
+            info!(
+                robot = keys.robot(),
+                mode = ?config.mode,
+                samples = config.samples,
+                busy_poll = config.busy_poll,
+                "plant running"
+            );
+            let commands = config.busy_poll.then_some(&commands);
+            let interrupted = run_lockstep(&driver, config, commands, stop)?;
+            drop(sub);
+            let mut state = take_state(&driver)?;
+            state.flush_telemetry()?;
+            Ok(state.finish(interrupted))
+        }
+        LoopMode::RealTime => {
+            let (tx, commands): (SyncSender<(Vec<u8>, u64)>, _) =
+                std::sync::mpsc::sync_channel(COMMAND_QUEUE);
+            let _sub = session
+                .declare_subscriber(keys.command())
+                .callback(move |sample| {
+                    let arrival = now_unix_ns();
+                    received.fetch_add(1, Ordering::Relaxed);
+                    let _ = tx.try_send((sample.payload().to_bytes().into_owned(), arrival));
+                })
+                .wait()
+                .map_err(zerr)?;
+            let _announced = announce(session, config)?;
+            let mut state = state;
+            let matching = || state.pubs.state.matching_status().wait().is_ok_and(|m| m.matching());
+            if !wait_for_controller(session, config, &matching, stop)?
+                && !stop.load(Ordering::Relaxed)
+            {
+                warn!(robot = keys.robot(), "no controller yet; starting with the safe torque");
+            }
+            info!(robot = keys.robot(), mode = ?config.mode, samples = config.samples, "plant running");
+            let interrupted =
+                stop.load(Ordering::Relaxed) || run_real_time(&mut state, &commands, stop)?;
+            state.flush_telemetry()?;
+            Ok(state.finish(interrupted))
+        }
+    }
+}

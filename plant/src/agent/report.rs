@@ -1,0 +1,75 @@
+//! What a plant run produced: the per-sample records and the network figures.
+
+use serde::Serialize;
+use slidewire_protocol::{DelaySummary, RejectCounts};
+
+use crate::Vec2;
+
+/// One control period as the plant saw it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantRecord {
+    /// Sample index.
+    pub k: u64,
+    /// `t_k`, s.
+    pub t_s: f64,
+    /// `q(t_k)`, rad.
+    pub q: Vec2,
+    /// `q̇(t_k)`, rad/s.
+    pub qdot: Vec2,
+    /// Command held over `[t_k, t_{k+1})`, N·m.
+    pub tau_cmd_nm: Vec2,
+    /// `sat(tau_cmd)`, N·m.
+    pub tau_applied_nm: Vec2,
+    /// State the command was computed from (`None`: safe torque).
+    pub command_from_k: Option<u64>,
+}
+
+/// Network figures of a run (the `network` object of the demo's JSON report).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct NetworkReport {
+    /// `lockstep` or `real_time`.
+    pub mode: String,
+    /// Round trip state → command → plant, µs.
+    pub rtt_us: DelaySummary,
+    /// Estimated one-way delay plant → controller, µs.
+    pub one_way_state_us: DelaySummary,
+    /// Estimated one-way delay controller → plant, µs.
+    pub one_way_cmd_us: DelaySummary,
+    /// Real time: how late each period started, µs.
+    pub period_lateness_us: Option<DelaySummary>,
+    /// States published.
+    pub messages_sent: u64,
+    /// Samples received on the command key (valid or not).
+    pub messages_received: u64,
+    /// Commands refused, all reasons.
+    pub messages_rejected: u64,
+    /// Refusals by reason.
+    pub rejected: RejectCounts,
+    /// Messages the injector dropped (both directions at the plant).
+    pub injected_drops: u64,
+    /// Real-time periods that started later than the tolerance.
+    pub deadline_misses: u64,
+    /// Real-time periods whose newest command did not answer the previous state.
+    pub late_commands: u64,
+    /// Lockstep waits that timed out.
+    pub timeouts: u64,
+    /// Watchdog trips.
+    pub watchdog_trips: u64,
+    /// Periods run with the safe torque.
+    pub safe_torque_periods: u64,
+    /// Wall time of the loop, s.
+    pub wall_time_s: f64,
+    /// Samples per second of wall time.
+    pub steps_per_s: f64,
+}
+
+/// What a plant run produced.
+#[derive(Clone, Debug)]
+pub struct PlantRunReport {
+    /// Every sample (empty unless `record`).
+    pub records: Vec<PlantRecord>,
+    /// Network figures.
+    pub network: NetworkReport,
+    /// Whether the run was stopped early (signal).
+    pub interrupted: bool,
+}

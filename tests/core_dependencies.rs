@@ -1,0 +1,67 @@
+//! The cores are pure in their dependencies, not only in their code: someone embedding a
+//! control law in their own robot software depends on `slidewire-controller` (or the arm model
+//! on `slidewire-plant`) without the `agent` feature and gets no middleware with it.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
+use std::process::Command;
+
+/// Crates that only the agents may bring in.
+const MIDDLEWARE: [&str; 4] = ["zenoh", "tokio", "tracing", "rerun"];
+
+/// The normal (non-dev, non-build) dependencies of `package` without default features, one
+/// crate name per line, as `cargo tree` resolves them from the committed lock file.
+fn dependencies(package: &str, features: &[&str]) -> Vec<String> {
+    let cargo = option_env!("CARGO").unwrap_or("cargo");
+    let mut cmd = Command::new(cargo);
+    cmd.current_dir(env!("CARGO_MANIFEST_DIR")).args([
+        "tree",
+        "--offline",
+        "--locked",
+        "-p",
+        package,
+        "-e",
+        "normal",
+        "--prefix",
+        "none",
+        "--format",
+        "{p}",
+        "--no-default-features",
+    ]);
+    if !features.is_empty() {
+        cmd.args(["--features", &features.join(",")]);
+    }
+    let out = cmd.output().expect("cargo tree runs");
+    assert!(out.status.success(), "cargo tree failed: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .map(str::to_owned)
+        .collect()
+}
+
+fn middleware_in(deps: &[String]) -> Vec<&String> {
+    deps.iter().filter(|d| MIDDLEWARE.iter().any(|m| d == m || d.starts_with(&format!("{m}-")))).collect()
+}
+
+#[test]
+fn the_control_laws_build_without_middleware() {
+    let deps = dependencies("slidewire-controller", &[]);
+    assert!(deps.iter().any(|d| d == "nalgebra"), "the tree was read: {deps:?}");
+    assert_eq!(middleware_in(&deps), Vec::<&String>::new());
+}
+
+#[test]
+fn the_arm_model_builds_without_middleware() {
+    let deps = dependencies("slidewire-plant", &[]);
+    assert!(deps.iter().any(|d| d == "nalgebra"), "the tree was read: {deps:?}");
+    assert_eq!(middleware_in(&deps), Vec::<&String>::new());
+}
+
+#[test]
+fn the_agent_feature_is_what_brings_zenoh_in() {
+    // The check above can only fail if the feature really gates zenoh: with it, zenoh is there.
+    let deps = dependencies("slidewire-controller", &["agent"]);
+    assert!(deps.iter().any(|d| d == "zenoh"), "{deps:?}");
+}
