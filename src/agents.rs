@@ -6,15 +6,24 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
+use slidewire_controller::ControllerKind;
 use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controller};
 use slidewire_plant::agent::{
     NetworkReport, PlantAgentConfig, PlantRecord, PlantRunReport, run_plant,
 };
-use slidewire_protocol::session::SessionOptions;
-use tracing::info;
+use slidewire_protocol::session::{SessionOptions, fetch_run_info};
+use slidewire_protocol::{AgentKind, Keys};
+use tracing::{debug, info};
 
 use crate::metrics::{Metrics, MetricsAccumulator};
+use crate::report::{Report, ReportCommand, RunEntry};
 use crate::scenario::Scenario;
+
+/// How long one query for the controller's run description waits for answers.
+const CONTROLLER_INFO_TIMEOUT: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// Pause between two queries for the controller's run description when nobody answered.
+const CONTROLLER_INFO_RETRY: std::time::Duration = std::time::Duration::from_millis(20);
 
 /// Opens a zenoh session for `opts`.
 pub async fn open_session(opts: &SessionOptions) -> anyhow::Result<zenoh::Session> {
@@ -165,7 +174,39 @@ pub fn network_table(n: &NetworkReport) -> String {
     out
 }
 
-/// `slidewire plant`: runs the plant agent until the scenario ends or a signal arrives.
+/// Asks the controller of `keys`' robot which law it runs (its run description on
+/// `<prefix>/<robot>/info/controller`), again and again until it answers or `done` is set (one
+/// last try after that); `None` if no controller answered with a kind we know.
+fn learn_controller_kind(
+    session: &zenoh::Session,
+    keys: &Keys,
+    done: &AtomicBool,
+) -> Option<ControllerKind> {
+    let selector = keys.info(AgentKind::Controller);
+    loop {
+        let last_try = done.load(Ordering::Relaxed);
+        match fetch_run_info(session, &selector, CONTROLLER_INFO_TIMEOUT) {
+            Ok(replies) => {
+                let kind = replies
+                    .into_iter()
+                    .find_map(|r| r.ok().and_then(|info| info.controller)?.parse().ok());
+                if kind.is_some() {
+                    return kind;
+                }
+            }
+            Err(e) => debug!(robot = keys.robot(), "asking the controller for its kind: {e}"),
+        }
+        if last_try {
+            return None;
+        }
+        // fetch_run_info returns at once when nobody answers: pace the retries.
+        std::thread::sleep(CONTROLLER_INFO_RETRY);
+    }
+}
+
+/// `slidewire plant`: runs the plant agent until the scenario ends or a signal arrives. The
+/// `--json` report has one run, measured from the plant's samples; the controller's kind is
+/// asked of the controller while the plant runs.
 pub async fn plant(
     session_opts: &SessionOptions,
     config: PlantAgentConfig,
@@ -177,10 +218,17 @@ pub async fn plant(
     for l in locators(&session).await {
         println!("plant {} listening on {l}", config.keys.robot());
     }
+    let plant_done = Arc::new(AtomicBool::new(false));
+    let controller_kind = json.is_some().then(|| {
+        let (s, keys, done) = (session.clone(), config.keys.clone(), plant_done.clone());
+        tokio::task::spawn_blocking(move || learn_controller_kind(&s, &keys, &done))
+    });
     let stop = Arc::new(AtomicBool::new(false));
     let s = session.clone();
-    let report = run_blocking_until_signal("plant", stop, move |stop| run_plant(&s, &config, stop))
-        .await??;
+    let result =
+        run_blocking_until_signal("plant", stop, move |stop| run_plant(&s, &config, stop)).await;
+    plant_done.store(true, Ordering::Relaxed);
+    let report = result??;
     let metrics = metrics_of(&report.records, scenario);
     print!("{}", crate::report::metrics_lines(&metrics, "plant"));
     print!("{}", network_table(&report.network));
@@ -188,9 +236,14 @@ pub async fn plant(
         write_trace(path, &report.records)?;
         println!("wrote {}", path.display());
     }
-    if let Some(path) = &json {
-        let doc = serde_json::json!({ "metrics": metrics, "network": report.network, "interrupted": report.interrupted });
-        crate::report::write_json_value(path, &doc)?;
+    if let (Some(path), Some(kind)) = (&json, controller_kind) {
+        // The task only fails if it panicked: then the kind is as unknown as if nobody answered.
+        let controller = kind.await.ok().flatten();
+        let run = RunEntry::measured_at_plant(controller, scenario.plant.torque_limit_nm, metrics);
+        let mut doc = Report::new(ReportCommand::Plant, scenario, None, vec![run]);
+        doc.network = Some(report.network.clone());
+        doc.interrupted = report.interrupted;
+        doc.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
         println!("wrote {}", path.display());
     }
     let _ = session.close().await;

@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use slidewire_controller::{ControllerKind, ControllerParams};
 
 use crate::plots::write_figures;
-use crate::report::{Report, bounds_table, metrics_table};
+use crate::report::{Report, ReportCommand, RunEntry, bounds_table, metrics_table};
 use crate::scenario::Scenario;
 use crate::studies::{RunResult, RunSpec, paper_studies, run_all, run_offline};
 
@@ -80,7 +80,12 @@ pub fn simulate(
         println!("final ζ = [{:.6}, {:.6}]", z[0], z[1]);
     }
     println!("{} samples in {:.1} ms", report.samples, elapsed.as_secs_f64() * 1e3);
-    let out = Report::new(&scenario, &params, vec![report.clone()]);
+    let out = Report::new(
+        ReportCommand::Simulate,
+        &scenario,
+        Some(&params),
+        vec![RunEntry::from(&report)],
+    );
     finish(&out, opts, &scenario, &params, &[RunResult { report, trace }])?;
     Ok(out)
 }
@@ -104,7 +109,12 @@ pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
     print!("{}", metrics_table(&reports));
     println!("\nFixed-time bounds (eqs. 34, 35, 82) beside the measured settling times:");
     print!("{}", bounds_table(&reports));
-    let out = Report::new(&scenario, &params, reports);
+    let out = Report::new(
+        ReportCommand::Compare,
+        &scenario,
+        Some(&params),
+        reports.iter().map(RunEntry::from).collect(),
+    );
     finish(&out, opts, &scenario, &params, &results)?;
     Ok(out)
 }

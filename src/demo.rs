@@ -23,7 +23,7 @@ use tracing::info;
 use crate::agents::{locators, metrics_of, network_table, open_session, shutdown_signal};
 use crate::commands::load_params;
 use crate::offline::RunOutcome;
-use crate::report::{RecordingReport, Report, metrics_table};
+use crate::report::{RecordingReport, Report, ReportCommand, RunEntry, metrics_table};
 use crate::scenario::Scenario;
 use crate::studies::{RunReport, RunSpec, run_offline};
 
@@ -381,8 +381,10 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
         print!("\n{}", slidewire_dashboard::agent::report_text(&r.1));
         println!("recording: {} (open it with `rerun {}`)", r.0.output, r.0.output);
     }
-    let mut report = Report::new(&scenario, &params, vec![run]);
+    let mut report =
+        Report::new(ReportCommand::Demo, &scenario, Some(&params), vec![RunEntry::from(&run)]);
     report.recording = recording.map(|r| r.0);
+    report.interrupted = outcome.plant.interrupted;
     report.network = Some(DemoNetwork {
         plant: outcome.plant.network.clone(),
         offline_bit_identical,

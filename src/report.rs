@@ -1,27 +1,74 @@
 //! The `--json` report and the printed tables.
 //!
-//! JSON schema (later tooling relies on it; fields are only ever added):
+//! Every command that takes `--json` (`simulate`, `compare`, `demo`, `plant`) writes one shape,
+//! [`Report`]; later tooling relies on it, and fields are only ever added. Every key below is
+//! always present (`null` where the command has nothing to say), so one script reads the
+//! output of any command.
 //!
 //! ```text
-//! {"scenario": {...},
-//!  "runs": [{"name": "anfsmc", "controller": "anfsmc", "saturation": null | 50.0,
-//!            "iae": [j1, j2], "eci": [j1, j2], "aice": [j1, j2],
-//!            "settling_time": [j1 | null, j2 | null], "max_abs_tau": [j1, j2],
+//! {"schema": "slidewire.report/1",
+//!  "command": "simulate" | "compare" | "demo" | "plant",
+//!  "scenario": {"plant": {...}, "nominal": {...}, "reference": ..., "duration_s": 10.0,
+//!               "safe_torque": ..., "settling_tolerance_rad": 0.001, "samples": N,
+//!               "parameters": {every controller's effective parameters} | null},
+//!  "runs": [{"name": "anfsmc", "controller": "anfsmc" | null, "saturation": 50.0 | null,
+//!            "samples": N, "iae": [j1, j2], "eci": [j1, j2], "aice": [j1, j2],
+//!            "settling_time": [j1 | null, j2 | null], "settling_tolerance_rad": 0.001,
+//!            "max_abs_e_after_1s": [j1 | null, j2 | null], "max_abs_e_after_2s": [..],
+//!            "max_abs_tau": [j1, j2],
 //!            "final_b_hat": [b0, b1, b2] | null, "final_zeta": [z1, z2] | null,
-//!            "max_abs_e_after_1s": [..], "max_abs_e_after_2s": [..], "settling_tolerance_rad": ..,
-//!            "samples": N, "delay_samples": d,
+//!            "delay_samples": d,
 //!            "fixed_time_bounds": {"t_r_s", "t_s_s", "t_max_s", "t_as_s"} | null}],
-//!  "network": {...}   (networked runs only)}
+//!  "network": {the plant's figures: "mode", "rtt_us", ...} | null,
+//!  "recording": {"output", "bytes", "accounting", "queue_drops", "malformed"} | null,
+//!  "interrupted": false}
 //! ```
+//!
+//! - `runs`: one entry per run, all with the same keys ([`RunEntry`]). `simulate` and `demo`
+//!   write one, `compare` seven, `plant` one, computed from the samples the plant recorded with
+//!   the same metrics code as offline runs ([`crate::metrics`]).
+//! - What the plant cannot know is `null`: it learns the controller's kind from the
+//!   controller's run description (`<prefix>/<robot>/info/controller`) while it runs, and
+//!   writes `"controller": null` and `"name": "unknown"` if no controller answered; the
+//!   controller's parameters (`scenario.parameters`, `fixed_time_bounds`) and its internal state
+//!   (`final_b_hat`, `final_zeta`) stay with the controller, so they are `null` there.
+//! - `network`: `null` offline; the plant's figures for `plant` and `demo`, the demo adding
+//!   `offline_bit_identical`, `controller_states_received` and `controller_states_rejected`.
+//! - `recording`: the dashboard's recording of a `demo`, else `null`.
+//! - `interrupted`: the run was stopped early by SIGINT/SIGTERM (networked runs); `false`
+//!   offline.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::Serialize;
-use slidewire_controller::ControllerParams;
+use slidewire_controller::bounds::FixedTimeBounds;
+use slidewire_controller::{ControllerKind, ControllerParams};
 
+use crate::metrics::Metrics;
 use crate::scenario::Scenario;
-use crate::studies::RunReport;
+use crate::studies::{RunReport, RunSpec};
+
+/// The value of every report's `schema` key; the suffix grows only when a key changes meaning or
+/// goes away (adding keys keeps it).
+pub const SCHEMA: &str = "slidewire.report/1";
+
+/// The `name` of a run whose controller is unknown (a plant no controller told its kind).
+pub const UNKNOWN_RUN_NAME: &str = "unknown";
+
+/// The command that wrote a report (its `command` key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReportCommand {
+    /// `slidewire simulate`.
+    Simulate,
+    /// `slidewire compare`.
+    Compare,
+    /// `slidewire demo`.
+    Demo,
+    /// `slidewire plant`.
+    Plant,
+}
 
 /// The scenario block of the report: the scenario and the effective controller parameters.
 #[derive(Clone, Debug, Serialize)]
@@ -31,23 +78,123 @@ pub struct ScenarioReport {
     pub scenario: Scenario,
     /// Number of control samples.
     pub samples: u64,
-    /// Every controller's effective parameters.
-    pub parameters: ControllerParams,
+    /// Every controller's effective parameters (`None` from the plant, which does not know
+    /// them).
+    pub parameters: Option<ControllerParams>,
 }
 
-/// A whole report.
+/// One entry of `runs`: which run, its metrics (eqs. 89–91 and the rest of [`Metrics`], keys
+/// flattened), and what the controller reported.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunEntry {
+    /// Run name (`anfsmc`, `anfsmc_saturated`, …; [`UNKNOWN_RUN_NAME`] when the controller is
+    /// unknown).
+    pub name: String,
+    /// Controller (`anfsmc`, `anfsmc-as`, …), `None` when the writer does not know it.
+    pub controller: Option<ControllerKind>,
+    /// Actuator limit, N·m, or `None` for an ideal actuator.
+    pub saturation: Option<f64>,
+    /// The metrics, computed by [`crate::metrics::MetricsAccumulator`] for every command.
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    /// `b̂` at the last sample (adaptive laws), else `None`.
+    pub final_b_hat: Option<[f64; 3]>,
+    /// `ζ` at the last sample (ANFSMC-AS), else `None`.
+    pub final_zeta: Option<[f64; 2]>,
+    /// Command delay of the loop, samples (0 for networked runs: their delays are in
+    /// `network`).
+    pub delay_samples: usize,
+    /// `T_r`, `T_s`, `T_as` of the proposed designs, else `None`.
+    pub fixed_time_bounds: Option<FixedTimeBounds>,
+}
+
+impl From<&RunReport> for RunEntry {
+    fn from(r: &RunReport) -> Self {
+        // Destructured whole: a field added to `RunReport` must be placed here.
+        let RunReport {
+            name,
+            controller,
+            saturation,
+            iae,
+            eci,
+            aice,
+            settling_time,
+            max_abs_tau,
+            final_b_hat,
+            final_zeta,
+            max_abs_e_after_1s,
+            max_abs_e_after_2s,
+            settling_tolerance_rad,
+            samples,
+            delay_samples,
+            fixed_time_bounds,
+        } = r.clone();
+        Self {
+            name,
+            controller: Some(controller),
+            saturation,
+            metrics: Metrics {
+                samples,
+                iae,
+                eci,
+                aice,
+                settling_time,
+                settling_tolerance_rad,
+                max_abs_e_after_1s,
+                max_abs_e_after_2s,
+                max_abs_tau,
+            },
+            final_b_hat,
+            final_zeta,
+            delay_samples,
+            fixed_time_bounds,
+        }
+    }
+}
+
+impl RunEntry {
+    /// A run measured at the plant, which knows its actuator limit and its samples'
+    /// `metrics` but of the controller at most its kind: named like the offline run of that
+    /// kind ([`RunSpec::new`]), or [`UNKNOWN_RUN_NAME`]; parameters, bounds and the
+    /// controller's final state are `None`.
+    pub fn measured_at_plant(
+        controller: Option<ControllerKind>,
+        saturation_nm: Option<f64>,
+        metrics: Metrics,
+    ) -> Self {
+        Self {
+            name: controller.map_or_else(
+                || UNKNOWN_RUN_NAME.to_owned(),
+                |kind| RunSpec::new(kind, saturation_nm).name,
+            ),
+            controller,
+            saturation: saturation_nm,
+            metrics,
+            final_b_hat: None,
+            final_zeta: None,
+            delay_samples: 0,
+            fixed_time_bounds: None,
+        }
+    }
+}
+
+/// A whole report: the one shape of every command's `--json` (module docs).
 #[derive(Clone, Debug, Serialize)]
 pub struct Report<N: Serialize = ()> {
+    /// Always [`SCHEMA`].
+    pub schema: &'static str,
+    /// Which command wrote it.
+    pub command: ReportCommand,
     /// What was run.
     pub scenario: ScenarioReport,
     /// One entry per run.
-    pub runs: Vec<RunReport>,
-    /// Network figures of a networked run.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    pub runs: Vec<RunEntry>,
+    /// Network figures of a networked run, else `None`.
     pub network: Option<N>,
     /// The dashboard's recording, when one was made.
-    #[serde(skip_serializing_if = "Option::is_none")]
     pub recording: Option<RecordingReport>,
+    /// Whether a signal stopped the run early.
+    pub interrupted: bool,
 }
 
 /// What the dashboard recorded.
@@ -66,17 +213,25 @@ pub struct RecordingReport {
 }
 
 impl<N: Serialize> Report<N> {
-    /// A report without network figures.
-    pub fn new(scenario: &Scenario, params: &ControllerParams, runs: Vec<RunReport>) -> Self {
+    /// A report of `command` without network figures, recording or interruption.
+    pub fn new(
+        command: ReportCommand,
+        scenario: &Scenario,
+        parameters: Option<&ControllerParams>,
+        runs: Vec<RunEntry>,
+    ) -> Self {
         Self {
+            schema: SCHEMA,
+            command,
             scenario: ScenarioReport {
                 scenario: scenario.clone(),
                 samples: scenario.samples(),
-                parameters: params.clone(),
+                parameters: parameters.cloned(),
             },
             runs,
             network: None,
             recording: None,
+            interrupted: false,
         }
     }
 
@@ -169,15 +324,6 @@ pub fn bounds_table(runs: &[RunReport]) -> String {
     out
 }
 
-/// Writes any JSON value to `path` (creating parent directories).
-pub fn write_json_value(path: &Path, value: &serde_json::Value) -> Result<(), std::io::Error> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)?;
-    }
-    let text = serde_json::to_string_pretty(value).map_err(std::io::Error::other)?;
-    std::fs::write(path, text + "\n")
-}
-
 /// A short human summary of one run's metrics.
 pub fn metrics_lines(m: &crate::metrics::Metrics, name: &str) -> String {
     format!(
@@ -194,4 +340,62 @@ pub fn metrics_lines(m: &crate::metrics::Metrics, name: &str) -> String {
         m.max_abs_tau[0],
         m.max_abs_tau[1],
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::studies::run_offline;
+
+    fn short_run(kind: ControllerKind, saturation_nm: Option<f64>) -> RunReport {
+        let scenario = Scenario::paper().with_duration(0.05);
+        let spec = RunSpec::new(kind, saturation_nm);
+        run_offline(&spec, &scenario, &ControllerParams::default(), 0, &mut |_| {}).unwrap()
+    }
+
+    #[test]
+    fn a_run_entry_keeps_every_key_and_value_of_the_run_report() {
+        for (kind, saturation) in
+            [(ControllerKind::AnfsmcAs, Some(50.0)), (ControllerKind::Sfsmc, None)]
+        {
+            let run = short_run(kind, saturation);
+            let entry = serde_json::to_value(RunEntry::from(&run)).unwrap();
+            assert_eq!(entry, serde_json::to_value(&run).unwrap(), "{kind}");
+        }
+    }
+
+    #[test]
+    fn a_run_measured_at_the_plant_has_the_keys_of_an_offline_run() {
+        let offline = RunEntry::from(&short_run(ControllerKind::Anfsmc, Some(50.0)));
+        let keys = |entry: &RunEntry| -> Vec<String> {
+            let v = serde_json::to_value(entry).unwrap();
+            let mut k: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+            k.sort();
+            k
+        };
+        for (controller, name) in
+            [(Some(ControllerKind::Anfsmc), "anfsmc_saturated"), (None, UNKNOWN_RUN_NAME)]
+        {
+            let entry =
+                RunEntry::measured_at_plant(controller, Some(50.0), offline.metrics.clone());
+            assert_eq!(entry.name, name);
+            assert_eq!(entry.controller, controller);
+            assert_eq!(keys(&entry), keys(&offline));
+        }
+    }
+
+    #[test]
+    fn every_report_key_is_present_even_when_empty() {
+        let report = Report::<()>::new(ReportCommand::Plant, &Scenario::paper(), None, Vec::new());
+        let v = serde_json::to_value(&report).unwrap();
+        let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        assert_eq!(
+            keys,
+            ["command", "interrupted", "network", "recording", "runs", "scenario", "schema"]
+        );
+        assert_eq!(v["schema"], SCHEMA);
+        assert_eq!(v["command"], "plant");
+        assert!(v["scenario"]["parameters"].is_null() && v["network"].is_null());
+    }
 }

@@ -5,6 +5,7 @@
 
 mod common;
 
+use std::collections::BTreeSet;
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
@@ -32,6 +33,56 @@ fn read_trace(path: &Path) -> Vec<[f64; 2]> {
             [f[8].parse().unwrap(), f[9].parse().unwrap()]
         })
         .collect()
+}
+
+/// The shape every `--json` report shares (README, "JSON reports"; `cli_output.rs` checks the
+/// other commands against the same keys).
+fn check_report_shape(v: &serde_json::Value) {
+    let keys = |v: &serde_json::Value| -> BTreeSet<String> {
+        v.as_object().expect("an object").keys().cloned().collect()
+    };
+    let set = |k: &[&str]| -> BTreeSet<String> { k.iter().map(|s| (*s).to_owned()).collect() };
+    assert_eq!(
+        keys(v),
+        set(&["schema", "command", "scenario", "runs", "network", "recording", "interrupted"])
+    );
+    assert_eq!(v["schema"], "slidewire.report/1");
+    assert_eq!(
+        keys(&v["scenario"]),
+        set(&[
+            "plant",
+            "nominal",
+            "reference",
+            "duration_s",
+            "safe_torque",
+            "settling_tolerance_rad",
+            "samples",
+            "parameters",
+        ])
+    );
+    for r in v["runs"].as_array().unwrap() {
+        assert_eq!(
+            keys(r),
+            set(&[
+                "name",
+                "controller",
+                "saturation",
+                "samples",
+                "iae",
+                "eci",
+                "aice",
+                "settling_time",
+                "settling_tolerance_rad",
+                "max_abs_e_after_1s",
+                "max_abs_e_after_2s",
+                "max_abs_tau",
+                "final_b_hat",
+                "final_zeta",
+                "delay_samples",
+                "fixed_time_bounds",
+            ])
+        );
+    }
 }
 
 #[test]
@@ -108,8 +159,19 @@ fn two_processes_in_real_time_track_and_measure_the_delay() {
         Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
     assert!(plant.wait(Duration::from_secs(60)), "the plant failed");
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    let m = &v["metrics"];
+    check_report_shape(&v);
+    assert_eq!(v["command"], "plant");
+    assert_eq!(v["interrupted"], false);
+    // What the plant cannot know is null; the controller's kind it asked the controller.
+    assert!(v["scenario"]["parameters"].is_null() && v["recording"].is_null());
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 1);
+    let m = &runs[0];
+    assert_eq!(m["name"], "anfsmc");
+    assert_eq!(m["controller"], "anfsmc");
+    assert!(m["saturation"].is_null() && m["fixed_time_bounds"].is_null());
     assert_eq!(m["samples"], 3000);
+    assert_eq!(v["scenario"]["samples"], 3000);
     // It tracks: bounded error after the transient.
     for j in 0..2 {
         let e = m["max_abs_e_after_2s"][j].as_f64().unwrap();
