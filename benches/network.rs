@@ -5,10 +5,10 @@
 //! 1. raw TCP ping/pong (the floor);
 //! 2. raw Zenoh ping/pong, both sides blocking on their subscriber;
 //! 3. raw Zenoh ping/pong, the ping side spinning on its subscriber, the pong side answering in
-//!    zenoh's callback (the best raw Zenoh figure, and the structure of slidewire's loop);
+//!    zenoh's callback or from a blocking receive (the best of these is the reference);
 //! 4. slidewire's lockstep closed loop (`slidewire plant` + `slidewire controller`),
-//!    its round trip and its throughput over the 10 s scenario, with the plant driven by
-//!    zenoh's callback (the default) and busy-polling (`--busy-poll`);
+//!    its round trip and its throughput over the 10 s scenario, for the ways each agent can
+//!    wait (`--wait adaptive|spin|park|callback`), and the in-process demo;
 //! 5. slidewire's real-time loop at 1 kHz, per timing strategy: late commands, deadline misses,
 //!    period lateness;
 //! 6. the dashboard recording 10 robot/controller pairs at 1 kHz: gaps, CPU, bytes per
@@ -29,6 +29,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::channel;
 use std::time::{Duration, Instant};
 
+use slidewire_plant::agent::DelayHistogram;
 use slidewire_protocol::session::SessionOptions;
 use zenoh::Wait as _;
 use zenoh::qos::{CongestionControl, Priority};
@@ -36,15 +37,33 @@ use zenoh::qos::{CongestionControl, Priority};
 const ROUND_TRIPS: usize = 20_000;
 const WARM_UP: usize = 2_000;
 
-fn percentiles(mut v: Vec<f64>) -> (f64, f64, f64, f64) {
-    v.sort_by(f64::total_cmp);
-    let q = |p: f64| v[((v.len() as f64 - 1.0) * p).round() as usize];
-    (q(0.5), q(0.9), q(0.99), *v.last().unwrap())
+/// Round trips of one raw ping/pong: each in µs, and the wall time of the measured ones.
+struct RoundTrips {
+    rtt_us: Vec<f64>,
+    wall: Duration,
 }
 
-fn row(name: &str, rtt_us: (f64, f64, f64, f64), steal: f64) {
+impl RoundTrips {
+    /// Round trips per second over the measured count (the raw rate the loop is held to).
+    fn per_s(&self) -> f64 {
+        self.rtt_us.len() as f64 / self.wall.as_secs_f64()
+    }
+}
+
+/// p50/p90/p99/max with the estimator the agents use (the same HDR histogram), so raw rows
+/// and loop rows compare like with like.
+fn percentiles(r: &RoundTrips) -> (f64, f64, f64, f64) {
+    let mut h = DelayHistogram::default();
+    for us in &r.rtt_us {
+        h.record_ns(us * 1e3);
+    }
+    let s = h.summary();
+    (s.p50_us, s.p90_us, s.p99_us, s.max_us)
+}
+
+fn row(name: &str, rtt_us: (f64, f64, f64, f64), per_s: f64, steal: f64) {
     println!(
-        "{name:<44} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {steal:>8.1}",
+        "{name:<58} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {per_s:>10.0} {steal:>8.1}",
         rtt_us.0, rtt_us.1, rtt_us.2, rtt_us.3
     );
 }
@@ -76,7 +95,7 @@ fn tcp_pong(port: u16, size: usize) {
     }
 }
 
-fn tcp_ping(size: usize) -> Vec<f64> {
+fn tcp_ping(size: usize) -> RoundTrips {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let port = listener.local_addr().unwrap().port();
     let mut child = spawn_role(&["tcp-pong", &port.to_string(), &size.to_string()]);
@@ -84,7 +103,11 @@ fn tcp_ping(size: usize) -> Vec<f64> {
     s.set_nodelay(true).unwrap();
     let mut buf = vec![7u8; size];
     let mut out = Vec::with_capacity(ROUND_TRIPS);
+    let mut measured_from = Instant::now();
     for i in 0..WARM_UP + ROUND_TRIPS {
+        if i == WARM_UP {
+            measured_from = Instant::now();
+        }
         let t = Instant::now();
         s.write_all(&buf).unwrap();
         s.read_exact(&mut buf).unwrap();
@@ -92,9 +115,10 @@ fn tcp_ping(size: usize) -> Vec<f64> {
             out.push(t.elapsed().as_secs_f64() * 1e6);
         }
     }
+    let wall = measured_from.elapsed();
     drop(s);
     let _ = child.wait();
-    out
+    RoundTrips { rtt_us: out, wall }
 }
 
 // ---------------------------------------------------------------- raw Zenoh
@@ -140,7 +164,7 @@ fn zenoh_pong(endpoint: &str, id: &str, callback: bool) {
 }
 
 /// Ping: `spin` polls a channel fed by zenoh's callback; otherwise blocks on the subscriber.
-fn zenoh_ping(size: usize, spin: bool, pong_callback: bool) -> Vec<f64> {
+fn zenoh_ping(size: usize, spin: bool, pong_callback: bool) -> RoundTrips {
     let session = zenoh_session(&SessionOptions::listening("tcp/127.0.0.1:0"));
     let endpoint = session.info().locators().wait()[0].to_string();
     let id = format!("{}-{spin}-{pong_callback}", std::process::id());
@@ -178,7 +202,11 @@ fn zenoh_ping(size: usize, spin: bool, pong_callback: bool) -> Vec<f64> {
     let payload = vec![3u8; size];
     let mut out = Vec::with_capacity(ROUND_TRIPS);
     let mut lost = 0;
+    let mut measured_from = Instant::now();
     for i in 0..WARM_UP + ROUND_TRIPS {
+        if i == WARM_UP {
+            measured_from = Instant::now();
+        }
         let t = Instant::now();
         publisher.put(payload.clone()).wait().unwrap();
         let got = match &fifo {
@@ -199,10 +227,11 @@ fn zenoh_ping(size: usize, spin: bool, pong_callback: bool) -> Vec<f64> {
             out.push(t.elapsed().as_secs_f64() * 1e6);
         }
     }
+    let wall = measured_from.elapsed();
     assert!(lost < 10, "{lost} pings lost");
     let _ = child.kill();
     let _ = child.wait();
-    out
+    RoundTrips { rtt_us: out, wall }
 }
 
 // ---------------------------------------------------------------- slidewire agents
@@ -242,8 +271,9 @@ fn endpoint(lines: &std::sync::mpsc::Receiver<String>) -> String {
     }
 }
 
-/// Runs a plant (with `plant_args`) and a controller; returns the plant's JSON report.
-fn run_loop(plant_args: &[&str]) -> serde_json::Value {
+/// Runs a plant (with `plant_args`) and a controller (with `controller_args`); returns the
+/// plant's JSON report.
+fn run_loop(plant_args: &[&str], controller_args: &[&str]) -> serde_json::Value {
     let json = std::env::temp_dir().join(format!("slidewire-bench-{}.json", std::process::id()));
     let json_s = json.to_string_lossy().into_owned();
     let robot = format!("bench{}", std::process::id());
@@ -252,8 +282,9 @@ fn run_loop(plant_args: &[&str]) -> serde_json::Value {
     args.extend_from_slice(plant_args);
     let (mut plant, lines) = slidewire(&args);
     let ep = endpoint(&lines);
-    let _controller =
-        slidewire(&["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep]);
+    let mut args = vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep];
+    args.extend_from_slice(controller_args);
+    let _controller = slidewire(&args);
     let status = plant.0.wait().unwrap();
     assert!(status.success(), "plant failed");
     let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
@@ -284,6 +315,26 @@ fn with_steal<T>(f: impl FnOnce() -> T) -> (T, f64) {
 fn summary(v: &serde_json::Value) -> (f64, f64, f64, f64) {
     let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     (f("p50_us"), f("p90_us"), f("p99_us"), f("max_us"))
+}
+
+/// Runs `slidewire demo` (plant, controller and their sessions in one process, no dashboard,
+/// the same ideal actuator as the two-process rows); returns its JSON report.
+fn run_demo() -> serde_json::Value {
+    let json =
+        std::env::temp_dir().join(format!("slidewire-bench-demo-{}.json", std::process::id()));
+    let robot = format!("benchdemo{}", std::process::id());
+    let status = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(["demo", "-c", "anfsmc-as", "--no-saturation", "--no-dashboard", "--robot", &robot])
+        .arg("--json")
+        .arg(&json)
+        .env("RUST_LOG", "error")
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success(), "demo failed");
+    let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let _ = std::fs::remove_file(json);
+    v
 }
 
 // ---------------------------------------------------------------- dashboard
@@ -493,49 +544,92 @@ fn main() {
 
     if wanted("raw") || wanted("loop") {
         println!(
-            "## round trips on loopback, {ROUND_TRIPS} each after {WARM_UP} warm-up, payload {size} B (µs)"
+            "## round trips on loopback, {ROUND_TRIPS} each after {WARM_UP} warm-up, payload {size} B (µs, one HDR estimator for every row)"
         );
-        println!("{:<44} {:>9} {:>9} {:>9} {:>9} {:>8}", "", "p50", "p90", "p99", "max", "steal %");
-        let (tcp, st) = with_steal(|| percentiles(tcp_ping(size)));
-        row("raw TCP ping/pong (floor)", tcp, st);
-        let (block, st) = with_steal(|| percentiles(zenoh_ping(size, false, false)));
-        row("raw zenoh, both sides blocking", block, st);
-        let (poll, st) = with_steal(|| percentiles(zenoh_ping(size, true, true)));
-        row("raw zenoh, ping spins, pong in callback", poll, st);
-        let (poll_block, st) = with_steal(|| percentiles(zenoh_ping(size, true, false)));
-        row("raw zenoh, ping spins, pong blocking", poll_block, st);
-        let best_raw =
-            if poll.0 <= poll_block.0 { (poll.0, poll.2) } else { (poll_block.0, poll_block.2) };
+        println!(
+            "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}",
+            "", "p50", "p90", "p99", "max", "per s", "steal %"
+        );
+        let (tcp, st) = with_steal(|| tcp_ping(size));
+        row("raw TCP ping/pong (the machine's wake-up floor)", percentiles(&tcp), tcp.per_s(), st);
+        let mut raws = Vec::new();
+        for (name, spin, pong_callback) in [
+            ("raw zenoh, both sides blocking", false, false),
+            ("raw zenoh, ping spins, pong in callback", true, true),
+            ("raw zenoh, ping spins, pong blocking", true, false),
+        ] {
+            let (r, st) = with_steal(|| zenoh_ping(size, spin, pong_callback));
+            row(name, percentiles(&r), r.per_s(), st);
+            raws.push((name, percentiles(&r), r.per_s()));
+        }
+        // The best raw zenoh figures, each taken from whichever raw row is best at it (the
+        // strictest reference): the lowest p50, the lowest p99, the highest rate.
+        let best_p50 = raws.iter().map(|r| r.1.0).fold(f64::INFINITY, f64::min);
+        let best_p99 = raws.iter().map(|r| r.1.2).fold(f64::INFINITY, f64::min);
+        let best_rate = raws.iter().map(|r| r.2).fold(0.0, f64::max);
+        println!(
+            "best raw zenoh: p50 {best_p50:.1} µs, p99 {best_p99:.1} µs, {best_rate:.0} round trips/s (each the best of the raw zenoh rows)"
+        );
         if wanted("loop") {
-            let loops = [
-                ("slidewire lockstep closed loop", with_steal(|| run_loop(&[]))),
+            let variants: [(&str, &[&str], &[&str]); 6] = [
+                ("slidewire lockstep, default (plant adaptive / controller callback)", &[], &[]),
                 (
-                    "slidewire lockstep, plant --busy-poll",
-                    with_steal(|| run_loop(&["--busy-poll"])),
+                    "slidewire lockstep, plant adaptive / controller adaptive",
+                    &[],
+                    &["--wait", "adaptive"],
+                ),
+                (
+                    "slidewire lockstep, plant spin / controller callback",
+                    &["--wait", "spin"],
+                    &["--wait", "callback"],
+                ),
+                (
+                    "slidewire lockstep, plant callback / controller callback",
+                    &["--wait", "callback"],
+                    &["--wait", "callback"],
+                ),
+                (
+                    "slidewire lockstep, plant park / controller park",
+                    &["--wait", "park"],
+                    &["--wait", "park"],
+                ),
+                (
+                    "slidewire lockstep, plant spin / controller spin",
+                    &["--wait", "spin"],
+                    &["--wait", "spin"],
                 ),
             ];
-            let mut ratios = Vec::new();
-            for (name, (v, st)) in &loops {
+            let mut loops = Vec::new();
+            for (name, plant_args, controller_args) in variants {
+                let (v, st) = with_steal(|| run_loop(plant_args, controller_args));
                 let rtt = summary(&v["network"]["rtt_us"]);
-                row(name, rtt, *st);
-                ratios.push((name, rtt, v["network"]["steps_per_s"].as_f64().unwrap()));
+                let steps = v["network"]["steps_per_s"].as_f64().unwrap();
+                row(name, rtt, steps, st);
+                loops.push((name, rtt, steps));
             }
+            let (demo, st) = with_steal(run_demo);
+            let demo_steps = demo["network"]["steps_per_s"].as_f64().unwrap();
+            row(
+                "slidewire demo (three agents in one process)",
+                summary(&demo["network"]["rtt_us"]),
+                demo_steps,
+                st,
+            );
             println!();
-            for (name, rtt, steps) in ratios {
+            for (name, rtt, steps) in &loops {
                 println!(
-                    "{name}: vs best raw zenoh p50 {:.2}×, p99 {:.2}× (targets ≤ 1.2×, ≤ 1.5×); vs raw TCP p50 {:.2}×",
-                    rtt.0 / best_raw.0,
-                    rtt.2 / best_raw.1,
-                    rtt.0 / tcp.0
-                );
-                println!(
-                    "{:>w$}  throughput {steps:.0} steps/s ({:.2} s for the 10 s scenario); ratio to 1/(best raw p50) = {:.2} (target ≥ 0.8)",
-                    "",
-                    10_000.0 / steps,
-                    steps * best_raw.0 * 1e-6,
-                    w = name.len(),
+                    "{name}: vs best raw zenoh p50 {:.2}×, p99 {:.2}× (targets ≤ 1.2×, ≤ 1.5×); steps/s {:.2}× its round trips/s (target ≥ 0.8); p50 {:.2}× raw TCP",
+                    rtt.0 / best_p50,
+                    rtt.2 / best_p99,
+                    steps / best_rate,
+                    rtt.0 / percentiles(&tcp).0,
                 );
             }
+            println!(
+                "demo: {demo_steps:.0} steps/s; the two-process default {:.0} steps/s is {:.2}× it (target ≤ 1.5×)",
+                loops[0].2,
+                loops[0].2 / demo_steps
+            );
         }
     }
     if wanted("realtime") {
@@ -555,7 +649,7 @@ fn main() {
         for timing in ["sleep", "hybrid", "spin"] {
             let d = secs.to_string();
             let (v, steal) =
-                with_steal(|| run_loop(&["--realtime", "--timing", timing, "--duration", &d]));
+                with_steal(|| run_loop(&["--realtime", "--timing", timing, "--duration", &d], &[]));
             let n = &v["network"];
             let samples = (secs * 1000) as f64;
             let l = summary(&n["period_lateness_us"]);

@@ -15,7 +15,7 @@ use slidewire_plant::agent::Timing;
 use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
 use slidewire_protocol::inject::{LinkSpec, Span, parse_span};
 use slidewire_protocol::keys::{DEFAULT_PREFIX, DEFAULT_ROBOT};
-use slidewire_protocol::session::{Mode, SessionOptions};
+use slidewire_protocol::session::{LoopWait, Mode, SessionOptions};
 use slidewire_protocol::{Keys, LoopMode};
 
 /// Run the controllers of Sai et al. (ANFSMC and friends) on a simulated 2-link arm: offline,
@@ -142,10 +142,14 @@ enum Command {
         /// Lockstep: how long to wait for each command before applying the safe torque.
         #[arg(long, value_name = "DURATION", default_value = "500ms", value_parser = parse_duration)]
         lockstep_timeout: Duration,
-        /// Lockstep: spin on the command queue instead of waking up on each command. Costs a
-        /// core for the whole run; lower and steadier round trips when the machine's thread
-        /// wake-ups are slow (see the README's Speed section). Off by default.
-        #[arg(long, conflicts_with = "realtime")]
+        /// Lockstep: how the plant waits for each command. adaptive (a thread of its own spins
+        /// for a bounded time learned from the recent round trips, then parks), spin (spins
+        /// until each command: one core busy), park (a thread wake-up per command) or callback
+        /// (zenoh's receive callback runs the loop). See the README's Speed section.
+        #[arg(long, value_enum, default_value = "adaptive", conflicts_with = "realtime")]
+        wait: WaitArg,
+        /// Same as --wait spin (kept for scripts written before --wait).
+        #[arg(long, conflicts_with_all = ["realtime", "wait"])]
         busy_poll: bool,
         /// Real time: no valid command for this long trips the watchdog (safe torque).
         #[arg(long, value_name = "DURATION", default_value = "20ms", value_parser = parse_duration)]
@@ -195,6 +199,11 @@ enum Command {
         /// Wait for a dashboard before answering states (it records from the first sample).
         #[arg(long)]
         wait_for_dashboard: bool,
+        /// Who answers each state: callback (zenoh's receive callback, the default: the fastest
+        /// in every benchmark run, see the README's Speed section), or a thread of the
+        /// controller's own that waits adaptive, spin or park (see `slidewire plant --help`).
+        #[arg(long, value_enum, default_value = "callback")]
+        wait: WaitArg,
         #[command(flatten)]
         zenoh: ZenohArgs,
         #[command(flatten)]
@@ -345,6 +354,25 @@ impl From<TimingArg> for Timing {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
+enum WaitArg {
+    Adaptive,
+    Spin,
+    Park,
+    Callback,
+}
+
+impl From<WaitArg> for LoopWait {
+    fn from(w: WaitArg) -> Self {
+        match w {
+            WaitArg::Adaptive => LoopWait::Adaptive,
+            WaitArg::Spin => LoopWait::Spin,
+            WaitArg::Park => LoopWait::Park,
+            WaitArg::Callback => LoopWait::Callback,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
 enum SafeTorqueArg {
     /// Zero torque.
     Zero,
@@ -445,6 +473,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             timing,
             spin_margin,
             lockstep_timeout,
+            wait,
             busy_poll,
             watchdog,
             deadline_tolerance,
@@ -480,7 +509,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             config.timing = timing.into();
             config.spin_margin = spin_margin;
             config.lockstep_timeout = lockstep_timeout;
-            config.busy_poll = busy_poll;
+            config.lockstep_wait = if busy_poll { LoopWait::Spin } else { wait.into() };
             config.watchdog_timeout = watchdog;
             config.deadline_tolerance = deadline_tolerance;
             config.wait_for_controller = wait_for_controller;
@@ -496,6 +525,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             wait_for_plant,
             stay,
             wait_for_dashboard,
+            wait,
             zenoh,
             inject,
             names,
@@ -507,6 +537,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             config.wait_for_plant = wait_for_plant;
             config.exit_when_plant_leaves = !stay;
             config.wait_for_dashboard = wait_for_dashboard;
+            config.wait = wait.into();
             config.inject_in = inject.inbound();
             config.inject_out = inject.outbound();
             config.seed = inject.seed;
@@ -516,12 +547,17 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    // ANSI colours only on a terminal, and never when NO_COLOR is set to anything non-empty
+    // (https://no-color.org): logs redirected to a file or a pipe stay plain text.
+    let colour = std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
+        && std::io::IsTerminal::is_terminal(&std::io::stderr());
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
                 .unwrap_or_else(|_| "info,zenoh=error".into()),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(colour)
         .init();
     let cli = Cli::parse();
     let runtime =

@@ -15,7 +15,7 @@ use slidewire_controller::{ControllerKind, ControllerParams};
 use slidewire_plant::Vec2;
 use slidewire_plant::agent::PlantAgentConfig;
 use slidewire_protocol::inject::{LinkSpec, Span};
-use slidewire_protocol::session::SessionOptions;
+use slidewire_protocol::session::{LoopWait, SessionOptions};
 use slidewire_protocol::{Command, Keys, LoopMode, PlantTelemetry, decode, encode};
 
 static NEXT_ROBOT: AtomicU64 = AtomicU64::new(0);
@@ -168,24 +168,37 @@ async fn a_delay_anywhere_on_the_loop_is_the_same_delay() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_busy_polling_plant_runs_the_same_lockstep_loop() {
-    // `--busy-poll` changes who drives the loop (the plant's thread spinning on a queue instead
-    // of zenoh's callback), never what it computes: the same torques, with and without delay.
+async fn every_way_of_waiting_runs_the_same_lockstep_loop() {
+    // `--wait` changes who runs the loop (a thread of the agent's own, spinning, parking or
+    // both, or zenoh's callback) and never what it computes: the same torques, with and
+    // without delay, and nothing dropped on the way.
     let scenario = Scenario::paper().with_duration(2.0).with_saturation(Some(50.0));
     let kind = ControllerKind::AnfsmcAs;
-    for d in [0u64, 2] {
-        let (mut plant, controller) = configs("busy-poll", kind, &scenario);
-        plant.busy_poll = true;
-        plant.inject_in = LinkSpec { delay: Span::Samples(d), ..LinkSpec::default() };
-        let outcome = pair(plant, controller).await;
-        assert_eq!(outcome.plant.network.timeouts, 0);
-        assert_eq!(outcome.plant.records.len(), 2_000);
-        let offline = offline_torques(kind, &scenario, Some(50.0), d as usize);
-        assert_bit_identical(
-            &networked_torques(&outcome),
-            &offline,
-            &format!("busy-poll, d = {d}"),
-        );
+    let pairs = [
+        (LoopWait::Adaptive, LoopWait::Callback),
+        (LoopWait::Adaptive, LoopWait::Adaptive),
+        (LoopWait::Spin, LoopWait::Callback),
+        (LoopWait::Park, LoopWait::Park),
+        (LoopWait::Callback, LoopWait::Callback),
+        (LoopWait::Callback, LoopWait::Spin),
+    ];
+    for (plant_wait, controller_wait) in pairs {
+        for d in [0u64, 2] {
+            let (mut plant, mut controller) = configs("wait", kind, &scenario);
+            plant.lockstep_wait = plant_wait;
+            controller.wait = controller_wait;
+            plant.inject_in = LinkSpec { delay: Span::Samples(d), ..LinkSpec::default() };
+            let outcome = pair(plant, controller).await;
+            let place = format!("plant {plant_wait:?}, controller {controller_wait:?}, d = {d}");
+            assert_eq!(outcome.plant.network.timeouts, 0, "{place}");
+            assert_eq!(outcome.plant.network.command_queue_drops, 0, "{place}");
+            assert_eq!(outcome.controller.state_queue_drops, 0, "{place}");
+            assert_eq!(outcome.plant.network.telemetry.dropped, 0, "{place}");
+            assert_eq!(outcome.plant.network.telemetry.published, 2_000, "{place}");
+            assert_eq!(outcome.plant.records.len(), 2_000, "{place}");
+            let offline = offline_torques(kind, &scenario, Some(50.0), d as usize);
+            assert_bit_identical(&networked_torques(&outcome), &offline, &place);
+        }
     }
 }
 

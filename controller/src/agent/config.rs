@@ -5,6 +5,7 @@ use std::time::Duration;
 use slidewire_plant::ArmParams;
 use slidewire_protocol::Keys;
 use slidewire_protocol::inject::LinkSpec;
+use slidewire_protocol::session::LoopWait;
 
 use crate::laws::ControllerKind;
 use crate::params::ControllerParams;
@@ -35,6 +36,11 @@ pub struct ControllerAgentConfig {
     pub wait_for_plant: Duration,
     /// Stop when the plant's liveliness token goes away (after it was seen).
     pub exit_when_plant_leaves: bool,
+    /// Who answers the states: zenoh's receive callback ([`LoopWait::Callback`], the default:
+    /// the fastest answer in every benchmark run of `README.md`, Speed, once the plant no longer
+    /// waits in its own callback), or a thread of the controller's own waiting as the policy
+    /// says.
+    pub wait: LoopWait,
     /// Wait for a dashboard's liveliness token before answering states (so that it records the
     /// controller's telemetry from the first sample).
     pub wait_for_dashboard: bool,
@@ -56,6 +62,7 @@ impl ControllerAgentConfig {
             wait_for_plant: Duration::from_secs(30),
             exit_when_plant_leaves: true,
             wait_for_dashboard: false,
+            wait: LoopWait::Callback,
         }
     }
 }

@@ -7,8 +7,10 @@ use std::time::{Duration, Instant};
 use slidewire_protocol::session::fetch_run_info;
 use slidewire_protocol::{AgentKind, RunInfo, ScenarioInfo};
 use tracing::{info, warn};
+use zenoh::Wait as _;
+use zenoh::sample::SampleKind;
 
-use super::{ControllerAgentConfig, ControllerAgentError};
+use super::{ControllerAgentConfig, ControllerAgentError, zerr};
 
 /// Waits for the plant's run description.
 pub(super) fn wait_for_plant(
@@ -43,4 +45,44 @@ pub(super) fn wait_for_plant(
         std::thread::sleep(Duration::from_millis(50));
     }
     Ok(None)
+}
+
+/// Waits (as long as for the plant) for a dashboard's liveliness token, so that it records the
+/// controller's telemetry from the first sample. Returns `false` when stopped meanwhile.
+pub(super) fn wait_for_dashboard(
+    session: &zenoh::Session,
+    config: &ControllerAgentConfig,
+    stop: &AtomicBool,
+) -> Result<bool, ControllerAgentError> {
+    let keys = &config.keys;
+    let dashboards = session
+        .liveliness()
+        .declare_subscriber(slidewire_protocol::keys::dashboard_alive(keys.prefix(), "*"))
+        .history(true)
+        .wait()
+        .map_err(zerr)?;
+    let deadline = Instant::now() + config.wait_for_plant;
+    loop {
+        match dashboards.recv_timeout(Duration::from_millis(50)) {
+            Ok(Some(s)) if s.kind() == SampleKind::Put => return Ok(true),
+            _ if stop.load(Ordering::Relaxed) => return Ok(false),
+            _ if Instant::now() >= deadline => {
+                warn!(robot = keys.robot(), "no dashboard appeared; running without one");
+                return Ok(true);
+            }
+            _ => {}
+        }
+    }
+}
+
+/// The plant subscribes to commands before it answers queries: waits (5 s at most) until that
+/// subscription has reached us, so the first command is not lost.
+pub(super) fn wait_for_command_subscriber(
+    cmd_pub: &zenoh::pubsub::Publisher<'static>,
+) -> Result<(), ControllerAgentError> {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !cmd_pub.matching_status().wait().map_err(zerr)?.matching() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    Ok(())
 }

@@ -7,15 +7,16 @@ use std::time::{Duration, Instant};
 
 use slidewire_protocol::StateSample;
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
-use slidewire_protocol::session::now_unix_ns;
+use slidewire_protocol::session::{Inbox, now_unix_ns};
 
+use super::Arrival;
 use super::respond::{Outgoing, Responder};
 
 /// Real-time injection: holds states and commands in wall-clock emulators and releases them
 /// when due. Returns the number of dropped messages.
 pub(super) fn pump_real_time(
     core: &Mutex<Responder>,
-    arrivals: &std::sync::mpsc::Receiver<(Vec<u8>, u64)>,
+    arrivals: &mut Inbox<Arrival>,
     inject_in: &LinkSpec,
     inject_out: &LinkSpec,
     period: Duration,
@@ -35,15 +36,13 @@ pub(super) fn pump_real_time(
         let next = [states.next_due(), commands.next_due()].into_iter().flatten().min();
         let wait =
             next.map_or(Duration::from_millis(20), |d| Duration::from_nanos(d.saturating_sub(now)));
-        match arrivals.recv_timeout(wait.min(Duration::from_millis(20))) {
-            Ok((bytes, _arrival)) => {
-                let Ok(mut c) = core.lock() else { break };
-                if let Some(s) = c.accept(&bytes) {
-                    let _ = states.push(now_ns(), s);
-                }
+        if let Some((sample, _arrival)) =
+            arrivals.recv_until(Instant::now() + wait.min(Duration::from_millis(20)))
+        {
+            let Ok(mut c) = core.lock() else { break };
+            if let Some(s) = c.accept(&sample.payload().to_bytes()) {
+                let _ = states.push(now_ns(), s);
             }
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
-            Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
         }
         let now = now_ns();
         let Ok(mut c) = core.lock() else { break };

@@ -2,8 +2,7 @@
 //!
 //! It learns the scenario from the plant's run description (control period, actuator limit,
 //! loop mode), then answers every [`StateSample`] with a [`Command`] and publishes
-//! [`ControllerTelemetry`]. The law runs inline in zenoh's receive callback (no thread hop) when
-//! no latency is injected.
+//! [`ControllerTelemetry`].
 //!
 //! Latency injection (see [`slidewire_protocol::inject`]):
 //! - lockstep: the inbound and outbound emulation act together as one delay line on the states
@@ -11,7 +10,13 @@
 //!   torque computed from the state `d` samples older, or none yet), so the plant's lockstep wait
 //!   completes. The plant thus applies at `k` the command computed from state `k − d`.
 //! - real time: states wait in the inbound emulator and commands in the outbound one, released
-//!   by a pump thread at their wall-clock due times.//!
+//!   by a pump thread at their wall-clock due times.
+//!
+//! By default zenoh's receive callback answers each state inline (decode, law, command); with
+//! another [`LoopWait`] the callback stamps and queues the state ([`Inbox`]) and this thread
+//! answers, spinning and/or parking as the policy says. Telemetry goes out through a publisher
+//! thread of its own ([`TelemetryQueue`]), after the command.
+//!
 //! | file | concern |
 //! |---|---|
 //! | `config.rs` | [`ControllerAgentConfig`] |
@@ -32,10 +37,11 @@ use std::time::{Duration, Instant};
 
 use slidewire_protocol::inject::{LinkEmulator, stream_seed};
 use slidewire_protocol::session::{
-    declare_info_queryable, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
+    Inbox, TelemetryQueue, WaitPolicy, declare_info_queryable, declare_loop_publisher,
+    declare_telemetry_publisher, now_unix_ns,
 };
 use slidewire_protocol::{AgentKind, LoopMode, PROTOCOL_VERSION, RunInfo};
-use tracing::{info, warn};
+use tracing::info;
 use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
 
@@ -43,7 +49,7 @@ pub use config::ControllerAgentConfig;
 pub use report::ControllerRunReport;
 
 use crate::params::ParamError;
-use handshake::wait_for_plant;
+use handshake::{wait_for_command_subscriber, wait_for_dashboard, wait_for_plant};
 use injection::pump_real_time;
 use respond::Responder;
 
@@ -68,7 +74,17 @@ pub enum ControllerAgentError {
     },
 }
 
-fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
+/// A received state: zenoh's sample and its arrival time (Unix ns, stamped in the callback).
+type Arrival = (zenoh::sample::Sample, u64);
+
+/// Capacity of the state hand-off queue; beyond it, states are dropped (counted in the
+/// report's `state_queue_drops`), so zenoh's receive thread never blocks on the law.
+const STATE_QUEUE: usize = 1024;
+
+/// How often the answering thread looks at the plant's liveliness and the stop flag.
+const LIVELINESS_POLL: Duration = Duration::from_millis(20);
+
+pub(super) fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
     ControllerAgentError::Zenoh(e.to_string())
 }
 
@@ -116,32 +132,10 @@ pub fn run_controller(
         declare_loop_publisher(session, keys.command()).map_err(ControllerAgentError::Zenoh)?;
     let telemetry_pub = declare_telemetry_publisher(session, keys.controller_telemetry())
         .map_err(ControllerAgentError::Zenoh)?;
-    if config.wait_for_dashboard {
-        let dashboards = session
-            .liveliness()
-            .declare_subscriber(slidewire_protocol::keys::dashboard_alive(keys.prefix(), "*"))
-            .history(true)
-            .wait()
-            .map_err(zerr)?;
-        let deadline = Instant::now() + config.wait_for_plant;
-        loop {
-            match dashboards.recv_timeout(Duration::from_millis(50)) {
-                Ok(Some(s)) if s.kind() == SampleKind::Put => break,
-                _ if stop.load(Ordering::Relaxed) => return Ok(ControllerRunReport::default()),
-                _ if Instant::now() >= deadline => {
-                    warn!(robot = keys.robot(), "no dashboard appeared; running without one");
-                    break;
-                }
-                _ => {}
-            }
-        }
+    if config.wait_for_dashboard && !wait_for_dashboard(session, config, stop)? {
+        return Ok(ControllerRunReport::default());
     }
-    // The plant subscribes to commands before it answers queries: wait until that
-    // subscription has reached us, so the first command is not lost.
-    let deadline = Instant::now() + Duration::from_secs(5);
-    while !cmd_pub.matching_status().wait().map_err(zerr)?.matching() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    wait_for_command_subscriber(&cmd_pub)?;
     let period = Duration::from_secs_f64(scenario.control_period_s);
     let injected = !(config.inject_in.is_ideal() && config.inject_out.is_ideal());
     let lockstep_line = (injected && scenario.mode == LoopMode::Lockstep).then(|| {
@@ -159,7 +153,7 @@ pub fn run_controller(
         dt_s: scenario.control_period_s,
         telemetry: config.telemetry,
         cmd_pub,
-        telemetry_pub,
+        telemetry_pub: TelemetryQueue::spawn("controller", telemetry_pub).map_err(zerr)?,
         buf: Vec::with_capacity(256),
         lockstep_line,
         last_output: None,
@@ -169,7 +163,11 @@ pub fn run_controller(
     }));
     let received = Arc::new(AtomicU64::new(0));
     let real_time_injection = injected && scenario.mode == LoopMode::RealTime;
-    let (pump_tx, pump_rx) = std::sync::mpsc::channel::<(Vec<u8>, u64)>();
+    let wait = config.wait;
+    // Who answers: the injection pump (real-time injection), this thread (an inbox policy), or
+    // zenoh's callback.
+    let policy = if real_time_injection { Some(WaitPolicy::Park) } else { wait.policy() };
+    let (tx, mut inbox) = Inbox::<Arrival>::bounded(STATE_QUEUE, policy.unwrap_or_default());
     let sub = {
         let core = core.clone();
         let received = received.clone();
@@ -178,11 +176,10 @@ pub fn run_controller(
             .callback(move |sample| {
                 let recv_ns = now_unix_ns();
                 received.fetch_add(1, Ordering::Relaxed);
-                let bytes = sample.payload().to_bytes();
-                if real_time_injection {
-                    let _ = pump_tx.send((bytes.into_owned(), recv_ns));
+                if policy.is_some() {
+                    tx.offer((sample, recv_ns));
                 } else if let Ok(mut core) = core.lock() {
-                    core.on_state(&bytes, recv_ns);
+                    core.on_state(&sample.payload().to_bytes(), recv_ns);
                 }
             })
             .wait()
@@ -195,54 +192,90 @@ pub fn run_controller(
         .declare_token(keys.alive(AgentKind::Controller))
         .wait()
         .map_err(zerr)?;
-    let mut drops = 0;
     let plant_alive = session
         .liveliness()
         .declare_subscriber(keys.alive(AgentKind::Plant))
         .history(true)
         .wait()
         .map_err(zerr)?;
-    let pump = real_time_injection.then(|| {
+    info!(robot = keys.robot(), wait = wait.as_str(), "controller answering");
+    let mut plant_seen = false;
+    // Whether the run should end, after the plant's liveliness changes seen so far.
+    let mut plant_left = |s: &zenoh::sample::Sample| {
+        if s.kind() == SampleKind::Put {
+            plant_seen = true;
+            return false;
+        }
+        info!(robot = keys.robot(), "the plant left");
+        config.exit_when_plant_leaves && plant_seen
+    };
+    let (mut drops, mut queue_drops) = (0, 0);
+    if real_time_injection {
         let core = core.clone();
         let (inject_in, inject_out, seed) = (config.inject_in, config.inject_out, config.seed);
         let stop_pump = Arc::new(AtomicBool::new(false));
         let flag = stop_pump.clone();
         let handle =
             std::thread::Builder::new().name("controller-injection".into()).spawn(move || {
-                pump_real_time(&core, &pump_rx, &inject_in, &inject_out, period, seed, &flag)
+                let d =
+                    pump_real_time(&core, &mut inbox, &inject_in, &inject_out, period, seed, &flag);
+                (d, inbox.dropped())
             });
-        (handle, stop_pump)
-    });
-    let mut plant_seen = false;
-    while !stop.load(Ordering::Relaxed) {
-        match plant_alive.recv_timeout(Duration::from_millis(50)) {
-            Ok(Some(s)) if s.kind() == SampleKind::Put => plant_seen = true,
-            Ok(Some(_)) => {
-                info!(robot = keys.robot(), "the plant left");
-                if config.exit_when_plant_leaves && plant_seen {
-                    break;
+        while !stop.load(Ordering::Relaxed) {
+            match plant_alive.recv_timeout(LIVELINESS_POLL) {
+                Ok(Some(s)) if plant_left(&s) => break,
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+        stop_pump.store(true, Ordering::Relaxed);
+        if let Ok(Ok((d, q))) = handle.map(|h| h.join()) {
+            drops += d;
+            queue_drops += q;
+        }
+    } else if policy.is_some() {
+        // This thread answers: between states it checks the plant's liveliness and `stop`.
+        let mut next_check = Instant::now() + LIVELINESS_POLL;
+        let lock = || {
+            core.lock().map_err(|_| ControllerAgentError::Zenoh("controller state poisoned".into()))
+        };
+        while !stop.load(Ordering::Relaxed) {
+            if let Some((sample, recv_ns)) = inbox.recv_until(next_check) {
+                lock()?.on_state(&sample.payload().to_bytes(), recv_ns);
+                if Instant::now() < next_check {
+                    continue;
                 }
             }
-            Ok(None) => {}
-            Err(_) => break,
+            next_check = Instant::now() + LIVELINESS_POLL;
+            match plant_alive.try_recv() {
+                Ok(Some(s)) if plant_left(&s) => break,
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+        queue_drops += inbox.dropped();
+    } else {
+        while !stop.load(Ordering::Relaxed) {
+            match plant_alive.recv_timeout(LIVELINESS_POLL) {
+                Ok(Some(s)) if plant_left(&s) => break,
+                Ok(_) => {}
+                Err(_) => break,
+            }
         }
     }
     drop(sub);
-    if let Some((handle, flag)) = pump {
-        flag.store(true, Ordering::Relaxed);
-        if let Ok(Ok(d)) = handle.map(|h| h.join()) {
-            drops += d;
-        }
-    }
-    let core =
+    let mut core =
         core.lock().map_err(|_| ControllerAgentError::Zenoh("controller state poisoned".into()))?;
     drops += core.lockstep_line.as_ref().map_or(0, LinkEmulator::dropped);
+    let telemetry = core.telemetry_pub.finish();
     Ok(ControllerRunReport {
         steps: core.steps,
         states_received: received.load(Ordering::Relaxed),
         states_rejected: core.rejected,
         commands_sent: core.sent,
         injected_drops: drops,
+        state_queue_drops: queue_drops,
+        telemetry,
         last_output: core.last_output,
         scenario: Some(scenario),
     })

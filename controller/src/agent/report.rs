@@ -1,6 +1,7 @@
 //! What a controller run produced.
 
 use slidewire_protocol::ScenarioInfo;
+use slidewire_protocol::session::telemetry::TelemetryCounts;
 
 use crate::laws::ControlOutput;
 
@@ -17,6 +18,10 @@ pub struct ControllerRunReport {
     pub commands_sent: u64,
     /// Messages the injector dropped.
     pub injected_drops: u64,
+    /// States dropped by the hand-off queue between zenoh's callback and the law (full).
+    pub state_queue_drops: u64,
+    /// The controller's telemetry: published, dropped (queue full), failed.
+    pub telemetry: TelemetryCounts,
     /// The law's output at the last state.
     pub last_output: Option<ControlOutput>,
     /// The plant's scenario as it described it.

@@ -4,8 +4,8 @@ use std::time::Instant;
 
 use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::LinkEmulator;
-use slidewire_protocol::session::now_unix_ns;
-use slidewire_protocol::{Command, ControllerTelemetry, StateSample, decode, encode_into};
+use slidewire_protocol::session::{TelemetryQueue, now_unix_ns};
+use slidewire_protocol::{Command, ControllerTelemetry, StateSample, decode, encode, encode_into};
 use tracing::{debug, warn};
 use zenoh::Wait as _;
 
@@ -20,7 +20,7 @@ pub(super) struct Responder {
     pub(super) dt_s: f64,
     pub(super) telemetry: bool,
     pub(super) cmd_pub: zenoh::pubsub::Publisher<'static>,
-    pub(super) telemetry_pub: zenoh::pubsub::Publisher<'static>,
+    pub(super) telemetry_pub: TelemetryQueue,
     pub(super) buf: Vec<u8>,
     /// Lockstep delay line of states (in samples), if any.
     pub(super) lockstep_line: Option<LinkEmulator<StateSample>>,
@@ -38,7 +38,12 @@ pub(super) struct Outgoing {
 
 impl Responder {
     /// Steps the law with `state`, returning the command and telemetry.
-    pub(super) fn compute(&mut self, state: &StateSample, answers: &StateSample, recv_ns: u64) -> Outgoing {
+    pub(super) fn compute(
+        &mut self,
+        state: &StateSample,
+        answers: &StateSample,
+        recv_ns: u64,
+    ) -> Outgoing {
         let started = Instant::now();
         let x = JointState { q: state.q_rad.into(), qdot: state.qdot_rad_s.into() };
         let r = self.reference.sample(state.t_s);
@@ -97,11 +102,11 @@ impl Responder {
                 Err(e) => warn!("command publish failed: {e}"),
             }
         }
+        // Published by the telemetry thread: never in front of the next command.
         if let Some(t) = out.telemetry
-            && encode_into(&t, &mut self.buf).is_ok()
-            && let Err(e) = self.telemetry_pub.put(self.buf.as_slice()).wait()
+            && let Ok(bytes) = encode(&t)
         {
-            debug!("telemetry publish failed: {e}");
+            self.telemetry_pub.send(bytes);
         }
     }
 

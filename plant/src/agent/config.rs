@@ -4,6 +4,7 @@ use std::time::Duration;
 
 use serde::Serialize;
 use slidewire_protocol::inject::LinkSpec;
+use slidewire_protocol::session::LoopWait;
 use slidewire_protocol::{Keys, LoopMode};
 
 use crate::{ArmParams, PlantConfig, SafeTorque};
@@ -39,9 +40,9 @@ pub struct PlantAgentConfig {
     pub safe_torque: SafeTorque,
     /// Lockstep: how long to wait for each command.
     pub lockstep_timeout: Duration,
-    /// Lockstep: the calling thread spins on the command queue instead of letting zenoh's
-    /// receive callback drive the loop. Costs a core; see `README.md` (Speed) for when it pays.
-    pub busy_poll: bool,
+    /// Lockstep: who runs the loop and how it waits for each command (see
+    /// [`LoopWait`]; `README.md`, Speed, has the measurements behind the default).
+    pub lockstep_wait: LoopWait,
     /// Real time: no valid command for this long trips the watchdog.
     pub watchdog_timeout: Duration,
     /// Real time: a period starting later than this after its deadline is a deadline miss.
@@ -82,7 +83,7 @@ impl PlantAgentConfig {
             mode: LoopMode::Lockstep,
             safe_torque: SafeTorque::Zero,
             lockstep_timeout: Duration::from_millis(500),
-            busy_poll: false,
+            lockstep_wait: LoopWait::default(),
             watchdog_timeout: Duration::from_millis(20),
             deadline_tolerance: Duration::from_micros(100),
             timing: Timing::Spin,

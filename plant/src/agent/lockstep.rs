@@ -4,10 +4,10 @@
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
 use slidewire_protocol::WatchdogState;
+use slidewire_protocol::session::Inbox;
 use tracing::warn;
 use zenoh::Wait as _;
 
@@ -140,13 +140,19 @@ impl Lockstep {
     }
 }
 
+/// A received command: zenoh's sample and its arrival time (Unix ns, stamped in the callback).
+pub(super) type Arrival = (zenoh::sample::Sample, u64);
+
 /// Starts the lockstep loop and watches it: applies the safe torque when a command is overdue,
-/// stops on `stop`. With `commands` (busy-poll), the calling thread also spins on that queue and
-/// feeds the loop itself. Returns whether it was interrupted.
+/// stops on `stop`. With an `inbox` (every policy but [`LoopWait::Callback`]), the calling
+/// thread takes the commands from it and runs the loop itself; without, zenoh's callback runs
+/// the loop and this thread only watches. Returns whether it was interrupted.
+///
+/// [`LoopWait::Callback`]: slidewire_protocol::session::inbox::LoopWait::Callback
 pub(super) fn run_lockstep(
     driver: &Mutex<Lockstep>,
     config: &PlantAgentConfig,
-    commands: Option<&Receiver<(Vec<u8>, u64)>>,
+    mut inbox: Option<&mut Inbox<Arrival>>,
     stop: &AtomicBool,
 ) -> Result<bool, PlantAgentError> {
     let lock = || {
@@ -154,6 +160,9 @@ pub(super) fn run_lockstep(
     };
     {
         let mut d = lock()?;
+        if let Some(st) = d.state.as_mut() {
+            st.start_clock();
+        }
         if let Err(e) = d.open_tick() {
             d.fail(e);
         }
@@ -165,19 +174,20 @@ pub(super) fn run_lockstep(
     let mut last = (u64::MAX, Instant::now());
     let mut next_check = Instant::now() + check;
     loop {
-        match commands {
+        match inbox.as_deref_mut() {
             None => std::thread::sleep(check),
-            Some(commands) => match commands.try_recv() {
-                Ok((bytes, arrival)) => {
-                    lock()?.on_command(&bytes, arrival);
-                    continue;
+            Some(inbox) => {
+                if let Some((sample, arrival)) = inbox.recv_until(next_check) {
+                    let mut d = lock()?;
+                    d.on_command(&sample.payload().to_bytes(), arrival);
+                    // Between checks, keep answering (a flood of refused commands still
+                    // reaches the checks below, and so the timeout, once per `check`).
+                    if !d.done && Instant::now() < next_check {
+                        continue;
+                    }
                 }
-                Err(_) if Instant::now() < next_check => {
-                    std::hint::spin_loop();
-                    continue;
-                }
-                Err(_) => next_check = Instant::now() + check,
-            },
+                next_check = Instant::now() + check;
+            }
         }
         let mut d = lock()?;
         if d.done {

@@ -8,9 +8,11 @@ use std::time::{Duration, Instant};
 
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
 use slidewire_protocol::session::{
-    declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
+    TelemetryQueue, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
 };
-use slidewire_protocol::{Keys, LoopMode, PlantTelemetry, StateSample, WatchdogState, encode_into};
+use slidewire_protocol::{
+    Keys, LoopMode, PlantTelemetry, StateSample, WatchdogState, encode, encode_into,
+};
 use tracing::{debug, info, trace};
 use zenoh::Wait as _;
 
@@ -24,7 +26,7 @@ use crate::{Plant, Vec2, saturate};
 /// The plant's publishers and its encode buffer.
 pub(super) struct Publishers {
     pub(super) state: zenoh::pubsub::Publisher<'static>,
-    pub(super) telemetry: zenoh::pubsub::Publisher<'static>,
+    pub(super) telemetry: TelemetryQueue,
     pub(super) buf: Vec<u8>,
 }
 
@@ -35,6 +37,7 @@ pub(super) fn declare_publishers(
     let state = declare_loop_publisher(session, keys.state()).map_err(PlantAgentError::Zenoh)?;
     let telemetry = declare_telemetry_publisher(session, keys.plant_telemetry())
         .map_err(PlantAgentError::Zenoh)?;
+    let telemetry = TelemetryQueue::spawn("plant", telemetry).map_err(zerr)?;
     Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256) })
 }
 
@@ -57,7 +60,6 @@ pub(super) struct LoopState {
     pub(super) last_exchange: Option<Exchange>,
     pub(super) out_link: LinkEmulator<StateSample>,
     pub(super) in_link: LinkEmulator<ValidCommand>,
-    pub(super) pending_telemetry: Option<PlantTelemetry>,
     pub(super) progress_at: Instant,
     pub(super) started: Instant,
 }
@@ -84,7 +86,10 @@ impl LoopState {
         let seed = |stream| stream_seed(config.seed, stream);
         let out_link = link(config.mode, &config.inject_out, period, seed("plant/out"));
         let in_link = link(config.mode, &config.inject_in, period, seed("plant/in"));
-        let capacity = if config.record { usize::try_from(config.samples).unwrap_or(0) } else { 0 };
+        // Preallocate a 10 s run at most; longer ones grow as they go.
+        const PREALLOCATED_RECORDS: u64 = 10_000;
+        let capacity = if config.record { config.samples.min(PREALLOCATED_RECORDS) } else { 0 };
+        let capacity = usize::try_from(capacity).unwrap_or(0);
         Ok(Self {
             plant: Plant::new(config.plant.clone())?,
             gate: CommandGate::new(config.keys.robot()),
@@ -106,7 +111,6 @@ impl LoopState {
             last_exchange: None,
             out_link,
             in_link,
-            pending_telemetry: None,
             progress_at: Instant::now() + config.progress_every,
             started: Instant::now(),
             config,
@@ -143,7 +147,11 @@ impl LoopState {
     /// Offers the current state to the outbound emulator (or sends it at once on an ideal
     /// link) and sends whatever is due at `now` (in the emulator's unit). Returns the last `k`
     /// sent, if any.
-    pub(super) fn publish_state(&mut self, now: u64, tau_prev: Vec2) -> Result<Option<u64>, PlantAgentError> {
+    pub(super) fn publish_state(
+        &mut self,
+        now: u64,
+        tau_prev: Vec2,
+    ) -> Result<Option<u64>, PlantAgentError> {
         let s = self.plant.state();
         let msg = StateSample {
             robot: self.config.keys.robot().to_owned(),
@@ -163,17 +171,7 @@ impl LoopState {
             let _ = self.out_link.push(now, msg);
             self.release_states(now)?
         };
-        self.flush_telemetry()?;
         Ok(sent)
-    }
-
-    /// Publishes the telemetry of the last period, if not yet sent.
-    pub(super) fn flush_telemetry(&mut self) -> Result<(), PlantAgentError> {
-        if let Some(msg) = self.pending_telemetry.take() {
-            encode_into(&msg, &mut self.pubs.buf)?;
-            self.pubs.telemetry.put(self.pubs.buf.as_slice()).wait().map_err(zerr)?;
-        }
-        Ok(())
     }
 
     /// Sends every emulated state due at `now`; returns the last `k` sent.
@@ -247,8 +245,8 @@ impl LoopState {
                 rejected: self.gate.rejected(),
                 rtt_summary: summary_due.then(|| self.rtt.summary()),
             };
-            // Sent after the next state (see `publish_state`): off the loop's critical path.
-            self.pending_telemetry = Some(msg);
+            // Published by the telemetry thread: never in front of the next state.
+            self.pubs.telemetry.send(encode(&msg)?);
         }
         if Instant::now() >= self.progress_at {
             self.progress_at += self.config.progress_every;
@@ -267,8 +265,19 @@ impl LoopState {
         Ok(tau_applied)
     }
 
-    pub(super) fn finish(mut self, interrupted: bool) -> PlantRunReport {
+    /// Starts the loop's clock (the report's wall time and steps/s count from here, not from
+    /// the start-up handshake).
+    pub(super) fn start_clock(&mut self) {
+        self.started = Instant::now();
+        self.progress_at = self.started + self.config.progress_every;
+    }
+
+    /// Publishes the telemetry still queued and sums the run up; `command_queue_drops`:
+    /// commands the hand-off queue dropped.
+    pub(super) fn finish(mut self, interrupted: bool, command_queue_drops: u64) -> PlantRunReport {
         let wall = self.started.elapsed().as_secs_f64();
+        self.net.telemetry = self.pubs.telemetry.finish();
+        self.net.command_queue_drops = command_queue_drops;
         let steps = self.plant.state().k;
         self.net.rtt_us = self.rtt.summary();
         self.net.one_way_state_us = self.one_way_state.summary();

@@ -17,11 +17,17 @@
 //! in samples in lockstep and in wall-clock nanoseconds in real time (see
 //! [`slidewire_protocol::inject`]).
 //!
-//! Zenoh's synchronous API throughout (no async runtime is needed); commands are stamped on
-//! arrival. In lockstep, zenoh's receive callback runs the loop (closes the sample with its
-//! command, integrates, publishes the next state) while the calling thread watches for timeouts;
-//! with `busy_poll` the callback only queues and the calling thread spins on the queue. In real
-//! time, the callback queues into a bounded channel and the calling thread paces the loop.
+//! Zenoh's synchronous API throughout (no async runtime is needed). Zenoh's receive callback
+//! stamps each command on arrival and queues it ([`Inbox`], bounded, drops counted); the
+//! calling thread runs the loop. In lockstep it takes each command from the queue as
+//! [`PlantAgentConfig::lockstep_wait`] says (by default spinning for a bounded time learned
+//! from the recent round trips, then parking); with [`LoopWait::Callback`] the callback runs
+//! the loop itself and the calling thread only watches for timeouts. In real time the calling
+//! thread paces the loop and drains the queue once per period. Telemetry goes out through a
+//! publisher thread of its own ([`TelemetryQueue`]), never in front of the next state.
+//!
+//! [`LoopWait::Callback`]: slidewire_protocol::session::LoopWait::Callback
+//! [`TelemetryQueue`]: slidewire_protocol::session::TelemetryQueue
 //!
 //! | file | concern |
 //! |---|---|
@@ -44,12 +50,11 @@ mod realtime;
 mod report;
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::SyncSender;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use slidewire_protocol::LoopMode;
-use slidewire_protocol::session::now_unix_ns;
+use slidewire_protocol::session::{Inbox, WaitPolicy, now_unix_ns};
 use tracing::{info, warn};
 use zenoh::Wait as _;
 
@@ -60,7 +65,7 @@ pub use report::{NetworkReport, PlantRecord, PlantRunReport};
 
 use crate::PlantError;
 use handshake::{announce, wait_for_controller};
-use lockstep::{Lockstep, run_lockstep, take_state};
+use lockstep::{Arrival, Lockstep, run_lockstep, take_state};
 use loop_state::{LoopState, declare_publishers};
 use realtime::run_real_time;
 
@@ -92,8 +97,8 @@ pub(super) fn zerr(e: impl std::fmt::Display) -> PlantAgentError {
     PlantAgentError::Zenoh(e.to_string())
 }
 
-/// Capacity of the real-time command hand-off channel; beyond it, samples are dropped (and
-/// counted as received but never seen), so zenoh's receive thread never blocks on the plant.
+/// Capacity of the command hand-off queue; beyond it, samples are dropped (counted in the
+/// report's `command_queue_drops`), so zenoh's receive thread never blocks on the plant.
 const COMMAND_QUEUE: usize = 1024;
 
 /// Runs the plant agent on `session` until `config.samples` samples are done or `stop` is set.
@@ -108,79 +113,70 @@ pub fn run_plant(
     let pubs = declare_publishers(session, keys)?;
     let received = Arc::new(AtomicU64::new(0));
     let state = LoopState::new(config.clone(), pubs, received.clone())?;
-    match config.mode {
-        LoopMode::Lockstep => {
-            let driver = Arc::new(Mutex::new(Lockstep::new(state)));
-            // Busy-poll: the callback only queues; the calling thread spins on the queue.
-            let (tx, commands) = std::sync::mpsc::sync_channel::<(Vec<u8>, u64)>(COMMAND_QUEUE);
-            let sub = {
-                let driver = driver.clone();
-                let busy_poll = config.busy_poll;
-                session
-                    .declare_subscriber(keys.command())
-                    .callback(move |sample| {
-                        let arrival = now_unix_ns();
-                        received.fetch_add(1, Ordering::Relaxed);
-                        if busy_poll {
-                            let _ =
-                                tx.try_send((sample.payload().to_bytes().into_owned(), arrival));
-                        } else if let Ok(mut d) = driver.lock() {
-                            d.on_command(&sample.payload().to_bytes(), arrival);
-                        }
-                    })
-                    .wait()
-                    .map_err(zerr)?
-            };
-            let _announced = announce(session, config)?;
-            let matching = || driver.lock().ok().and_then(|d| d.matching()).unwrap_or(false);
-            if !wait_for_controller(session, config, &matching, stop)? {
-                if stop.load(Ordering::Relaxed) {
-                    return Ok(take_state(&driver)?.finish(true));
+    // zenoh's callback only stamps and queues (or, with `LoopWait::Callback` in lockstep, runs
+    // the loop itself); the queue's drops are counted in the report.
+    let policy = match config.mode {
+        LoopMode::Lockstep => config.lockstep_wait.policy(),
+        // The real-time loop drains the queue once per period: it never waits on it.
+        LoopMode::RealTime => Some(WaitPolicy::Park),
+    };
+    let (tx, mut inbox) = Inbox::<Arrival>::bounded(COMMAND_QUEUE, policy.unwrap_or_default());
+    let driver = Arc::new(Mutex::new(Lockstep::new(state)));
+    let sub = {
+        let driver = driver.clone();
+        let in_callback = policy.is_none();
+        session
+            .declare_subscriber(keys.command())
+            .callback(move |sample| {
+                let arrival = now_unix_ns();
+                received.fetch_add(1, Ordering::Relaxed);
+                if !in_callback {
+                    tx.offer((sample, arrival));
+                } else if let Ok(mut d) = driver.lock() {
+                    d.on_command(&sample.payload().to_bytes(), arrival);
                 }
-                return Err(PlantAgentError::NoController {
-                    robot: keys.robot().to_owned(),
-                    waited: config.wait_for_controller,
-                });
-            }
-            info!(
-                robot = keys.robot(),
-                mode = ?config.mode,
-                samples = config.samples,
-                busy_poll = config.busy_poll,
-                "plant running"
-            );
-            let commands = config.busy_poll.then_some(&commands);
-            let interrupted = run_lockstep(&driver, config, commands, stop)?;
-            drop(sub);
-            let mut state = take_state(&driver)?;
-            state.flush_telemetry()?;
-            Ok(state.finish(interrupted))
+            })
+            .wait()
+            .map_err(zerr)?
+    };
+    let _announced = announce(session, config)?;
+    let matching = || driver.lock().ok().and_then(|d| d.matching()).unwrap_or(false);
+    let found = wait_for_controller(session, config, &matching, stop)?;
+    if !found && config.mode == LoopMode::Lockstep {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(take_state(&driver)?.finish(true, inbox.dropped()));
+        }
+        return Err(PlantAgentError::NoController {
+            robot: keys.robot().to_owned(),
+            waited: config.wait_for_controller,
+        });
+    }
+    if !found && !stop.load(Ordering::Relaxed) {
+        warn!(robot = keys.robot(), "no controller yet; starting with the safe torque");
+    }
+    info!(
+        robot = keys.robot(),
+        mode = ?config.mode,
+        samples = config.samples,
+        lockstep_wait = config.lockstep_wait.as_str(),
+        "plant running"
+    );
+    let interrupted = match config.mode {
+        LoopMode::Lockstep => {
+            let inbox = policy.is_some().then_some(&mut inbox);
+            run_lockstep(&driver, config, inbox, stop)?
         }
         LoopMode::RealTime => {
-            let (tx, commands): (SyncSender<(Vec<u8>, u64)>, _) =
-                std::sync::mpsc::sync_channel(COMMAND_QUEUE);
-            let _sub = session
-                .declare_subscriber(keys.command())
-                .callback(move |sample| {
-                    let arrival = now_unix_ns();
-                    received.fetch_add(1, Ordering::Relaxed);
-                    let _ = tx.try_send((sample.payload().to_bytes().into_owned(), arrival));
-                })
-                .wait()
-                .map_err(zerr)?;
-            let _announced = announce(session, config)?;
-            let mut state = state;
-            let matching = || state.pubs.state.matching_status().wait().is_ok_and(|m| m.matching());
-            if !wait_for_controller(session, config, &matching, stop)?
-                && !stop.load(Ordering::Relaxed)
-            {
-                warn!(robot = keys.robot(), "no controller yet; starting with the safe torque");
-            }
-            info!(robot = keys.robot(), mode = ?config.mode, samples = config.samples, "plant running");
-            let interrupted =
-                stop.load(Ordering::Relaxed) || run_real_time(&mut state, &commands, stop)?;
-            state.flush_telemetry()?;
-            Ok(state.finish(interrupted))
+            let mut guard = driver
+                .lock()
+                .map_err(|_| PlantAgentError::Zenoh("the plant state was poisoned".into()))?;
+            let state = guard
+                .state
+                .as_mut()
+                .ok_or_else(|| PlantAgentError::Zenoh("the plant state was lost".into()))?;
+            stop.load(Ordering::Relaxed) || run_real_time(state, &inbox, stop)?
         }
-    }
+    };
+    drop(sub);
+    Ok(take_state(&driver)?.finish(interrupted, inbox.dropped()))
 }

@@ -3,15 +3,15 @@
 //! commands are held and counted; no valid command for `watchdog_timeout` trips the watchdog.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
-use slidewire_protocol::session::now_unix_ns;
+use slidewire_protocol::session::{Inbox, now_unix_ns};
 use tracing::{info, warn};
 
-use super::config::Timing;
-use super::loop_state::LoopState;
 use super::PlantAgentError;
+use super::config::Timing;
+use super::lockstep::Arrival;
+use super::loop_state::LoopState;
 use crate::Vec2;
 use crate::supervisor::{Watchdog, WatchdogEvent};
 
@@ -52,9 +52,10 @@ fn nanos_since(origin: Instant) -> u64 {
 
 pub(super) fn run_real_time(
     state: &mut LoopState,
-    commands: &Receiver<(Vec<u8>, u64)>,
+    commands: &Inbox<Arrival>,
     stop: &AtomicBool,
 ) -> Result<bool, PlantAgentError> {
+    state.start_clock();
     let config = state.config.clone();
     let period = config.period();
     let watchdog_ns = u64::try_from(config.watchdog_timeout.as_nanos()).unwrap_or(u64::MAX);
@@ -82,8 +83,8 @@ pub(super) fn run_real_time(
         }
         let now = nanos_since(origin);
         // Every command that arrived during the period that just ended.
-        while let Ok((bytes, arrival)) = commands.try_recv() {
-            let Some(cmd) = state.admit(&bytes) else { continue };
+        while let Some((sample, arrival)) = commands.try_recv() {
+            let Some(cmd) = state.admit(&sample.payload().to_bytes()) else { continue };
             if state.in_link.is_ideal() {
                 state.account(&cmd, arrival);
                 if watchdog.feed(now) == Some(WatchdogEvent::Recovered) {

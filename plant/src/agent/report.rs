@@ -1,6 +1,7 @@
 //! What a plant run produced: the per-sample records and the network figures.
 
 use serde::Serialize;
+use slidewire_protocol::session::telemetry::TelemetryCounts;
 use slidewire_protocol::{DelaySummary, RejectCounts};
 
 use crate::Vec2;
@@ -47,6 +48,10 @@ pub struct NetworkReport {
     pub rejected: RejectCounts,
     /// Messages the injector dropped (both directions at the plant).
     pub injected_drops: u64,
+    /// Commands dropped by the hand-off queue between zenoh's callback and the loop (full).
+    pub command_queue_drops: u64,
+    /// The plant's telemetry: published, dropped (queue full), failed.
+    pub telemetry: TelemetryCounts,
     /// Real-time periods that started later than the tolerance.
     pub deadline_misses: u64,
     /// Real-time periods whose newest command did not answer the previous state.

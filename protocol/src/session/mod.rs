@@ -1,10 +1,19 @@
-//! Connection options shared by every agent, turned into a zenoh [`Config`](zenoh::Config).
+//! The agents' zenoh plumbing: connection options turned into a zenoh
+//! [`Config`](zenoh::Config), the publishers of the loop and of telemetry, run descriptions,
+//! the callback-to-thread hand-off ([`inbox`]) and the telemetry publisher thread
+//! ([`telemetry`]).
 //!
 //! Multicast scouting is off unless asked for (`multicast_scouting`), whatever a configuration
 //! file says: agents find each other through explicit `listen`/`connect` endpoints (and zenoh's
 //! gossip among connected peers).
 
 use std::path::PathBuf;
+
+pub mod inbox;
+pub mod telemetry;
+
+pub use inbox::{Inbox, InboxSender, LoopWait, WaitPolicy};
+pub use telemetry::TelemetryQueue;
 
 /// The zenoh role of a session.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
