@@ -42,7 +42,9 @@ fn dependencies(package: &str, features: &[&str]) -> Vec<String> {
 }
 
 fn middleware_in(deps: &[String]) -> Vec<&String> {
-    deps.iter().filter(|d| MIDDLEWARE.iter().any(|m| d == m || d.starts_with(&format!("{m}-")))).collect()
+    deps.iter()
+        .filter(|d| MIDDLEWARE.iter().any(|m| d == m || d.starts_with(&format!("{m}-"))))
+        .collect()
 }
 
 #[test]
