@@ -318,7 +318,12 @@ pub async fn dashboard(
                 .ok()
                 .and_then(Result::ok)
                 .and_then(|replies| {
-                    replies.into_iter().find_map(|r| r.ok().and_then(|i| i.controller))
+                    // Only a controller name we know goes into the file name: nothing from the
+                    // network becomes a path unchecked.
+                    replies.into_iter().find_map(|r| {
+                        let name = r.ok()?.controller?;
+                        Some(name.parse::<ControllerKind>().ok()?.as_str().to_owned())
+                    })
                 })
                 .unwrap_or_else(|| "unknown".to_owned());
                 default_rrd_path(robot, &controller, std::time::SystemTime::now())

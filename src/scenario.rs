@@ -9,6 +9,9 @@ use crate::metrics::SETTLING_TOLERANCE_RAD;
 
 /// Duration of the paper's simulations, s.
 pub const PAPER_DURATION_S: f64 = 10.0;
+/// The longest run a scenario may ask for, s: a day. (Longer runs are a typo until the
+/// per-sample records are streamed to disk instead of kept.)
+pub const MAX_DURATION_S: f64 = 86_400.0;
 
 /// What one run simulates (independent of the controller).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -63,6 +66,12 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.plant.validate().map_err(|e| ScenarioError(e.to_string()))?;
         self.nominal.validate().map_err(|e| ScenarioError(format!("nominal model: {e}")))?;
+        if !(self.duration_s.is_finite() && self.duration_s <= MAX_DURATION_S) {
+            return Err(ScenarioError(format!(
+                "duration {} s: give a run length of at most {MAX_DURATION_S} s (a day)",
+                self.duration_s
+            )));
+        }
         if self.samples() == 0 {
             return Err(ScenarioError(format!(
                 "duration {} s is shorter than one control period ({} s)",

@@ -90,7 +90,16 @@ impl std::fmt::Display for Span {
     }
 }
 
-/// Parses a span: `5ms`, `250us`, `1.5s`, `800ns`, `3samples` (or `3`: samples), `0`.
+/// The longest span [`parse_span`] accepts as a time: one hour (delays, jitters, timeouts and
+/// flush periods are all far below it; anything longer is a typo, and would overflow the
+/// nanosecond clocks downstream).
+pub const MAX_SPAN: Duration = Duration::from_secs(3600);
+/// The longest span [`parse_span`] accepts in samples: an hour at 1 kHz.
+pub const MAX_SPAN_SAMPLES: u64 = 3_600_000;
+
+/// Parses a span: `5ms`, `250us`, `1.5s`, `800ns`, `3samples` (or `3`: samples), `0`; at most
+/// [`MAX_SPAN`] or [`MAX_SPAN_SAMPLES`]. Never panics: every refusal is an error message that
+/// says what to write instead.
 pub fn parse_span(text: &str) -> Result<Span, String> {
     let t = text.trim();
     let err = || {
@@ -109,6 +118,11 @@ pub fn parse_span(text: &str) -> Result<Span, String> {
             if value.fract() != 0.0 {
                 return Err(format!("`{text}`: a number of samples must be whole"));
             }
+            if value > MAX_SPAN_SAMPLES as f64 {
+                return Err(format!(
+                    "`{text}` is more than the {MAX_SPAN_SAMPLES} samples a delay or timeout may be"
+                ));
+            }
             return Ok(if value == 0.0 { Span::Zero } else { Span::Samples(value as u64) });
         }
         "s" => value,
@@ -117,7 +131,14 @@ pub fn parse_span(text: &str) -> Result<Span, String> {
         "ns" => value * 1e-9,
         _ => return Err(err()),
     };
-    Ok(if secs == 0.0 { Span::Zero } else { Span::Time(Duration::from_secs_f64(secs)) })
+    if secs > MAX_SPAN.as_secs_f64() {
+        return Err(format!("`{text}` is longer than the {MAX_SPAN:?} a delay or timeout may be"));
+    }
+    match Duration::try_from_secs_f64(secs) {
+        Ok(d) if d.is_zero() => Ok(Span::Zero),
+        Ok(d) => Ok(Span::Time(d)),
+        Err(_) => Err(err()),
+    }
 }
 
 /// SplitMix64 (Steele, Lea, Flood 2014): a tiny, fast, seedable generator. Deterministic across
@@ -314,9 +335,28 @@ mod tests {
         assert_eq!(parse_span("0").unwrap(), Span::Zero);
         assert_eq!(parse_span("5ms").unwrap().samples(ms), 5);
         assert_eq!(parse_span("1.5s").unwrap().samples(ms), 1500);
-        for bad in ["fast", "5 parsecs", "-1ms", "1.5samples", ""] {
+        for bad in ["fast", "5 parsecs", "-1ms", "1.5samples", "", "1e3ms", "NaNs", "..5ms"] {
             assert!(parse_span(bad).is_err(), "{bad:?}");
         }
+    }
+
+    #[test]
+    fn absurd_spans_are_errors_not_panics() {
+        // Values that once panicked or aborted further down (Duration overflow, u64 overflow).
+        for absurd in [
+            "99999999999999999999s",
+            "18446744073709551615",
+            "18446744073709551616samples",
+            "1.8e19",
+            "3601s",
+            "3600001samples",
+            "99999999999999999999999999999999999999999ns",
+        ] {
+            let e = parse_span(absurd).expect_err(absurd);
+            assert!(e.contains(absurd), "the message names the value: {e}");
+        }
+        assert_eq!(parse_span("3600s").unwrap(), Span::Time(MAX_SPAN));
+        assert_eq!(parse_span("3600000").unwrap(), Span::Samples(MAX_SPAN_SAMPLES));
     }
 
     #[test]

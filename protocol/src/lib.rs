@@ -7,6 +7,7 @@
 //! | [`wire`] | the versioned envelope: `encode` / `decode`, never panicking on bad bytes |
 //! | [`keys`] | every Zenoh key expression, built from a prefix and a robot id |
 //! | [`inject`] | deterministic link emulation (delay, jitter, loss) for robustness tests |
+//! | [`plausible`] | what a decoded message must also be: bounded, consistent with its key and time |
 //! | `session` | (feature `zenoh`) connection options → zenoh configuration |
 //!
 //! This crate has no I/O and depends on nothing else of slidewire; zenoh is only used by the
@@ -15,6 +16,7 @@
 pub mod inject;
 pub mod keys;
 pub mod messages;
+pub mod plausible;
 #[cfg(feature = "zenoh")]
 pub mod session;
 pub mod wire;

@@ -7,8 +7,16 @@
 //! offset 4  …        the message, postcard-encoded
 //! ```
 //!
-//! Decoding never panics: truncated input, garbage, another version, another kind and trailing
-//! bytes are all [`DecodeError`] values.
+//! Decoding never panics: truncated input, garbage, another version, another kind, trailing
+//! bytes and non-canonical encodings are all [`DecodeError`] values.
+//!
+//! **One valid byte encoding per message.** postcard writes integers as LEB128 varints and
+//! accepts overlong ones on input (`0x80 0x00` for 0); slidewire does not: a body is valid only
+//! if it is byte for byte what [`encode`] writes for the decoded value, so a message has exactly
+//! one encoding and two agents that agree on a value agree on its bytes. Varint limits: `u64`
+//! fields take at most 10 bytes, `u32` at most 5, `u16` at most 3 (postcard's own limits); a
+//! value that needs more is [`DecodeError::Malformed`], a value written longer than it needs is
+//! [`DecodeError::NonCanonical`]. Both count as *malformed* in the agents' rejection counters.
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
@@ -117,6 +125,12 @@ pub enum DecodeError {
         /// postcard's reason.
         reason: String,
     },
+    /// The body decoded, but not from its one canonical encoding (an overlong varint, say).
+    #[error("non-canonical {kind:?} encoding (an overlong varint or similar); re-encode it")]
+    NonCanonical {
+        /// Declared kind.
+        kind: MessageKind,
+    },
     /// The body decoded but bytes are left over.
     #[error("{extra} unexpected trailing bytes after a {kind:?} message")]
     TrailingBytes {
@@ -180,10 +194,16 @@ pub fn decode<M: WireMessage>(bytes: &[u8]) -> Result<M, DecodeError> {
     if kind != M::KIND {
         return Err(DecodeError::WrongKind { expected: M::KIND, found: kind });
     }
-    match postcard::take_from_bytes::<M>(&bytes[HEADER_LEN..]) {
-        Ok((msg, [])) => Ok(msg),
-        Ok((_, rest)) => Err(DecodeError::TrailingBytes { kind, extra: rest.len() }),
-        Err(e) => Err(DecodeError::Malformed { kind, reason: e.to_string() }),
+    let body = &bytes[HEADER_LEN..];
+    let msg = match postcard::take_from_bytes::<M>(body) {
+        Ok((msg, [])) => msg,
+        Ok((_, rest)) => return Err(DecodeError::TrailingBytes { kind, extra: rest.len() }),
+        Err(e) => return Err(DecodeError::Malformed { kind, reason: e.to_string() }),
+    };
+    // The canonical check: re-encode and compare (a few hundred ns for our messages).
+    match postcard::to_extend(&msg, Vec::with_capacity(body.len())) {
+        Ok(canonical) if canonical == body => Ok(msg),
+        _ => Err(DecodeError::NonCanonical { kind }),
     }
 }
 
@@ -335,24 +355,57 @@ mod tests {
         assert_eq!(back.q_rad[1].to_bits(), (-0.0f64).to_bits());
     }
 
-    #[test]
-    fn every_truncation_is_an_error() {
-        for bytes in [
-            encode(&state()).unwrap(),
-            encode(&plant_telemetry()).unwrap(),
-            encode(&run_info()).unwrap(),
-        ] {
-            for n in 0..bytes.len() {
-                let r = decode::<StateSample>(&bytes[..n])
-                    .err()
-                    .or_else(|| decode::<PlantTelemetry>(&bytes[..n]).err());
-                assert!(r.is_some(), "truncation to {n} bytes decoded");
+    /// Every proper prefix of `msg`'s encoding fails to decode as `M` (its own type, so the
+    /// header is right and the body decoder is what refuses).
+    fn assert_truncations_fail<M: WireMessage + std::fmt::Debug>(msg: &M) {
+        let bytes = encode(msg).unwrap();
+        for n in 0..bytes.len() {
+            let r = decode::<M>(&bytes[..n]);
+            assert!(r.is_err(), "{:?}: truncation to {n} bytes decoded: {r:?}", M::KIND);
+            if n >= HEADER_LEN {
+                assert!(
+                    matches!(r, Err(DecodeError::Malformed { .. })),
+                    "{:?}: truncation to {n} bytes: {r:?}",
+                    M::KIND
+                );
             }
         }
-        let bytes = encode(&command()).unwrap();
-        for n in 0..bytes.len() {
-            assert!(decode::<Command>(&bytes[..n]).is_err(), "truncation to {n} bytes decoded");
-        }
+    }
+
+    #[test]
+    fn every_truncation_is_an_error() {
+        assert_truncations_fail(&state());
+        assert_truncations_fail(&command());
+        assert_truncations_fail(&controller_telemetry());
+        assert_truncations_fail(&plant_telemetry());
+        assert_truncations_fail(&run_info());
+    }
+
+    #[test]
+    fn overlong_varints_are_refused() {
+        // k = 42 is one varint byte (0x2a); written as two (0xaa 0x00) it still means 42 to
+        // postcard, but it is not the canonical encoding.
+        let good = encode(&command()).unwrap();
+        let robot_len = 1 + "arm1".len();
+        let k_at = HEADER_LEN + robot_len;
+        assert_eq!(good[k_at], 42);
+        let mut overlong = good[..k_at].to_vec();
+        overlong.extend_from_slice(&[0xaa, 0x00]);
+        overlong.extend_from_slice(&good[k_at + 1..]);
+        assert_eq!(
+            postcard::from_bytes::<Command>(&overlong[HEADER_LEN..]).map(|c| c.k),
+            Ok(42),
+            "postcard itself accepts it"
+        );
+        assert_eq!(
+            decode::<Command>(&overlong),
+            Err(DecodeError::NonCanonical { kind: MessageKind::Command })
+        );
+        // A varint longer than a u64 allows is malformed, not merely non-canonical.
+        let mut too_long = good[..k_at].to_vec();
+        too_long.extend_from_slice(&[0xff; 11]);
+        too_long.extend_from_slice(&good[k_at + 1..]);
+        assert!(matches!(decode::<Command>(&too_long), Err(DecodeError::Malformed { .. })));
     }
 
     #[test]

@@ -4,6 +4,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use slidewire_protocol::plausible::check_run_info;
 use slidewire_protocol::session::fetch_run_info;
 use slidewire_protocol::{AgentKind, RunInfo, ScenarioInfo};
 use tracing::{info, warn};
@@ -28,13 +29,14 @@ pub(super) fn wait_for_plant(
         )
         .map_err(ControllerAgentError::Zenoh)?;
         for reply in replies {
-            match reply {
-                Ok(RunInfo { scenario: Some(s), .. }) => return Ok(Some(s)),
-                Ok(_) => {}
-                Err(e) => warn!(
-                    robot = config.keys.robot(),
-                    "the plant's run description is unreadable: {e}"
-                ),
+            let robot = config.keys.robot();
+            match reply.map(|info| (check_run_info(&info, robot, AgentKind::Plant), info)) {
+                Ok((Ok(()), RunInfo { scenario: Some(s), .. })) => return Ok(Some(s)),
+                Ok((Ok(()), _)) => {}
+                Ok((Err(e), _)) => {
+                    warn!(robot, "ignoring an implausible plant run description: {e}")
+                }
+                Err(e) => warn!(robot, "the plant's run description is unreadable: {e}"),
             }
         }
         if !logged {

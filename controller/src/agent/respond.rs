@@ -4,6 +4,7 @@ use std::time::Instant;
 
 use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::LinkEmulator;
+use slidewire_protocol::plausible::check_state;
 use slidewire_protocol::session::{TelemetryQueue, now_unix_ns};
 use slidewire_protocol::{Command, ControllerTelemetry, StateSample, decode, encode, encode_into};
 use tracing::{debug, warn};
@@ -113,17 +114,15 @@ impl Responder {
     /// Decodes and checks a state sample.
     pub(super) fn accept(&mut self, bytes: &[u8]) -> Option<StateSample> {
         match decode::<StateSample>(bytes) {
-            Ok(s)
-                if s.robot == self.robot
-                    && s.q_rad.iter().chain(&s.qdot_rad_s).all(|v| v.is_finite()) =>
-            {
-                Some(s)
-            }
-            Ok(s) => {
-                self.rejected += 1;
-                debug!(robot = %s.robot, k = s.k, "rejected state: wrong robot or non-finite");
-                None
-            }
+            Ok(s) => match check_state(&s, &self.robot, self.dt_s) {
+                Ok(()) => Some(s),
+                Err(e) => {
+                    // Never reaches the law: its adaptive memory would keep the damage.
+                    self.rejected += 1;
+                    debug!(k = s.k, "rejected implausible state: {e}");
+                    None
+                }
+            },
             Err(e) => {
                 self.rejected += 1;
                 debug!("rejected state: {e}");

@@ -1,0 +1,294 @@
+//! Plausibility: what a well-formed message must also be before it reaches a core.
+//!
+//! Decoding ([`crate::wire`]) proves a message has the right shape; these checks prove it could
+//! have come from a real run: finite fields within stated bounds, the robot of the body equal to
+//! the robot of the key, and a time consistent with the sample number. A state that fails them
+//! never reaches a control law (one finite but absurd `q̇ = 1e300` would otherwise turn every
+//! later torque into NaN through the adaptive law's memory).
+//!
+//! The bounds are generous on purpose: they separate a physical 2-link arm (and a diverging
+//! simulation of one) from garbage, not good control from bad.
+
+/// Largest plausible `|q_i|`, rad: a thousand radians is 160 turns of a joint.
+pub const MAX_ABS_Q_RAD: f64 = 1e3;
+/// Largest plausible `|q̇_i|`, rad/s: ten thousand rad/s is 95 000 rpm.
+pub const MAX_ABS_QDOT_RAD_S: f64 = 1e4;
+/// Largest plausible `|τ_i|`, N·m, of any torque on the wire (applied or commanded, saturated
+/// actuator or ideal): the paper's controllers command about ±1 000 N·m in their first sample.
+pub const MAX_ABS_TORQUE_NM: f64 = 1e6;
+
+/// Shortest plausible control period, s (100 kHz).
+pub const MIN_CONTROL_PERIOD_S: f64 = 1e-5;
+/// Longest plausible control period, s.
+pub const MAX_CONTROL_PERIOD_S: f64 = 1.0;
+/// Most RK4 sub-steps per period a run description may ask for.
+pub const MAX_SUBSTEPS: u32 = 10_000;
+
+/// Why a decoded message is not plausible.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum Implausible {
+    /// The body names another robot than the key (or than the agent serves).
+    #[error("for robot `{found}`, expected `{expected}`")]
+    WrongRobot {
+        /// Robot id in the body.
+        found: String,
+        /// The robot of the key.
+        expected: String,
+    },
+    /// A field is NaN or infinite.
+    #[error("non-finite {field}")]
+    NonFinite {
+        /// Which field.
+        field: &'static str,
+    },
+    /// A field is beyond its stated bound.
+    #[error("{field} = {value:e} beyond the plausible ±{limit:e}")]
+    OutOfRange {
+        /// Which field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The bound.
+        limit: f64,
+    },
+    /// A run description from another agent than the one it claims to be, or than was asked.
+    #[error("a run description of the {found:?}, expected the {expected:?}'s")]
+    WrongAgent {
+        /// The agent in the body.
+        found: crate::AgentKind,
+        /// The agent whose key was queried.
+        expected: crate::AgentKind,
+    },
+    /// A run description without the part its agent must send.
+    #[error("a {agent:?} run description without its {missing}")]
+    Missing {
+        /// The agent.
+        agent: crate::AgentKind,
+        /// What is missing.
+        missing: &'static str,
+    },
+    /// A run description of another protocol version than its envelope.
+    #[error("run description says protocol v{found}, this agent speaks v{expected}")]
+    Version {
+        /// In the body.
+        found: u8,
+        /// Ours.
+        expected: u8,
+    },
+    /// The sample's time is not `k · T` (within half a period).
+    #[error("t = {t_s} s is not sample {k} of a {period_s} s period")]
+    TimeMismatch {
+        /// Sample index.
+        k: u64,
+        /// Its time, s.
+        t_s: f64,
+        /// The control period, s.
+        period_s: f64,
+    },
+}
+
+fn bounded(field: &'static str, values: &[f64], limit: f64) -> Result<(), Implausible> {
+    for &value in values {
+        if !value.is_finite() {
+            return Err(Implausible::NonFinite { field });
+        }
+        if value.abs() > limit {
+            return Err(Implausible::OutOfRange { field, value, limit });
+        }
+    }
+    Ok(())
+}
+
+/// Checks a state for `robot` sampled every `period_s` seconds.
+pub fn check_state(s: &crate::StateSample, robot: &str, period_s: f64) -> Result<(), Implausible> {
+    if s.robot != robot {
+        return Err(Implausible::WrongRobot { found: s.robot.clone(), expected: robot.into() });
+    }
+    bounded("q_rad", &s.q_rad, MAX_ABS_Q_RAD)?;
+    bounded("qdot_rad_s", &s.qdot_rad_s, MAX_ABS_QDOT_RAD_S)?;
+    bounded("tau_applied_prev_nm", &s.tau_applied_prev_nm, MAX_ABS_TORQUE_NM)?;
+    let expected = s.k as f64 * period_s;
+    if !(s.t_s.is_finite() && (s.t_s - expected).abs() <= 0.5 * period_s) {
+        return Err(Implausible::TimeMismatch { k: s.k, t_s: s.t_s, period_s });
+    }
+    Ok(())
+}
+
+/// Checks a run description answered on the key of `agent` of `robot`: it must be that agent's,
+/// of our protocol version, and (for the plant) describe a scenario the agents can run: a
+/// control period in [[`MIN_CONTROL_PERIOD_S`], [`MAX_CONTROL_PERIOD_S`]], 1 to
+/// [`MAX_SUBSTEPS`] sub-steps, a finite positive actuator limit if any, finite initial state.
+pub fn check_run_info(
+    info: &crate::RunInfo,
+    robot: &str,
+    agent: crate::AgentKind,
+) -> Result<(), Implausible> {
+    if info.robot != robot {
+        return Err(Implausible::WrongRobot { found: info.robot.clone(), expected: robot.into() });
+    }
+    if info.agent != agent {
+        return Err(Implausible::WrongAgent { found: info.agent, expected: agent });
+    }
+    if info.protocol_version != crate::PROTOCOL_VERSION {
+        return Err(Implausible::Version {
+            found: info.protocol_version,
+            expected: crate::PROTOCOL_VERSION,
+        });
+    }
+    match (agent, &info.scenario) {
+        (crate::AgentKind::Plant, None) => Err(Implausible::Missing { agent, missing: "scenario" }),
+        (crate::AgentKind::Plant, Some(s)) => check_scenario(s),
+        _ => Ok(()),
+    }
+}
+
+fn check_scenario(s: &crate::ScenarioInfo) -> Result<(), Implausible> {
+    let period = s.control_period_s;
+    if !(MIN_CONTROL_PERIOD_S..=MAX_CONTROL_PERIOD_S).contains(&period) {
+        return Err(Implausible::OutOfRange {
+            field: "control_period_s",
+            value: period,
+            limit: MAX_CONTROL_PERIOD_S,
+        });
+    }
+    if !(1..=MAX_SUBSTEPS).contains(&s.substeps) {
+        return Err(Implausible::OutOfRange {
+            field: "substeps",
+            value: f64::from(s.substeps),
+            limit: f64::from(MAX_SUBSTEPS),
+        });
+    }
+    if let Some(limit) = s.torque_limit_nm {
+        bounded("torque_limit_nm", &[limit], MAX_ABS_TORQUE_NM)?;
+        if limit <= 0.0 {
+            return Err(Implausible::OutOfRange {
+                field: "torque_limit_nm",
+                value: limit,
+                limit: MAX_ABS_TORQUE_NM,
+            });
+        }
+    }
+    bounded("q0_rad", &s.q0_rad, MAX_ABS_Q_RAD)?;
+    bounded("qdot0_rad_s", &s.qdot0_rad_s, MAX_ABS_QDOT_RAD_S)?;
+    bounded("duration_s", &[s.duration_s], 1e9)
+}
+
+/// Checks a command's torque (when it has one).
+pub fn check_torque(torque_nm: Option<[f64; 2]>) -> Result<(), Implausible> {
+    match torque_nm {
+        Some(t) => bounded("torque_nm", &t, MAX_ABS_TORQUE_NM),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::StateSample;
+
+    fn state(k: u64) -> StateSample {
+        StateSample {
+            robot: "arm1".into(),
+            k,
+            t_s: k as f64 * 1e-3,
+            q_rad: [1.0, 1.5],
+            qdot_rad_s: [0.0, -2.0],
+            tau_applied_prev_nm: [50.0, -50.0],
+            send_time_ns: 1,
+        }
+    }
+
+    #[test]
+    fn a_real_state_passes() {
+        for k in [0, 1, 999, 10_000, 86_400_000] {
+            assert_eq!(check_state(&state(k), "arm1", 1e-3), Ok(()), "k = {k}");
+        }
+    }
+
+    #[test]
+    fn absurd_but_finite_states_are_refused() {
+        let p = 1e-3;
+        let refuse = |s: StateSample| check_state(&s, "arm1", p).unwrap_err();
+        let e = refuse(StateSample { qdot_rad_s: [1e300, 0.0], ..state(5) });
+        assert!(matches!(e, Implausible::OutOfRange { field: "qdot_rad_s", .. }), "{e}");
+        let e = refuse(StateSample { q_rad: [0.0, -2e3], ..state(5) });
+        assert!(matches!(e, Implausible::OutOfRange { field: "q_rad", .. }), "{e}");
+        let e = refuse(StateSample { q_rad: [f64::NAN, 0.0], ..state(5) });
+        assert_eq!(e, Implausible::NonFinite { field: "q_rad" });
+        let e = refuse(StateSample { tau_applied_prev_nm: [0.0, f64::INFINITY], ..state(5) });
+        assert_eq!(e, Implausible::NonFinite { field: "tau_applied_prev_nm" });
+        let e = refuse(StateSample { t_s: 7.0, ..state(5) });
+        assert!(matches!(e, Implausible::TimeMismatch { k: 5, .. }), "{e}");
+        let e = refuse(StateSample { t_s: f64::NAN, ..state(5) });
+        assert!(matches!(e, Implausible::TimeMismatch { .. }), "{e}");
+        let e = refuse(StateSample { robot: "arm2".into(), ..state(5) });
+        assert!(matches!(e, Implausible::WrongRobot { .. }), "{e}");
+        // Half a period off is still sample k; more is not.
+        assert!(check_state(&StateSample { t_s: 5.4e-3, ..state(5) }, "arm1", p).is_ok());
+        assert!(check_state(&StateSample { t_s: 5.6e-3, ..state(5) }, "arm1", p).is_err());
+    }
+
+    fn plant_info() -> crate::RunInfo {
+        crate::RunInfo {
+            protocol_version: crate::PROTOCOL_VERSION,
+            robot: "arm1".into(),
+            agent: crate::AgentKind::Plant,
+            scenario: Some(crate::ScenarioInfo {
+                duration_s: 10.0,
+                control_period_s: 1e-3,
+                substeps: 10,
+                torque_limit_nm: Some(50.0),
+                q0_rad: [1.0, 1.5],
+                qdot0_rad_s: [0.0, 0.0],
+                mode: crate::LoopMode::Lockstep,
+                details_json: "{}".into(),
+            }),
+            controller: None,
+            parameters_toml: String::new(),
+            started_time_ns: 1,
+            software_version: "0.1.0".into(),
+        }
+    }
+
+    #[test]
+    fn run_descriptions_must_be_runnable_and_from_whom_they_claim() {
+        use crate::AgentKind::{Controller, Plant};
+        assert_eq!(check_run_info(&plant_info(), "arm1", Plant), Ok(()));
+        assert!(check_run_info(&plant_info(), "arm2", Plant).is_err());
+        assert!(matches!(
+            check_run_info(&plant_info(), "arm1", Controller),
+            Err(Implausible::WrongAgent { .. })
+        ));
+        let with = |f: &dyn Fn(&mut crate::ScenarioInfo)| {
+            let mut info = plant_info();
+            if let Some(s) = info.scenario.as_mut() {
+                f(s);
+            }
+            check_run_info(&info, "arm1", Plant)
+        };
+        // Each of these once reached `Duration::from_secs_f64` or the law's constructor.
+        for bad_period in [0.0, -1e-3, f64::NAN, f64::INFINITY, 1e300, 1e-9] {
+            assert!(with(&|s| s.control_period_s = bad_period).is_err(), "{bad_period}");
+        }
+        assert!(with(&|s| s.substeps = 0).is_err());
+        assert!(with(&|s| s.substeps = u32::MAX).is_err());
+        assert!(with(&|s| s.torque_limit_nm = Some(f64::NAN)).is_err());
+        assert!(with(&|s| s.torque_limit_nm = Some(-50.0)).is_err());
+        assert!(with(&|s| s.q0_rad = [1e300, 0.0]).is_err());
+        assert_eq!(with(&|s| s.torque_limit_nm = None), Ok(()));
+        let mut no_scenario = plant_info();
+        no_scenario.scenario = None;
+        assert!(check_run_info(&no_scenario, "arm1", Plant).is_err());
+        let mut other_version = plant_info();
+        other_version.protocol_version += 1;
+        assert!(check_run_info(&other_version, "arm1", Plant).is_err());
+    }
+
+    #[test]
+    fn torques_are_bounded_even_for_an_ideal_actuator() {
+        assert_eq!(check_torque(None), Ok(()));
+        assert_eq!(check_torque(Some([1000.0, -1000.0])), Ok(()));
+        assert!(check_torque(Some([2e6, 0.0])).is_err());
+        assert!(check_torque(Some([0.0, f64::NAN])).is_err());
+    }
+}

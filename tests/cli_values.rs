@@ -1,0 +1,43 @@
+//! No CLI value makes `slidewire` panic or abort: out-of-range durations, sample counts,
+//! jitters and probabilities give one clear error line and a non-zero exit.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
+use std::process::{Command, Stdio};
+
+/// Runs `slidewire <args>` (no network needed: every case fails before a session opens) and
+/// returns its exit code and stderr.
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(args)
+        .env("RUST_LOG", "warn")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn absurd_values_are_refused_with_an_error_not_a_panic() {
+    let cases: [&[&str]; 12] = [
+        &["plant", "--watchdog", "99999999999999999999s"],
+        &["plant", "--lockstep-timeout", "1e400s"],
+        &["plant", "--inject-jitter", "18446744073709551615"],
+        &["demo", "--inject-jitter", "18446744073709551615"],
+        &["demo", "--inject-delay", "99999999999999999999ms"],
+        &["controller", "--inject-in-delay", "3600001samples"],
+        &["dashboard", "--flush-every", "1e30s"],
+        &["simulate", "-c", "anfsmc", "--duration", "1e16"],
+        &["simulate", "-c", "anfsmc", "--duration", "NaN"],
+        &["compare", "--duration", "inf"],
+        &["plant", "--duration", "1e16"],
+        &["demo", "--inject-loss", "2"],
+    ];
+    for args in cases {
+        let (code, stderr) = run(args);
+        assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+        assert!(code.is_some_and(|c| c != 0), "{args:?} exited with {code:?}: {stderr}");
+        assert!(stderr.contains("error"), "{args:?}: no error message: {stderr}");
+        assert!(stderr.lines().count() <= 6, "{args:?}: one clear message, not a dump: {stderr}");
+    }
+}
