@@ -9,43 +9,7 @@ mod common;
 use std::collections::BTreeSet;
 use std::process::{Command, Output, Stdio};
 
-use common::temp_dir;
-
-/// The top-level keys of every report.
-const REPORT_KEYS: [&str; 7] =
-    ["schema", "command", "scenario", "runs", "network", "recording", "interrupted"];
-
-/// The keys of `scenario`.
-const SCENARIO_KEYS: [&str; 8] = [
-    "plant",
-    "nominal",
-    "reference",
-    "duration_s",
-    "safe_torque",
-    "settling_tolerance_rad",
-    "samples",
-    "parameters",
-];
-
-/// The keys of every entry of `runs`.
-const RUN_KEYS: [&str; 16] = [
-    "name",
-    "controller",
-    "saturation",
-    "samples",
-    "iae",
-    "eci",
-    "aice",
-    "settling_time",
-    "settling_tolerance_rad",
-    "max_abs_e_after_1s",
-    "max_abs_e_after_2s",
-    "max_abs_tau",
-    "final_b_hat",
-    "final_zeta",
-    "delay_samples",
-    "fixed_time_bounds",
-];
+use common::{REPORT_KEYS, RUN_KEYS, SCENARIO_KEYS, temp_dir};
 
 fn keys(v: &serde_json::Value) -> BTreeSet<&str> {
     v.as_object().expect("an object").keys().map(String::as_str).collect()

@@ -42,46 +42,11 @@ fn check_report_shape(v: &serde_json::Value) {
         v.as_object().expect("an object").keys().cloned().collect()
     };
     let set = |k: &[&str]| -> BTreeSet<String> { k.iter().map(|s| (*s).to_owned()).collect() };
-    assert_eq!(
-        keys(v),
-        set(&["schema", "command", "scenario", "runs", "network", "recording", "interrupted"])
-    );
+    assert_eq!(keys(v), set(&common::REPORT_KEYS));
     assert_eq!(v["schema"], "slidewire.report/1");
-    assert_eq!(
-        keys(&v["scenario"]),
-        set(&[
-            "plant",
-            "nominal",
-            "reference",
-            "duration_s",
-            "safe_torque",
-            "settling_tolerance_rad",
-            "samples",
-            "parameters",
-        ])
-    );
+    assert_eq!(keys(&v["scenario"]), set(&common::SCENARIO_KEYS));
     for r in v["runs"].as_array().unwrap() {
-        assert_eq!(
-            keys(r),
-            set(&[
-                "name",
-                "controller",
-                "saturation",
-                "samples",
-                "iae",
-                "eci",
-                "aice",
-                "settling_time",
-                "settling_tolerance_rad",
-                "max_abs_e_after_1s",
-                "max_abs_e_after_2s",
-                "max_abs_tau",
-                "final_b_hat",
-                "final_zeta",
-                "delay_samples",
-                "fixed_time_bounds",
-            ])
-        );
+        assert_eq!(keys(r), set(&common::RUN_KEYS));
     }
 }
 

@@ -87,3 +87,41 @@ impl Drop for Agent {
         self.kill();
     }
 }
+
+// The shape of every `--json` report (README, "JSON reports"), shared by the tests that check it.
+
+/// The top-level keys of every report.
+pub const REPORT_KEYS: [&str; 7] =
+    ["schema", "command", "scenario", "runs", "network", "recording", "interrupted"];
+
+/// The keys of `scenario`.
+pub const SCENARIO_KEYS: [&str; 8] = [
+    "plant",
+    "nominal",
+    "reference",
+    "duration_s",
+    "safe_torque",
+    "settling_tolerance_rad",
+    "samples",
+    "parameters",
+];
+
+/// The keys of every entry of `runs`.
+pub const RUN_KEYS: [&str; 16] = [
+    "name",
+    "controller",
+    "saturation",
+    "samples",
+    "iae",
+    "eci",
+    "aice",
+    "settling_time",
+    "settling_tolerance_rad",
+    "max_abs_e_after_1s",
+    "max_abs_e_after_2s",
+    "max_abs_tau",
+    "final_b_hat",
+    "final_zeta",
+    "delay_samples",
+    "fixed_time_bounds",
+];
