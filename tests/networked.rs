@@ -284,3 +284,19 @@ async fn garbage_and_foreign_commands_are_rejected_counted_and_the_loop_goes_on(
     assert_bit_identical(&networked_torques(&outcome), &offline, "with garbage");
     let _ = saboteur.close().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_agent_told_only_to_connect_listens_nowhere() {
+    // A zenoh peer listens on every interface by default; an agent given only `--connect` must
+    // not (nobody asked it to be reachable).
+    let listener = slidewire::agents::open_session(&SessionOptions::listening("tcp/127.0.0.1:0"))
+        .await
+        .unwrap();
+    let endpoints = slidewire::agents::locators(&listener).await;
+    assert_eq!(endpoints.len(), 1, "{endpoints:?}");
+    let connecting =
+        slidewire::agents::open_session(&SessionOptions::connecting(endpoints)).await.unwrap();
+    assert_eq!(slidewire::agents::locators(&connecting).await, Vec::<String>::new());
+    let _ = connecting.close().await;
+    let _ = listener.close().await;
+}

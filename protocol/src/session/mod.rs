@@ -43,7 +43,7 @@ pub struct SessionOptions {
     pub config_file: Option<PathBuf>,
     /// Session mode (default: the file's, else peer).
     pub mode: Option<Mode>,
-    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447` (default: the file's, else zenoh's).
+    /// Endpoints to listen on, e.g. `tcp/127.0.0.1:7447` (default: the file's, else none).
     pub listen: Vec<String>,
     /// Endpoints to connect to.
     pub connect: Vec<String>,
@@ -117,6 +117,10 @@ impl SessionOptions {
         }
         if !self.listen.is_empty() {
             set("listen/endpoints", json5_list(&self.listen))?;
+        } else if self.config_file.is_none() {
+            // An agent listens only where it is told to: a zenoh peer would otherwise listen on
+            // every interface (`tcp/[::]:0`) even when it was only asked to connect.
+            set("listen/endpoints", "[]".to_owned())?;
         }
         if !self.connect.is_empty() {
             set("connect/endpoints", json5_list(&self.connect))?;
