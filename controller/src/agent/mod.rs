@@ -84,6 +84,23 @@ const STATE_QUEUE: usize = 1024;
 /// How often the answering thread looks at the plant's liveliness and the stop flag.
 const LIVELINESS_POLL: Duration = Duration::from_millis(20);
 
+/// Blocks until `stop`, or until `plant_left` says the plant's liveliness change ends the run.
+fn watch_plant(
+    plant_alive: &zenoh::pubsub::Subscriber<
+        zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
+    >,
+    plant_left: &mut impl FnMut(&zenoh::sample::Sample) -> bool,
+    stop: &AtomicBool,
+) {
+    while !stop.load(Ordering::Relaxed) {
+        match plant_alive.recv_timeout(LIVELINESS_POLL) {
+            Ok(Some(s)) if plant_left(&s) => break,
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+}
+
 pub(super) fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
     ControllerAgentError::Zenoh(e.to_string())
 }
@@ -221,13 +238,7 @@ pub fn run_controller(
                     pump_real_time(&core, &mut inbox, &inject_in, &inject_out, period, seed, &flag);
                 (d, inbox.dropped())
             });
-        while !stop.load(Ordering::Relaxed) {
-            match plant_alive.recv_timeout(LIVELINESS_POLL) {
-                Ok(Some(s)) if plant_left(&s) => break,
-                Ok(_) => {}
-                Err(_) => break,
-            }
-        }
+        watch_plant(&plant_alive, &mut plant_left, stop);
         stop_pump.store(true, Ordering::Relaxed);
         if let Ok(Ok((d, q))) = handle.map(|h| h.join()) {
             drops += d;
@@ -255,13 +266,7 @@ pub fn run_controller(
         }
         queue_drops += inbox.dropped();
     } else {
-        while !stop.load(Ordering::Relaxed) {
-            match plant_alive.recv_timeout(LIVELINESS_POLL) {
-                Ok(Some(s)) if plant_left(&s) => break,
-                Ok(_) => {}
-                Err(_) => break,
-            }
-        }
+        watch_plant(&plant_alive, &mut plant_left, stop);
     }
     drop(sub);
     let mut core =

@@ -24,10 +24,10 @@ pub(super) fn take_state(driver: &Mutex<Lockstep>) -> Result<LoopState, PlantAge
         .ok_or_else(|| PlantAgentError::Zenoh("the lockstep state was lost".into()))
 }
 
-/// The lockstep loop, driven by command arrivals: zenoh's receive callback closes the current
-/// sample with the command that answers it, integrates, and publishes the next state, so the
-/// loop costs no thread wake-up beyond zenoh's own. A monitor (the calling thread) applies the
-/// safe torque when a command is overdue.
+/// The lockstep loop, driven by command arrivals: whoever receives the command that answers the
+/// current sample (the plant's thread from its inbox, or zenoh's callback with
+/// `LoopWait::Callback`) closes the sample, integrates, and publishes the next state;
+/// [`run_lockstep`] applies the safe torque when a command is overdue.
 pub(super) struct Lockstep {
     pub(super) state: Option<LoopState>,
     /// The state sample whose command we wait for.

@@ -72,12 +72,7 @@ impl LoopWait {
 
     /// The name on the command line and in reports.
     pub fn as_str(&self) -> &'static str {
-        match self {
-            Self::Callback => "callback",
-            Self::Adaptive | Self::Spin | Self::Park => {
-                self.policy().map_or("callback", |p| p.as_str())
-            }
-        }
+        self.policy().map_or("callback", |p| p.as_str())
     }
 }
 
