@@ -423,6 +423,8 @@ fn run_load(robots: usize, seconds: u64) {
             let (state, ctrl, plant) = sample_messages(robot, &s, [0.0; 2], 0);
             let cmd = Command {
                 robot: robot.clone(),
+                run_id: state.run_id,
+                controller_id: ctrl.controller_id,
                 k,
                 computed_from_k: k,
                 torque_nm: Some(s.control.tau_nm.into()),

@@ -147,19 +147,32 @@ pub fn network_table(n: &NetworkReport) -> String {
     if let Some(l) = &n.period_lateness_us {
         out += &row("period lateness", l);
     }
+    let r = &n.rejected;
     out += &format!(
-        "mode {}: {} states sent, {} commands received, {} rejected ({} malformed, {} other version, {} other robot, {} non-finite, {} stale, {} future), {} dropped by injection\n",
+        "mode {}, run {}: {} states sent, {} commands received, {} missed, {} rejected ({} malformed, {} other version, {} other robot, {} non-finite, {} implausible, {} stale, {} future, {} foreign controller, {} other run), {} dropped by injection, {} by the command queue\n",
         n.mode,
+        n.run_id,
         n.messages_sent,
         n.messages_received,
+        n.commands_missed,
         n.messages_rejected,
-        n.rejected.malformed,
-        n.rejected.wrong_version,
-        n.rejected.wrong_robot,
-        n.rejected.non_finite,
-        n.rejected.stale,
-        n.rejected.future,
-        n.injected_drops
+        r.malformed,
+        r.wrong_version,
+        r.wrong_robot,
+        r.non_finite,
+        r.implausible,
+        r.stale,
+        r.future,
+        r.foreign_controller,
+        r.wrong_run,
+        n.injected_drops,
+        n.command_queue_drops
+    );
+    out += &format!(
+        "controllers bound {} time(s), unbound {} time(s), bound at the end: {}\n",
+        n.controller_bindings,
+        n.unbindings,
+        n.bound_controller.as_deref().unwrap_or("none")
     );
     out += &format!(
         "deadline misses {}, late commands {}, lockstep timeouts {}, watchdog trips {}, safe-torque periods {}; {:.0} steps/s over {:.2} s\n",
@@ -250,6 +263,34 @@ pub async fn plant(
     Ok(report)
 }
 
+/// `slidewire router`: a router-mode session until SIGINT/SIGTERM. Without a configuration
+/// file and without `listen`, it listens where `zenohd` does by default, `tcp/0.0.0.0:7447`.
+pub async fn router(
+    config_file: Option<PathBuf>,
+    mut listen: Vec<String>,
+    connect: Vec<String>,
+) -> anyhow::Result<()> {
+    if listen.is_empty() && config_file.is_none() {
+        listen.push("tcp/0.0.0.0:7447".to_owned());
+    }
+    let opts = SessionOptions {
+        config_file,
+        mode: Some(slidewire_protocol::session::Mode::Router),
+        listen,
+        connect,
+        ..SessionOptions::default()
+    };
+    let session = open_session(&opts).await?;
+    for l in locators(&session).await {
+        println!("router listening on {l}");
+    }
+    info!(zid = %session.zid(), "router running; SIGINT or SIGTERM stops it");
+    shutdown_signal().await;
+    info!("signal received: stopping");
+    let _ = session.close().await;
+    Ok(())
+}
+
 /// `slidewire controller`: runs the controller agent until the plant leaves or a signal arrives.
 pub async fn controller(
     session_opts: &SessionOptions,
@@ -266,12 +307,17 @@ pub async fn controller(
     })
     .await??;
     println!(
-        "controller: {} states received, {} rejected, {} law steps, {} commands sent, {} dropped by injection",
+        "controller {}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} runs",
+        report.controller_id,
         report.states_received,
         report.states_rejected,
+        report.states_missed,
         report.steps,
+        report.shadow_steps,
         report.commands_sent,
-        report.injected_drops
+        report.injected_drops,
+        report.takeovers,
+        report.runs
     );
     let _ = session.close().await;
     Ok(report)

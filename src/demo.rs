@@ -10,7 +10,7 @@ use anyhow::Context as _;
 use serde::Serialize;
 use slidewire_controller::ControllerKind;
 use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controller};
-use slidewire_dashboard::agent::default_rrd_path;
+use slidewire_dashboard::agent::{Expected, default_rrd_path};
 use slidewire_dashboard::{
     DashboardConfig, DashboardControl, DashboardReport, Output, run_dashboard,
 };
@@ -225,11 +225,11 @@ pub async fn start_dashboard(
 }
 
 impl DashboardHandle {
-    /// Stops the dashboard once every `(robot, k)` is recorded up to `k` (nothing in flight is
-    /// lost), and returns what it recorded.
+    /// Stops the dashboard once every stream is recorded up to what is expected of it (nothing
+    /// in flight is lost), and returns what it recorded.
     pub async fn finish(
         self,
-        expect: Vec<(String, u64)>,
+        expect: Vec<Expected>,
     ) -> anyhow::Result<(RecordingReport, DashboardReport)> {
         self.control.stop_after(expect);
         let report = self.rx.await.context("the dashboard thread died")??;
@@ -331,9 +331,17 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     let outcome = handle.join().await;
     let recording = match dashboard {
         Some(d) => {
+            // Every stream, up to what its agent says it sent last.
             let expect = match &outcome {
                 Ok(o) if !o.plant.interrupted => {
-                    vec![(opts.robot.clone(), samples.saturating_sub(1))]
+                    let last = o.plant.records.last().map(|r| r.k);
+                    vec![Expected {
+                        robot: opts.robot.clone(),
+                        state: o.plant.network.last_state_k,
+                        command: o.controller.last_command_k,
+                        controller_telemetry: o.controller.last_telemetry_k,
+                        plant_telemetry: last.or(Some(samples.saturating_sub(1))),
+                    }]
                 }
                 _ => Vec::new(),
             };

@@ -142,6 +142,10 @@ enum Command {
         /// Lockstep: how long to wait for each command before applying the safe torque.
         #[arg(long, value_name = "DURATION", default_value = "500ms", value_parser = parse_duration)]
         lockstep_timeout: Duration,
+        /// Lockstep: no command from any controller for this long (over consecutive timeouts)
+        /// ends the run with an error: the controller is gone.
+        #[arg(long, value_name = "DURATION", default_value = "5s", value_parser = parse_duration)]
+        give_up: Duration,
         /// Lockstep: how the plant waits for each command. adaptive (a thread of its own spins
         /// for a bounded time learned from the recent round trips, then parks), spin (spins
         /// until each command: one core busy), park (a thread wake-up per command) or callback
@@ -193,9 +197,18 @@ enum Command {
         /// How long to wait for the plant.
         #[arg(long, value_name = "DURATION", default_value = "30s", value_parser = parse_duration)]
         wait_for_plant: Duration,
-        /// Keep running when the plant leaves (wait for the next one).
+        /// Keep running when the plant leaves (serve its next run: the law starts afresh).
         #[arg(long)]
         stay: bool,
+        /// Hot standby: follow the states and keep the law warm (shadow commands), publish
+        /// nothing until the active controller is gone, then take over.
+        #[arg(long)]
+        standby: bool,
+        /// Standby: the active controller's leaving (its token vanished, or the plant released
+        /// it after a watchdog trip) is acted on at once; a standby that never saw any
+        /// controller bound (started alone) takes over after this many states without one.
+        #[arg(long, value_name = "STATES", default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        takeover_after: u32,
         /// Wait for a dashboard before answering states (it records from the first sample).
         #[arg(long)]
         wait_for_dashboard: bool,
@@ -210,6 +223,21 @@ enum Command {
         inject: InjectArgs,
         #[command(flatten)]
         names: NameArgs,
+    },
+    /// A Zenoh router (what `zenohd` runs, without plugins): agents in client mode meet through
+    /// it, and its access control decides who may publish what (see config/secure/ and the
+    /// README's "Securing a deployment"). `zenohd` 1.10.2 works in its place.
+    Router {
+        /// A zenoh JSON5 configuration file (e.g. config/secure/router.json5); the flags
+        /// override it. Without a file and without --listen, listens on tcp/0.0.0.0:7447.
+        #[arg(long, value_name = "FILE")]
+        zenoh_config: Option<PathBuf>,
+        /// Endpoint to listen on, e.g. tcp/0.0.0.0:7447 or tls/192.168.1.10:7447 (repeatable).
+        #[arg(long, value_name = "ENDPOINT")]
+        listen: Vec<String>,
+        /// Another router to connect to (repeatable).
+        #[arg(long, value_name = "ENDPOINT")]
+        connect: Vec<String>,
     },
     /// Print the effective controller parameters as a TOML file (the paper's values, or those
     /// of --params merged over them): a starting point for your own parameter file.
@@ -421,6 +449,9 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             .await
             .map(drop)
         }
+        Command::Router { zenoh_config, listen, connect } => {
+            slidewire::agents::router(zenoh_config, listen, connect).await
+        }
         Command::Params { params } => {
             commands::load_params(params.as_ref()).map(|p| print!("{}", p.to_toml_string()))
         }
@@ -473,6 +504,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             timing,
             spin_margin,
             lockstep_timeout,
+            give_up,
             wait,
             busy_poll,
             watchdog,
@@ -509,6 +541,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             config.timing = timing.into();
             config.spin_margin = spin_margin;
             config.lockstep_timeout = lockstep_timeout;
+            config.lockstep_give_up = give_up;
             config.lockstep_wait = if busy_poll { LoopWait::Spin } else { wait.into() };
             config.watchdog_timeout = watchdog;
             config.deadline_tolerance = deadline_tolerance;
@@ -524,6 +557,8 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             params,
             wait_for_plant,
             stay,
+            standby,
+            takeover_after,
             wait_for_dashboard,
             wait,
             zenoh,
@@ -536,6 +571,8 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             config.params = commands::load_params(params.as_ref())?;
             config.wait_for_plant = wait_for_plant;
             config.exit_when_plant_leaves = !stay;
+            config.standby = standby;
+            config.takeover_after = takeover_after;
             config.wait_for_dashboard = wait_for_dashboard;
             config.wait = wait.into();
             config.inject_in = inject.inbound();

@@ -17,6 +17,10 @@ use crate::offline::LoopSample;
 use crate::scenario::Scenario;
 use crate::studies::RunResult;
 
+/// The run id and controller id of an offline run's messages (no plant or controller process
+/// drew one: any fixed non-zero value will do).
+pub const OFFLINE_ID: u64 = 1;
+
 /// The run description a plant of `scenario` would publish, for robot `robot`.
 pub fn plant_info(
     robot: &str,
@@ -28,6 +32,8 @@ pub fn plant_info(
         protocol_version: PROTOCOL_VERSION,
         robot: robot.to_owned(),
         agent: AgentKind::Plant,
+        run_id: OFFLINE_ID,
+        instance_id: OFFLINE_ID,
         scenario: Some(ScenarioInfo {
             duration_s: scenario.duration_s,
             control_period_s: scenario.plant.control_period_s,
@@ -67,15 +73,19 @@ pub fn sample_messages(
     let c = &s.control;
     let state = StateSample {
         robot: robot.to_owned(),
+        run_id: OFFLINE_ID,
         k: s.k,
         t_s: s.t_s,
         q_rad: s.x.q.into(),
         qdot_rad_s: s.x.qdot.into(),
         tau_applied_prev_nm: prev_applied,
+        bound_controller: OFFLINE_ID,
         send_time_ns: 0,
     };
     let controller = ControllerTelemetry {
         robot: robot.to_owned(),
+        run_id: OFFLINE_ID,
+        controller_id: OFFLINE_ID,
         k: s.k,
         t_s: s.t_s,
         q_ref_rad: s.reference.q.into(),
@@ -90,9 +100,13 @@ pub fn sample_messages(
         delta_u_nm: c.delta_u_nm.map(Into::into),
         tau_cmd_nm: c.tau_nm.into(),
         compute_time_ns: 0,
+        states_missed: 0,
+        states_rejected: 0,
+        state_queue_drops: 0,
     };
     let plant = PlantTelemetry {
         robot: robot.to_owned(),
+        run_id: OFFLINE_ID,
         k: s.k,
         t_s: s.t_s,
         tau_cmd_nm: s.tau_cmd_nm.into(),
@@ -109,6 +123,9 @@ pub fn sample_messages(
         timeouts: 0,
         watchdog_trips: 0,
         rejected: RejectCounts::default(),
+        bound_controller: OFFLINE_ID,
+        commands_missed: 0,
+        command_queue_drops: 0,
         rtt_summary: None,
     };
     (state, controller, plant)

@@ -16,7 +16,9 @@ use slidewire_plant::Vec2;
 use slidewire_plant::agent::PlantAgentConfig;
 use slidewire_protocol::inject::{LinkSpec, Span};
 use slidewire_protocol::session::{LoopWait, SessionOptions};
-use slidewire_protocol::{Command, Keys, LoopMode, PlantTelemetry, decode, encode};
+use slidewire_protocol::{
+    Command, Keys, LoopMode, PROTOCOL_VERSION, PlantTelemetry, decode, encode,
+};
 
 static NEXT_ROBOT: AtomicU64 = AtomicU64::new(0);
 
@@ -230,10 +232,20 @@ async fn garbage_and_foreign_commands_are_rejected_counted_and_the_loop_goes_on(
     .unwrap();
     let telemetry = saboteur.declare_subscriber(keys.plant_telemetry()).await.unwrap();
     let publisher = saboteur.declare_publisher(keys.command()).await.unwrap();
-    while next(&telemetry).await.k < 100 {}
-    let good = |robot: &str, torque: [f64; 2]| {
+    let live = loop {
+        let t = next(&telemetry).await;
+        if t.k >= 100 {
+            break t;
+        }
+    };
+    // It copies the run and the bound controller's id from what it reads on the bus.
+    let (run, bound) = (live.run_id, live.bound_controller);
+    assert_ne!(bound, 0, "a controller is bound");
+    let forged = |robot: &str, run_id: u64, controller_id: u64, torque: [f64; 2]| {
         encode(&Command {
             robot: robot.into(),
+            run_id,
+            controller_id,
             k: 0,
             computed_from_k: 0,
             torque_nm: Some(torque),
@@ -243,40 +255,47 @@ async fn garbage_and_foreign_commands_are_rejected_counted_and_the_loop_goes_on(
         })
         .unwrap()
     };
+    let good = |robot: &str, torque: [f64; 2]| forged(robot, run, bound, torque);
     for i in 0..50u8 {
         publisher.put(vec![i; usize::from(i)]).await.unwrap(); // garbage, 0..49 bytes
         let mut other_version = good(keys.robot(), [1.0, 2.0]);
-        other_version[2] = 2;
+        other_version[2] = PROTOCOL_VERSION + 1;
         publisher.put(other_version).await.unwrap();
     }
     for _ in 0..10 {
         publisher.put(good("another-robot", [1.0, 2.0])).await.unwrap();
         publisher.put(good(keys.robot(), [f64::NAN, 2.0])).await.unwrap();
+        publisher.put(good(keys.robot(), [2e6, 2.0])).await.unwrap();
+        publisher.put(forged(keys.robot(), run ^ 1, bound, [1.0, 2.0])).await.unwrap();
+        publisher.put(forged(keys.robot(), run, bound ^ 1, [1.0, 2.0])).await.unwrap();
     }
     // Wait (by message) until the plant has counted all of them, then check it keeps going.
     let counted = loop {
         let t = next(&telemetry).await;
         let r = t.rejected;
-        if r.malformed >= 50 && r.wrong_version >= 50 && r.wrong_robot >= 10 && r.non_finite >= 10 {
+        if r.malformed >= 50
+            && r.wrong_version >= 50
+            && r.wrong_robot >= 10
+            && r.non_finite >= 10
+            && r.implausible >= 10
+            && r.wrong_run >= 10
+            && r.foreign_controller >= 10
+        {
             break t;
         }
     };
-    assert_eq!(
-        (
-            counted.rejected.malformed,
-            counted.rejected.wrong_version,
-            counted.rejected.wrong_robot,
-            counted.rejected.non_finite
-        ),
-        (50, 50, 10, 10)
-    );
+    let r = counted.rejected;
+    assert_eq!((r.malformed, r.wrong_version, r.wrong_robot, r.non_finite), (50, 50, 10, 10));
+    assert_eq!((r.implausible, r.wrong_run, r.foreign_controller), (10, 10, 10));
+    assert_eq!(counted.bound_controller, bound, "the binding did not move");
     while next(&telemetry).await.k < counted.k + 500 {}
     stop.store(true, Ordering::Relaxed);
     let outcome =
         tokio::time::timeout(Duration::from_secs(60), handle.join()).await.unwrap().unwrap();
     assert!(outcome.plant.interrupted);
     assert_eq!(outcome.plant.network.timeouts, 0, "the loop never stalled");
-    assert_eq!(outcome.plant.network.rejected.total(), 120);
+    assert_eq!(outcome.plant.network.rejected.total(), 150);
+    assert_eq!(outcome.plant.network.controller_bindings, 1);
     // The rejected commands never reached the actuator: the run is the offline one.
     let n = outcome.plant.records.len();
     assert!(n > 600);

@@ -16,23 +16,28 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
         {
             let m = StateSample {
                 robot: "arm1".into(),
+                run_id: u64::MAX,
                 k: 300,
                 t_s: 0.3,
                 q_rad: [1.0, -1.5],
                 qdot_rad_s: [0.125, 3.0e-9],
                 tau_applied_prev_nm: [-50.0, 12.5],
+                bound_controller: 0x8000_0000_0000_0001,
                 send_time_ns: 1_765_000_000_123_456_789,
             };
             (
                 encode(&m).unwrap(),
                 serde_json::json!({"kind": "StateSample", "message": {
-                "robot": "arm1", "k": 300, "t_s": 0.3, "q_rad": [1.0, -1.5], "qdot_rad_s": [0.125, 3.0e-9],
-                "tau_applied_prev_nm": [-50.0, 12.5], "send_time_ns": 1_765_000_000_123_456_789u64}}),
+                "robot": "arm1", "run_id": u64::MAX, "k": 300, "t_s": 0.3, "q_rad": [1.0, -1.5], "qdot_rad_s": [0.125, 3.0e-9],
+                "tau_applied_prev_nm": [-50.0, 12.5], "bound_controller": 0x8000_0000_0000_0001u64,
+                "send_time_ns": 1_765_000_000_123_456_789u64}}),
             )
         },
         {
             let m = Command {
                 robot: "arm1".into(),
+                run_id: 1,
+                controller_id: 127,
                 k: 300,
                 computed_from_k: 298,
                 torque_nm: Some([1234.5, -0.001]),
@@ -43,13 +48,15 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
             (
                 encode(&m).unwrap(),
                 serde_json::json!({"kind": "Command", "message": {
-                "robot": "arm1", "k": 300, "computed_from_k": 298, "torque_nm": [1234.5, -0.001],
+                "robot": "arm1", "run_id": 1, "controller_id": 127, "k": 300, "computed_from_k": 298, "torque_nm": [1234.5, -0.001],
                 "state_send_time_ns": 1, "recv_time_ns": 200, "send_time_ns": 40_000}}),
             )
         },
         {
             let m = ControllerTelemetry {
                 robot: "r".into(),
+                run_id: 128,
+                controller_id: 16_384,
                 k: 7,
                 t_s: 0.007,
                 q_ref_rad: [0.2, 2.0],
@@ -64,19 +71,24 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
                 delta_u_nm: Some([950.0, -1200.0]),
                 tau_cmd_nm: [1000.0, -1250.0],
                 compute_time_ns: 310,
+                states_missed: 4,
+                states_rejected: 5,
+                state_queue_drops: 6,
             };
             (
                 encode(&m).unwrap(),
                 serde_json::json!({"kind": "ControllerTelemetry", "message": {
-                "robot": "r", "k": 7, "t_s": 0.007, "q_ref_rad": [0.2, 2.0], "qdot_ref_rad_s": [0.01, -0.02],
+                "robot": "r", "run_id": 128, "controller_id": 16_384, "k": 7, "t_s": 0.007, "q_ref_rad": [0.2, 2.0], "qdot_ref_rad_s": [0.01, -0.02],
                 "e_rad": [0.8, -0.5], "edot_rad_s": [0.0, 1.0], "s": [1.4, -0.75], "eta": 12.5,
                 "b_hat": [0.1, 0.2, 0.3], "zeta": null, "tau_sa_nm": [-0.003, 0.0], "delta_u_nm": [950.0, -1200.0],
-                "tau_cmd_nm": [1000.0, -1250.0], "compute_time_ns": 310}}),
+                "tau_cmd_nm": [1000.0, -1250.0], "compute_time_ns": 310, "states_missed": 4,
+                "states_rejected": 5, "state_queue_drops": 6}}),
             )
         },
         {
             let m = PlantTelemetry {
                 robot: "arm1".into(),
+                run_id: 2,
                 k: 9999,
                 t_s: 9.999,
                 tau_cmd_nm: [1.0, 2.0],
@@ -97,9 +109,15 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
                     wrong_version: 2,
                     wrong_robot: 3,
                     non_finite: 4,
+                    implausible: 7,
                     stale: 5,
                     future: 600,
+                    foreign_controller: 8,
+                    wrong_run: 9,
                 },
+                bound_controller: 10,
+                commands_missed: 11,
+                command_queue_drops: 12,
                 rtt_summary: Some(DelaySummary {
                     count: 10,
                     p50_us: 60.0,
@@ -111,11 +129,13 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
             (
                 encode(&m).unwrap(),
                 serde_json::json!({"kind": "PlantTelemetry", "message": {
-                "robot": "arm1", "k": 9999, "t_s": 9.999, "tau_cmd_nm": [1.0, 2.0], "tau_applied_nm": [1.0, 2.0],
+                "robot": "arm1", "run_id": 2, "k": 9999, "t_s": 9.999, "tau_cmd_nm": [1.0, 2.0], "tau_applied_nm": [1.0, 2.0],
                 "command_from_k": 9998, "watchdog": "Tripped", "rtt_us": 61.5, "one_way_state_us": null,
                 "one_way_cmd_us": 30.0, "clock_offset_us": -0.5, "period_lateness_us": null, "deadline_misses": 3,
                 "late_commands": 200, "timeouts": 1, "watchdog_trips": 1,
-                "rejected": {"malformed": 1, "wrong_version": 2, "wrong_robot": 3, "non_finite": 4, "stale": 5, "future": 600},
+                "rejected": {"malformed": 1, "wrong_version": 2, "wrong_robot": 3, "non_finite": 4, "implausible": 7,
+                    "stale": 5, "future": 600, "foreign_controller": 8, "wrong_run": 9},
+                "bound_controller": 10, "commands_missed": 11, "command_queue_drops": 12,
                 "rtt_summary": {"count": 10, "p50_us": 60.0, "p90_us": 80.0, "p99_us": 120.0, "max_us": 900.0}}}),
             )
         },
@@ -124,6 +144,8 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
                 protocol_version: PROTOCOL_VERSION,
                 robot: "arm1".into(),
                 agent: AgentKind::Plant,
+                run_id: 3,
+                instance_id: 3,
                 scenario: Some(ScenarioInfo {
                     duration_s: 10.0,
                     control_period_s: 0.001,
@@ -142,7 +164,7 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
             (
                 encode(&m).unwrap(),
                 serde_json::json!({"kind": "RunInfo", "message": {
-                "protocol_version": 1, "robot": "arm1", "agent": "Plant",
+                "protocol_version": PROTOCOL_VERSION, "robot": "arm1", "agent": "Plant", "run_id": 3, "instance_id": 3,
                 "scenario": {"duration_s": 10.0, "control_period_s": 0.001, "substeps": 10, "torque_limit_nm": 50.0,
                     "q0_rad": [1.0, 1.5], "qdot0_rad_s": [0.0, 0.0], "mode": "RealTime",
                     "details_json": "{\"disturbance\":\"paper\"}"},

@@ -16,8 +16,9 @@ use slidewire::demo::{agent_configs, start_dashboard, start_pair};
 use slidewire::scenario::Scenario;
 use slidewire_controller::{ControllerKind, ControllerParams};
 use slidewire_dashboard::Output;
+use slidewire_dashboard::agent::Expected;
 use slidewire_protocol::session::SessionOptions;
-use slidewire_protocol::{Keys, LoopMode, PlantTelemetry, decode};
+use slidewire_protocol::{Keys, LoopMode, PROTOCOL_VERSION, PlantTelemetry, decode};
 
 use common::{Agent, temp_dir};
 
@@ -158,7 +159,7 @@ fn the_demo_recording_passes_rerun_verify_and_holds_every_signal_of_every_sample
         props["plant"]["scenario_json"].as_str().unwrap().contains("\"torque_limit_nm\":50"),
         "{props}"
     );
-    assert_eq!(props["plant"]["protocol_version"], "1");
+    assert_eq!(props["plant"]["protocol_version"], PROTOCOL_VERSION.to_string());
     assert!(
         seen["entities"]["/arm1/events"]["rows"].as_u64().unwrap() >= 2,
         "agents joining are events"
@@ -236,8 +237,15 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
         outcomes
             .push(tokio::time::timeout(Duration::from_secs(120), h.join()).await.unwrap().unwrap());
     }
-    let (recording, _) =
-        dashboard.finish(vec![(a.clone(), 2999), (b.clone(), 2999)]).await.unwrap();
+    // Every stream of both robots, up to the last sample.
+    let all = |robot: &String| Expected {
+        robot: robot.clone(),
+        state: Some(2999),
+        command: Some(2999),
+        controller_telemetry: Some(2999),
+        plant_telemetry: Some(2999),
+    };
+    let (recording, _) = dashboard.finish(vec![all(&a), all(&b)]).await.unwrap();
     for robot in [&a, &b] {
         let acc = &recording.accounting[robot.as_str()];
         assert_eq!((acc.state.received, acc.gaps()), (3000, 0), "{robot}");

@@ -1,14 +1,23 @@
 //! What the plant decides about the commands it receives, without any I/O: which bytes are a
-//! valid command for it, and when the watchdog trips. The agent feeds it bytes and times.
+//! valid command for it, which controller it obeys, and when the watchdog trips. The agent
+//! feeds it bytes and times.
+//!
+//! Binding: the gate obeys one controller per run, the first whose valid command it accepts.
+//! Every other controller's commands are refused (`foreign_controller`) until the agent
+//! [unbinds](CommandGate::unbind) it: when its liveliness token vanished, or the watchdog
+//! tripped (real time), or a lockstep wait timed out. Never two are bound at once.
 
+use slidewire_protocol::plausible::MAX_ABS_TORQUE_NM;
 use slidewire_protocol::wire::DecodeError;
-use slidewire_protocol::{Command, RejectCounts, WatchdogState, decode};
+use slidewire_protocol::{Command, RejectCounts, WatchdogState, decode, id_hex};
 
 use crate::Vec2;
 
 /// A command that passed every check.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ValidCommand {
+    /// The controller that sent it (the bound one).
+    pub controller_id: u64,
     /// The state sample it answers.
     pub k: u64,
     /// The state sample its torque was computed from.
@@ -24,7 +33,7 @@ pub struct ValidCommand {
 }
 
 /// Why a command was refused.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Rejection {
     /// Not decodable (truncated, garbage, wrong kind, trailing bytes).
     Malformed(DecodeError),
@@ -34,6 +43,17 @@ pub enum Rejection {
     WrongRobot(String),
     /// NaN or infinite torque.
     NonFinite,
+    /// A finite torque beyond [`MAX_ABS_TORQUE_NM`].
+    Implausible(f64),
+    /// Answers a state of another run.
+    WrongRun(u64),
+    /// From another controller than the bound one.
+    Foreign {
+        /// The sender.
+        controller_id: u64,
+        /// The bound controller.
+        bound: u64,
+    },
     /// Answers a state older than the newest accepted command.
     Stale {
         /// The command's `k`.
@@ -56,6 +76,16 @@ impl std::fmt::Display for Rejection {
             Self::Malformed(e) | Self::WrongVersion(e) => write!(f, "{e}"),
             Self::WrongRobot(r) => write!(f, "command for robot `{r}`"),
             Self::NonFinite => f.write_str("non-finite torque"),
+            Self::Implausible(t) => {
+                write!(f, "torque {t:e} N·m beyond the plausible ±{MAX_ABS_TORQUE_NM:e}")
+            }
+            Self::WrongRun(r) => write!(f, "command of run {}", id_hex(*r)),
+            Self::Foreign { controller_id, bound } => write!(
+                f,
+                "command from controller {} while bound to {}",
+                id_hex(*controller_id),
+                id_hex(*bound)
+            ),
             Self::Stale { k, newest } => {
                 write!(f, "stale command for k = {k} (newest accepted {newest})")
             }
@@ -66,24 +96,60 @@ impl std::fmt::Display for Rejection {
     }
 }
 
-/// Decides whether command bytes are valid for this plant, and counts refusals.
+/// Decides whether command bytes are valid for this plant and run, which controller it
+/// obeys, and counts refusals and losses.
 #[derive(Clone, Debug)]
 pub struct CommandGate {
     robot: String,
+    run_id: u64,
+    bound: Option<u64>,
+    bindings: u64,
     newest_accepted_k: Option<u64>,
     rejected: RejectCounts,
     accepted: u64,
+    missed: u64,
 }
 
 impl CommandGate {
-    /// A gate for `robot`.
-    pub fn new(robot: &str) -> Self {
+    /// A gate for `robot` in run `run_id`.
+    pub fn new(robot: &str, run_id: u64) -> Self {
         Self {
             robot: robot.to_owned(),
+            run_id,
+            bound: None,
+            bindings: 0,
             newest_accepted_k: None,
             rejected: RejectCounts::default(),
             accepted: 0,
+            missed: 0,
         }
+    }
+
+    /// The controller obeyed, if any.
+    pub fn bound(&self) -> Option<u64> {
+        self.bound
+    }
+
+    /// How many times a controller was bound (1 in a run without failover).
+    pub fn bindings(&self) -> u64 {
+        self.bindings
+    }
+
+    /// Forgets the bound controller (it is gone); returns it. The next valid command, from
+    /// any controller, binds its sender.
+    pub fn unbind(&mut self) -> Option<u64> {
+        self.bound.take()
+    }
+
+    /// Published states (up to `last_published_k`) whose command never arrived: gaps in the
+    /// `k` of accepted commands, and the states after the newest one.
+    pub fn commands_missed(&self, last_published_k: Option<u64>) -> u64 {
+        let tail = match (last_published_k, self.newest_accepted_k) {
+            (Some(p), Some(n)) => p.saturating_sub(n),
+            (Some(p), None) => p + 1,
+            (None, _) => 0,
+        };
+        self.missed + tail
     }
 
     /// Checks `bytes` received after the plant published state `last_published_k`.
@@ -96,12 +162,24 @@ impl CommandGate {
         match &verdict {
             Ok(cmd) => {
                 self.accepted += 1;
-                self.newest_accepted_k = Some(cmd.k);
+                self.missed += match self.newest_accepted_k {
+                    Some(n) => cmd.k.saturating_sub(n).saturating_sub(1),
+                    None => cmd.k,
+                };
+                self.newest_accepted_k =
+                    Some(self.newest_accepted_k.map_or(cmd.k, |n| n.max(cmd.k)));
+                if self.bound.is_none() {
+                    self.bound = Some(cmd.controller_id);
+                    self.bindings += 1;
+                }
             }
             Err(Rejection::Malformed(_)) => self.rejected.malformed += 1,
             Err(Rejection::WrongVersion(_)) => self.rejected.wrong_version += 1,
             Err(Rejection::WrongRobot(_)) => self.rejected.wrong_robot += 1,
             Err(Rejection::NonFinite) => self.rejected.non_finite += 1,
+            Err(Rejection::Implausible(_)) => self.rejected.implausible += 1,
+            Err(Rejection::WrongRun(_)) => self.rejected.wrong_run += 1,
+            Err(Rejection::Foreign { .. }) => self.rejected.foreign_controller += 1,
             Err(Rejection::Stale { .. }) => self.rejected.stale += 1,
             Err(Rejection::Future { .. }) => self.rejected.future += 1,
         }
@@ -120,13 +198,28 @@ impl CommandGate {
         if cmd.robot != self.robot {
             return Err(Rejection::WrongRobot(cmd.robot));
         }
+        if cmd.run_id != self.run_id {
+            return Err(Rejection::WrongRun(cmd.run_id));
+        }
         let torque = match cmd.torque_nm {
-            Some(t) if t.iter().all(|x| x.is_finite()) => Some(Vec2::from(t)),
-            Some(_) => return Err(Rejection::NonFinite),
+            Some(t) if !t.iter().all(|x| x.is_finite()) => return Err(Rejection::NonFinite),
+            Some(t) if t.iter().any(|x| x.abs() > MAX_ABS_TORQUE_NM) => {
+                return Err(Rejection::Implausible(if t[0].abs() > t[1].abs() {
+                    t[0]
+                } else {
+                    t[1]
+                }));
+            }
+            Some(t) => Some(Vec2::from(t)),
             None => None,
         };
         if last_published_k.is_none_or(|p| cmd.k > p) || cmd.computed_from_k > cmd.k {
             return Err(Rejection::Future { k: cmd.k, published: last_published_k });
+        }
+        if let Some(bound) = self.bound
+            && cmd.controller_id != bound
+        {
+            return Err(Rejection::Foreign { controller_id: cmd.controller_id, bound });
         }
         if let Some(newest) = self.newest_accepted_k
             && cmd.k < newest
@@ -134,6 +227,7 @@ impl CommandGate {
             return Err(Rejection::Stale { k: cmd.k, newest });
         }
         Ok(ValidCommand {
+            controller_id: cmd.controller_id,
             k: cmd.k,
             computed_from_k: cmd.computed_from_k,
             torque_nm: torque,
@@ -217,9 +311,18 @@ mod tests {
     use super::*;
     use slidewire_protocol::encode;
 
+    const RUN: u64 = 0xfeed;
+    const CTRL: u64 = 0xc0;
+
     fn cmd(robot: &str, k: u64, torque: Option<[f64; 2]>) -> Vec<u8> {
+        cmd_from(CTRL, RUN, robot, k, torque)
+    }
+
+    fn cmd_from(ctrl: u64, run: u64, robot: &str, k: u64, torque: Option<[f64; 2]>) -> Vec<u8> {
         encode(&Command {
             robot: robot.into(),
+            run_id: run,
+            controller_id: ctrl,
             k,
             computed_from_k: k,
             torque_nm: torque,
@@ -232,7 +335,7 @@ mod tests {
 
     #[test]
     fn accepts_a_valid_command_and_counts_every_kind_of_refusal() {
-        let mut gate = CommandGate::new("arm1");
+        let mut gate = CommandGate::new("arm1", RUN);
         assert_eq!(
             gate.check(&cmd("arm1", 5, Some([1.0, 2.0])), Some(5)).unwrap().torque_nm,
             Some(Vec2::new(1.0, 2.0))
@@ -265,15 +368,66 @@ mod tests {
             gate.check(&cmd("arm1", 0, Some([1.0, 2.0])), None),
             Err(Rejection::Future { .. })
         ));
+        // Finite but absurd torques never reach an actuator, ideal or not.
+        assert_eq!(
+            gate.check(&cmd("arm1", 5, Some([0.0, -2e6])), Some(5)),
+            Err(Rejection::Implausible(-2e6))
+        );
+        assert_eq!(
+            gate.check(&cmd_from(CTRL, RUN + 1, "arm1", 5, Some([1.0, 2.0])), Some(5)),
+            Err(Rejection::WrongRun(RUN + 1))
+        );
+        assert_eq!(
+            gate.check(&cmd_from(0xbad, RUN, "arm1", 5, Some([1.0, 2.0])), Some(5)),
+            Err(Rejection::Foreign { controller_id: 0xbad, bound: CTRL })
+        );
         let r = gate.rejected();
         assert_eq!(
             (r.malformed, r.wrong_version, r.wrong_robot, r.non_finite, r.stale, r.future),
             (1, 1, 1, 2, 1, 2)
         );
-        assert_eq!(r.total(), 8);
+        assert_eq!((r.implausible, r.wrong_run, r.foreign_controller), (1, 1, 1));
+        assert_eq!(r.total(), 11);
         assert_eq!(gate.accepted(), 1);
         // The loop goes on: a good command is still accepted.
         assert!(gate.check(&cmd("arm1", 6, None), Some(6)).is_ok());
+    }
+
+    #[test]
+    fn the_gate_obeys_one_controller_until_it_is_unbound() {
+        let mut gate = CommandGate::new("arm1", RUN);
+        assert_eq!(gate.bound(), None);
+        assert!(gate.check(&cmd_from(1, RUN, "arm1", 0, Some([0.0; 2])), Some(0)).is_ok());
+        assert_eq!(gate.bound(), Some(1));
+        // A second controller is refused, however valid its commands.
+        for k in 1..5 {
+            assert!(matches!(
+                gate.check(&cmd_from(2, RUN, "arm1", k, Some([0.0; 2])), Some(k)),
+                Err(Rejection::Foreign { controller_id: 2, bound: 1 })
+            ));
+            assert!(gate.check(&cmd_from(1, RUN, "arm1", k, Some([0.0; 2])), Some(k)).is_ok());
+        }
+        assert_eq!(gate.rejected().foreign_controller, 4);
+        // Controller 1 is gone: the next valid command binds its sender, and only it.
+        assert_eq!(gate.unbind(), Some(1));
+        assert!(gate.check(&cmd_from(2, RUN, "arm1", 5, Some([0.0; 2])), Some(5)).is_ok());
+        assert_eq!(gate.bound(), Some(2));
+        assert!(gate.check(&cmd_from(1, RUN, "arm1", 6, Some([0.0; 2])), Some(6)).is_err());
+        assert_eq!(gate.bindings(), 2);
+    }
+
+    #[test]
+    fn commands_that_never_arrived_are_counted_as_gaps_in_k() {
+        let mut gate = CommandGate::new("arm1", RUN);
+        // States 0 and 1 unanswered, 2 answered, 3..=5 unanswered, 6 answered twice.
+        assert!(gate.check(&cmd("arm1", 2, None), Some(2)).is_ok());
+        assert!(gate.check(&cmd("arm1", 6, None), Some(6)).is_ok());
+        assert!(gate.check(&cmd("arm1", 6, None), Some(6)).is_ok());
+        assert_eq!(gate.commands_missed(Some(6)), 5);
+        // States 7 and 8 published, not answered yet (or ever).
+        assert_eq!(gate.commands_missed(Some(8)), 7);
+        assert_eq!(CommandGate::new("arm1", RUN).commands_missed(Some(9)), 10);
+        assert_eq!(CommandGate::new("arm1", RUN).commands_missed(None), 0);
     }
 
     #[test]

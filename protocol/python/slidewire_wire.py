@@ -1,4 +1,4 @@
-"""A dependency-free decoder of the slidewire wire protocol, version 1 (see ../PROTOCOL.md).
+"""A dependency-free decoder of the slidewire wire protocol, version 2 (see ../PROTOCOL.md).
 
 Usage as a library:
 
@@ -13,7 +13,7 @@ import struct
 import sys
 
 MAGIC = b"SW"
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 
 
 class DecodeError(ValueError):
@@ -72,14 +72,16 @@ class Reader:
 
 def state_sample(r):
     return {
-        "robot": r.string(), "k": r.varint(), "t_s": r.f64(), "q_rad": r.f64s(2),
-        "qdot_rad_s": r.f64s(2), "tau_applied_prev_nm": r.f64s(2), "send_time_ns": r.varint(),
+        "robot": r.string(), "run_id": r.varint(), "k": r.varint(), "t_s": r.f64(),
+        "q_rad": r.f64s(2), "qdot_rad_s": r.f64s(2), "tau_applied_prev_nm": r.f64s(2),
+        "bound_controller": r.varint(), "send_time_ns": r.varint(),
     }
 
 
 def command(r):
     return {
-        "robot": r.string(), "k": r.varint(), "computed_from_k": r.varint(),
+        "robot": r.string(), "run_id": r.varint(), "controller_id": r.varint(),
+        "k": r.varint(), "computed_from_k": r.varint(),
         "torque_nm": r.option(lambda: r.f64s(2)), "state_send_time_ns": r.varint(),
         "recv_time_ns": r.varint(), "send_time_ns": r.varint(),
     }
@@ -87,17 +89,20 @@ def command(r):
 
 def controller_telemetry(r):
     return {
-        "robot": r.string(), "k": r.varint(), "t_s": r.f64(), "q_ref_rad": r.f64s(2),
+        "robot": r.string(), "run_id": r.varint(), "controller_id": r.varint(),
+        "k": r.varint(), "t_s": r.f64(), "q_ref_rad": r.f64s(2),
         "qdot_ref_rad_s": r.f64s(2), "e_rad": r.f64s(2), "edot_rad_s": r.f64s(2), "s": r.f64s(2),
         "eta": r.f64(), "b_hat": r.option(lambda: r.f64s(3)), "zeta": r.option(lambda: r.f64s(2)),
         "tau_sa_nm": r.f64s(2), "delta_u_nm": r.option(lambda: r.f64s(2)), "tau_cmd_nm": r.f64s(2),
-        "compute_time_ns": r.varint(),
+        "compute_time_ns": r.varint(), "states_missed": r.varint(),
+        "states_rejected": r.varint(), "state_queue_drops": r.varint(),
     }
 
 
 def plant_telemetry(r):
     msg = {
-        "robot": r.string(), "k": r.varint(), "t_s": r.f64(), "tau_cmd_nm": r.f64s(2),
+        "robot": r.string(), "run_id": r.varint(), "k": r.varint(), "t_s": r.f64(),
+        "tau_cmd_nm": r.f64s(2),
         "tau_applied_nm": r.f64s(2), "command_from_k": r.option(r.varint),
         "watchdog": r.enum(["Ok", "Tripped"]), "rtt_us": r.option(r.f64),
         "one_way_state_us": r.option(r.f64), "one_way_cmd_us": r.option(r.f64),
@@ -105,8 +110,12 @@ def plant_telemetry(r):
         "deadline_misses": r.varint(), "late_commands": r.varint(), "timeouts": r.varint(),
         "watchdog_trips": r.varint(),
     }
-    names = ["malformed", "wrong_version", "wrong_robot", "non_finite", "stale", "future"]
+    names = ["malformed", "wrong_version", "wrong_robot", "non_finite", "implausible", "stale",
+             "future", "foreign_controller", "wrong_run"]
     msg["rejected"] = {name: r.varint() for name in names}
+    msg["bound_controller"] = r.varint()
+    msg["commands_missed"] = r.varint()
+    msg["command_queue_drops"] = r.varint()
     msg["rtt_summary"] = r.option(lambda: {
         "count": r.varint(), "p50_us": r.f64(), "p90_us": r.f64(), "p99_us": r.f64(), "max_us": r.f64(),
     })
@@ -124,7 +133,8 @@ def scenario_info(r):
 def run_info(r):
     return {
         "protocol_version": r.u8(), "robot": r.string(),
-        "agent": r.enum(["Plant", "Controller", "Dashboard"]),
+        "agent": r.enum(["Plant", "Controller", "Dashboard"]), "run_id": r.varint(),
+        "instance_id": r.varint(),
         "scenario": r.option(lambda: scenario_info(r)), "controller": r.option(r.string),
         "parameters_toml": r.string(), "started_time_ns": r.varint(), "software_version": r.string(),
     }

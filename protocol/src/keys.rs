@@ -1,4 +1,4 @@
-//! Every Zenoh key expression slidewire uses, built in one place (key scheme v1):
+//! Every Zenoh key expression slidewire uses, built in one place (key scheme v2):
 //!
 //! | key | payload | publisher |
 //! |---|---|---|
@@ -7,7 +7,8 @@
 //! | `<prefix>/<robot>/telemetry/controller` | [`ControllerTelemetry`](crate::ControllerTelemetry) | controller |
 //! | `<prefix>/<robot>/telemetry/plant` | [`PlantTelemetry`](crate::PlantTelemetry) | plant |
 //! | `<prefix>/<robot>/info/plant`, `…/info/controller` | [`RunInfo`](crate::RunInfo) (queryable) | plant, controller |
-//! | `<prefix>/<robot>/alive/plant`, `…/alive/controller` | liveliness token | plant, controller |
+//! | `<prefix>/<robot>/alive/plant` | liveliness token | plant |
+//! | `<prefix>/<robot>/alive/controller/<id>` | liveliness token (`id`: 16 hex digits) | each controller |
 //! | `<prefix>/_dashboard/<id>/alive` | liveliness token | dashboard |
 //!
 //! `prefix` defaults to `slidewire` and may have several chunks (`lab/slidewire`); a robot id is
@@ -143,9 +144,20 @@ impl Keys {
         self.key("info/*")
     }
 
-    /// `<prefix>/<robot>/alive/<agent>`.
-    pub fn alive(&self, agent: AgentKind) -> String {
-        self.key(&format!("alive/{}", agent_chunk(agent)))
+    /// `<prefix>/<robot>/alive/plant`: the plant's liveliness token.
+    pub fn alive_plant(&self) -> String {
+        self.key("alive/plant")
+    }
+
+    /// `<prefix>/<robot>/alive/controller/<id>`: one controller's liveliness token (a primary
+    /// and a standby each have one).
+    pub fn alive_controller(&self, controller_id: u64) -> String {
+        self.key(&format!("alive/controller/{}", crate::id_hex(controller_id)))
+    }
+
+    /// `<prefix>/<robot>/alive/controller/*`: every controller's token.
+    pub fn alive_controllers(&self) -> String {
+        self.key("alive/controller/*")
     }
 }
 
@@ -154,9 +166,18 @@ pub fn all_robots(prefix: &str) -> String {
     format!("{prefix}/*/**")
 }
 
-/// `<prefix>/*/alive/*`: the liveliness tokens of every robot's agents.
+/// `<prefix>/*/alive/**`: the liveliness tokens of every robot's agents.
 pub fn all_alive(prefix: &str) -> String {
-    format!("{prefix}/*/alive/*")
+    format!("{prefix}/*/alive/**")
+}
+
+/// The controller id of an `…/alive/controller/<id>` key.
+pub fn controller_id_of(key: &str) -> Option<u64> {
+    let hex = key.rsplit_once("/alive/controller/")?.1;
+    if hex.len() != 16 || !hex.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b)) {
+        return None;
+    }
+    u64::from_str_radix(hex, 16).ok().filter(|&id| id != 0)
 }
 
 /// `<prefix>/*/info/*`: every run description under `prefix`.
@@ -182,7 +203,12 @@ pub fn parse<'k>(prefix: &str, key: &'k str) -> Option<(&'k str, Topic)> {
         "info/plant" => Topic::Info(AgentKind::Plant),
         "info/controller" => Topic::Info(AgentKind::Controller),
         "alive/plant" => Topic::Alive(AgentKind::Plant),
-        "alive/controller" => Topic::Alive(AgentKind::Controller),
+        t if t
+            .strip_prefix("alive/controller/")
+            .is_some_and(|id| controller_id_of(key).is_some() && !id.contains('/')) =>
+        {
+            Topic::Alive(AgentKind::Controller)
+        }
         _ => return None,
     };
     Some((robot, topic))
@@ -200,7 +226,10 @@ mod tests {
         assert_eq!(k.controller_telemetry(), "lab/slidewire/arm-2/telemetry/controller");
         assert_eq!(k.plant_telemetry(), "lab/slidewire/arm-2/telemetry/plant");
         assert_eq!(k.info(AgentKind::Plant), "lab/slidewire/arm-2/info/plant");
-        assert_eq!(k.alive(AgentKind::Controller), "lab/slidewire/arm-2/alive/controller");
+        assert_eq!(
+            k.alive_controller(0xab),
+            "lab/slidewire/arm-2/alive/controller/00000000000000ab"
+        );
         assert_eq!(all_robots("slidewire"), "slidewire/*/**");
     }
 
@@ -213,7 +242,8 @@ mod tests {
             (k.controller_telemetry(), Topic::ControllerTelemetry),
             (k.plant_telemetry(), Topic::PlantTelemetry),
             (k.info(AgentKind::Controller), Topic::Info(AgentKind::Controller)),
-            (k.alive(AgentKind::Plant), Topic::Alive(AgentKind::Plant)),
+            (k.alive_plant(), Topic::Alive(AgentKind::Plant)),
+            (k.alive_controller(u64::MAX), Topic::Alive(AgentKind::Controller)),
         ];
         for (key, topic) in cases {
             assert_eq!(parse(DEFAULT_PREFIX, &key), Some(("r7", topic)), "{key}");
@@ -221,6 +251,12 @@ mod tests {
         assert_eq!(parse(DEFAULT_PREFIX, "slidewire/r7/unknown"), None);
         assert_eq!(parse(DEFAULT_PREFIX, "other/r7/state"), None);
         assert_eq!(parse(DEFAULT_PREFIX, &dashboard_alive(DEFAULT_PREFIX, "x")), None);
+        assert_eq!(controller_id_of(&k.alive_controller(42)), Some(42));
+        for bad in ["alive/controller", "alive/controller/xyz", "alive/controller/0000000000000000"]
+        {
+            let key = format!("slidewire/r7/{bad}");
+            assert_eq!(parse(DEFAULT_PREFIX, &key), None, "{key}");
+        }
     }
 
     #[test]

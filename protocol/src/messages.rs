@@ -1,9 +1,16 @@
-//! The messages of protocol version 1. Field order is the wire order (postcard encodes structs
+//! The messages of protocol version 2. Field order is the wire order (postcard encodes structs
 //! as their fields in declaration order); `PROTOCOL.md` gives the byte layout.
 //!
 //! Timestamps (`*_time_ns`) are nanoseconds since the Unix epoch on the clock of the agent that
 //! took them; delays between hosts are estimated with a clock-offset estimate (see
 //! [`Command`]). Simulated time (`t_s`) is `k · control_period_s`.
+//!
+//! Identities: every plant start is a new run with a fresh random `run_id` (never 0), carried
+//! by every message of that run; every controller process has a fresh random `controller_id`
+//! (never 0). The plant binds to one controller per run and says which in every state
+//! (`bound_controller`, 0 when none): that is how a hot standby knows it is not the active one,
+//! and how two controllers for one robot are detected and never both applied. Ids come from
+//! [`fresh_id`].
 
 use serde::{Deserialize, Serialize};
 
@@ -13,7 +20,9 @@ use serde::{Deserialize, Serialize};
 pub struct StateSample {
     /// Robot id (the `<robot>` of the key expression).
     pub robot: String,
-    /// Sample index `k`.
+    /// The run this sample belongs to (new at every plant start).
+    pub run_id: u64,
+    /// Sample index `k` (from 0 in every run).
     pub k: u64,
     /// Simulated time `t_k`, s.
     pub t_s: f64,
@@ -23,6 +32,9 @@ pub struct StateSample {
     pub qdot_rad_s: [f64; 2],
     /// Torque the actuator applied over the previous period `[t_{k−1}, t_k)`, N·m.
     pub tau_applied_prev_nm: [f64; 2],
+    /// The controller whose commands the plant applies (0: none bound yet, or the bound one
+    /// is gone).
+    pub bound_controller: u64,
     /// Plant clock when this sample was sent, ns since the Unix epoch.
     pub send_time_ns: u64,
 }
@@ -37,6 +49,10 @@ pub struct StateSample {
 pub struct Command {
     /// Robot id.
     pub robot: String,
+    /// The run of the state this answers.
+    pub run_id: u64,
+    /// The sending controller's id.
+    pub controller_id: u64,
     /// The state sample this answers.
     pub k: u64,
     /// The state sample the torque was computed from: `k` normally, older when a lockstep delay
@@ -58,6 +74,10 @@ pub struct Command {
 pub struct ControllerTelemetry {
     /// Robot id.
     pub robot: String,
+    /// The run of the state these signals were computed from.
+    pub run_id: u64,
+    /// The sending controller's id.
+    pub controller_id: u64,
     /// The state sample these signals were computed from.
     pub k: u64,
     /// Its simulated time, s.
@@ -86,6 +106,12 @@ pub struct ControllerTelemetry {
     pub tau_cmd_nm: [f64; 2],
     /// Time the control law took, ns.
     pub compute_time_ns: u64,
+    /// States of this run the controller never received: gaps in `k` (cumulative).
+    pub states_missed: u64,
+    /// States refused: malformed, implausible, stale, of an unconfirmed run (cumulative).
+    pub states_rejected: u64,
+    /// States the hand-off queue dropped (cumulative).
+    pub state_queue_drops: u64,
 }
 
 /// The plant's watchdog.
@@ -109,10 +135,16 @@ pub struct RejectCounts {
     pub wrong_robot: u64,
     /// NaN or infinite torque.
     pub non_finite: u64,
+    /// A finite torque beyond [`MAX_ABS_TORQUE_NM`](crate::plausible::MAX_ABS_TORQUE_NM).
+    pub implausible: u64,
     /// Answering a state older than the newest command already accepted.
     pub stale: u64,
     /// Answering a state the plant has not published yet.
     pub future: u64,
+    /// From a controller other than the one the plant is bound to.
+    pub foreign_controller: u64,
+    /// Answering a state of another run (an earlier plant start, or a forgery).
+    pub wrong_run: u64,
 }
 
 impl RejectCounts {
@@ -122,8 +154,11 @@ impl RejectCounts {
             + self.wrong_version
             + self.wrong_robot
             + self.non_finite
+            + self.implausible
             + self.stale
             + self.future
+            + self.foreign_controller
+            + self.wrong_run
     }
 }
 
@@ -147,6 +182,8 @@ pub struct DelaySummary {
 pub struct PlantTelemetry {
     /// Robot id.
     pub robot: String,
+    /// The run.
+    pub run_id: u64,
     /// Sample index `k` of the period `[t_k, t_{k+1})` this describes.
     pub k: u64,
     /// `t_k`, s.
@@ -179,6 +216,13 @@ pub struct PlantTelemetry {
     pub watchdog_trips: u64,
     /// Rejected messages by reason (cumulative).
     pub rejected: RejectCounts,
+    /// The controller whose commands are applied (0: none).
+    pub bound_controller: u64,
+    /// Published states whose command never arrived: gaps in the `k` of accepted commands
+    /// (cumulative).
+    pub commands_missed: u64,
+    /// Commands the hand-off queue dropped (cumulative).
+    pub command_queue_drops: u64,
     /// Round-trip percentiles so far, sent on every 1000th sample (once a second of simulated
     /// time at 1 kHz; more often in wall time when lockstep runs faster than real time).
     pub rtt_summary: Option<DelaySummary>,
@@ -236,6 +280,11 @@ pub struct RunInfo {
     pub robot: String,
     /// Which agent answers.
     pub agent: AgentKind,
+    /// The plant's current run (0 from the other agents).
+    pub run_id: u64,
+    /// The answering agent's own id (a controller's `controller_id`; the plant's is its
+    /// `run_id`; a dashboard's is random).
+    pub instance_id: u64,
     /// The scenario (plant) — `None` from the controller.
     pub scenario: Option<ScenarioInfo>,
     /// Controller kind (`anfsmc-as`, …) — `None` from the plant.
@@ -246,4 +295,25 @@ pub struct RunInfo {
     pub started_time_ns: u64,
     /// slidewire version of the sender.
     pub software_version: String,
+}
+
+/// A fresh random id, never 0: a run id or an agent's instance id.
+///
+/// From the standard library's per-process random hasher keys (seeded by the operating
+/// system), mixed with the clock and a counter, so two calls in one process differ too.
+pub fn fresh_id() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static CALLS: AtomicU64 = AtomicU64::new(0);
+    let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+    h.write_u64(CALLS.fetch_add(1, Ordering::Relaxed));
+    let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH);
+    h.write_u128(now.map_or(0, |d| d.as_nanos()));
+    h.write_u32(std::process::id());
+    h.finish().max(1)
+}
+
+/// An id as it appears in logs and key expressions: 16 lowercase hex digits.
+pub fn id_hex(id: u64) -> String {
+    format!("{id:016x}")
 }

@@ -75,6 +75,12 @@ pub enum Implausible {
         /// Ours.
         expected: u8,
     },
+    /// An id that must be set is 0 (ids are random and never 0: see [`crate::fresh_id`]).
+    #[error("{field} is 0")]
+    ZeroId {
+        /// Which id.
+        field: &'static str,
+    },
     /// The sample's time is not `k · T` (within half a period).
     #[error("t = {t_s} s is not sample {k} of a {period_s} s period")]
     TimeMismatch {
@@ -103,6 +109,9 @@ fn bounded(field: &'static str, values: &[f64], limit: f64) -> Result<(), Implau
 pub fn check_state(s: &crate::StateSample, robot: &str, period_s: f64) -> Result<(), Implausible> {
     if s.robot != robot {
         return Err(Implausible::WrongRobot { found: s.robot.clone(), expected: robot.into() });
+    }
+    if s.run_id == 0 {
+        return Err(Implausible::ZeroId { field: "run_id" });
     }
     bounded("q_rad", &s.q_rad, MAX_ABS_Q_RAD)?;
     bounded("qdot_rad_s", &s.qdot_rad_s, MAX_ABS_QDOT_RAD_S)?;
@@ -134,6 +143,12 @@ pub fn check_run_info(
             found: info.protocol_version,
             expected: crate::PROTOCOL_VERSION,
         });
+    }
+    if info.instance_id == 0 {
+        return Err(Implausible::ZeroId { field: "instance_id" });
+    }
+    if agent == crate::AgentKind::Plant && info.run_id == 0 {
+        return Err(Implausible::ZeroId { field: "run_id" });
     }
     match (agent, &info.scenario) {
         (crate::AgentKind::Plant, None) => Err(Implausible::Missing { agent, missing: "scenario" }),
@@ -189,11 +204,13 @@ mod tests {
     fn state(k: u64) -> StateSample {
         StateSample {
             robot: "arm1".into(),
+            run_id: 9,
             k,
             t_s: k as f64 * 1e-3,
             q_rad: [1.0, 1.5],
             qdot_rad_s: [0.0, -2.0],
             tau_applied_prev_nm: [50.0, -50.0],
+            bound_controller: 0,
             send_time_ns: 1,
         }
     }
@@ -221,6 +238,8 @@ mod tests {
         assert!(matches!(e, Implausible::TimeMismatch { k: 5, .. }), "{e}");
         let e = refuse(StateSample { t_s: f64::NAN, ..state(5) });
         assert!(matches!(e, Implausible::TimeMismatch { .. }), "{e}");
+        let e = refuse(StateSample { run_id: 0, ..state(5) });
+        assert_eq!(e, Implausible::ZeroId { field: "run_id" });
         let e = refuse(StateSample { robot: "arm2".into(), ..state(5) });
         assert!(matches!(e, Implausible::WrongRobot { .. }), "{e}");
         // Half a period off is still sample k; more is not.
@@ -233,6 +252,8 @@ mod tests {
             protocol_version: crate::PROTOCOL_VERSION,
             robot: "arm1".into(),
             agent: crate::AgentKind::Plant,
+            run_id: 9,
+            instance_id: 9,
             scenario: Some(crate::ScenarioInfo {
                 duration_s: 10.0,
                 control_period_s: 1e-3,
@@ -276,6 +297,15 @@ mod tests {
         assert!(with(&|s| s.torque_limit_nm = Some(-50.0)).is_err());
         assert!(with(&|s| s.q0_rad = [1e300, 0.0]).is_err());
         assert_eq!(with(&|s| s.torque_limit_nm = None), Ok(()));
+        let mut no_run = plant_info();
+        no_run.run_id = 0;
+        assert_eq!(
+            check_run_info(&no_run, "arm1", Plant),
+            Err(Implausible::ZeroId { field: "run_id" })
+        );
+        let mut no_id = plant_info();
+        no_id.instance_id = 0;
+        assert!(check_run_info(&no_id, "arm1", Plant).is_err());
         let mut no_scenario = plant_info();
         no_scenario.scenario = None;
         assert!(check_run_info(&no_scenario, "arm1", Plant).is_err());

@@ -26,7 +26,7 @@ use crate::messages::{Command, ControllerTelemetry, PlantTelemetry, RunInfo, Sta
 /// The envelope's magic bytes.
 pub const MAGIC: [u8; 2] = *b"SW";
 /// The protocol version this crate speaks. Bumped on any incompatible change of a message.
-pub const PROTOCOL_VERSION: u8 = 1;
+pub const PROTOCOL_VERSION: u8 = 2;
 /// Length of the envelope header, bytes.
 pub const HEADER_LEN: usize = 4;
 
@@ -215,11 +215,13 @@ mod tests {
     fn state() -> StateSample {
         StateSample {
             robot: "arm1".into(),
+            run_id: u64::MAX,
             k: 42,
             t_s: 0.042,
             q_rad: [1.0, -1.5],
             qdot_rad_s: [0.25, f64::MIN_POSITIVE],
             tau_applied_prev_nm: [-50.0, 12.5],
+            bound_controller: 0x1234_5678_9abc_def0,
             send_time_ns: 1_765_000_000_123_456_789,
         }
     }
@@ -227,6 +229,8 @@ mod tests {
     fn command() -> Command {
         Command {
             robot: "arm1".into(),
+            run_id: 1,
+            controller_id: u64::MAX - 1,
             k: 42,
             computed_from_k: 40,
             torque_nm: Some([1234.5, -0.001]),
@@ -239,6 +243,8 @@ mod tests {
     fn controller_telemetry() -> ControllerTelemetry {
         ControllerTelemetry {
             robot: "arm-2_b".into(),
+            run_id: 3,
+            controller_id: 4,
             k: 7,
             t_s: 0.007,
             q_ref_rad: [0.2, 2.0],
@@ -253,12 +259,16 @@ mod tests {
             delta_u_nm: Some([950.0, -1200.0]),
             tau_cmd_nm: [1000.0, -1250.0],
             compute_time_ns: 310,
+            states_missed: 1,
+            states_rejected: 2,
+            state_queue_drops: 3,
         }
     }
 
     fn plant_telemetry() -> PlantTelemetry {
         PlantTelemetry {
             robot: "arm1".into(),
+            run_id: 77,
             k: 9999,
             t_s: 9.999,
             tau_cmd_nm: [1.0, 2.0],
@@ -279,9 +289,15 @@ mod tests {
                 wrong_version: 2,
                 wrong_robot: 3,
                 non_finite: 4,
-                stale: 5,
-                future: 6,
+                implausible: 5,
+                stale: 6,
+                future: 7,
+                foreign_controller: 8,
+                wrong_run: 9,
             },
+            bound_controller: 10,
+            commands_missed: 11,
+            command_queue_drops: 12,
             rtt_summary: Some(DelaySummary {
                 count: 10,
                 p50_us: 60.0,
@@ -297,6 +313,8 @@ mod tests {
             protocol_version: PROTOCOL_VERSION,
             robot: "arm1".into(),
             agent: AgentKind::Controller,
+            run_id: 0,
+            instance_id: 99,
             scenario: Some(ScenarioInfo {
                 duration_s: 10.0,
                 control_period_s: 1e-3,
@@ -387,7 +405,8 @@ mod tests {
         // postcard, but it is not the canonical encoding.
         let good = encode(&command()).unwrap();
         let robot_len = 1 + "arm1".len();
-        let k_at = HEADER_LEN + robot_len;
+        // run_id 1 is one varint byte, controller_id u64::MAX − 1 ten.
+        let k_at = HEADER_LEN + robot_len + 1 + 10;
         assert_eq!(good[k_at], 42);
         let mut overlong = good[..k_at].to_vec();
         overlong.extend_from_slice(&[0xaa, 0x00]);

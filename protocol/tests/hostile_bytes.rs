@@ -46,31 +46,45 @@ fn robot() -> impl Strategy<Value = String> {
 }
 
 fn state() -> impl Strategy<Value = StateSample> {
-    (robot(), any::<u64>(), f64_any(), pair(), pair(), pair(), any::<u64>()).prop_map(
-        |(robot, k, t_s, q_rad, qdot_rad_s, tau_applied_prev_nm, send_time_ns)| StateSample {
+    let ids = (any::<u64>(), any::<u64>());
+    (robot(), ids, any::<u64>(), f64_any(), pair(), pair(), pair(), any::<u64>()).prop_map(
+        |(
             robot,
+            (run_id, bound_controller),
             k,
             t_s,
             q_rad,
             qdot_rad_s,
             tau_applied_prev_nm,
             send_time_ns,
+        )| StateSample {
+            robot,
+            run_id,
+            k,
+            t_s,
+            q_rad,
+            qdot_rad_s,
+            tau_applied_prev_nm,
+            bound_controller,
+            send_time_ns,
         },
     )
 }
 
 fn command() -> impl Strategy<Value = Command> {
-    (robot(), any::<u64>(), any::<u64>(), proptest::option::of(pair()), any::<[u64; 3]>()).prop_map(
-        |(robot, k, computed_from_k, torque_nm, t)| Command {
+    let ids = (any::<u64>(), any::<u64>());
+    (robot(), ids, any::<u64>(), any::<u64>(), proptest::option::of(pair()), any::<[u64; 3]>())
+        .prop_map(|(robot, (run_id, controller_id), k, computed_from_k, torque_nm, t)| Command {
             robot,
+            run_id,
+            controller_id,
             k,
             computed_from_k,
             torque_nm,
             state_send_time_ns: t[0],
             recv_time_ns: t[1],
             send_time_ns: t[2],
-        },
-    )
+        })
 }
 
 /// A byte-level mutation of a valid encoding: flip, set, insert, delete or truncate.
@@ -176,10 +190,10 @@ proptest! {
         let good = encode(&c).unwrap();
         prop_assert!(decodes_only_canonically::<Command>(&good)?.is_some());
         let bad = mutate(good, &ms);
-        if let Some(m) = decodes_only_canonically::<Command>(&bad)? {
-            if check_torque(m.torque_nm).is_ok() {
-                prop_assert!(m.torque_nm.iter().flatten().all(|t| t.is_finite()));
-            }
+        if let Some(m) = decodes_only_canonically::<Command>(&bad)?
+            && check_torque(m.torque_nm).is_ok()
+        {
+            prop_assert!(m.torque_nm.iter().flatten().all(|t| t.is_finite()));
         }
     }
 
@@ -195,6 +209,8 @@ proptest! {
             protocol_version: PROTOCOL_VERSION,
             robot: "arm1".into(),
             agent: AgentKind::Plant,
+            run_id: 7,
+            instance_id: 7,
             scenario: Some(ScenarioInfo {
                 duration_s: 10.0,
                 control_period_s: period,
@@ -213,12 +229,13 @@ proptest! {
         let good = encode(&info).unwrap();
         prop_assert!(decodes_only_canonically::<RunInfo>(&good)?.is_some());
         let bad = mutate(good, &ms);
-        if let Some(m) = decodes_only_canonically::<RunInfo>(&bad)? {
-            if check_run_info(&m, "arm1", AgentKind::Plant).is_ok() {
-                let s = m.scenario.unwrap();
-                prop_assert!(s.control_period_s > 0.0 && s.control_period_s <= 1.0);
-                prop_assert!(s.substeps >= 1);
-            }
+        if let Some(m) = decodes_only_canonically::<RunInfo>(&bad)?
+            && check_run_info(&m, "arm1", AgentKind::Plant).is_ok()
+        {
+            let s = m.scenario.unwrap();
+            prop_assert!(s.control_period_s > 0.0 && s.control_period_s <= 1.0);
+            prop_assert!(s.substeps >= 1);
+            prop_assert!(m.run_id != 0 && m.instance_id != 0);
         }
     }
 }

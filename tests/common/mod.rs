@@ -26,11 +26,20 @@ pub struct Agent {
 impl Agent {
     /// Starts `slidewire <args>` with warnings-only logs.
     pub fn spawn(args: &[&str]) -> Self {
+        Self::spawn_logging(args, "warn", None)
+    }
+
+    /// Starts `slidewire <args>` with `RUST_LOG=rust_log`, its log (stderr) into `log` if given.
+    pub fn spawn_logging(args: &[&str], rust_log: &str, log: Option<&std::path::Path>) -> Self {
+        let stderr = match log {
+            Some(path) => Stdio::from(std::fs::File::create(path).unwrap()),
+            None => Stdio::inherit(),
+        };
         let mut child = Command::new(env!("CARGO_BIN_EXE_slidewire"))
             .args(args)
-            .env("RUST_LOG", "warn")
+            .env("RUST_LOG", rust_log)
             .stdout(Stdio::piped())
-            .stderr(Stdio::inherit())
+            .stderr(stderr)
             .spawn()
             .unwrap();
         let stdout = child.stdout.take().unwrap();
@@ -54,6 +63,21 @@ impl Agent {
                 self.lines.recv_timeout(left).expect("the agent never reported its endpoint");
             if let Some((_, ep)) = line.split_once("listening on ") {
                 return ep.trim().to_owned();
+            }
+        }
+    }
+
+    /// Waits (bounded) for a stdout line containing `text`; returns it.
+    pub fn line_with(&self, text: &str, timeout: Duration) -> String {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let line = self
+                .lines
+                .recv_timeout(left)
+                .unwrap_or_else(|_| panic!("no line with `{text}` within {timeout:?}"));
+            if line.contains(text) {
+                return line;
             }
         }
     }

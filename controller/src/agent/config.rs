@@ -44,6 +44,13 @@ pub struct ControllerAgentConfig {
     /// Wait for a dashboard's liveliness token before answering states (so that it records the
     /// controller's telemetry from the first sample).
     pub wait_for_dashboard: bool,
+    /// Start as a hot standby: follow the states, keep the law warm, publish nothing until the
+    /// active controller is gone (see the receive path's roles).
+    pub standby: bool,
+    /// A standby that never saw a controller bound (started alone) takes over after this many
+    /// states in a row say none is; one that followed a controller takes over as soon as the
+    /// plant releases it.
+    pub takeover_after: u32,
 }
 
 impl ControllerAgentConfig {
@@ -63,6 +70,8 @@ impl ControllerAgentConfig {
             exit_when_plant_leaves: true,
             wait_for_dashboard: false,
             wait: LoopWait::Callback,
+            standby: false,
+            takeover_after: 5,
         }
     }
 }

@@ -13,31 +13,46 @@ use zenoh::sample::SampleKind;
 
 use super::{ControllerAgentConfig, ControllerAgentError, zerr};
 
+/// The plant's current run: its id and scenario.
+#[derive(Clone, Debug)]
+pub(super) struct PlantRun {
+    pub(super) run_id: u64,
+    pub(super) scenario: ScenarioInfo,
+}
+
+/// Asks the plant for its run description once; `None` if no plausible one came back.
+pub(super) fn fetch_plant_run(
+    session: &zenoh::Session,
+    config: &ControllerAgentConfig,
+) -> Result<Option<PlantRun>, ControllerAgentError> {
+    let replies =
+        fetch_run_info(session, &config.keys.info(AgentKind::Plant), Duration::from_millis(500))
+            .map_err(ControllerAgentError::Zenoh)?;
+    let robot = config.keys.robot();
+    for reply in replies {
+        match reply.map(|info| (check_run_info(&info, robot, AgentKind::Plant), info)) {
+            Ok((Ok(()), RunInfo { scenario: Some(scenario), run_id, .. })) => {
+                return Ok(Some(PlantRun { run_id, scenario }));
+            }
+            Ok((Ok(()), _)) => {}
+            Ok((Err(e), _)) => warn!(robot, "ignoring an implausible plant run description: {e}"),
+            Err(e) => warn!(robot, "the plant's run description is unreadable: {e}"),
+        }
+    }
+    Ok(None)
+}
+
 /// Waits for the plant's run description.
 pub(super) fn wait_for_plant(
     session: &zenoh::Session,
     config: &ControllerAgentConfig,
     stop: &AtomicBool,
-) -> Result<Option<ScenarioInfo>, ControllerAgentError> {
+) -> Result<Option<PlantRun>, ControllerAgentError> {
     let deadline = Instant::now() + config.wait_for_plant;
     let mut logged = false;
     while Instant::now() < deadline && !stop.load(Ordering::Relaxed) {
-        let replies = fetch_run_info(
-            session,
-            &config.keys.info(AgentKind::Plant),
-            Duration::from_millis(500),
-        )
-        .map_err(ControllerAgentError::Zenoh)?;
-        for reply in replies {
-            let robot = config.keys.robot();
-            match reply.map(|info| (check_run_info(&info, robot, AgentKind::Plant), info)) {
-                Ok((Ok(()), RunInfo { scenario: Some(s), .. })) => return Ok(Some(s)),
-                Ok((Ok(()), _)) => {}
-                Ok((Err(e), _)) => {
-                    warn!(robot, "ignoring an implausible plant run description: {e}")
-                }
-                Err(e) => warn!(robot, "the plant's run description is unreadable: {e}"),
-            }
+        if let Some(run) = fetch_plant_run(session, config)? {
+            return Ok(Some(run));
         }
         if !logged {
             info!(robot = config.keys.robot(), "waiting for the plant");

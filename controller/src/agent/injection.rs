@@ -36,11 +36,11 @@ pub(super) fn pump_real_time(
         let next = [states.next_due(), commands.next_due()].into_iter().flatten().min();
         let wait =
             next.map_or(Duration::from_millis(20), |d| Duration::from_nanos(d.saturating_sub(now)));
-        if let Some((sample, _arrival)) =
+        if let Some((sample, arrival)) =
             arrivals.recv_until(Instant::now() + wait.min(Duration::from_millis(20)))
         {
             let Ok(mut c) = core.lock() else { break };
-            if let Some(s) = c.accept(&sample.payload().to_bytes()) {
+            if let Some(s) = c.admit(&sample.payload().to_bytes(), arrival) {
                 let _ = states.push(now_ns(), s);
             }
         }

@@ -21,7 +21,8 @@
 //! |---|---|
 //! | `config.rs` | [`ControllerAgentConfig`] |
 //! | `handshake.rs` | waiting for the plant's run description |
-//! | `respond.rs` | state in, law step, command and telemetry out |
+//! | `respond.rs` | state in, law step, command and telemetry out; roles (active, standby) |
+//! | `supervise.rs` | the plant's liveliness, new runs (restarted plant) |
 //! | `injection.rs` | real-time latency injection (pump thread) |
 //! | `report.rs` | [`ControllerRunReport`] |
 
@@ -30,17 +31,20 @@ mod handshake;
 mod injection;
 mod report;
 mod respond;
+mod supervise;
 
+use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use slidewire_protocol::inject::{LinkEmulator, stream_seed};
+use slidewire_protocol::inject::LinkEmulator;
+use slidewire_protocol::keys::controller_id_of;
 use slidewire_protocol::session::{
     Inbox, TelemetryQueue, WaitPolicy, declare_info_queryable, declare_loop_publisher,
     declare_telemetry_publisher, now_unix_ns,
 };
-use slidewire_protocol::{AgentKind, LoopMode, PROTOCOL_VERSION, RunInfo};
+use slidewire_protocol::{AgentKind, LoopMode, PROTOCOL_VERSION, RunInfo, fresh_id, id_hex};
 use tracing::info;
 use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
@@ -51,7 +55,8 @@ pub use report::ControllerRunReport;
 use crate::params::ParamError;
 use handshake::{wait_for_command_subscriber, wait_for_dashboard, wait_for_plant};
 use injection::pump_real_time;
-use respond::Responder;
+use respond::{Responder, ResponderCounts, Role};
+use supervise::{Supervisor, lockstep_line};
 
 /// The controller agent failed.
 #[derive(Debug, thiserror::Error)]
@@ -62,6 +67,18 @@ pub enum ControllerAgentError {
     /// A zenoh declaration failed.
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// A restarted plant runs in another loop mode than the injection was wired for.
+    #[error(
+        "the plant of robot `{robot}` restarted in {now:?} mode, but this controller's latency injection was set up for {was:?}: restart the controller"
+    )]
+    ModeChanged {
+        /// Robot id.
+        robot: String,
+        /// The first run's mode.
+        was: LoopMode,
+        /// The new run's mode.
+        now: LoopMode,
+    },
     /// No plant answered.
     #[error(
         "no plant for robot `{robot}` answered within {waited:?}; start `slidewire plant --robot {robot}` and connect this controller to it"
@@ -84,23 +101,6 @@ const STATE_QUEUE: usize = 1024;
 /// How often the answering thread looks at the plant's liveliness and the stop flag.
 const LIVELINESS_POLL: Duration = Duration::from_millis(20);
 
-/// Blocks until `stop`, or until `plant_left` says the plant's liveliness change ends the run.
-fn watch_plant(
-    plant_alive: &zenoh::pubsub::Subscriber<
-        zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>,
-    >,
-    plant_left: &mut impl FnMut(&zenoh::sample::Sample) -> bool,
-    stop: &AtomicBool,
-) {
-    while !stop.load(Ordering::Relaxed) {
-        match plant_alive.recv_timeout(LIVELINESS_POLL) {
-            Ok(Some(s)) if plant_left(&s) => break,
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-}
-
 pub(super) fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
     ControllerAgentError::Zenoh(e.to_string())
 }
@@ -115,10 +115,13 @@ pub fn run_controller(
     stop: &AtomicBool,
 ) -> Result<ControllerRunReport, ControllerAgentError> {
     let keys = &config.keys;
+    let controller_id = fresh_id();
     let info = RunInfo {
         protocol_version: PROTOCOL_VERSION,
         robot: keys.robot().to_owned(),
         agent: AgentKind::Controller,
+        run_id: 0,
+        instance_id: controller_id,
         scenario: None,
         controller: Some(config.kind.as_str().to_owned()),
         parameters_toml: config.params.to_toml_string_for(config.kind),
@@ -127,7 +130,7 @@ pub fn run_controller(
     };
     let _info = declare_info_queryable(session, keys.info(AgentKind::Controller), &info)
         .map_err(ControllerAgentError::Zenoh)?;
-    let Some(scenario) = wait_for_plant(session, config, stop)? else {
+    let Some(plant) = wait_for_plant(session, config, stop)? else {
         if stop.load(Ordering::Relaxed) {
             return Ok(ControllerRunReport::default());
         }
@@ -136,10 +139,14 @@ pub fn run_controller(
             waited: config.wait_for_plant,
         });
     };
+    let scenario = plant.scenario.clone();
     let law = config.params.build(config.kind, config.nominal, scenario.torque_limit_nm)?;
     info!(
         robot = keys.robot(),
         controller = config.kind.as_str(),
+        id = id_hex(controller_id),
+        role = if config.standby { "standby" } else { "primary" },
+        run = id_hex(plant.run_id),
         mode = ?scenario.mode,
         period_s = scenario.control_period_s,
         limit_nm = ?scenario.torque_limit_nm,
@@ -155,16 +162,15 @@ pub fn run_controller(
     wait_for_command_subscriber(&cmd_pub)?;
     let period = Duration::from_secs_f64(scenario.control_period_s);
     let injected = !(config.inject_in.is_ideal() && config.inject_out.is_ideal());
-    let lockstep_line = (injected && scenario.mode == LoopMode::Lockstep).then(|| {
-        LinkEmulator::in_samples_series(
-            &config.inject_in,
-            &config.inject_out,
-            period,
-            stream_seed(config.seed, "controller"),
-        )
-    });
+    let real_time_injection = injected && scenario.mode == LoopMode::RealTime;
+    let wait = config.wait;
+    // Who answers: the injection pump (real-time injection), this thread (an inbox policy), or
+    // zenoh's callback.
+    let policy = if real_time_injection { Some(WaitPolicy::Park) } else { wait.policy() };
+    let (tx, mut inbox) = Inbox::<Arrival>::bounded(STATE_QUEUE, policy.unwrap_or_default());
     let core = Arc::new(Mutex::new(Responder {
         robot: keys.robot().to_owned(),
+        controller_id,
         law,
         reference: config.reference,
         dt_s: scenario.control_period_s,
@@ -172,19 +178,22 @@ pub fn run_controller(
         cmd_pub,
         telemetry_pub: TelemetryQueue::spawn("controller", telemetry_pub).map_err(zerr)?,
         buf: Vec::with_capacity(256),
-        lockstep_line,
+        lockstep_line: lockstep_line(config, &scenario),
         last_output: None,
-        steps: 0,
-        rejected: 0,
-        sent: 0,
+        run_id: plant.run_id,
+        last_k: None,
+        last_cmd: None,
+        pending: VecDeque::new(),
+        pending_run: None,
+        role: if config.standby { Role::Standby } else { Role::Active },
+        standby: config.standby,
+        takeover_after: config.takeover_after.max(1),
+        unbound_streak: 0,
+        followed: 0,
+        queue_drops: inbox.drop_counter(),
+        counts: ResponderCounts { runs: 1, ..ResponderCounts::default() },
     }));
     let received = Arc::new(AtomicU64::new(0));
-    let real_time_injection = injected && scenario.mode == LoopMode::RealTime;
-    let wait = config.wait;
-    // Who answers: the injection pump (real-time injection), this thread (an inbox policy), or
-    // zenoh's callback.
-    let policy = if real_time_injection { Some(WaitPolicy::Park) } else { wait.policy() };
-    let (tx, mut inbox) = Inbox::<Arrival>::bounded(STATE_QUEUE, policy.unwrap_or_default());
     let sub = {
         let core = core.clone();
         let received = received.clone();
@@ -202,30 +211,39 @@ pub fn run_controller(
             .wait()
             .map_err(zerr)?
     };
+    // A standby takes over the moment the controller it follows loses its token.
+    let _controllers = {
+        let core = core.clone();
+        session
+            .liveliness()
+            .declare_subscriber(keys.alive_controllers())
+            .callback(move |s| {
+                if s.kind() == SampleKind::Delete
+                    && let Some(id) = controller_id_of(s.key_expr().as_str())
+                    && id != controller_id
+                    && let Ok(mut c) = core.lock()
+                {
+                    c.bound_controller_left(id);
+                }
+            })
+            .wait()
+            .map_err(zerr)?
+    };
     // Alive means ready: the state subscription is declared before the token, so a plant that
     // sees the token knows its first state will be heard.
     let _token = session
         .liveliness()
-        .declare_token(keys.alive(AgentKind::Controller))
+        .declare_token(keys.alive_controller(controller_id))
         .wait()
         .map_err(zerr)?;
     let plant_alive = session
         .liveliness()
-        .declare_subscriber(keys.alive(AgentKind::Plant))
+        .declare_subscriber(keys.alive_plant())
         .history(true)
         .wait()
         .map_err(zerr)?;
     info!(robot = keys.robot(), wait = wait.as_str(), "controller answering");
-    let mut plant_seen = false;
-    // Whether the run should end, after the plant's liveliness changes seen so far.
-    let mut plant_left = |s: &zenoh::sample::Sample| {
-        if s.kind() == SampleKind::Put {
-            plant_seen = true;
-            return false;
-        }
-        info!(robot = keys.robot(), "the plant left");
-        config.exit_when_plant_leaves && plant_seen
-    };
+    let mut watch = Supervisor::new(session, config, core.clone(), plant_alive, scenario);
     let (mut drops, mut queue_drops) = (0, 0);
     if real_time_injection {
         let core = core.clone();
@@ -238,12 +256,13 @@ pub fn run_controller(
                     pump_real_time(&core, &mut inbox, &inject_in, &inject_out, period, seed, &flag);
                 (d, inbox.dropped())
             });
-        watch_plant(&plant_alive, &mut plant_left, stop);
+        let watched = watch.watch(LIVELINESS_POLL, stop);
         stop_pump.store(true, Ordering::Relaxed);
         if let Ok(Ok((d, q))) = handle.map(|h| h.join()) {
             drops += d;
             queue_drops += q;
         }
+        watched?;
     } else if policy.is_some() {
         // This thread answers: between states it checks the plant's liveliness and `stop`.
         let mut next_check = Instant::now() + LIVELINESS_POLL;
@@ -258,26 +277,36 @@ pub fn run_controller(
                 }
             }
             next_check = Instant::now() + LIVELINESS_POLL;
-            match plant_alive.try_recv() {
-                Ok(Some(s)) if plant_left(&s) => break,
-                Ok(_) => {}
-                Err(_) => break,
+            if watch.check(None)? {
+                break;
             }
         }
         queue_drops += inbox.dropped();
     } else {
-        watch_plant(&plant_alive, &mut plant_left, stop);
+        watch.watch(LIVELINESS_POLL, stop)?;
     }
     drop(sub);
+    let scenario = watch.scenario.clone();
+    drop(watch);
     let mut core =
         core.lock().map_err(|_| ControllerAgentError::Zenoh("controller state poisoned".into()))?;
     drops += core.lockstep_line.as_ref().map_or(0, LinkEmulator::dropped);
     let telemetry = core.telemetry_pub.finish();
+    let n = core.counts;
     Ok(ControllerRunReport {
-        steps: core.steps,
+        controller_id: id_hex(controller_id),
+        steps: n.steps,
+        shadow_steps: n.shadow_steps,
+        states_missed: n.missed,
+        states_repeated: n.repeats,
+        takeovers: n.takeovers,
+        stand_downs: n.stand_downs,
+        runs: n.runs,
+        last_command_k: n.last_command_k,
+        last_telemetry_k: n.last_telemetry_k,
         states_received: received.load(Ordering::Relaxed),
-        states_rejected: core.rejected,
-        commands_sent: core.sent,
+        states_rejected: n.rejected,
+        commands_sent: n.sent,
         injected_drops: drops,
         state_queue_drops: queue_drops,
         telemetry,

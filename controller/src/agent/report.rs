@@ -8,11 +8,30 @@ use crate::laws::ControlOutput;
 /// What a controller run produced.
 #[derive(Clone, Debug, Default)]
 pub struct ControllerRunReport {
-    /// States the law was stepped with.
+    /// This controller's id (16 hex digits).
+    pub controller_id: String,
+    /// States the law was stepped with (published or shadowed).
     pub steps: u64,
+    /// States a standby stepped its law with without publishing (shadow commands).
+    pub shadow_steps: u64,
+    /// States of a run never received: gaps in `k`.
+    pub states_missed: u64,
+    /// A state `k` received again (the plant republished it): answered again, not re-stepped.
+    pub states_repeated: u64,
+    /// Times this controller became active from standby.
+    pub takeovers: u64,
+    /// Times it stood by because the plant was bound to another controller.
+    pub stand_downs: u64,
+    /// Runs served (a restarted plant starts a new one).
+    pub runs: u64,
+    /// `k` of the last command published (what a recording of the run should end with).
+    pub last_command_k: Option<u64>,
+    /// `k` of the last telemetry message queued.
+    pub last_telemetry_k: Option<u64>,
     /// Samples received on the state key.
     pub states_received: u64,
-    /// State samples refused (malformed, other version, other robot, non-finite).
+    /// State samples refused (malformed, other version, other robot, implausible, out of
+    /// order, of an unconfirmed run).
     pub states_rejected: u64,
     /// Commands published.
     pub commands_sent: u64,

@@ -1,21 +1,58 @@
 //! The receive path: check a state, step the law, answer with a command and telemetry.
+//!
+//! Every state passes, in order: decoding and the robot of the body; the run (a state of
+//! another run than the confirmed one waits, bounded, until the main thread has confirmed the
+//! new run with the plant's run description, see [`Responder::start_run`]); plausibility
+//! ([`check_state`]); and order (`k` after the last one answered in this run: a repeated `k`
+//! gets the same command again without stepping the law, an older one is refused, a gap is
+//! counted in `states_missed`).
+//!
+//! Roles: the active controller publishes commands and telemetry; a standby steps its law
+//! with every state (its memory, b̂ and ζ, stays warm) and publishes nothing. Each state says
+//! which controller the plant is bound to ([`StateSample::bound_controller`]):
+//! - bound to us: active;
+//! - bound to another: standby (a second controller for one robot, or a returning primary,
+//!   stands by instead of fighting);
+//! - bound to nobody: an active controller answers. A standby takes over at once when the
+//!   plant released the controller it followed (a state says nobody is bound after one said
+//!   that controller was), or when that controller's liveliness token vanished
+//!   ([`Responder::bound_controller_left`]); a standby that never saw anyone bound (started
+//!   alone) takes over after `takeover_after` such states in a row.
 
+use std::collections::VecDeque;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::plausible::check_state;
 use slidewire_protocol::session::{TelemetryQueue, now_unix_ns};
-use slidewire_protocol::{Command, ControllerTelemetry, StateSample, decode, encode, encode_into};
-use tracing::{debug, warn};
+use slidewire_protocol::{
+    Command, ControllerTelemetry, StateSample, decode, encode, encode_into, id_hex,
+};
+use tracing::{debug, info, warn};
 use zenoh::Wait as _;
 
 use crate::laws::{ControlOutput, Controller};
 use crate::reference::Reference;
 
+/// States of an unconfirmed run kept while the main thread asks the plant about it.
+pub(super) const PENDING_STATES: usize = 256;
+
+/// Whether this controller's commands are published.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Role {
+    /// Publishes commands and telemetry.
+    Active,
+    /// Steps the law with every state, publishes nothing.
+    Standby,
+}
+
 /// Everything the receive path needs, behind one lock (uncontended: one state at a time).
 pub(super) struct Responder {
     pub(super) robot: String,
+    pub(super) controller_id: u64,
     pub(super) law: Box<dyn Controller>,
     pub(super) reference: Reference,
     pub(super) dt_s: f64,
@@ -26,9 +63,42 @@ pub(super) struct Responder {
     /// Lockstep delay line of states (in samples), if any.
     pub(super) lockstep_line: Option<LinkEmulator<StateSample>>,
     pub(super) last_output: Option<ControlOutput>,
+    /// The confirmed run.
+    pub(super) run_id: u64,
+    /// The last state answered (or shadowed) in this run.
+    pub(super) last_k: Option<u64>,
+    /// The command computed for `last_k` (sent again for a repeated state, or at a takeover).
+    pub(super) last_cmd: Option<Command>,
+    /// States of another run, waiting for it to be confirmed.
+    pub(super) pending: VecDeque<(StateSample, u64)>,
+    /// The run those states belong to.
+    pub(super) pending_run: Option<u64>,
+    pub(super) role: Role,
+    /// Started with `--standby`.
+    pub(super) standby: bool,
+    /// A standby takes over after this many states in a row say nobody is bound.
+    pub(super) takeover_after: u32,
+    pub(super) unbound_streak: u32,
+    /// The controller the plant was last seen bound to (not us).
+    pub(super) followed: u64,
+    pub(super) queue_drops: Arc<AtomicU64>,
+    pub(super) counts: ResponderCounts,
+}
+
+/// What the receive path counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct ResponderCounts {
     pub(super) steps: u64,
     pub(super) rejected: u64,
+    pub(super) missed: u64,
     pub(super) sent: u64,
+    pub(super) repeats: u64,
+    pub(super) shadow_steps: u64,
+    pub(super) takeovers: u64,
+    pub(super) stand_downs: u64,
+    pub(super) runs: u64,
+    pub(super) last_command_k: Option<u64>,
+    pub(super) last_telemetry_k: Option<u64>,
 }
 
 /// A computed command, before it is sent.
@@ -38,7 +108,7 @@ pub(super) struct Outgoing {
 }
 
 impl Responder {
-    /// Steps the law with `state`, returning the command and telemetry.
+    /// Steps the law with `state`, returning the command (answering `answers`) and telemetry.
     pub(super) fn compute(
         &mut self,
         state: &StateSample,
@@ -50,10 +120,12 @@ impl Responder {
         let r = self.reference.sample(state.t_s);
         let out = self.law.step(&x, &r, self.dt_s);
         let compute_ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
-        self.steps += 1;
+        self.counts.steps += 1;
         self.last_output = Some(out);
         let telemetry = self.telemetry.then(|| ControllerTelemetry {
             robot: self.robot.clone(),
+            run_id: state.run_id,
+            controller_id: self.controller_id,
             k: state.k,
             t_s: state.t_s,
             q_ref_rad: r.q.into(),
@@ -68,6 +140,9 @@ impl Responder {
             delta_u_nm: out.delta_u_nm.map(Into::into),
             tau_cmd_nm: out.tau_nm.into(),
             compute_time_ns: compute_ns,
+            states_missed: self.counts.missed,
+            states_rejected: self.counts.rejected,
+            state_queue_drops: self.queue_drops.load(Ordering::Relaxed),
         });
         Outgoing {
             cmd: self.answer(answers, Some(state.k), Some(out.tau_nm.into()), recv_ns),
@@ -84,6 +159,8 @@ impl Responder {
     ) -> Command {
         Command {
             robot: self.robot.clone(),
+            run_id: answers.run_id,
+            controller_id: self.controller_id,
             k: answers.k,
             computed_from_k: from_k.unwrap_or(answers.k),
             torque_nm: torque,
@@ -93,47 +170,214 @@ impl Responder {
         }
     }
 
+    /// Publishes `out` if this controller is active (a standby keeps it: it is the command it
+    /// would send at a takeover).
     pub(super) fn send(&mut self, mut out: Outgoing) {
+        if self.role == Role::Standby {
+            self.counts.shadow_steps += 1;
+            self.last_cmd = Some(out.cmd);
+            return;
+        }
         if out.cmd.send_time_ns == 0 {
             out.cmd.send_time_ns = now_unix_ns();
         }
-        if encode_into(&out.cmd, &mut self.buf).is_ok() {
-            match self.cmd_pub.put(self.buf.as_slice()).wait() {
-                Ok(()) => self.sent += 1,
-                Err(e) => warn!("command publish failed: {e}"),
-            }
-        }
+        self.publish(&out.cmd);
+        self.counts.last_command_k = Some(out.cmd.k);
+        self.last_cmd = Some(out.cmd);
         // Published by the telemetry thread: never in front of the next command.
         if let Some(t) = out.telemetry
             && let Ok(bytes) = encode(&t)
         {
+            self.counts.last_telemetry_k = Some(t.k);
             self.telemetry_pub.send(bytes);
         }
     }
 
-    /// Decodes and checks a state sample.
-    pub(super) fn accept(&mut self, bytes: &[u8]) -> Option<StateSample> {
-        match decode::<StateSample>(bytes) {
-            Ok(s) => match check_state(&s, &self.robot, self.dt_s) {
-                Ok(()) => Some(s),
-                Err(e) => {
-                    // Never reaches the law: its adaptive memory would keep the damage.
-                    self.rejected += 1;
-                    debug!(k = s.k, "rejected implausible state: {e}");
-                    None
-                }
-            },
+    fn publish(&mut self, cmd: &Command) {
+        if encode_into(cmd, &mut self.buf).is_ok() {
+            match self.cmd_pub.put(self.buf.as_slice()).wait() {
+                Ok(()) => self.counts.sent += 1,
+                Err(e) => warn!("command publish failed: {e}"),
+            }
+        }
+    }
+
+    /// Sends the command of the last state again (stamped now), if active.
+    fn resend_last(&mut self, recv_ns: u64) {
+        if self.role == Role::Active
+            && let Some(mut cmd) = self.last_cmd.clone()
+        {
+            cmd.recv_time_ns = recv_ns;
+            cmd.send_time_ns = now_unix_ns();
+            self.publish(&cmd);
+            self.last_cmd = Some(cmd);
+        }
+    }
+
+    fn refuse(&mut self, what: std::fmt::Arguments<'_>) {
+        self.counts.rejected += 1;
+        debug!(robot = %self.robot, "rejected state: {what}");
+    }
+
+    /// Decodes and checks a state sample; `None` when it is refused, belongs to a run not yet
+    /// confirmed (kept for [`start_run`](Self::start_run)), or repeats the last `k` (answered
+    /// again here).
+    pub(super) fn admit(&mut self, bytes: &[u8], recv_ns: u64) -> Option<StateSample> {
+        let state = match decode::<StateSample>(bytes) {
+            Ok(s) => s,
             Err(e) => {
-                self.rejected += 1;
-                debug!("rejected state: {e}");
-                None
+                self.refuse(format_args!("{e}"));
+                return None;
+            }
+        };
+        if state.robot != self.robot {
+            self.refuse(format_args!("for robot `{}`", state.robot));
+            return None;
+        }
+        if state.run_id != self.run_id {
+            if self.pending_run != Some(state.run_id) {
+                self.pending.clear();
+                self.pending_run = Some(state.run_id);
+                info!(robot = %self.robot, "states of a new run {}: asking the plant", id_hex(state.run_id));
+            }
+            if self.pending.len() < PENDING_STATES {
+                self.pending.push_back((state, recv_ns));
+            } else {
+                self.refuse(format_args!("of the unconfirmed run {}", id_hex(state.run_id)));
+            }
+            return None;
+        }
+        if let Err(e) = check_state(&state, &self.robot, self.dt_s) {
+            // Never reaches the law: its adaptive memory would keep the damage.
+            self.refuse(format_args!("k = {}: {e}", state.k));
+            return None;
+        }
+        match self.last_k {
+            Some(last) if state.k < last => {
+                self.refuse(format_args!("k = {} after k = {last}", state.k));
+                return None;
+            }
+            Some(last) if state.k == last => {
+                // The plant published it again (its bound controller left while it waited):
+                // the same command again, the law is not stepped twice.
+                self.counts.repeats += 1;
+                self.decide_role(&state);
+                self.resend_last(recv_ns);
+                return None;
+            }
+            Some(last) => self.counts.missed += state.k - last - 1,
+            None => self.counts.missed += state.k,
+        }
+        self.last_k = Some(state.k);
+        self.decide_role(&state);
+        Some(state)
+    }
+
+    /// Updates the role from who the plant says is bound.
+    fn decide_role(&mut self, state: &StateSample) {
+        let bound = state.bound_controller;
+        if bound == self.controller_id {
+            self.unbound_streak = 0;
+            self.role = Role::Active;
+        } else if bound != 0 {
+            self.unbound_streak = 0;
+            self.followed = bound;
+            if self.role == Role::Active {
+                self.role = Role::Standby;
+                self.counts.stand_downs += 1;
+                warn!(
+                    robot = %self.robot,
+                    k = state.k,
+                    "the plant is bound to controller {}: standing by (shadow commands, nothing published)",
+                    id_hex(bound)
+                );
+            }
+        } else {
+            self.unbound_streak = self.unbound_streak.saturating_add(1);
+            // The plant let the controller we followed go (its token vanished, or the
+            // watchdog tripped): it is gone, take over now.
+            let released = self.followed != 0;
+            let patient = self.standby && self.unbound_streak < self.takeover_after;
+            if self.role == Role::Standby && (released || !patient) {
+                let why = if released {
+                    format!("the plant released controller {}", id_hex(self.followed))
+                } else {
+                    format!("no controller bound for {} states", self.unbound_streak)
+                };
+                self.followed = 0;
+                self.take_over(state.k, &why);
+            }
+        }
+    }
+
+    fn take_over(&mut self, k: u64, why: &str) {
+        self.role = Role::Active;
+        self.counts.takeovers += 1;
+        warn!(robot = %self.robot, k, "taking over ({why}): publishing commands");
+    }
+
+    /// The controller the plant was bound to lost its liveliness token: a standby takes over
+    /// at once, answering the last state with the command it already computed for it.
+    pub(super) fn bound_controller_left(&mut self, id: u64) {
+        if self.role == Role::Standby && id == self.followed {
+            self.followed = 0;
+            let k = self.last_k.unwrap_or(0);
+            self.take_over(k, &format!("controller {} left", id_hex(id)));
+            self.resend_last(now_unix_ns());
+        }
+    }
+
+    /// The run whose states wait for confirmation, if any.
+    pub(super) fn pending_run(&self) -> Option<u64> {
+        self.pending_run
+    }
+
+    /// Refuses the waiting states of `run` (the plant does not confirm it).
+    pub(super) fn refuse_pending(&mut self, run: u64) {
+        if self.pending_run == Some(run) {
+            self.counts.rejected += self.pending.len() as u64;
+            self.pending.clear();
+            self.pending_run = None;
+        }
+    }
+
+    /// Starts confirmed run `run_id` with a fresh law (policy: a new run starts the law's
+    /// memory from its initial values: the plant restarted from its initial state, and the
+    /// old b̂, ζ and filters belong to the old trajectory) and answers its waiting states.
+    pub(super) fn start_run(
+        &mut self,
+        run_id: u64,
+        law: Box<dyn Controller>,
+        dt_s: f64,
+        lockstep_line: Option<LinkEmulator<StateSample>>,
+    ) {
+        self.run_id = run_id;
+        self.law = law;
+        self.dt_s = dt_s;
+        self.lockstep_line = lockstep_line;
+        self.last_k = None;
+        self.last_cmd = None;
+        self.last_output = None;
+        self.role = if self.standby { Role::Standby } else { Role::Active };
+        self.unbound_streak = 0;
+        self.followed = 0;
+        self.counts.runs += 1;
+        let waiting: Vec<_> = if self.pending_run == Some(run_id) {
+            self.pending.drain(..).collect()
+        } else {
+            Vec::new()
+        };
+        self.pending_run = None;
+        for (state, recv_ns) in waiting {
+            if let Ok(bytes) = encode(&state) {
+                self.on_state(&bytes, recv_ns);
             }
         }
     }
 
     /// The whole receive path without real-time injection.
     pub(super) fn on_state(&mut self, bytes: &[u8], recv_ns: u64) {
-        let Some(state) = self.accept(bytes) else { return };
+        let Some(state) = self.admit(bytes, recv_ns) else { return };
         let out = match self.lockstep_line.as_mut() {
             None => self.compute(&state, &state, recv_ns),
             Some(line) => {

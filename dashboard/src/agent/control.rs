@@ -1,5 +1,5 @@
 //! How a dashboard is told to stop, and when a stopping dashboard has drained: every expected
-//! sample recorded, or [`DRAIN_TIMEOUT`] passed.
+//! sample of every stream recorded, or [`DRAIN_TIMEOUT`] passed.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -10,11 +10,27 @@ use crate::recorder::Recorder;
 /// How long a stopping dashboard waits for expected samples still in flight.
 pub const DRAIN_TIMEOUT: Duration = Duration::from_secs(5);
 
+/// The last sample index a stopping dashboard waits for, per stream of one robot (`None`:
+/// nothing expected on that stream).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Expected {
+    /// Robot id.
+    pub robot: String,
+    /// `…/state`.
+    pub state: Option<u64>,
+    /// `…/cmd`.
+    pub command: Option<u64>,
+    /// `…/telemetry/controller`.
+    pub controller_telemetry: Option<u64>,
+    /// `…/telemetry/plant`.
+    pub plant_telemetry: Option<u64>,
+}
+
 /// How a dashboard is told to stop.
 #[derive(Debug, Default)]
 pub struct DashboardControl {
     stop: AtomicBool,
-    expect: Mutex<Vec<(String, u64)>>,
+    expect: Mutex<Vec<Expected>>,
 }
 
 impl DashboardControl {
@@ -23,9 +39,9 @@ impl DashboardControl {
         self.stop.store(true, Ordering::Relaxed);
     }
 
-    /// Stop once every `(robot, k)` has been recorded up to sample `k` on its state and plant
-    /// telemetry streams (or after `DRAIN_TIMEOUT`): nothing in flight is lost.
-    pub fn stop_after(&self, expect: Vec<(String, u64)>) {
+    /// Stop once every stream of every robot has been recorded up to its expected sample (or
+    /// after `DRAIN_TIMEOUT`): nothing in flight is lost.
+    pub fn stop_after(&self, expect: Vec<Expected>) {
         if let Ok(mut e) = self.expect.lock() {
             *e = expect;
         }
@@ -41,10 +57,15 @@ impl DashboardControl {
     pub(super) fn drained(&self, recorder: &Recorder) -> bool {
         let Ok(expect) = self.expect.lock() else { return true };
         let acc = recorder.accounting();
-        expect.iter().all(|(robot, k)| {
-            acc.get(robot).is_some_and(|a| {
-                a.state.last_k().is_some_and(|l| l >= *k)
-                    && a.plant_telemetry.last_k().is_some_and(|l| l >= *k)
+        let reached = |s: &crate::recorder::StreamCount, k: Option<u64>| {
+            k.is_none_or(|k| s.last_k().is_some_and(|l| l >= k))
+        };
+        expect.iter().all(|e| {
+            acc.get(&e.robot).is_some_and(|a| {
+                reached(&a.state, e.state)
+                    && reached(&a.command, e.command)
+                    && reached(&a.controller_telemetry, e.controller_telemetry)
+                    && reached(&a.plant_telemetry, e.plant_telemetry)
             })
         })
     }

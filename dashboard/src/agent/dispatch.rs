@@ -1,13 +1,20 @@
 //! The recorder thread's side of the queue: each event is filtered by robot, decoded and handed
 //! to the [`Recorder`]; undecodable payloads are counted (and logged as rate-limited events), and
 //! the run descriptions of a robot are asked for when it first appears or an agent comes alive.
+//!
+//! Runs: every sampled message names its run. The first message of a new run of a robot already
+//! recorded (a restarted plant) is handed back as [`Handled::NewRun`]: the agent then starts a
+//! new recording and dispatches it again. Late messages of a run that ended are dropped and
+//! counted, never recorded as out of order into the new one.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::time::Duration;
 
 use slidewire_protocol::keys::{self, Topic};
 use slidewire_protocol::session::fetch_run_info;
-use slidewire_protocol::{Command, ControllerTelemetry, PlantTelemetry, StateSample, decode};
+use slidewire_protocol::{
+    Command, ControllerTelemetry, PlantTelemetry, StateSample, decode, id_hex,
+};
 use tracing::{debug, warn};
 
 use super::DashboardConfig;
@@ -33,6 +40,47 @@ pub(super) struct Dispatch<'a> {
     asked: BTreeSet<String>,
     /// Payloads that did not decode.
     malformed: u64,
+    /// The run being recorded, per robot.
+    runs: BTreeMap<String, u64>,
+    /// Runs that ended (a newer one of the same robot started).
+    ended: BTreeSet<u64>,
+    /// Messages of ended runs that arrived late, dropped.
+    late: u64,
+}
+
+/// What became of one event.
+pub(super) enum Handled {
+    /// Recorded (or refused and counted).
+    Done,
+    /// The first message of a new run of a robot already recorded: start a new recording, then
+    /// dispatch the event again.
+    NewRun {
+        /// Robot id.
+        robot: String,
+        /// The new run.
+        run_id: u64,
+        /// The event, to dispatch again.
+        event: Event,
+    },
+}
+
+/// A decoded sampled message.
+enum Decoded {
+    State(StateSample),
+    Command(Command),
+    Controller(ControllerTelemetry),
+    Plant(PlantTelemetry),
+}
+
+impl Decoded {
+    fn run_id(&self) -> u64 {
+        match self {
+            Self::State(m) => m.run_id,
+            Self::Command(m) => m.run_id,
+            Self::Controller(m) => m.run_id,
+            Self::Plant(m) => m.run_id,
+        }
+    }
 }
 
 impl<'a> Dispatch<'a> {
@@ -41,7 +89,31 @@ impl<'a> Dispatch<'a> {
         session: &'a zenoh::Session,
         queue: QueueTx,
     ) -> Self {
-        Self { config, session, queue, asked: BTreeSet::new(), malformed: 0 }
+        Self {
+            config,
+            session,
+            queue,
+            asked: BTreeSet::new(),
+            malformed: 0,
+            runs: BTreeMap::new(),
+            ended: BTreeSet::new(),
+            late: 0,
+        }
+    }
+
+    /// Messages of ended runs dropped so far.
+    pub(super) fn late(&self) -> u64 {
+        self.late
+    }
+
+    /// A new recording starts with `run_id` of `robot`: the other robots' runs are learned
+    /// again in it, their run descriptions asked for again.
+    pub(super) fn start_recording(&mut self, robot: &str, run_id: u64) {
+        if let Some(old) = self.runs.insert(robot.to_owned(), run_id) {
+            self.ended.insert(old);
+        }
+        self.runs.retain(|r, _| r == robot);
+        self.asked.clear();
     }
 
     /// Payloads that did not decode so far.
@@ -77,26 +149,51 @@ impl<'a> Dispatch<'a> {
     }
 
     /// Records one event; a recording error is logged here.
-    pub(super) fn handle(&mut self, recorder: &mut Recorder, e: Event) {
+    pub(super) fn handle(&mut self, recorder: &mut Recorder, e: Event) -> Handled {
         let result = match e {
             Event::Sample { key, bytes, arrival_ns } => {
-                let Some((robot, topic)) = keys::parse(&self.config.prefix, &key) else { return };
+                let Some((robot, topic)) = keys::parse(&self.config.prefix, &key) else {
+                    return Handled::Done;
+                };
                 if !self.wanted(robot) {
-                    return;
+                    return Handled::Done;
                 }
                 let robot = robot.to_owned();
+                let decoded = match topic {
+                    Topic::State => decode::<StateSample>(&bytes).map(Decoded::State),
+                    Topic::Command => decode::<Command>(&bytes).map(Decoded::Command),
+                    Topic::ControllerTelemetry => {
+                        decode::<ControllerTelemetry>(&bytes).map(Decoded::Controller)
+                    }
+                    Topic::PlantTelemetry => decode::<PlantTelemetry>(&bytes).map(Decoded::Plant),
+                    Topic::Info(_) | Topic::Alive(_) => return Handled::Done,
+                };
+                if let Ok(m) = &decoded {
+                    let run_id = m.run_id();
+                    if self.ended.contains(&run_id) {
+                        self.late += 1;
+                        return Handled::Done;
+                    }
+                    match self.runs.get(&robot) {
+                        Some(&current) if current != run_id => {
+                            let event = Event::Sample { key, bytes, arrival_ns };
+                            return Handled::NewRun { robot, run_id, event };
+                        }
+                        Some(_) => {}
+                        None => {
+                            self.runs.insert(robot.clone(), run_id);
+                            debug!(robot, "recording run {}", id_hex(run_id));
+                        }
+                    }
+                }
                 self.ask_info(&robot, false);
                 let wall = Some(arrival_ns);
-                let r = match topic {
-                    Topic::State => decode::<StateSample>(&bytes).map(|m| recorder.state(&m, wall)),
-                    Topic::Command => decode::<Command>(&bytes).map(|m| recorder.command(&m)),
-                    Topic::ControllerTelemetry => decode::<ControllerTelemetry>(&bytes)
-                        .map(|m| recorder.controller_telemetry(&m, wall)),
-                    Topic::PlantTelemetry => {
-                        decode::<PlantTelemetry>(&bytes).map(|m| recorder.plant_telemetry(&m, wall))
-                    }
-                    Topic::Info(_) | Topic::Alive(_) => return,
-                };
+                let r = decoded.map(|m| match m {
+                    Decoded::State(m) => recorder.state(&m, wall),
+                    Decoded::Command(m) => recorder.command(&m),
+                    Decoded::Controller(m) => recorder.controller_telemetry(&m, wall),
+                    Decoded::Plant(m) => recorder.plant_telemetry(&m, wall),
+                });
                 match r {
                     Ok(r) => r,
                     Err(err) => {
@@ -117,10 +214,10 @@ impl<'a> Dispatch<'a> {
             Event::Alive { key, alive } => {
                 let Some((robot, Topic::Alive(agent))) = keys::parse(&self.config.prefix, &key)
                 else {
-                    return;
+                    return Handled::Done;
                 };
                 if !self.wanted(robot) {
-                    return;
+                    return Handled::Done;
                 }
                 let robot = robot.to_owned();
                 if alive {
@@ -133,10 +230,13 @@ impl<'a> Dispatch<'a> {
                 );
                 recorder.event(&robot, None, if alive { "INFO" } else { "WARN" }, &text)
             }
+            // A late description of a run that ended does not describe the new one.
+            Event::Info(info) if self.ended.contains(&info.run_id) => Ok(()),
             Event::Info(info) => recorder.run_info(&info),
         };
         if let Err(err) = result {
             warn!("recording failed: {err}");
         }
+        Handled::Done
     }
 }

@@ -7,6 +7,9 @@
 //! `flush_every` (default 1 s), so a dashboard killed mid-run leaves a file readable up to its
 //! last flush; on a clean stop (SIGINT/SIGTERM → `stop`) the recording is closed properly.
 //!
+//! A restarted plant is a new run: the recording so far is closed and a new one starts, in the
+//! file [`run_output`] names (`<stem>-run2.rrd`, …; a new recording id for a viewer).
+//!
 //! # Files
 //!
 //! | file | what |
@@ -34,12 +37,12 @@ use tracing::{info, warn};
 use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
 
-pub use control::{DRAIN_TIMEOUT, DashboardControl};
+pub use control::{DRAIN_TIMEOUT, DashboardControl, Expected};
 pub use naming::{default_rrd_path, utc_stamp};
 pub use report::{DashboardReport, report_text};
 
 use crate::recorder::{Output, RecordError, Recorder};
-use dispatch::Dispatch;
+use dispatch::{Dispatch, Handled};
 use queue::Event;
 
 /// Longest wait for the next event, so that a stop is noticed promptly.
@@ -89,6 +92,24 @@ pub enum DashboardError {
 
 fn zerr(e: impl std::fmt::Display) -> DashboardError {
     DashboardError::Zenoh(e.to_string())
+}
+
+/// Where the `n`th recording of a dashboard goes (`n` from 1): `output` itself for the first,
+/// then `<stem>-run<n>.<ext>` beside it; a viewer gets them all (as new recordings).
+pub fn run_output(output: &Output, n: u32) -> Output {
+    let numbered = |p: &Path| {
+        if n <= 1 {
+            return p.to_owned();
+        }
+        let stem = p.file_stem().map_or_else(|| "recording".into(), |s| s.to_string_lossy());
+        let ext = p.extension().map_or_else(|| "rrd".into(), |e| e.to_string_lossy());
+        p.with_file_name(format!("{stem}-run{n}.{ext}"))
+    };
+    match output {
+        Output::File(p) => Output::File(numbered(p)),
+        Output::FileWithoutFooter(p) => Output::FileWithoutFooter(numbered(p)),
+        Output::Viewer(u) => Output::Viewer(u.clone()),
+    }
 }
 
 /// Runs the dashboard until `control` stops it. `ready` is signalled once the subscriptions are
@@ -142,6 +163,9 @@ pub fn run_dashboard(
     info!(prefix = config.prefix, output = ?config.output, "dashboard recording");
     let started = Instant::now();
     let mut dispatch = Dispatch::new(config, session, queue.clone());
+    // Recordings so far (a new one per new run), and the ones closed.
+    let mut recordings = 1u32;
+    let mut closed = Vec::new();
     let mut next_flush = Instant::now() + config.flush_every;
     let mut drain_deadline = None;
     let (mut handled, mut max_depth) = (0u64, 0u64);
@@ -160,7 +184,25 @@ pub fn run_dashboard(
         match rx.recv_timeout(wait) {
             Ok(e) => {
                 handled += 1;
-                dispatch.handle(&mut recorder, e);
+                if let Handled::NewRun { robot, run_id, event } = dispatch.handle(&mut recorder, e)
+                {
+                    recordings += 1;
+                    let next = run_output(&config.output, recordings);
+                    info!(
+                        robot,
+                        output = next.describe(),
+                        "new run {} (the plant restarted): new recording",
+                        slidewire_protocol::id_hex(run_id)
+                    );
+                    let name = format!("{} (run {recordings})", config.recording_name);
+                    let old =
+                        std::mem::replace(&mut recorder, Recorder::create(&next, &name, true)?);
+                    let line =
+                        format!("{robot}: run ended, a new one continues in {}\n", next.describe());
+                    closed.push((config.output.clone(), old.finish(&line)?));
+                    dispatch.start_recording(&robot, run_id);
+                    let _ = dispatch.handle(&mut recorder, event);
+                }
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
@@ -178,14 +220,24 @@ pub fn run_dashboard(
     drop(data_sub);
     drop(alive_sub);
     while let Ok(e) = rx.try_recv() {
-        dispatch.handle(&mut recorder, e);
+        // A new run this late is not worth a new file: its first messages are left out.
+        let _ = dispatch.handle(&mut recorder, e);
     }
     let queue_drops = queue.dropped();
     let malformed = dispatch.malformed();
     let line = report::dashboard_line(queue_drops, malformed, max_depth, None);
     let accounting = recorder.finish(&line)?;
-    let file_bytes = config.output.path().and_then(file_size);
+    let output = run_output(&config.output, recordings);
+    let file_bytes = output.path().and_then(file_size);
+    let earlier = closed
+        .into_iter()
+        .enumerate()
+        .map(|(i, (_, acc))| (run_output(&config.output, i as u32 + 1).describe(), acc))
+        .collect();
     Ok(DashboardReport {
+        output: output.describe(),
+        earlier_recordings: earlier,
+        late_run_messages: dispatch.late(),
         accounting,
         queue_drops,
         malformed,

@@ -7,7 +7,13 @@ use crate::recorder::{RobotAccounting, accounting_text};
 /// What a dashboard run recorded.
 #[derive(Clone, Debug, Default)]
 pub struct DashboardReport {
-    /// Samples, gaps and disorder per robot and stream.
+    /// The recording written last (the only one unless a plant restarted).
+    pub output: String,
+    /// Recordings closed earlier because a new run started, with their accounting.
+    pub earlier_recordings: Vec<(String, BTreeMap<String, RobotAccounting>)>,
+    /// Messages of a run that had ended, arrived after the new one started: dropped.
+    pub late_run_messages: u64,
+    /// Samples, gaps and disorder per robot and stream (of the last recording).
     pub accounting: BTreeMap<String, RobotAccounting>,
     /// Samples dropped because the queue was full (the recorder could not keep up).
     pub queue_drops: u64,

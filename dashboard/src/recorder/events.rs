@@ -3,9 +3,9 @@
 //! The plant's telemetry carries cumulative counters (watchdog, deadline misses, late commands,
 //! lockstep timeouts, rejected commands). [`StatusWatch`] remembers the last values so that
 //! `<r>/plant/status` gets a row only when one of them changes, and a watchdog trip or recovery,
-//! or new rejections, become a text event.
+//! new rejections, or a change of the controller the plant obeys, become a text event.
 
-use slidewire_protocol::{PlantTelemetry, WatchdogState};
+use slidewire_protocol::{PlantTelemetry, WatchdogState, id_hex};
 
 use super::{RecordError, Recorder, Stamp, now_ns, rerr};
 
@@ -32,11 +32,17 @@ pub(super) struct StatusWatch {
     last_watchdog: WatchdogState,
     last_rejected: u64,
     last_status: Option<StatusRow>,
+    last_bound: u64,
 }
 
 impl Default for StatusWatch {
     fn default() -> Self {
-        Self { last_watchdog: WatchdogState::Ok, last_rejected: 0, last_status: None }
+        Self {
+            last_watchdog: WatchdogState::Ok,
+            last_rejected: 0,
+            last_status: None,
+            last_bound: 0,
+        }
     }
 }
 
@@ -68,19 +74,39 @@ impl StatusWatch {
             });
             self.last_watchdog = m.watchdog;
         }
+        if m.bound_controller != self.last_bound {
+            events.push(match m.bound_controller {
+                0 => TextEvent {
+                    level: "WARN",
+                    text: format!(
+                        "controller {} unbound at k = {}: it is gone",
+                        id_hex(self.last_bound),
+                        m.k
+                    ),
+                },
+                id => TextEvent {
+                    level: "INFO",
+                    text: format!("plant bound to controller {} at k = {}", id_hex(id), m.k),
+                },
+            });
+            self.last_bound = m.bound_controller;
+        }
         if rejected > self.last_rejected {
             let r = m.rejected;
             events.push(TextEvent {
                 level: "WARN",
                 text: format!(
-                    "{} command(s) rejected (total {rejected}: {} malformed, {} other version, {} other robot, {} non-finite, {} stale, {} future)",
+                    "{} command(s) rejected (total {rejected}: {} malformed, {} other version, {} other robot, {} non-finite, {} implausible, {} stale, {} future, {} foreign controller, {} other run)",
                     rejected - self.last_rejected,
                     r.malformed,
                     r.wrong_version,
                     r.wrong_robot,
                     r.non_finite,
+                    r.implausible,
                     r.stale,
-                    r.future
+                    r.future,
+                    r.foreign_controller,
+                    r.wrong_run
                 ),
             });
             self.last_rejected = rejected;
@@ -122,6 +148,7 @@ mod tests {
     fn telemetry(k: u64, watchdog: WatchdogState, stale: u64) -> PlantTelemetry {
         let mut m = PlantTelemetry {
             robot: "arm1".into(),
+            run_id: 1,
             k,
             t_s: 0.0,
             tau_cmd_nm: [0.0; 2],
@@ -138,6 +165,9 @@ mod tests {
             timeouts: 0,
             watchdog_trips: 0,
             rejected: Default::default(),
+            bound_controller: 0,
+            commands_missed: 0,
+            command_queue_drops: 0,
             rtt_summary: None,
         };
         m.rejected.stale = stale;

@@ -88,7 +88,17 @@ impl Recorder {
             .with_component::<rerun::components::Text>(
                 "software_version",
                 [info.software_version.clone()],
+            )
+            .with_component::<rerun::components::Text>(
+                "instance_id",
+                [slidewire_protocol::id_hex(info.instance_id)],
             );
+        if info.run_id != 0 {
+            values = values.with_component::<rerun::components::Text>(
+                "run_id",
+                [slidewire_protocol::id_hex(info.run_id)],
+            );
+        }
         if let Some(c) = &info.controller {
             values = values
                 .with_component::<rerun::components::Text>("controller", [c.clone()])

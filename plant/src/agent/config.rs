@@ -40,6 +40,9 @@ pub struct PlantAgentConfig {
     pub safe_torque: SafeTorque,
     /// Lockstep: how long to wait for each command.
     pub lockstep_timeout: Duration,
+    /// Lockstep: no command at all for this long (over consecutive timeouts) ends the run
+    /// with an error: the controller is gone.
+    pub lockstep_give_up: Duration,
     /// Lockstep: who runs the loop and how it waits for each command (see
     /// [`LoopWait`]; `README.md`, Speed, has the measurements behind the default).
     pub lockstep_wait: LoopWait,
@@ -83,6 +86,7 @@ impl PlantAgentConfig {
             mode: LoopMode::Lockstep,
             safe_torque: SafeTorque::Zero,
             lockstep_timeout: Duration::from_millis(500),
+            lockstep_give_up: Duration::from_secs(5),
             lockstep_wait: LoopWait::default(),
             watchdog_timeout: Duration::from_millis(20),
             deadline_tolerance: Duration::from_micros(100),

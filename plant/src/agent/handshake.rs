@@ -13,11 +13,13 @@ use zenoh::sample::SampleKind;
 
 use super::{PlantAgentConfig, PlantAgentError, zerr};
 
-pub(super) fn run_info(config: &PlantAgentConfig) -> RunInfo {
+pub(super) fn run_info(config: &PlantAgentConfig, run_id: u64) -> RunInfo {
     RunInfo {
         protocol_version: PROTOCOL_VERSION,
         robot: config.keys.robot().to_owned(),
         agent: AgentKind::Plant,
+        run_id,
+        instance_id: run_id,
         scenario: Some(ScenarioInfo {
             duration_s: config.samples as f64 * config.plant.control_period_s,
             control_period_s: config.plant.control_period_s,
@@ -46,7 +48,7 @@ pub(super) fn wait_for_controller(
     let deadline = Instant::now() + config.wait_for_controller;
     let alive = session
         .liveliness()
-        .declare_subscriber(config.keys.alive(AgentKind::Controller))
+        .declare_subscriber(config.keys.alive_controllers())
         .history(true)
         .wait()
         .map_err(zerr)?;
@@ -56,12 +58,25 @@ pub(super) fn wait_for_controller(
         .history(true)
         .wait()
         .map_err(zerr)?;
+    // Every controller token seen and not gone since (a primary and a standby: two).
+    let mut controllers = std::collections::BTreeSet::new();
+    let mut track = |s: zenoh::sample::Sample| {
+        let id = slidewire_protocol::keys::controller_id_of(s.key_expr().as_str());
+        if let Some(id) = id {
+            if s.kind() == SampleKind::Put {
+                controllers.insert(id);
+            } else {
+                controllers.remove(&id);
+            }
+        }
+        !controllers.is_empty()
+    };
     let mut controller_alive = false;
     let mut dashboard_alive = !config.wait_for_dashboard;
     let mut logged = false;
     loop {
         while let Ok(Some(s)) = alive.try_recv() {
-            controller_alive = s.kind() == SampleKind::Put;
+            controller_alive = track(s);
         }
         while let Ok(Some(s)) = dashboards.try_recv() {
             dashboard_alive |= s.kind() == SampleKind::Put;
@@ -83,7 +98,7 @@ pub(super) fn wait_for_controller(
         }
         // Wake on the controller's liveliness, or re-check every 20 ms.
         if let Ok(Some(s)) = alive.recv_timeout((deadline - now).min(Duration::from_millis(20))) {
-            controller_alive = s.kind() == SampleKind::Put;
+            controller_alive = track(s);
         }
     }
 }
@@ -93,11 +108,13 @@ pub(super) fn wait_for_controller(
 pub(super) fn announce(
     session: &zenoh::Session,
     config: &PlantAgentConfig,
+    run_id: u64,
 ) -> Result<(zenoh::liveliness::LivelinessToken, zenoh::query::Queryable<()>), PlantAgentError> {
     let keys = &config.keys;
-    let token =
-        session.liveliness().declare_token(keys.alive(AgentKind::Plant)).wait().map_err(zerr)?;
-    let info = declare_info_queryable(session, keys.info(AgentKind::Plant), &run_info(config))
-        .map_err(PlantAgentError::Zenoh)?;
+    // The description first: a controller that sees the token and asks gets this run's.
+    let info =
+        declare_info_queryable(session, keys.info(AgentKind::Plant), &run_info(config, run_id))
+            .map_err(PlantAgentError::Zenoh)?;
+    let token = session.liveliness().declare_token(keys.alive_plant()).wait().map_err(zerr)?;
     Ok((token, info))
 }

@@ -1,6 +1,13 @@
 //! The lockstep loop: publish state `k`, wait (bounded by `lockstep_timeout`) for the command
 //! that answers it, apply it over `[t_k, t_{k+1})`, advance. With no injected delay this is the
-//! offline loop to the bit; a timeout applies the safe torque for that sample.
+//! offline loop to the bit; a timeout applies the safe torque for that sample and unbinds the
+//! controller. When no command at all has come for `lockstep_give_up`, the controller is gone:
+//! the run ends with [`PlantAgentError::ControllerGone`] instead of waiting one timeout per
+//! sample for the rest of it.
+//!
+//! When the bound controller's liveliness token vanishes while the plant waits for its
+//! command, the plant publishes the awaited state again (now saying nobody is bound), so that
+//! a hot standby that takes over answers it at once.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -36,6 +43,8 @@ pub(super) struct Lockstep {
     pub(super) tau_prev: Vec2,
     pub(super) done: bool,
     pub(super) error: Option<PlantAgentError>,
+    /// Since when (and from which sample) no command has come, if the last wait timed out.
+    silent_since: Option<(Instant, u64)>,
 }
 
 impl Lockstep {
@@ -47,6 +56,20 @@ impl Lockstep {
             tau_prev: Vec2::zeros(),
             done: false,
             error: None,
+            silent_since: None,
+        }
+    }
+
+    /// Follows the controllers' liveliness; if the bound one left while we wait for its
+    /// command, publishes the awaited state again for whoever takes over.
+    pub(super) fn watch_controllers(&mut self) {
+        let Some(st) = self.state.as_mut() else { return };
+        if st.watch_controllers()
+            && self.awaiting == Some(self.tick)
+            && st.out_link.is_ideal()
+            && let Err(e) = st.publish_state(self.tick, self.tau_prev)
+        {
+            self.fail(e);
         }
     }
 
@@ -114,6 +137,7 @@ impl Lockstep {
         }
         let Some(st) = self.state.as_mut() else { return };
         let Some(cmd) = st.admit(bytes) else { return };
+        self.silent_since = None;
         if Some(cmd.k) != self.awaiting {
             return;
         }
@@ -127,12 +151,25 @@ impl Lockstep {
     pub(super) fn on_timeout(&mut self) {
         let Some(st) = self.state.as_mut() else { return };
         st.net.timeouts += 1;
+        let now = Instant::now();
+        let (since, from_k) = *self.silent_since.get_or_insert((now, self.tick));
+        if now.duration_since(since) + st.config.lockstep_timeout >= st.config.lockstep_give_up {
+            let e = PlantAgentError::ControllerGone {
+                robot: st.config.keys.robot().to_owned(),
+                silent: now.duration_since(since) + st.config.lockstep_timeout,
+                since_k: from_k,
+                timeouts: st.net.timeouts,
+            };
+            self.fail(e);
+            return;
+        }
         warn!(
             robot = st.config.keys.robot(),
             k = self.tick,
             "no command within {:?}: safe torque",
             st.config.lockstep_timeout
         );
+        st.unbind("no command within the lockstep timeout");
         self.awaiting = None;
         if let Err(e) = self.close_tick(None, true).and_then(|()| self.open_tick()) {
             self.fail(e);
@@ -190,6 +227,7 @@ pub(super) fn run_lockstep(
             }
         }
         let mut d = lock()?;
+        d.watch_controllers();
         if d.done {
             return match d.error.take() {
                 Some(e) => Err(e),

@@ -11,10 +11,13 @@ use slidewire_protocol::session::{
     TelemetryQueue, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
 };
 use slidewire_protocol::{
-    Keys, LoopMode, PlantTelemetry, StateSample, WatchdogState, encode, encode_into,
+    Keys, LoopMode, PlantTelemetry, StateSample, WatchdogState, encode, encode_into, id_hex,
+    keys::controller_id_of,
 };
-use tracing::{debug, info, trace};
+use tracing::{debug, info, trace, warn};
 use zenoh::Wait as _;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::sample::{Sample, SampleKind};
 
 use super::clock::{ClockSync, Exchange};
 use super::delay::DelayHistogram;
@@ -41,11 +44,20 @@ pub(super) fn declare_publishers(
     Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256) })
 }
 
+/// The controllers' liveliness tokens, as the plant follows them.
+pub(super) type ControllerTokens = zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>;
+
 /// The loop state shared by both modes.
 pub(super) struct LoopState {
     pub(super) config: PlantAgentConfig,
     pub(super) pubs: Publishers,
     pub(super) received: Arc<AtomicU64>,
+    /// This run's id (a fresh one at every plant start).
+    pub(super) run_id: u64,
+    /// Liveliness of every controller of this robot: the bound one leaving unbinds it.
+    pub(super) controllers: ControllerTokens,
+    /// The command queue's drop count, for the telemetry.
+    pub(super) queue_drops: Arc<AtomicU64>,
     pub(super) plant: Plant,
     pub(super) gate: CommandGate,
     pub(super) clock: ClockSync,
@@ -62,6 +74,8 @@ pub(super) struct LoopState {
     pub(super) in_link: LinkEmulator<ValidCommand>,
     pub(super) progress_at: Instant,
     pub(super) started: Instant,
+    /// The `foreign_controller` count when a refusal of that kind was last logged.
+    foreign_logged_at: u64,
 }
 
 impl LoopState {
@@ -69,6 +83,9 @@ impl LoopState {
         config: PlantAgentConfig,
         pubs: Publishers,
         received: Arc<AtomicU64>,
+        run_id: u64,
+        controllers: ControllerTokens,
+        queue_drops: Arc<AtomicU64>,
     ) -> Result<Self, PlantAgentError> {
         let period = config.period();
         // Lockstep counts emulated delays in samples, real time in wall-clock nanoseconds.
@@ -92,7 +109,7 @@ impl LoopState {
         let capacity = usize::try_from(capacity).unwrap_or(0);
         Ok(Self {
             plant: Plant::new(config.plant.clone())?,
-            gate: CommandGate::new(config.keys.robot()),
+            gate: CommandGate::new(config.keys.robot(), run_id),
             clock: ClockSync::default(),
             rtt: DelayHistogram::default(),
             one_way_state: DelayHistogram::default(),
@@ -116,21 +133,81 @@ impl LoopState {
             config,
             pubs,
             received,
+            run_id,
+            controllers,
+            queue_drops,
+            foreign_logged_at: 0,
         })
     }
 
     /// Checks one received command; returns it if valid, logging refusals at debug level.
     pub(super) fn admit(&mut self, bytes: &[u8]) -> Option<ValidCommand> {
+        let was_bound = self.gate.bound();
         match self.gate.check(bytes, self.last_published_k) {
-            Ok(cmd) => Some(cmd),
+            Ok(cmd) => {
+                if was_bound.is_none() {
+                    info!(
+                        robot = self.config.keys.robot(),
+                        k = cmd.k,
+                        "bound to controller {}",
+                        id_hex(cmd.controller_id)
+                    );
+                }
+                Some(cmd)
+            }
             Err(rejection) => {
                 match &rejection {
                     Rejection::Stale { .. } => trace!("{rejection}"),
+                    // A second controller, or an intruder: loud, but not once per sample.
+                    Rejection::Foreign { .. } => {
+                        let n = self.gate.rejected().foreign_controller;
+                        if n == 1 || n >= self.foreign_logged_at + 1000 {
+                            self.foreign_logged_at = n;
+                            warn!(
+                                robot = self.config.keys.robot(),
+                                "refused {n} command(s) so far: {rejection} (a second controller for this robot, or an intruder)"
+                            );
+                        }
+                    }
                     _ => debug!(robot = self.config.keys.robot(), "rejected command: {rejection}"),
                 }
                 None
             }
         }
+    }
+
+    /// Follows the controllers' liveliness: the bound controller's token vanishing unbinds
+    /// it. Returns whether it did.
+    pub(super) fn watch_controllers(&mut self) -> bool {
+        let mut unbound = false;
+        while let Ok(Some(s)) = self.controllers.try_recv() {
+            let Some(id) = controller_id_of(s.key_expr().as_str()) else { continue };
+            match s.kind() {
+                SampleKind::Put => {
+                    debug!(robot = self.config.keys.robot(), "controller {} is alive", id_hex(id))
+                }
+                SampleKind::Delete if self.gate.bound() == Some(id) => {
+                    unbound |= self.unbind("its liveliness token vanished");
+                }
+                SampleKind::Delete => {
+                    info!(robot = self.config.keys.robot(), "controller {} left", id_hex(id));
+                }
+            }
+        }
+        unbound
+    }
+
+    /// Forgets the bound controller (it is gone, for `why`); returns whether one was bound.
+    pub(super) fn unbind(&mut self, why: &str) -> bool {
+        let Some(id) = self.gate.unbind() else { return false };
+        self.net.unbindings += 1;
+        warn!(
+            robot = self.config.keys.robot(),
+            k = self.plant.state().k,
+            "controller {} is gone ({why}): unbound; the next controller to answer takes over",
+            id_hex(id)
+        );
+        true
     }
 
     /// Records the delays of the exchange that `cmd` closes, `t4_ns` being when it reached the
@@ -155,11 +232,13 @@ impl LoopState {
         let s = self.plant.state();
         let msg = StateSample {
             robot: self.config.keys.robot().to_owned(),
+            run_id: self.run_id,
             k: s.k,
             t_s: s.t_s,
             q_rad: s.q.into(),
             qdot_rad_s: s.qdot.into(),
             tau_applied_prev_nm: tau_prev.into(),
+            bound_controller: self.gate.bound().unwrap_or(0),
             // Stamped when the state is produced: an emulated delay counts as network delay.
             send_time_ns: now_unix_ns(),
         };
@@ -227,6 +306,7 @@ impl LoopState {
             let x = self.last_exchange.take();
             let msg = PlantTelemetry {
                 robot: self.config.keys.robot().to_owned(),
+                run_id: self.run_id,
                 k: s.k,
                 t_s: s.t_s,
                 tau_cmd_nm: tau_cmd.into(),
@@ -243,6 +323,9 @@ impl LoopState {
                 timeouts: self.net.timeouts,
                 watchdog_trips: self.net.watchdog_trips,
                 rejected: self.gate.rejected(),
+                bound_controller: self.gate.bound().unwrap_or(0),
+                commands_missed: self.gate.commands_missed(self.last_published_k),
+                command_queue_drops: self.queue_drops.load(Ordering::Relaxed),
                 rtt_summary: summary_due.then(|| self.rtt.summary()),
             };
             // Published by the telemetry thread: never in front of the next state.
@@ -287,6 +370,11 @@ impl LoopState {
         }
         self.net.messages_received = self.received.load(Ordering::Relaxed);
         self.net.rejected = self.gate.rejected();
+        self.net.run_id = id_hex(self.run_id);
+        self.net.last_state_k = self.last_published_k;
+        self.net.commands_missed = self.gate.commands_missed(self.last_published_k);
+        self.net.controller_bindings = self.gate.bindings();
+        self.net.bound_controller = self.gate.bound().map(id_hex);
         self.net.messages_rejected = self.net.rejected.total();
         self.net.injected_drops = self.out_link.dropped() + self.in_link.dropped();
         self.net.wall_time_s = wall;

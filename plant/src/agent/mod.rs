@@ -53,8 +53,8 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use slidewire_protocol::LoopMode;
 use slidewire_protocol::session::{Inbox, WaitPolicy, now_unix_ns};
+use slidewire_protocol::{LoopMode, fresh_id, id_hex};
 use tracing::{info, warn};
 use zenoh::Wait as _;
 
@@ -88,6 +88,20 @@ pub enum PlantAgentError {
         /// How long we waited.
         waited: Duration,
     },
+    /// Lockstep: no command from any controller for the give-up time.
+    #[error(
+        "no command from any controller of robot `{robot}` for {silent:?} ({timeouts} lockstep timeouts, the first at k = {since_k}): the controller is gone, giving up. Start a controller (`slidewire controller --robot {robot}`) and then the plant again, or raise --give-up"
+    )]
+    ControllerGone {
+        /// Robot id.
+        robot: String,
+        /// How long no command came.
+        silent: Duration,
+        /// The first sample without a command.
+        since_k: u64,
+        /// Lockstep timeouts of the run.
+        timeouts: u64,
+    },
     /// A message could not be encoded.
     #[error(transparent)]
     Encode(#[from] slidewire_protocol::wire::EncodeError),
@@ -110,9 +124,10 @@ pub fn run_plant(
     stop: &AtomicBool,
 ) -> Result<PlantRunReport, PlantAgentError> {
     let keys = &config.keys;
+    let run_id = fresh_id();
+    info!(robot = keys.robot(), "run {}", id_hex(run_id));
     let pubs = declare_publishers(session, keys)?;
     let received = Arc::new(AtomicU64::new(0));
-    let state = LoopState::new(config.clone(), pubs, received.clone())?;
     // zenoh's callback only stamps and queues (or, with `LoopWait::Callback` in lockstep, runs
     // the loop itself); the queue's drops are counted in the report.
     let policy = match config.mode {
@@ -121,6 +136,20 @@ pub fn run_plant(
         LoopMode::RealTime => Some(WaitPolicy::Park),
     };
     let (tx, mut inbox) = Inbox::<Arrival>::bounded(COMMAND_QUEUE, policy.unwrap_or_default());
+    let controllers = session
+        .liveliness()
+        .declare_subscriber(keys.alive_controllers())
+        .history(true)
+        .wait()
+        .map_err(zerr)?;
+    let state = LoopState::new(
+        config.clone(),
+        pubs,
+        received.clone(),
+        run_id,
+        controllers,
+        inbox.drop_counter(),
+    )?;
     let driver = Arc::new(Mutex::new(Lockstep::new(state)));
     let sub = {
         let driver = driver.clone();
@@ -139,7 +168,7 @@ pub fn run_plant(
             .wait()
             .map_err(zerr)?
     };
-    let _announced = announce(session, config)?;
+    let _announced = announce(session, config, run_id)?;
     let matching = || driver.lock().ok().and_then(|d| d.matching()).unwrap_or(false);
     let found = wait_for_controller(session, config, &matching, stop)?;
     if !found && config.mode == LoopMode::Lockstep {

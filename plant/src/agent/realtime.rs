@@ -123,7 +123,9 @@ pub(super) fn run_real_time(
                 "no valid command for {:?}: watchdog tripped, safe torque",
                 config.watchdog_timeout
             );
+            state.unbind("the watchdog tripped");
         }
+        state.watch_controllers();
         let held = state.held;
         let lateness_us = late.as_secs_f64() * 1e6;
         tau_prev = state.step(held.as_ref(), watchdog.state(), Some(lateness_us))?;

@@ -30,6 +30,14 @@ pub struct PlantRecord {
 pub struct NetworkReport {
     /// `lockstep` or `real_time`.
     pub mode: String,
+    /// This run's id, 16 hex digits (new at every plant start).
+    pub run_id: String,
+    /// The controller bound at the end (16 hex digits), if any.
+    pub bound_controller: Option<String>,
+    /// Controllers bound during the run (1 without failover; each takeover adds one).
+    pub controller_bindings: u64,
+    /// Times the bound controller was declared gone (token vanished, watchdog, timeout).
+    pub unbindings: u64,
     /// Round trip state → command → plant, µs.
     pub rtt_us: DelaySummary,
     /// Estimated one-way delay plant → controller, µs.
@@ -46,6 +54,10 @@ pub struct NetworkReport {
     pub messages_rejected: u64,
     /// Refusals by reason.
     pub rejected: RejectCounts,
+    /// `k` of the last state published.
+    pub last_state_k: Option<u64>,
+    /// Published states whose command never arrived (gaps in `k`).
+    pub commands_missed: u64,
     /// Messages the injector dropped (both directions at the plant).
     pub injected_drops: u64,
     /// Commands dropped by the hand-off queue between zenoh's callback and the loop (full).

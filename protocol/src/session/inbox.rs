@@ -173,6 +173,11 @@ impl<T> Inbox<T> {
         )
     }
 
+    /// The shared count behind [`dropped`](Self::dropped), for whoever reports it live.
+    pub fn drop_counter(&self) -> Arc<AtomicU64> {
+        self.dropped.clone()
+    }
+
     /// Messages dropped because the queue was full.
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)

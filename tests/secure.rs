@@ -1,0 +1,318 @@
+//! The secure deployment of `config/secure/` with real processes: a TLS router with
+//! user/password authentication and access control, plant and controller as clients, and an
+//! intruder. The shipped configuration files are used as they are, with only their paths,
+//! passwords and port rewritten to this test's own (certificates are generated here, with rcgen:
+//! no private key is committed).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use common::{Agent, temp_dir};
+use rcgen::{
+    BasicConstraints, CertificateParams, CertifiedIssuer, DnType, ExtendedKeyUsagePurpose, IsCa,
+    KeyPair, KeyUsagePurpose, SanType,
+};
+use slidewire::scenario::Scenario;
+use slidewire::studies::{RunSpec, run_offline};
+use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_protocol::{Command, Keys, StateSample, decode, encode, fresh_id, id_hex};
+
+static NEXT: AtomicU64 = AtomicU64::new(0);
+
+/// Log filter of the router: zenoh's access control logs every decision at trace level.
+const ROUTER_LOG: &str = "warn,zenoh::net::routing::interceptor::access_control=trace";
+
+/// A CA and certificates signed by it, written as PEM files into `dir/certs`.
+fn write_certificates(dir: &Path, mtls_clients: &[&str]) {
+    let certs = dir.join("certs");
+    std::fs::create_dir_all(&certs).unwrap();
+    let mut ca = CertificateParams::new(Vec::<String>::new()).unwrap();
+    ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    ca.distinguished_name.push(DnType::CommonName, "slidewire test CA");
+    ca.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign];
+    let ca = CertifiedIssuer::self_signed(ca, KeyPair::generate().unwrap()).unwrap();
+    std::fs::write(certs.join("ca.crt"), ca.pem()).unwrap();
+    let leaf = |name: &str, purpose: ExtendedKeyUsagePurpose| {
+        let key = KeyPair::generate().unwrap();
+        let mut p = CertificateParams::new(vec!["localhost".to_owned()]).unwrap();
+        p.subject_alt_names.push(SanType::IpAddress("127.0.0.1".parse().unwrap()));
+        // A CN in every certificate (zenoh #2400; and mTLS subjects match on it).
+        p.distinguished_name.push(DnType::CommonName, name);
+        p.extended_key_usages = vec![purpose];
+        let cert = p.signed_by(&key, &ca).unwrap();
+        std::fs::write(certs.join(format!("{name}.crt")), cert.pem()).unwrap();
+        std::fs::write(certs.join(format!("{name}.key")), key.serialize_pem()).unwrap();
+    };
+    leaf("router", ExtendedKeyUsagePurpose::ServerAuth);
+    for client in mtls_clients {
+        leaf(client, ExtendedKeyUsagePurpose::ClientAuth);
+    }
+}
+
+/// The secure setup of one test: certificates, credentials, the shipped configurations
+/// rewritten for this directory, and the router process.
+struct Secure {
+    dir: PathBuf,
+    router: Agent,
+    router_log: PathBuf,
+    port: String,
+    passwords: [(String, String); 3],
+}
+
+const AGENTS: [&str; 3] = ["plant", "controller", "dashboard"];
+
+impl Secure {
+    fn start(tag: &str, mtls: bool) -> Self {
+        let dir = temp_dir(&format!("secure-{tag}"));
+        write_certificates(&dir, if mtls { &AGENTS } else { &[] });
+        let passwords = AGENTS.map(|a| (a.to_owned(), id_hex(fresh_id())));
+        let dictionary: String = passwords.iter().map(|(u, p)| format!("{u}:{p}\n")).collect();
+        std::fs::write(dir.join("credentials.txt"), dictionary).unwrap();
+        let mut router =
+            Self::config(&dir, "router", None, mtls).replace("127.0.0.1:7447", "127.0.0.1:0");
+        if mtls {
+            router = router.replace("enable_mtls: false", "enable_mtls: true");
+        }
+        std::fs::write(dir.join("router.json5"), router).unwrap();
+        let router_log = dir.join("router.log");
+        let config = dir.join("router.json5");
+        let router = Agent::spawn_logging(
+            &["router", "--zenoh-config", config.to_str().unwrap()],
+            ROUTER_LOG,
+            Some(&router_log),
+        );
+        let endpoint = router.endpoint();
+        assert!(endpoint.starts_with("tls/127.0.0.1:"), "{endpoint}");
+        let port = endpoint.rsplit_once(':').unwrap().1.to_owned();
+        let s = Self { dir, router, router_log, port, passwords };
+        for (i, agent) in AGENTS.iter().enumerate() {
+            let text = Self::config(&s.dir, agent, Some(&s.passwords[i].1), mtls)
+                .replace("127.0.0.1:7447", &format!("127.0.0.1:{}", s.port));
+            std::fs::write(s.dir.join(format!("{agent}.json5")), text).unwrap();
+        }
+        s
+    }
+
+    /// A shipped file of `config/secure/`, its paths pointed into `dir`.
+    fn config(dir: &Path, name: &str, password: Option<&str>, mtls: bool) -> String {
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/secure");
+        let mut text = std::fs::read_to_string(shipped.join(format!("{name}.json5"))).unwrap();
+        let certs = format!("{}/", dir.join("certs").display());
+        text = text.replace("config/secure/certs/", &certs).replace(
+            "config/secure/credentials.txt",
+            &dir.join("credentials.txt").display().to_string(),
+        );
+        if let Some(p) = password {
+            text = text.replace(&format!("CHANGE-ME-{name}-password"), p);
+            assert!(text.contains(p), "{name}.json5 has no password placeholder");
+        }
+        if mtls && name != "router" {
+            text = text
+                .replace("enable_mtls: false", "enable_mtls: true")
+                .replace(
+                    &format!("// connect_private_key: \"{certs}"),
+                    &format!("connect_private_key: \"{certs}"),
+                )
+                .replace(
+                    &format!("// connect_certificate: \"{certs}"),
+                    &format!("connect_certificate: \"{certs}"),
+                );
+        }
+        text
+    }
+
+    fn path(&self, agent: &str) -> String {
+        self.dir.join(format!("{agent}.json5")).display().to_string()
+    }
+
+    /// A zenoh session of this test process from an agent's configuration, edited by `edit`.
+    async fn session_as(
+        &self,
+        agent: &str,
+        edit: impl FnOnce(&mut zenoh::Config),
+    ) -> zenoh::Result<zenoh::Session> {
+        let mut config = zenoh::Config::from_file(self.path(agent)).unwrap();
+        // Try once: a refused login fails at once instead of retrying for 10 s.
+        config.insert_json5("connect/timeout_ms", "0").unwrap();
+        edit(&mut config);
+        zenoh::open(config).await
+    }
+
+    /// Lines of the router's log that say a put on `key` was refused.
+    fn refused_puts(&self, key: &str) -> usize {
+        let log = std::fs::read_to_string(&self.router_log).unwrap_or_default();
+        log.lines()
+            .filter(|l| l.contains("is unauthorized to Put (ingress)") && l.contains(key))
+            .count()
+    }
+}
+
+fn read_trace(path: &Path) -> Vec<[f64; 2]> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            [f[8].parse().unwrap(), f[9].parse().unwrap()]
+        })
+        .collect()
+}
+
+fn offline_torques(samples: usize) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    let scenario = Scenario::paper().with_duration(samples as f64 * 1e-3);
+    run_offline(
+        &RunSpec::new(ControllerKind::Anfsmc, None),
+        &scenario,
+        &ControllerParams::default(),
+        0,
+        &mut |s| out.push([s.tau_applied_nm[0], s.tau_applied_nm[1]]),
+    )
+    .unwrap();
+    out
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied() {
+    let secure = Secure::start(&format!("loop-{}", NEXT.fetch_add(1, Ordering::Relaxed)), false);
+    let robot = format!("secure{}", std::process::id());
+    let keys = Keys::new("slidewire", &robot).unwrap();
+
+    // No credentials: the router refuses the session.
+    let anonymous = secure
+        .session_as("dashboard", |c| {
+            c.insert_json5("transport/auth/usrpwd", "{}").unwrap();
+        })
+        .await;
+    assert!(anonymous.is_err(), "a session without credentials connected");
+    // A wrong password: refused too.
+    let wrong = secure
+        .session_as("dashboard", |c| {
+            c.insert_json5("transport/auth/usrpwd/password", "\"guess\"").unwrap();
+        })
+        .await;
+    assert!(wrong.is_err(), "a session with a wrong password connected");
+    // Plain TCP to the TLS port: no session either.
+    let plain = secure
+        .session_as("dashboard", |c| {
+            c.insert_json5("transport/link/protocols", "[\"tcp\"]").unwrap();
+            c.insert_json5("connect/endpoints", &format!("[\"tcp/127.0.0.1:{}\"]", secure.port))
+                .unwrap();
+        })
+        .await;
+    assert!(plain.is_err(), "a plain TCP session connected");
+
+    // The loop, through the router.
+    let samples = 4000usize;
+    let trace = secure.dir.join("trace.csv");
+    let json = secure.dir.join("plant.json");
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--zenoh-config",
+        &secure.path("plant"),
+        "--robot",
+        &robot,
+        "--duration",
+        &(samples as f64 * 1e-3).to_string(),
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    let _controller = Agent::spawn(&[
+        "controller",
+        "--zenoh-config",
+        &secure.path("controller"),
+        "--robot",
+        &robot,
+        "-c",
+        "anfsmc",
+    ]);
+
+    // The intruder: logged in with the dashboard's credentials (it may watch everything), a
+    // third process that forges a command for every live state, copying its run, its sample
+    // number and the bound controller's id.
+    let intruder = secure.session_as("dashboard", |_| {}).await.expect("the dashboard logs in");
+    let states = intruder.declare_subscriber(keys.state()).await.unwrap();
+    let publisher = intruder.declare_publisher(keys.command()).await.unwrap();
+    let mut forged = 0u64;
+    let mut bound_seen = 0;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while let Ok(Ok(sample)) =
+        tokio::time::timeout(Duration::from_secs(5), states.recv_async()).await
+    {
+        let s: StateSample = decode(&sample.payload().to_bytes()).unwrap();
+        bound_seen = bound_seen.max(s.bound_controller);
+        let cmd = Command {
+            robot: robot.clone(),
+            run_id: s.run_id,
+            controller_id: if s.bound_controller != 0 { s.bound_controller } else { 7 },
+            k: s.k,
+            computed_from_k: s.k,
+            torque_nm: Some([40.0, 40.0]),
+            state_send_time_ns: s.send_time_ns,
+            recv_time_ns: s.send_time_ns,
+            send_time_ns: s.send_time_ns,
+        };
+        publisher.put(encode(&cmd).unwrap()).await.unwrap();
+        forged += 1;
+        if s.k + 1 == samples as u64 || Instant::now() > deadline {
+            break;
+        }
+    }
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
+    assert!(forged >= samples as u64 / 2, "the intruder saw the live states: {forged} forged");
+    assert_ne!(bound_seen, 0, "the intruder copied a real controller id");
+
+    // Not one forged command reached the plant: it received exactly one command per state
+    // (the controller's), refused none, and its torques are the offline run's to the bit.
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let n = &v["network"];
+    assert_eq!(n["messages_received"], samples as u64, "{n}");
+    assert_eq!(n["messages_rejected"], 0, "{n}");
+    assert_eq!(n["controller_bindings"], 1, "{n}");
+    let networked = read_trace(&trace);
+    let offline = offline_torques(samples);
+    assert_eq!(networked.len(), samples);
+    for (k, (a, b)) in networked.iter().zip(&offline).enumerate() {
+        assert!(
+            a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(),
+            "k = {k}: {a:?} vs {b:?}"
+        );
+    }
+    // Every attempt is in the router's log.
+    let refused = secure.refused_puts(&keys.command());
+    assert!(
+        refused as u64 >= forged,
+        "the router logged {refused} refused puts on {} for {forged} attempts",
+        keys.command()
+    );
+    let _ = intruder.close().await;
+    drop(secure.router);
+    let _ = std::fs::remove_dir_all(&secure.dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mutual_tls_refuses_a_client_without_a_certificate() {
+    let secure = Secure::start(&format!("mtls-{}", NEXT.fetch_add(1, Ordering::Relaxed)), true);
+    // With its certificate (and its credentials), the dashboard logs in.
+    let ok = secure.session_as("dashboard", |_| {}).await;
+    assert!(ok.is_ok(), "the dashboard with its certificate was refused: {:?}", ok.err());
+    // The right password but no client certificate: refused.
+    let no_cert = secure
+        .session_as("dashboard", |c| {
+            c.insert_json5("transport/link/tls/enable_mtls", "false").unwrap();
+        })
+        .await;
+    assert!(no_cert.is_err(), "a client without a certificate connected under mTLS");
+    if let Ok(s) = ok {
+        let _ = s.close().await;
+    }
+    drop(secure.router);
+    let _ = std::fs::remove_dir_all(&secure.dir);
+}
