@@ -406,11 +406,20 @@ pub async fn dashboard(
         }
     }
     .context("the dashboard thread died")??;
+    // A restarted plant started a new recording: the earlier ones first.
+    for (file, accounting) in &report.earlier_recordings {
+        print!("{}", slidewire_dashboard::recorder::accounting_text(accounting, ""));
+        println!("wrote {file} (an earlier run)");
+    }
     print!("{}", report_text(&report));
-    if let Some(p) = output.path() {
-        println!("wrote {} (open it with `rerun {}`)", p.display(), p.display());
+    if report.late_run_messages > 0 {
+        println!("{} late messages of an ended run were dropped", report.late_run_messages);
+    }
+    if output.path().is_some() {
+        let p = &report.output;
+        println!("wrote {p} (open it with `rerun {p}`)");
         if !footer {
-            println!("no footer: add one with `rerun rrd optimize {} -o <out.rrd>`", p.display());
+            println!("no footer: add one with `rerun rrd optimize {p} -o <out.rrd>`");
         }
     }
     let _ = session.close().await;

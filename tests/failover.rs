@@ -1,0 +1,513 @@
+//! Parts fail and come back, with real processes: a hot standby takes over from a killed
+//! primary (again and again), a second controller is never applied, a restarted plant is a new
+//! run, a lockstep plant gives up on a controller that is gone, and a restarted router is
+//! reconnected to.
+//!
+//! Time bounds come from the plant's own samples (its trace and telemetry: one sample per
+//! millisecond of its clock), not from this thread's clock; waits are bounded by timeouts.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
+mod common;
+
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use common::{Agent, temp_dir};
+use slidewire::scenario::Scenario;
+use slidewire::studies::{RunSpec, run_offline};
+use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_protocol::session::SessionOptions;
+use slidewire_protocol::{Keys, PlantTelemetry, WatchdogState, decode};
+
+static NEXT: AtomicU64 = AtomicU64::new(0);
+
+fn robot(tag: &str) -> String {
+    format!("{tag}-{}-{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed))
+}
+
+/// One row of the plant's `--trace`.
+#[derive(Clone, Copy, Debug)]
+struct Row {
+    k: u64,
+    tau_cmd: [f64; 2],
+    tau_applied: [f64; 2],
+    from_k: Option<u64>,
+}
+
+fn read_trace(path: &Path) -> Vec<Row> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Row {
+                k: f[0].parse().unwrap(),
+                tau_cmd: [f[6].parse().unwrap(), f[7].parse().unwrap()],
+                tau_applied: [f[8].parse().unwrap(), f[9].parse().unwrap()],
+                from_k: f[10].parse().ok(),
+            }
+        })
+        .collect()
+}
+
+fn offline_torques(kind: ControllerKind, saturation: Option<f64>, samples: usize) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    let scenario =
+        Scenario::paper().with_saturation(saturation).with_duration(samples as f64 * 1e-3);
+    run_offline(
+        &RunSpec::new(kind, saturation),
+        &scenario,
+        &ControllerParams::default(),
+        0,
+        &mut |s| out.push([s.tau_applied_nm[0], s.tau_applied_nm[1]]),
+    )
+    .unwrap();
+    out
+}
+
+fn assert_bit_identical(networked: &[[f64; 2]], offline: &[[f64; 2]], what: &str) {
+    assert_eq!(networked.len(), offline.len(), "{what}");
+    for (k, (a, b)) in networked.iter().zip(offline).enumerate() {
+        assert!(
+            a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(),
+            "{what}: k = {k}: {a:?} vs {b:?}"
+        );
+    }
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+/// Plant telemetry as an observer sees it.
+type Samples =
+    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
+
+struct Observer {
+    session: zenoh::Session,
+    telemetry: Samples,
+}
+
+impl Observer {
+    async fn connect(endpoint: &str, keys: &Keys) -> Self {
+        let session =
+            slidewire::agents::open_session(&SessionOptions::connecting([endpoint.to_owned()]))
+                .await
+                .unwrap();
+        let telemetry = session.declare_subscriber(keys.plant_telemetry()).await.unwrap();
+        Self { session, telemetry }
+    }
+
+    fn next(&self) -> PlantTelemetry {
+        let s = self
+            .telemetry
+            .recv_timeout(Duration::from_secs(30))
+            .unwrap()
+            .expect("no plant telemetry for 30 s");
+        decode::<PlantTelemetry>(&s.payload().to_bytes()).unwrap()
+    }
+
+    /// The first telemetry message (within 60 s) for which `f` holds.
+    fn wait_for(&self, what: &str, f: &dyn Fn(&PlantTelemetry) -> bool) -> PlantTelemetry {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        loop {
+            let t = self.next();
+            if f(&t) {
+                return t;
+            }
+            assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        }
+    }
+
+    fn drain(&self) {
+        while let Ok(Some(_)) = self.telemetry.try_recv() {}
+    }
+}
+
+/// Waits (60 s at most) until the log file at `path` has a line containing `text`.
+fn wait_for_line(path: &Path, text: &str) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !std::fs::read_to_string(path).unwrap_or_default().contains(text) {
+        assert!(Instant::now() < deadline, "{} never said `{text}`", path.display());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn controlled(t: &PlantTelemetry) -> bool {
+    t.watchdog == WatchdogState::Ok && t.command_from_k == Some(t.k) && t.bound_controller != 0
+}
+
+/// What one takeover looked like at the plant.
+#[derive(Debug)]
+struct Takeover {
+    /// Periods (ms) without a fresh command: from the primary's last to the standby's first.
+    gap_ms: u64,
+    /// |u_standby,first − u_primary,last|, N·m (largest joint).
+    step_nm: f64,
+    /// Largest |u_k − u_{k−1}| over the 500 periods of steady control before, N·m.
+    normal_nm: f64,
+}
+
+/// The takeover after a kill at plant sample `killed_k`, read off the plant's trace.
+fn takeover_at(rows: &[Row], killed_k: u64) -> Takeover {
+    let fresh = |r: &Row| r.from_k == Some(r.k);
+    // The primary's last fresh period at or before the kill, and the first fresh one after it.
+    let kill = rows.iter().position(|r| r.k == killed_k).unwrap();
+    let last = (0..=kill).rev().find(|&i| fresh(&rows[i])).unwrap();
+    let mut first = last + 1;
+    while !fresh(&rows[first]) {
+        first += 1;
+    }
+    let step = |a: &Row, b: &Row| {
+        (a.tau_cmd[0] - b.tau_cmd[0]).abs().max((a.tau_cmd[1] - b.tau_cmd[1]).abs())
+    };
+    let normal = (last.saturating_sub(500)..last)
+        .filter(|&i| fresh(&rows[i]) && fresh(&rows[i + 1]))
+        .map(|i| step(&rows[i + 1], &rows[i]))
+        .fold(0.0, f64::max);
+    Takeover {
+        gap_ms: rows[first].k - rows[last].k - 1,
+        step_nm: step(&rows[first], &rows[last]),
+        normal_nm: normal,
+    }
+}
+
+fn percentile(sorted: &[u64], p: f64) -> u64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_hot_standby_takes_over_from_a_killed_primary_ten_times_and_never_two_are_applied() {
+    let dir = temp_dir("failover");
+    let robot = robot("standby");
+    let trace = dir.join("plant.csv");
+    let report = dir.join("plant.json");
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--realtime",
+        "--timing",
+        "hybrid",
+        "--saturation",
+        "50",
+        "--duration",
+        "300",
+        "--safe-torque",
+        "gravity-hold",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+        report.to_str().unwrap(),
+    ]);
+    let endpoint = plant.endpoint();
+    let keys = Keys::new("slidewire", &robot).unwrap();
+    let obs = Observer::connect(&endpoint, &keys).await;
+    // Each controller's log tells when it answers (it subscribed to the states).
+    let spawned = AtomicU64::new(0);
+    let controller = |standby: bool| {
+        let log = dir.join(format!("controller-{}.log", spawned.fetch_add(1, Ordering::Relaxed)));
+        let mut args =
+            vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &endpoint];
+        if standby {
+            args.push("--standby");
+        }
+        (Agent::spawn_logging(&args, "warn,slidewire_controller=info", Some(&log)), log)
+    };
+    // Both start before the run's first sample: the standby's law sees every state.
+    let mut active = controller(false);
+    let mut standby = controller(true);
+    let mut kills = Vec::new();
+    let first = obs.wait_for("control", &controlled);
+    let mut bound = first.bound_controller;
+    for i in 0..10 {
+        // The standby is up (it answers once it follows the states), then steady control for
+        // half a second of plant time.
+        wait_for_line(&standby.1, "controller answering");
+        let steady = obs.wait_for("steady control", &controlled);
+        obs.wait_for("half a second of it", &|t| t.k > steady.k + 500 && controlled(t));
+        obs.drain();
+        active.0.kill();
+        let killed = obs.next();
+        kills.push(killed.k);
+        let after = obs
+            .wait_for("the standby's control", &|t| controlled(t) && t.bound_controller != bound);
+        assert_ne!(after.bound_controller, 0);
+        bound = after.bound_controller;
+        // The killed one comes back as a returning primary (without --standby): it must stand
+        // by, since the plant is bound to the former standby; every other time as a standby.
+        let back = controller(i % 2 == 0);
+        active = std::mem::replace(&mut standby, back);
+    }
+    obs.wait_for("control at the end", &|t| controlled(t) && t.bound_controller == bound);
+    plant.interrupt();
+    assert!(plant.wait(Duration::from_secs(60)), "the plant did not stop cleanly");
+    drop((active, standby));
+    let rows = read_trace(&trace);
+    let takeovers: Vec<Takeover> = kills.iter().map(|&k| takeover_at(&rows, k)).collect();
+    let mut gaps: Vec<u64> = takeovers.iter().map(|t| t.gap_ms).collect();
+    gaps.sort_unstable();
+    println!("takeovers (gap ms, step N·m, normal per-period change N·m): {takeovers:?}");
+    println!(
+        "failover gap over {} kills: min {} ms, median {} ms, p90 {} ms, max {} ms",
+        gaps.len(),
+        gaps[0],
+        percentile(&gaps, 0.5),
+        percentile(&gaps, 0.9),
+        gaps[gaps.len() - 1]
+    );
+    // Commands missing at the plant: the target is ≤ 20 ms; the bound is 100 ms so that a
+    // loaded 2-core CI machine (a kill, a TCP close, a liveliness update and a state each way,
+    // among 4 busy processes) does not fail it.
+    assert!(gaps[gaps.len() - 1] <= 100, "a failover gap over 100 ms: {gaps:?}");
+    let v = json(&report);
+    let n = &v["network"];
+    println!("plant: {n}");
+    assert_eq!(n["controller_bindings"], 11, "one binding per takeover: {n}");
+    // Never two applied: no command of another controller than the bound one was ever
+    // offered, and each takeover bound exactly one new controller.
+    assert_eq!(n["rejected"]["foreign_controller"], 0, "{n}");
+    // Bumpless: the first command of the new controller is no farther from the primary's last
+    // than one period of normal control moves it (with 25 % + 1 N·m of slack: a standby that
+    // joined mid-run integrated its adaptive estimates from a later start, see the README).
+    for t in &takeovers {
+        assert!(t.step_nm <= 1.25 * t.normal_nm + 1.0, "a bump at a takeover: {t:?}");
+    }
+    let _ = obs.session.close().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_second_controller_for_the_same_robot_stands_by_and_is_never_applied() {
+    let dir = temp_dir("second");
+    let robot = robot("second");
+    let trace = dir.join("plant.csv");
+    let report = dir.join("plant.json");
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--duration",
+        "4",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+        report.to_str().unwrap(),
+    ]);
+    let endpoint = plant.endpoint();
+    let first_log = dir.join("first.log");
+    let first = Agent::spawn_logging(
+        &["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint],
+        "warn,slidewire_controller=info",
+        Some(&first_log),
+    );
+    wait_for_line(&first_log, "controller answering");
+    // Another law, started while the first one controls the arm: it must not be applied.
+    let second_log = dir.join("second.log");
+    let mut second = Agent::spawn_logging(
+        &["controller", "--robot", &robot, "-c", "sfsmc", "--connect", &endpoint],
+        "warn",
+        Some(&second_log),
+    );
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
+    let line = second.line_with("commands sent", Duration::from_secs(30));
+    assert!(second.wait(Duration::from_secs(30)));
+    drop(first);
+    // Detected: the second one says who the plant obeys, and stood by.
+    let log = std::fs::read_to_string(&second_log).unwrap();
+    assert!(log.contains("standing by"), "{log}");
+    assert!(line.contains(" 0 commands sent"), "{line}");
+    // Never applied: the torques are ANFSMC's, to the bit, and one controller was ever bound.
+    let rows = read_trace(&trace);
+    let applied: Vec<[f64; 2]> = rows.iter().map(|r| r.tau_applied).collect();
+    assert_bit_identical(&applied, &offline_torques(ControllerKind::Anfsmc, None, 4000), "anfsmc");
+    let n = &json(&report)["network"];
+    assert_eq!(n["controller_bindings"], 1, "{n}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn a_restarted_plant_is_a_new_run_the_controller_starts_afresh_and_the_dashboard_a_new_file() {
+    let dir = temp_dir("restart");
+    let robot = robot("restart");
+    // The controller and the dashboard stay; the plant comes and goes (it connects to them).
+    let controller = Agent::spawn(&[
+        "controller",
+        "--robot",
+        &robot,
+        "-c",
+        "anfsmc-as",
+        "--stay",
+        "--listen",
+        "tcp/127.0.0.1:0",
+    ]);
+    let controller_ep = controller.endpoint();
+    let rrd = dir.join("rec.rrd");
+    let mut dashboard = Agent::spawn(&[
+        "dashboard",
+        "--robot",
+        &robot,
+        "--rrd",
+        rrd.to_str().unwrap(),
+        "--listen",
+        "tcp/127.0.0.1:0",
+    ]);
+    let dashboard_ep = dashboard.endpoint();
+    let offline = offline_torques(ControllerKind::AnfsmcAs, Some(50.0), 2000);
+    let mut runs = Vec::new();
+    for run in 0..2 {
+        let trace = dir.join(format!("run{run}.csv"));
+        let json_path = dir.join(format!("run{run}.json"));
+        let mut plant = Agent::spawn(&[
+            "plant",
+            "--robot",
+            &robot,
+            "--saturation",
+            "50",
+            "--duration",
+            "2",
+            "--wait-for-dashboard",
+            "--connect",
+            &controller_ep,
+            "--connect",
+            &dashboard_ep,
+            "--trace",
+            trace.to_str().unwrap(),
+            "--json",
+            json_path.to_str().unwrap(),
+        ]);
+        assert!(plant.wait(Duration::from_secs(120)), "plant run {run} failed");
+        // Each run is the offline run to the bit: the second one started the law afresh
+        // (b̂ and ζ from their initial values), as the plant started from its initial state.
+        let rows = read_trace(&trace);
+        let applied: Vec<[f64; 2]> = rows.iter().map(|r| r.tau_applied).collect();
+        assert_bit_identical(&applied, &offline, &format!("run {run}"));
+        runs.push(json(&json_path)["network"]["run_id"].as_str().unwrap().to_owned());
+    }
+    assert_ne!(runs[0], runs[1], "a restarted plant is a new run");
+    dashboard.interrupt();
+    // The dashboard: one file per run, each with every sample in order.
+    let second = dir.join("rec-run2.rrd");
+    let earlier = dashboard.line_with("an earlier run", Duration::from_secs(60));
+    assert!(earlier.contains("rec.rrd"), "{earlier}");
+    let last = dashboard.line_with(&format!("{robot}/state:"), Duration::from_secs(30));
+    assert!(last.contains("2000 samples, 0 gaps, 0 out of order"), "{last}");
+    assert!(dashboard.wait(Duration::from_secs(30)));
+    assert!(rrd.exists() && second.exists(), "{} and {}", rrd.display(), second.display());
+    drop(controller);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_lockstep_plant_whose_controller_is_gone_gives_up_with_a_clear_message() {
+    let dir = temp_dir("giveup");
+    let robot = robot("giveup");
+    let log = dir.join("plant.log");
+    // A long run: without giving up, it would wait one timeout per sample for 10 minutes.
+    let mut plant = Agent::spawn_logging(
+        &[
+            "plant",
+            "--robot",
+            &robot,
+            "--duration",
+            "600",
+            "--lockstep-timeout",
+            "100ms",
+            "--give-up",
+            "1s",
+            "--listen",
+            "tcp/127.0.0.1:0",
+        ],
+        "warn",
+        Some(&log),
+    );
+    let endpoint = plant.endpoint();
+    let keys = Keys::new("slidewire", &robot).unwrap();
+    let obs = Observer::connect(&endpoint, &keys).await;
+    let mut controller =
+        Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
+    let t = obs.wait_for("control", &|t| t.command_from_k == Some(t.k));
+    obs.wait_for("a while of control", &|x| x.k > t.k + 200);
+    controller.kill();
+    assert!(!plant.wait(Duration::from_secs(60)), "the plant should fail, not finish");
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("the controller is gone, giving up"), "{text}");
+    assert!(text.contains("lockstep timeouts"), "{text}");
+    let _ = obs.session.close().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A free TCP port on loopback (bound and released: the router takes it right after).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn agents_in_client_mode_ride_out_a_router_restart() {
+    let dir = temp_dir("router-restart");
+    let robot = robot("router");
+    let port = free_port();
+    let router_ep = format!("tcp/127.0.0.1:{port}");
+    let router_args = ["router", "--listen", router_ep.as_str()];
+    let mut router = Agent::spawn(&router_args);
+    router.endpoint();
+    let report = dir.join("plant.json");
+    let client = ["--mode", "client", "--connect", router_ep.as_str()];
+    let mut plant_args = vec![
+        "plant",
+        "--robot",
+        &robot,
+        "--realtime",
+        "--timing",
+        "hybrid",
+        "--duration",
+        "120",
+        "--watchdog",
+        "50ms",
+        "--safe-torque",
+        "gravity-hold",
+        "--json",
+        report.to_str().unwrap(),
+    ];
+    plant_args.extend(client);
+    let mut plant = Agent::spawn(&plant_args);
+    let mut controller_args = vec!["controller", "--robot", &robot, "-c", "anfsmc", "--stay"];
+    controller_args.extend(client);
+    let _controller = Agent::spawn(&controller_args);
+    let keys = Keys::new("slidewire", &robot).unwrap();
+    let mut opts = SessionOptions::connecting([router_ep.clone()]);
+    opts.mode = Some(slidewire_protocol::session::Mode::Client);
+    let session = slidewire::agents::open_session(&opts).await.unwrap();
+    let telemetry = session.declare_subscriber(keys.plant_telemetry()).await.unwrap();
+    let obs = Observer { session, telemetry };
+    let before = obs.wait_for("control through the router", &controlled);
+    obs.wait_for("steady control", &|t| t.k > before.k + 500 && controlled(t));
+    router.kill();
+    // A new router on the same endpoint: every client reconnects by itself.
+    let router = Agent::spawn(&router_args);
+    router.endpoint();
+    let back = obs.wait_for("control after the restart", &|t| {
+        controlled(t) && t.k > before.k + 500 && t.watchdog_trips >= 1
+    });
+    obs.wait_for("steady control again", &|t| t.k > back.k + 500 && controlled(t));
+    plant.interrupt();
+    assert!(plant.wait(Duration::from_secs(60)), "the plant did not stop cleanly");
+    let n = &json(&report)["network"];
+    // The gap ran on the safe torque and was counted.
+    assert!(n["watchdog_trips"].as_u64().unwrap() >= 1, "{n}");
+    assert!(n["safe_torque_periods"].as_u64().unwrap() > 0, "{n}");
+    assert!(n["commands_missed"].as_u64().unwrap() > 0, "{n}");
+    println!(
+        "router restart: {} safe-torque periods, {} commands missed, {} watchdog trips",
+        n["safe_torque_periods"], n["commands_missed"], n["watchdog_trips"]
+    );
+    let _ = obs.session.close().await;
+    drop(router);
+    let _ = std::fs::remove_dir_all(dir);
+}
