@@ -9,7 +9,7 @@ use anyhow::Context as _;
 use slidewire_controller::ControllerKind;
 use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controller};
 use slidewire_plant::agent::{
-    NetworkReport, PlantAgentConfig, PlantRecord, PlantRunReport, run_plant,
+    NetworkReport, PlantAgentConfig, PlantRecord, PlantRunReport, RecordSink, run_plant_into,
 };
 use slidewire_protocol::session::{SessionOptions, fetch_run_info};
 use slidewire_protocol::{AgentKind, Keys};
@@ -97,36 +97,6 @@ pub fn metrics_of(records: &[PlantRecord], scenario: &Scenario) -> Metrics {
         acc.push(r.t_s, &e, &r.tau_applied_nm);
     }
     acc.finish()
-}
-
-/// Writes the plant's samples as CSV with every float in shortest round-trip form (reading it
-/// back gives the same bits).
-pub fn write_trace(path: &PathBuf, records: &[PlantRecord]) -> anyhow::Result<()> {
-    use std::fmt::Write as _;
-    let mut text = String::from(
-        "k,t_s,q1_rad,q2_rad,qdot1_rad_s,qdot2_rad_s,tau_cmd1_nm,tau_cmd2_nm,tau_applied1_nm,tau_applied2_nm,command_from_k\n",
-    );
-    for r in records {
-        let _ = writeln!(
-            text,
-            "{},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{}",
-            r.k,
-            r.t_s,
-            r.q[0],
-            r.q[1],
-            r.qdot[0],
-            r.qdot[1],
-            r.tau_cmd_nm[0],
-            r.tau_cmd_nm[1],
-            r.tau_applied_nm[0],
-            r.tau_applied_nm[1],
-            r.command_from_k.map_or_else(String::new, |k| k.to_string())
-        );
-    }
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)?;
-    }
-    std::fs::write(path, text).with_context(|| format!("writing --trace {}", path.display()))
 }
 
 /// The network summary printed at the end of a run.
@@ -231,6 +201,14 @@ pub async fn plant(
     for l in locators(&session).await {
         println!("plant {} listening on {l}", config.keys.robot());
     }
+    // Metrics and trace are streamed: a run of any length keeps no per-sample records.
+    let mut config = config;
+    config.record = false;
+    let sink = Arc::new(std::sync::Mutex::new(crate::sink::PlantSink::new(
+        scenario.reference,
+        scenario.settling_tolerance_rad,
+        trace.as_deref(),
+    )?));
     let plant_done = Arc::new(AtomicBool::new(false));
     let controller_kind = json.is_some().then(|| {
         let (s, keys, done) = (session.clone(), config.keys.clone(), plant_done.clone());
@@ -238,16 +216,22 @@ pub async fn plant(
     });
     let stop = Arc::new(AtomicBool::new(false));
     let s = session.clone();
-    let result =
-        run_blocking_until_signal("plant", stop, move |stop| run_plant(&s, &config, stop)).await;
+    let into: Box<dyn RecordSink> = Box::new(sink.clone());
+    let result = run_blocking_until_signal("plant", stop, move |stop| {
+        run_plant_into(&s, &config, stop, Some(into))
+    })
+    .await;
     plant_done.store(true, Ordering::Relaxed);
     let report = result??;
-    let metrics = metrics_of(&report.records, scenario);
+    let (metrics, rows, trace_drops) = {
+        let mut sink = sink.lock().map_err(|_| anyhow::anyhow!("the plant's sink was poisoned"))?;
+        let (metrics, rows) = sink.finish()?;
+        (metrics, rows, sink.trace_drops)
+    };
     print!("{}", crate::report::metrics_lines(&metrics, "plant"));
     print!("{}", network_table(&report.network));
-    if let Some(path) = &trace {
-        write_trace(path, &report.records)?;
-        println!("wrote {}", path.display());
+    if let (Some(path), Some(rows)) = (&trace, rows) {
+        println!("wrote {} ({rows} samples, {trace_drops} dropped by the writer)", path.display());
     }
     if let (Some(path), Some(kind)) = (&json, controller_kind) {
         // The task only fails if it panicked: then the kind is as unknown as if nobody answered.

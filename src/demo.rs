@@ -14,17 +14,20 @@ use slidewire_dashboard::agent::{Expected, default_rrd_path};
 use slidewire_dashboard::{
     DashboardConfig, DashboardControl, DashboardReport, Output, run_dashboard,
 };
-use slidewire_plant::agent::{NetworkReport, PlantAgentConfig, PlantRunReport, Timing, run_plant};
+use slidewire_plant::agent::{
+    NetworkReport, PlantAgentConfig, PlantRunReport, RecordSink, Timing, run_plant_into,
+};
 use slidewire_protocol::inject::LinkSpec;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{Keys, LoopMode};
 use tracing::info;
 
-use crate::agents::{locators, metrics_of, network_table, open_session, shutdown_signal};
+use crate::agents::{locators, network_table, open_session, shutdown_signal};
 use crate::commands::load_params;
 use crate::offline::RunOutcome;
 use crate::report::{RecordingReport, Report, ReportCommand, RunEntry, metrics_table};
 use crate::scenario::Scenario;
+use crate::sink::{PlantSink, TorqueDigest};
 use crate::studies::{RunReport, RunSpec, run_offline};
 
 /// What `slidewire demo` runs.
@@ -108,6 +111,16 @@ pub async fn start_pair(
     controller: ControllerAgentConfig,
     stop: Arc<AtomicBool>,
 ) -> anyhow::Result<PairHandle> {
+    start_pair_into(plant, controller, stop, None).await
+}
+
+/// [`start_pair`], the plant handing every sample to `sink` as it happens.
+pub async fn start_pair_into(
+    plant: PlantAgentConfig,
+    controller: ControllerAgentConfig,
+    stop: Arc<AtomicBool>,
+    sink: Option<Box<dyn RecordSink>>,
+) -> anyhow::Result<PairHandle> {
     let plant_session = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await?;
     let plant_endpoints = locators(&plant_session).await;
     anyhow::ensure!(!plant_endpoints.is_empty(), "the plant session has no listening endpoint");
@@ -135,7 +148,7 @@ pub async fn start_pair(
         std::thread::Builder::new()
             .name("plant".into())
             .spawn(move || {
-                let _ = plant_tx.send(run_plant(&s, &plant, &stop));
+                let _ = plant_tx.send(run_plant_into(&s, &plant, &stop, sink));
             })
             .context("spawning the plant")?;
     }
@@ -303,7 +316,17 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
         }
     );
     let samples = plant.samples;
-    let handle = start_pair(plant, controller, Arc::new(AtomicBool::new(false))).await?;
+    // Metrics and the bit-identity check are streamed: a demo of any length keeps no
+    // per-sample records.
+    plant.record = false;
+    let sink = Arc::new(std::sync::Mutex::new(PlantSink::new(
+        scenario.reference,
+        scenario.settling_tolerance_rad,
+        None,
+    )?));
+    let into: Box<dyn RecordSink> = Box::new(sink.clone());
+    let handle =
+        start_pair_into(plant, controller, Arc::new(AtomicBool::new(false)), Some(into)).await?;
     let dashboard = if opts.dashboard {
         let output = match (&opts.viewer, &opts.rrd) {
             (Some(url), _) => Output::Viewer(url.clone()),
@@ -334,7 +357,7 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
             // Every stream, up to what its agent says it sent last.
             let expect = match &outcome {
                 Ok(o) if !o.plant.interrupted => {
-                    let last = o.plant.records.last().map(|r| r.k);
+                    let last = sink.lock().ok().and_then(|s| s.last_k);
                     vec![Expected {
                         robot: opts.robot.clone(),
                         state: o.plant.network.last_state_k,
@@ -351,7 +374,10 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     };
     let outcome = outcome?;
     let spec = RunSpec::new(opts.kind, opts.saturation_nm);
-    let metrics = metrics_of(&outcome.plant.records, &scenario);
+    let (metrics, digest) = {
+        let mut s = sink.lock().map_err(|_| anyhow::anyhow!("the plant's sink was poisoned"))?;
+        (s.finish()?.0, s.digest)
+    };
     let last = outcome.controller.last_output;
     let run = RunReport::new(
         &spec,
@@ -367,16 +393,10 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     let offline_bit_identical =
         (mode == LoopMode::Lockstep && opts.inject.is_ideal() && !outcome.plant.interrupted)
             .then(|| {
-                let mut offline = Vec::new();
-                run_offline(&spec, &scenario, &params, 0, &mut |s| offline.push(s.tau_applied_nm))
+                let mut offline = TorqueDigest::default();
+                run_offline(&spec, &scenario, &params, 0, &mut |s| offline.push(&s.tau_applied_nm))
                     .ok()?;
-                Some(
-                    offline.len() == outcome.plant.records.len()
-                        && offline.iter().zip(&outcome.plant.records).all(|(a, b)| {
-                            a[0].to_bits() == b.tau_applied_nm[0].to_bits()
-                                && a[1].to_bits() == b.tau_applied_nm[1].to_bits()
-                        }),
-                )
+                Some(offline == digest)
             })
             .flatten();
     print!("\n{}", metrics_table(std::slice::from_ref(&run)));

@@ -24,4 +24,5 @@ pub mod plots;
 pub mod recording;
 pub mod report;
 pub mod scenario;
+pub mod sink;
 pub mod studies;

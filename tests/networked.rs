@@ -36,6 +36,7 @@ fn configs(
     let (mut plant, mut controller) =
         agent_configs(scenario, &keys(tag), kind, ControllerParams::default(), LoopMode::Lockstep);
     plant.wait_for_controller = Duration::from_secs(20);
+    plant.record = true;
     plant.lockstep_timeout = Duration::from_secs(5);
     controller.wait_for_plant = Duration::from_secs(20);
     (plant, controller)

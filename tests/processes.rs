@@ -230,3 +230,48 @@ async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control
     assert!(plant.wait(Duration::from_secs(30)), "the plant did not stop cleanly on SIGINT");
     let _ = observer.close().await;
 }
+
+/// The plant's peak resident memory (VmHWM, kB) while `slidewire plant` runs `duration_s` of
+/// lockstep against a controller, polled from /proc until the process exits.
+fn plant_peak_kb(duration_s: u32) -> u64 {
+    let robot = robot("memory");
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--duration",
+        &duration_s.to_string(),
+        "--listen",
+        "tcp/127.0.0.1:0",
+    ]);
+    let endpoint = plant.endpoint();
+    let _controller =
+        Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
+    let status = format!("/proc/{}/status", plant.child.id());
+    let mut peak = 0;
+    let deadline = Instant::now() + Duration::from_secs(600);
+    while plant.child.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the plant did not finish");
+        let text = std::fs::read_to_string(&status).unwrap_or_default();
+        if let Some(kb) = text
+            .lines()
+            .find_map(|l| l.strip_prefix("VmHWM:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        {
+            peak = peak.max(kb);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(plant.wait(Duration::from_secs(5)));
+    peak
+}
+
+#[test]
+fn a_long_run_keeps_no_per_sample_records() {
+    // Kept records would be ~100 bytes per sample: 90 000 more samples, ≈ 9 MB more memory.
+    // Streamed metrics keep the plant's peak the same whatever the run's length.
+    let short = plant_peak_kb(10);
+    let long = plant_peak_kb(100);
+    println!("plant peak RSS: 10 s run {short} kB, 100 s run {long} kB");
+    assert!(long < short + 4_000, "memory grows with the run: {short} kB → {long} kB");
+}

@@ -224,6 +224,7 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
         let (mut plant, mut controller) =
             agent_configs(&scenario, &keys, kind, ControllerParams::default(), LoopMode::Lockstep);
         plant.wait_for_dashboard = true;
+        plant.record = true;
         controller.wait_for_dashboard = true;
         let h = start_pair(plant, controller, Arc::new(AtomicBool::new(false))).await.unwrap();
         endpoints.extend(h.plant_endpoints.iter().cloned());
@@ -330,6 +331,15 @@ async fn a_dashboard_killed_mid_run_leaves_a_file_readable_up_to_its_last_flush(
         assert!(Instant::now() < deadline);
     };
     dashboard.kill();
+    // Where the plant was when the dashboard died, from the plant's own telemetry (not this
+    // thread's clock, which a loaded machine may have descheduled): the first message after
+    // the queue is drained was published after the kill, so its k bounds what was recorded.
+    while let Ok(Some(_)) = telemetry.try_recv() {}
+    let after_kill_k = {
+        let s =
+            telemetry.recv_timeout(Duration::from_secs(30)).unwrap().expect("no plant telemetry");
+        decode::<PlantTelemetry>(&s.payload().to_bytes()).unwrap().k
+    };
     // No footer: strict verification fails, the lenient one and the reader work.
     let path = rrd.to_str().unwrap();
     assert!(rerun_cli(&["rrd", "verify", "--check-footers=false", path]).status.success());
@@ -337,10 +347,11 @@ async fn a_dashboard_killed_mid_run_leaves_a_file_readable_up_to_its_last_flush(
     let q = &seen["entities"][format!("/{robot}/joints/q")];
     let rows = q["rows"].as_u64().unwrap();
     // Flushed at least once a second: at most ~1 s (plus delivery) is lost, and what is there
-    // is every sample from the first, without holes.
+    // is every sample from the first, without holes. Nothing after the kill: at most the
+    // plant's k then (+ 20 samples for telemetry still in flight when it was drained).
     assert!(
-        rows + 1500 >= killed_at_k && rows <= killed_at_k + 200,
-        "{rows} rows, killed at k = {killed_at_k}"
+        rows + 1500 >= killed_at_k && rows <= after_kill_k + 20,
+        "{rows} rows, kill seen at k = {killed_at_k}, first k after it {after_kill_k}"
     );
     assert_eq!(q["first_sample"], 0);
     assert_eq!(q["distinct_samples"].as_u64(), Some(rows), "{q}");

@@ -67,7 +67,9 @@ pub struct PlantAgentConfig {
     pub seed: u64,
     /// Publish [`PlantTelemetry`] every period.
     pub telemetry: bool,
-    /// Keep every sample in the report (for metrics and traces).
+    /// Keep every sample in the report's `records` (tests, short runs: a day at 1 kHz would be
+    /// gigabytes). Off by default: long runs stream their samples to a
+    /// [`RecordSink`](super::RecordSink) instead.
     pub record: bool,
     /// Free-form scenario description for the run info (JSON text).
     pub details_json: String,
@@ -98,7 +100,7 @@ impl PlantAgentConfig {
             inject_in: LinkSpec::default(),
             seed: 0,
             telemetry: true,
-            record: true,
+            record: false,
             details_json: String::from("{}"),
             progress_every: Duration::from_secs(1),
         }

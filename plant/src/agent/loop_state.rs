@@ -21,7 +21,7 @@ use zenoh::sample::{Sample, SampleKind};
 
 use super::clock::{ClockSync, Exchange};
 use super::delay::DelayHistogram;
-use super::report::{NetworkReport, PlantRecord, PlantRunReport};
+use super::report::{NetworkReport, PlantRecord, PlantRunReport, RecordSink};
 use super::{PlantAgentConfig, PlantAgentError, zerr};
 use crate::supervisor::{CommandGate, Rejection, ValidCommand};
 use crate::{Plant, Vec2, saturate};
@@ -76,6 +76,8 @@ pub(super) struct LoopState {
     pub(super) started: Instant,
     /// The `foreign_controller` count when a refusal of that kind was last logged.
     foreign_logged_at: u64,
+    /// Where every sample goes as it happens, if anywhere.
+    pub(super) sink: Option<Box<dyn RecordSink>>,
 }
 
 impl LoopState {
@@ -137,6 +139,7 @@ impl LoopState {
             controllers,
             queue_drops,
             foreign_logged_at: 0,
+            sink: None,
         })
     }
 
@@ -289,16 +292,20 @@ impl LoopState {
                 }
             };
         let tau_applied = saturate(&tau_cmd, self.config.plant.torque_limit_nm);
+        let record = PlantRecord {
+            k: s.k,
+            t_s: s.t_s,
+            q: s.q,
+            qdot: s.qdot,
+            tau_cmd_nm: tau_cmd,
+            tau_applied_nm: tau_applied,
+            command_from_k: from_k,
+        };
+        if let Some(sink) = self.sink.as_mut() {
+            sink.record(&record);
+        }
         if self.config.record {
-            self.records.push(PlantRecord {
-                k: s.k,
-                t_s: s.t_s,
-                q: s.q,
-                qdot: s.qdot,
-                tau_cmd_nm: tau_cmd,
-                tau_applied_nm: tau_applied,
-                command_from_k: from_k,
-            });
+            self.records.push(record);
         }
         self.plant.step(tau_cmd)?;
         if self.config.telemetry {

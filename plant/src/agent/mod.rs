@@ -61,7 +61,7 @@ use zenoh::Wait as _;
 pub use clock::{ClockSync, Exchange};
 pub use config::{PlantAgentConfig, Timing};
 pub use delay::DelayHistogram;
-pub use report::{NetworkReport, PlantRecord, PlantRunReport};
+pub use report::{NetworkReport, PlantRecord, PlantRunReport, RecordSink};
 
 use crate::PlantError;
 use handshake::{announce, wait_for_controller};
@@ -123,6 +123,16 @@ pub fn run_plant(
     config: &PlantAgentConfig,
     stop: &AtomicBool,
 ) -> Result<PlantRunReport, PlantAgentError> {
+    run_plant_into(session, config, stop, None)
+}
+
+/// [`run_plant`], handing every sample to `sink` as it happens.
+pub fn run_plant_into(
+    session: &zenoh::Session,
+    config: &PlantAgentConfig,
+    stop: &AtomicBool,
+    sink: Option<Box<dyn RecordSink>>,
+) -> Result<PlantRunReport, PlantAgentError> {
     let keys = &config.keys;
     let run_id = fresh_id();
     info!(robot = keys.robot(), "run {}", id_hex(run_id));
@@ -150,6 +160,8 @@ pub fn run_plant(
         controllers,
         inbox.drop_counter(),
     )?;
+    let mut state = state;
+    state.sink = sink;
     let driver = Arc::new(Mutex::new(Lockstep::new(state)));
     let sub = {
         let driver = driver.clone();

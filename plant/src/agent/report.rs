@@ -25,6 +25,25 @@ pub struct PlantRecord {
     pub command_from_k: Option<u64>,
 }
 
+/// Receives every sample of a run as it happens (metrics, a trace streamed to disk), so that a
+/// run of any length keeps no per-sample records in memory ([`PlantAgentConfig::record`] keeps
+/// them all, for tests and short runs). Called on the loop's thread: it must not block.
+///
+/// [`PlantAgentConfig::record`]: super::PlantAgentConfig::record
+pub trait RecordSink: Send {
+    /// One sample, in order.
+    fn record(&mut self, r: &PlantRecord);
+}
+
+/// A sink shared with whoever reads it after the run.
+impl<S: RecordSink> RecordSink for std::sync::Arc<std::sync::Mutex<S>> {
+    fn record(&mut self, r: &PlantRecord) {
+        if let Ok(mut s) = self.lock() {
+            s.record(r);
+        }
+    }
+}
+
 /// Network figures of a run (the `network` object of the demo's JSON report).
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct NetworkReport {
