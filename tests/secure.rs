@@ -66,29 +66,78 @@ struct Secure {
 
 const AGENTS: [&str; 3] = ["plant", "controller", "dashboard"];
 
+/// Which router runs the secure configuration.
+enum Router<'a> {
+    /// `slidewire router`.
+    Slidewire,
+    /// `zenohd -c` (1.10.2), this binary.
+    Zenohd(&'a Path),
+}
+
+/// `zenohd` on PATH, if any.
+fn zenohd_on_path() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path).map(|d| d.join("zenohd")).find(|p| p.is_file())
+}
+
+/// A free TCP port on loopback (bound and released: the router takes it right after).
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
 impl Secure {
     fn start(tag: &str, mtls: bool) -> Self {
+        Self::start_with(tag, mtls, &Router::Slidewire)
+    }
+
+    fn start_with(tag: &str, mtls: bool, which: &Router<'_>) -> Self {
         let dir = temp_dir(&format!("secure-{tag}"));
         write_certificates(&dir, if mtls { &AGENTS } else { &[] });
         let passwords = AGENTS.map(|a| (a.to_owned(), id_hex(fresh_id())));
         let dictionary: String = passwords.iter().map(|(u, p)| format!("{u}:{p}\n")).collect();
         std::fs::write(dir.join("credentials.txt"), dictionary).unwrap();
-        let mut router =
-            Self::config(&dir, "router", None, mtls).replace("127.0.0.1:7447", "127.0.0.1:0");
+        // `slidewire router` says where it listens (port 0: the system picks); zenohd does not
+        // print it, so it gets a free port.
+        let listen_port = match which {
+            Router::Slidewire => 0,
+            Router::Zenohd(_) => free_port(),
+        };
+        let mut router = Self::config(&dir, "router", None, mtls)
+            .replace("127.0.0.1:7447", &format!("127.0.0.1:{listen_port}"));
         if mtls {
             router = router.replace("enable_mtls: false", "enable_mtls: true");
         }
         std::fs::write(dir.join("router.json5"), router).unwrap();
         let router_log = dir.join("router.log");
         let config = dir.join("router.json5");
-        let router = Agent::spawn_logging(
-            &["router", "--zenoh-config", config.to_str().unwrap()],
-            ROUTER_LOG,
-            Some(&router_log),
-        );
-        let endpoint = router.endpoint();
-        assert!(endpoint.starts_with("tls/127.0.0.1:"), "{endpoint}");
-        let port = endpoint.rsplit_once(':').unwrap().1.to_owned();
+        let (router, port) = match which {
+            Router::Slidewire => {
+                let router = Agent::spawn_logging(
+                    &["router", "--zenoh-config", config.to_str().unwrap()],
+                    ROUTER_LOG,
+                    Some(&router_log),
+                );
+                let endpoint = router.endpoint();
+                assert!(endpoint.starts_with("tls/127.0.0.1:"), "{endpoint}");
+                let port = endpoint.rsplit_once(':').unwrap().1.to_owned();
+                (router, port)
+            }
+            Router::Zenohd(zenohd) => {
+                let router = Agent::spawn_program(
+                    zenohd,
+                    &["-c", config.to_str().unwrap()],
+                    ROUTER_LOG,
+                    Some(&router_log),
+                );
+                // Ready when its port accepts connections (bounded wait).
+                let deadline = Instant::now() + Duration::from_secs(30);
+                while std::net::TcpStream::connect(("127.0.0.1", listen_port)).is_err() {
+                    assert!(Instant::now() < deadline, "zenohd never listened on {listen_port}");
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                (router, listen_port.to_string())
+            }
+        };
         let s = Self { dir, router, router_log, port, passwords };
         for (i, agent) in AGENTS.iter().enumerate() {
             let text = Self::config(&s.dir, agent, Some(&s.passwords[i].1), mtls)
@@ -287,6 +336,12 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
     }
     // Every attempt is in the router's log.
     let refused = secure.refused_puts(&keys.command());
+    println!(
+        "intruder: {forged} forged commands sent, {refused} refused puts on {} in the router's log, 0 applied (plant: {} received, {} rejected)",
+        keys.command(),
+        n["messages_received"],
+        n["messages_rejected"]
+    );
     assert!(
         refused as u64 >= forged,
         "the router logged {refused} refused puts on {} for {forged} attempts",
@@ -313,6 +368,70 @@ async fn mutual_tls_refuses_a_client_without_a_certificate() {
     if let Ok(s) = ok {
         let _ = s.close().await;
     }
+    drop(secure.router);
+    let _ = std::fs::remove_dir_all(&secure.dir);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn zenohd_works_in_place_of_slidewire_router() {
+    let Some(zenohd) = zenohd_on_path() else {
+        println!(
+            "SKIPPED: zenohd is not on PATH (install it with `cargo install zenohd --version 1.10.2 --locked`)"
+        );
+        return;
+    };
+    let version = std::process::Command::new(&zenohd).arg("--version").output().unwrap();
+    let version = String::from_utf8_lossy(&version.stdout).into_owned();
+    println!("zenohd: {}", version.trim());
+    let tag = format!("zenohd-{}", NEXT.fetch_add(1, Ordering::Relaxed));
+    let secure = Secure::start_with(&tag, false, &Router::Zenohd(&zenohd));
+    let robot = format!("zenohd{}", std::process::id());
+    let samples = 2000usize;
+    let trace = secure.dir.join("trace.csv");
+    let json = secure.dir.join("plant.json");
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--zenoh-config",
+        &secure.path("plant"),
+        "--robot",
+        &robot,
+        "--duration",
+        &(samples as f64 * 1e-3).to_string(),
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    let _controller = Agent::spawn(&[
+        "controller",
+        "--zenoh-config",
+        &secure.path("controller"),
+        "--robot",
+        &robot,
+        "-c",
+        "anfsmc",
+    ]);
+    // Its access control refuses the dashboard's puts, too (the plant would count this garbage
+    // as malformed).
+    let dashboard = secure.session_as("dashboard", |_| {}).await.expect("the dashboard logs in");
+    let keys = Keys::new("slidewire", &robot).unwrap();
+    let states = dashboard.declare_subscriber(keys.state()).await.unwrap();
+    let first = tokio::time::timeout(Duration::from_secs(60), states.recv_async()).await;
+    assert!(matches!(first, Ok(Ok(_))), "the dashboard saw no state through zenohd");
+    for _ in 0..100 {
+        dashboard.put(keys.command(), vec![0u8; 8]).await.unwrap();
+    }
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed through zenohd");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["network"]["messages_received"], samples as u64, "{}", v["network"]);
+    assert_eq!(v["network"]["messages_rejected"], 0, "{}", v["network"]);
+    let networked = read_trace(&trace);
+    let offline = offline_torques(samples);
+    assert_eq!(networked.len(), samples);
+    for (k, (a, b)) in networked.iter().zip(&offline).enumerate() {
+        assert!(a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(), "k = {k}");
+    }
+    let _ = dashboard.close().await;
     drop(secure.router);
     let _ = std::fs::remove_dir_all(&secure.dir);
 }

@@ -31,11 +31,21 @@ impl Agent {
 
     /// Starts `slidewire <args>` with `RUST_LOG=rust_log`, its log (stderr) into `log` if given.
     pub fn spawn_logging(args: &[&str], rust_log: &str, log: Option<&std::path::Path>) -> Self {
+        Self::spawn_program(env!("CARGO_BIN_EXE_slidewire").as_ref(), args, rust_log, log)
+    }
+
+    /// Starts `program <args>` (e.g. `zenohd`) like [`spawn_logging`](Self::spawn_logging).
+    pub fn spawn_program(
+        program: &std::path::Path,
+        args: &[&str],
+        rust_log: &str,
+        log: Option<&std::path::Path>,
+    ) -> Self {
         let stderr = match log {
             Some(path) => Stdio::from(std::fs::File::create(path).unwrap()),
             None => Stdio::inherit(),
         };
-        let mut child = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        let mut child = Command::new(program)
             .args(args)
             .env("RUST_LOG", rust_log)
             .stdout(Stdio::piped())

@@ -11,6 +11,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::time::Duration;
 
 use slidewire_protocol::keys::{self, Topic};
+use slidewire_protocol::plausible::check_run_info;
 use slidewire_protocol::session::fetch_run_info;
 use slidewire_protocol::{
     Command, ControllerTelemetry, PlantTelemetry, StateSample, decode, id_hex,
@@ -73,6 +74,15 @@ enum Decoded {
 }
 
 impl Decoded {
+    fn robot(&self) -> &str {
+        match self {
+            Self::State(m) => &m.robot,
+            Self::Command(m) => &m.robot,
+            Self::Controller(m) => &m.robot,
+            Self::Plant(m) => &m.robot,
+        }
+    }
+
     fn run_id(&self) -> u64 {
         match self {
             Self::State(m) => m.run_id,
@@ -133,12 +143,18 @@ impl<'a> Dispatch<'a> {
         self.asked.insert(robot.to_owned());
         let (session, queue) = (self.session.clone(), self.queue.clone());
         let selector = format!("{}/{robot}/info/*", self.config.prefix);
+        let robot = robot.to_owned();
         let _ = std::thread::Builder::new().name("dashboard-info".into()).spawn(move || {
             match fetch_run_info(&session, &selector, INFO_QUERY_TIMEOUT) {
                 Ok(replies) => {
                     for r in replies {
-                        match r {
-                            Ok(info) => queue.push(Event::Info(Box::new(info))),
+                        // Only a plausible description of this robot, from the agent it claims
+                        // to be (its lengths, limits and period are drawn and recorded).
+                        match r.map(|info| (check_run_info(&info, &robot, info.agent), info)) {
+                            Ok((Ok(()), info)) => queue.push(Event::Info(Box::new(info))),
+                            Ok((Err(e), _)) => {
+                                warn!("ignoring an implausible run description on {selector}: {e}")
+                            }
                             Err(e) => warn!("unreadable run description on {selector}: {e}"),
                         }
                     }
@@ -168,6 +184,30 @@ impl<'a> Dispatch<'a> {
                     Topic::PlantTelemetry => decode::<PlantTelemetry>(&bytes).map(Decoded::Plant),
                     Topic::Info(_) | Topic::Alive(_) => return Handled::Done,
                 };
+                // The robot of the body must be the robot of the key: a message is recorded
+                // under the key it came on, never moved into another robot's tree.
+                let decoded = decoded.and_then(|m| {
+                    if m.robot() == robot {
+                        Ok(m)
+                    } else {
+                        Err(slidewire_protocol::DecodeError::Malformed {
+                            kind: match m {
+                                Decoded::State(_) => slidewire_protocol::MessageKind::State,
+                                Decoded::Command(_) => slidewire_protocol::MessageKind::Command,
+                                Decoded::Controller(_) => {
+                                    slidewire_protocol::MessageKind::ControllerTelemetry
+                                }
+                                Decoded::Plant(_) => {
+                                    slidewire_protocol::MessageKind::PlantTelemetry
+                                }
+                            },
+                            reason: format!(
+                                "robot `{}` in the body of a message on {key}",
+                                m.robot()
+                            ),
+                        })
+                    }
+                });
                 if let Ok(m) = &decoded {
                     let run_id = m.run_id();
                     if self.ended.contains(&run_id) {
