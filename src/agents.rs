@@ -117,24 +117,15 @@ pub fn network_table(n: &NetworkReport) -> String {
     if let Some(l) = &n.period_lateness_us {
         out += &row("period lateness", l);
     }
-    let r = &n.rejected;
     out += &format!(
-        "mode {}, run {}: {} states sent, {} commands received, {} missed, {} rejected ({} malformed, {} other version, {} other robot, {} non-finite, {} implausible, {} stale, {} future, {} foreign controller, {} other run), {} dropped by injection, {} by the command queue\n",
+        "mode {}, run {}: {} states sent, {} commands received, {} missed, {} rejected ({}), {} dropped by injection, {} by the command queue\n",
         n.mode,
         n.run_id,
         n.messages_sent,
         n.messages_received,
         n.commands_missed,
         n.messages_rejected,
-        r.malformed,
-        r.wrong_version,
-        r.wrong_robot,
-        r.non_finite,
-        r.implausible,
-        r.stale,
-        r.future,
-        r.foreign_controller,
-        r.wrong_run,
+        n.rejected,
         n.injected_drops,
         n.command_queue_drops
     );

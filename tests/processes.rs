@@ -6,15 +6,12 @@
 mod common;
 
 use std::collections::BTreeSet;
-use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use common::{Agent, temp_dir};
+use common::{Agent, applied_torques, assert_bit_identical, offline_torques, temp_dir};
 
-use slidewire::scenario::Scenario;
-use slidewire::studies::{RunSpec, run_offline};
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::ControllerKind;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{Keys, PlantTelemetry, WatchdogState, decode};
 
@@ -22,17 +19,6 @@ static NEXT: AtomicU64 = AtomicU64::new(0);
 
 fn robot(tag: &str) -> String {
     format!("{tag}-{}-{}", std::process::id(), NEXT.fetch_add(1, Ordering::Relaxed))
-}
-
-fn read_trace(path: &Path) -> Vec<[f64; 2]> {
-    let text = std::fs::read_to_string(path).unwrap();
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            [f[8].parse().unwrap(), f[9].parse().unwrap()]
-        })
-        .collect()
 }
 
 /// The shape every `--json` report shares (README, "JSON reports"; `cli_output.rs` checks the
@@ -78,23 +64,8 @@ fn two_processes_in_lockstep_give_exactly_the_offline_torques() {
             &endpoint,
         ]);
         assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
-        let networked = read_trace(&trace);
-        let mut offline = Vec::new();
-        run_offline(
-            &RunSpec::new(kind, saturation),
-            &Scenario::paper(),
-            &ControllerParams::default(),
-            0,
-            &mut |s| offline.push([s.tau_applied_nm[0], s.tau_applied_nm[1]]),
-        )
-        .unwrap();
-        assert_eq!(networked.len(), 10_000);
-        for (k, (a, b)) in networked.iter().zip(&offline).enumerate() {
-            assert!(
-                a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(),
-                "{kind}: k = {k}: {a:?} vs {b:?}"
-            );
-        }
+        let offline = offline_torques(kind, saturation, 10_000);
+        assert_bit_identical(&applied_torques(&trace), &offline, kind.as_str());
     }
     let _ = std::fs::remove_dir_all(dir);
 }

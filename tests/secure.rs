@@ -12,14 +12,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use common::{Agent, temp_dir};
+use common::{Agent, applied_torques, assert_bit_identical, offline_torques, temp_dir};
 use rcgen::{
     BasicConstraints, CertificateParams, CertifiedIssuer, DnType, ExtendedKeyUsagePurpose, IsCa,
     KeyPair, KeyUsagePurpose, SanType,
 };
-use slidewire::scenario::Scenario;
-use slidewire::studies::{RunSpec, run_offline};
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::ControllerKind;
 use slidewire_protocol::{Command, Keys, StateSample, decode, encode, fresh_id, id_hex};
 
 static NEXT: AtomicU64 = AtomicU64::new(0);
@@ -201,31 +199,6 @@ impl Secure {
     }
 }
 
-fn read_trace(path: &Path) -> Vec<[f64; 2]> {
-    let text = std::fs::read_to_string(path).unwrap();
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            [f[8].parse().unwrap(), f[9].parse().unwrap()]
-        })
-        .collect()
-}
-
-fn offline_torques(samples: usize) -> Vec<[f64; 2]> {
-    let mut out = Vec::new();
-    let scenario = Scenario::paper().with_duration(samples as f64 * 1e-3);
-    run_offline(
-        &RunSpec::new(ControllerKind::Anfsmc, None),
-        &scenario,
-        &ControllerParams::default(),
-        0,
-        &mut |s| out.push([s.tau_applied_nm[0], s.tau_applied_nm[1]]),
-    )
-    .unwrap();
-    out
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied() {
     let secure = Secure::start(&format!("loop-{}", NEXT.fetch_add(1, Ordering::Relaxed)), false);
@@ -325,15 +298,8 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
     assert_eq!(n["messages_received"], samples as u64, "{n}");
     assert_eq!(n["messages_rejected"], 0, "{n}");
     assert_eq!(n["controller_bindings"], 1, "{n}");
-    let networked = read_trace(&trace);
-    let offline = offline_torques(samples);
-    assert_eq!(networked.len(), samples);
-    for (k, (a, b)) in networked.iter().zip(&offline).enumerate() {
-        assert!(
-            a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(),
-            "k = {k}: {a:?} vs {b:?}"
-        );
-    }
+    let offline = offline_torques(ControllerKind::Anfsmc, None, samples);
+    assert_bit_identical(&applied_torques(&trace), &offline, "through the secure router");
     // Every attempt is in the router's log.
     let refused = secure.refused_puts(&keys.command());
     println!(
@@ -425,12 +391,8 @@ async fn zenohd_works_in_place_of_slidewire_router() {
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(v["network"]["messages_received"], samples as u64, "{}", v["network"]);
     assert_eq!(v["network"]["messages_rejected"], 0, "{}", v["network"]);
-    let networked = read_trace(&trace);
-    let offline = offline_torques(samples);
-    assert_eq!(networked.len(), samples);
-    for (k, (a, b)) in networked.iter().zip(&offline).enumerate() {
-        assert!(a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(), "k = {k}");
-    }
+    let offline = offline_torques(ControllerKind::Anfsmc, None, samples);
+    assert_bit_identical(&applied_torques(&trace), &offline, "through zenohd");
     let _ = dashboard.close().await;
     drop(secure.router);
     let _ = std::fs::remove_dir_all(&secure.dir);

@@ -147,6 +147,25 @@ pub struct RejectCounts {
     pub wrong_run: u64,
 }
 
+/// `0 malformed, 0 other version, …`: every reason, in the order of the fields.
+impl std::fmt::Display for RejectCounts {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} malformed, {} other version, {} other robot, {} non-finite, {} implausible, {} stale, {} future, {} foreign controller, {} other run",
+            self.malformed,
+            self.wrong_version,
+            self.wrong_robot,
+            self.non_finite,
+            self.implausible,
+            self.stale,
+            self.future,
+            self.foreign_controller,
+            self.wrong_run
+        )
+    }
+}
+
 impl RejectCounts {
     /// All rejected messages.
     pub fn total(&self) -> u64 {

@@ -122,6 +122,75 @@ impl Drop for Agent {
     }
 }
 
+// What the plant's `--trace` says, and the offline run to compare it with.
+
+/// One row of the plant's `--trace`.
+#[derive(Clone, Copy, Debug)]
+pub struct Row {
+    /// Sample index.
+    pub k: u64,
+    /// The command held over the period (or the safe torque), N·m.
+    pub tau_cmd: [f64; 2],
+    /// The torque applied, N·m.
+    pub tau_applied: [f64; 2],
+    /// The state the command was computed from (`None`: safe torque).
+    pub from_k: Option<u64>,
+}
+
+/// Every row of a `--trace` file.
+pub fn read_trace(path: &std::path::Path) -> Vec<Row> {
+    let text = std::fs::read_to_string(path).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            Row {
+                k: f[0].parse().unwrap(),
+                tau_cmd: [f[6].parse().unwrap(), f[7].parse().unwrap()],
+                tau_applied: [f[8].parse().unwrap(), f[9].parse().unwrap()],
+                from_k: f[10].parse().ok(),
+            }
+        })
+        .collect()
+}
+
+/// The applied torques of a `--trace` file.
+pub fn applied_torques(path: &std::path::Path) -> Vec<[f64; 2]> {
+    read_trace(path).iter().map(|r| r.tau_applied).collect()
+}
+
+/// The applied torques of the offline run of the paper's scenario, `samples` long.
+pub fn offline_torques(
+    kind: slidewire_controller::ControllerKind,
+    saturation: Option<f64>,
+    samples: usize,
+) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    let scenario = slidewire::scenario::Scenario::paper()
+        .with_saturation(saturation)
+        .with_duration(samples as f64 * 1e-3);
+    slidewire::studies::run_offline(
+        &slidewire::studies::RunSpec::new(kind, saturation),
+        &scenario,
+        &slidewire_controller::ControllerParams::default(),
+        0,
+        &mut |s| out.push([s.tau_applied_nm[0], s.tau_applied_nm[1]]),
+    )
+    .unwrap();
+    out
+}
+
+/// Same length, and every torque the same to the bit.
+pub fn assert_bit_identical(networked: &[[f64; 2]], offline: &[[f64; 2]], what: &str) {
+    assert_eq!(networked.len(), offline.len(), "{what}");
+    for (k, (a, b)) in networked.iter().zip(offline).enumerate() {
+        assert!(
+            a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(),
+            "{what}: k = {k}: {a:?} vs {b:?}"
+        );
+    }
+}
+
 // The shape of every `--json` report (README, "JSON reports"), shared by the tests that check it.
 
 /// The top-level keys of every report.

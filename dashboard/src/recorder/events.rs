@@ -92,21 +92,12 @@ impl StatusWatch {
             self.last_bound = m.bound_controller;
         }
         if rejected > self.last_rejected {
-            let r = m.rejected;
             events.push(TextEvent {
                 level: "WARN",
                 text: format!(
-                    "{} command(s) rejected (total {rejected}: {} malformed, {} other version, {} other robot, {} non-finite, {} implausible, {} stale, {} future, {} foreign controller, {} other run)",
+                    "{} command(s) rejected (total {rejected}: {})",
                     rejected - self.last_rejected,
-                    r.malformed,
-                    r.wrong_version,
-                    r.wrong_robot,
-                    r.non_finite,
-                    r.implausible,
-                    r.stale,
-                    r.future,
-                    r.foreign_controller,
-                    r.wrong_run
+                    m.rejected
                 ),
             });
             self.last_rejected = rejected;
