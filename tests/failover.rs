@@ -83,42 +83,52 @@ fn wait_for_line(path: &Path, text: &str) {
     }
 }
 
+/// Under control: a bound controller's command, at most 20 periods old (a loaded machine makes
+/// round trips longer than the 1 ms period; the watchdog trips at 20 ms anyway).
 fn controlled(t: &PlantTelemetry) -> bool {
-    t.watchdog == WatchdogState::Ok && t.command_from_k == Some(t.k) && t.bound_controller != 0
+    t.watchdog == WatchdogState::Ok
+        && t.command_from_k.is_some_and(|f| f + 20 >= t.k)
+        && t.bound_controller != 0
 }
 
 /// What one takeover looked like at the plant.
 #[derive(Debug)]
 struct Takeover {
-    /// Periods (ms) without a fresh command: from the primary's last to the standby's first.
+    /// Periods (ms) without a new command: from the primary's last to the standby's first.
     gap_ms: u64,
     /// |u_standby,first − u_primary,last|, N·m (largest joint).
     step_nm: f64,
-    /// Largest |u_k − u_{k−1}| over the 500 periods of steady control before, N·m.
-    normal_nm: f64,
+    /// Largest |u_{k+s} − u_k| over the same 500 periods with s = gap + 1, the span the step
+    /// covers: what normal control moves the torque over as many periods, N·m.
+    normal_span_nm: f64,
 }
 
-/// The takeover after a kill at plant sample `killed_k`, read off the plant's trace.
+/// The takeover after a kill at plant sample `killed_k`, read off the plant's trace. A period
+/// "got a command" when the command it holds is newer than the previous period's (on a loaded
+/// machine commands may answer an older state than the period's own: they still count).
 fn takeover_at(rows: &[Row], killed_k: u64) -> Takeover {
-    let fresh = |r: &Row| r.from_k == Some(r.k);
-    // The primary's last fresh period at or before the kill, and the first fresh one after it.
+    let new_command =
+        |i: usize| i > 0 && rows[i].from_k.is_some() && rows[i].from_k != rows[i - 1].from_k;
+    // The primary's last command at or before the kill, and the first command after it.
     let kill = rows.iter().position(|r| r.k == killed_k).unwrap();
-    let last = (0..=kill).rev().find(|&i| fresh(&rows[i])).unwrap();
+    let last = (1..=kill).rev().find(|&i| new_command(i)).unwrap();
     let mut first = last + 1;
-    while !fresh(&rows[first]) {
+    while !new_command(first) {
         first += 1;
     }
     let step = |a: &Row, b: &Row| {
         (a.tau_cmd[0] - b.tau_cmd[0]).abs().max((a.tau_cmd[1] - b.tau_cmd[1]).abs())
     };
-    let normal = (last.saturating_sub(500)..last)
-        .filter(|&i| fresh(&rows[i]) && fresh(&rows[i + 1]))
-        .map(|i| step(&rows[i + 1], &rows[i]))
-        .fold(0.0, f64::max);
+    let normal_over = |s: usize| {
+        (last.saturating_sub(500)..last.saturating_sub(s))
+            .filter(|&i| rows[i].from_k.is_some() && rows[i + s].from_k.is_some())
+            .map(|i| step(&rows[i + s], &rows[i]))
+            .fold(0.0, f64::max)
+    };
     Takeover {
         gap_ms: rows[first].k - rows[last].k - 1,
         step_nm: step(&rows[first], &rows[last]),
-        normal_nm: normal,
+        normal_span_nm: normal_over(first - last),
     }
 }
 
@@ -199,7 +209,7 @@ async fn a_hot_standby_takes_over_from_a_killed_primary_ten_times_and_never_two_
     let takeovers: Vec<Takeover> = kills.iter().map(|&k| takeover_at(&rows, k)).collect();
     let mut gaps: Vec<u64> = takeovers.iter().map(|t| t.gap_ms).collect();
     gaps.sort_unstable();
-    println!("takeovers (gap ms, step N·m, normal per-period change N·m): {takeovers:?}");
+    println!("takeovers: {takeovers:?}");
     println!(
         "failover gap over {} kills: min {} ms, median {} ms, p90 {} ms, max {} ms",
         gaps.len(),
@@ -227,10 +237,12 @@ async fn a_hot_standby_takes_over_from_a_killed_primary_ten_times_and_never_two_
     // in a takeover's first period (two answered the same unbound state): those are the
     // `foreign_controller` refusals, counted and never applied.
     // Bumpless: the first command of the new controller is no farther from the primary's last
-    // than one period of normal control moves it (with 25 % + 1 N·m of slack: a standby that
-    // joined mid-run integrated its adaptive estimates from a later start, see the README).
+    // than normal control moves the torque over the same number of periods (the largest such
+    // move in the 500 periods before; 10 % + 1 N·m of slack: the step is one draw, the bound
+    // the largest of 500, and a standby that joined mid-run integrated its adaptive estimates
+    // from a later start, see the README).
     for t in &takeovers {
-        assert!(t.step_nm <= 1.25 * t.normal_nm + 1.0, "a bump at a takeover: {t:?}");
+        assert!(t.step_nm <= 1.1 * t.normal_span_nm + 1.0, "a bump at a takeover: {t:?}");
     }
     let _ = obs.session.close().await;
     let _ = std::fs::remove_dir_all(dir);
