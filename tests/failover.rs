@@ -74,6 +74,14 @@ impl Observer {
     }
 }
 
+/// A controller's id, from its log's "controller running … id=…" line (waits for it).
+fn controller_id(log: &Path) -> String {
+    wait_for_line(log, "controller running");
+    let text = std::fs::read_to_string(log).unwrap();
+    let at = text.find(" id=\"").expect("an id in the log") + 5;
+    text[at..at + 16].to_owned()
+}
+
 /// Waits (60 s at most) until the log file at `path` has a line containing `text`.
 fn wait_for_line(path: &Path, text: &str) {
     let deadline = Instant::now() + Duration::from_secs(60);
@@ -187,7 +195,15 @@ async fn a_hot_standby_takes_over_from_a_killed_primary_ten_times_and_never_two_
         // half a second of plant time.
         wait_for_line(&standby.1, "controller answering");
         let steady = obs.wait_for("steady control", &controlled);
-        obs.wait_for("half a second of it", &|t| t.k > steady.k + 500 && controlled(t));
+        let steady =
+            obs.wait_for("half a second of it", &|t| t.k > steady.k + 500 && controlled(t));
+        // Kill the one the plant obeys (on a loaded machine the standby may have bound first,
+        // when the primary was slow to start): which process it is, its log says.
+        let bound_hex = slidewire_protocol::id_hex(steady.bound_controller);
+        if controller_id(&standby.1) == bound_hex {
+            std::mem::swap(&mut active, &mut standby);
+        }
+        assert_eq!(controller_id(&active.1), bound_hex, "neither controller is bound");
         obs.drain();
         active.0.kill();
         let killed = obs.next();

@@ -300,7 +300,12 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
     assert_eq!(n["controller_bindings"], 1, "{n}");
     let offline = offline_torques(ControllerKind::Anfsmc, None, samples);
     assert_bit_identical(&applied_torques(&trace), &offline, "through the secure router");
-    // Every attempt is in the router's log.
+    // Every attempt is in the router's log (the last ones may still be on their way to the
+    // router when the plant is done: wait for them, 30 s at most).
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while (secure.refused_puts(&keys.command()) as u64) < forged && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
     let refused = secure.refused_puts(&keys.command());
     println!(
         "intruder: {forged} forged commands sent, {refused} refused puts on {} in the router's log, 0 applied (plant: {} received, {} rejected)",
@@ -308,12 +313,12 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         n["messages_received"],
         n["messages_rejected"]
     );
+    let _ = intruder.close().await;
     assert!(
         refused as u64 >= forged,
         "the router logged {refused} refused puts on {} for {forged} attempts",
         keys.command()
     );
-    let _ = intruder.close().await;
     drop(secure.router);
     let _ = std::fs::remove_dir_all(&secure.dir);
 }
