@@ -186,6 +186,7 @@ pub fn run_dashboard(
                 handled += 1;
                 if let Handled::NewRun { robot, run_id, event } = dispatch.handle(&mut recorder, e)
                 {
+                    let closing = run_output(&config.output, recordings).describe();
                     recordings += 1;
                     let next = run_output(&config.output, recordings);
                     info!(
@@ -199,7 +200,7 @@ pub fn run_dashboard(
                         std::mem::replace(&mut recorder, Recorder::create(&next, &name, true)?);
                     let line =
                         format!("{robot}: run ended, a new one continues in {}\n", next.describe());
-                    closed.push((config.output.clone(), old.finish(&line)?));
+                    closed.push((closing, old.finish(&line)?));
                     dispatch.start_recording(&robot, run_id);
                     let _ = dispatch.handle(&mut recorder, event);
                 }
@@ -229,14 +230,9 @@ pub fn run_dashboard(
     let accounting = recorder.finish(&line)?;
     let output = run_output(&config.output, recordings);
     let file_bytes = output.path().and_then(file_size);
-    let earlier = closed
-        .into_iter()
-        .enumerate()
-        .map(|(i, (_, acc))| (run_output(&config.output, i as u32 + 1).describe(), acc))
-        .collect();
     Ok(DashboardReport {
         output: output.describe(),
-        earlier_recordings: earlier,
+        earlier_recordings: closed,
         late_run_messages: dispatch.late(),
         accounting,
         queue_drops,
