@@ -25,10 +25,29 @@ const CONTROLLER_INFO_TIMEOUT: std::time::Duration = std::time::Duration::from_m
 /// Pause between two queries for the controller's run description when nobody answered.
 const CONTROLLER_INFO_RETRY: std::time::Duration = std::time::Duration::from_millis(20);
 
-/// Opens a zenoh session for `opts`.
+/// Opens a zenoh session for `opts`. A client waits for its router inside `zenoh::open` (up to
+/// its `connect/timeout_ms`): say so first, and say what to check when it fails.
 pub async fn open_session(opts: &SessionOptions) -> anyhow::Result<zenoh::Session> {
     let config = opts.to_config().context("building the zenoh configuration")?;
-    zenoh::open(config).await.map_err(|e| anyhow::anyhow!("cannot open the zenoh session: {e}"))
+    let mode = config.get_json("mode").unwrap_or_default().trim_matches('"').to_owned();
+    let dialling = config.get_json("connect/endpoints").unwrap_or_default();
+    if mode == "client" {
+        info!("client session: connecting to a router at {dialling}");
+    }
+    let session = zenoh::open(config).await.map_err(|e| {
+        let hint = if mode == "client" {
+            format!(
+                "; a client needs a router listening at {dialling}: check that `slidewire router` \
+                 (or zenohd) runs there, that this host reaches that address and port, and, with \
+                 TLS or passwords, the certificates and credentials"
+            )
+        } else {
+            String::new()
+        };
+        anyhow::anyhow!("cannot open the zenoh session ({mode} mode): {e}{hint}")
+    })?;
+    debug!("{}", slidewire_protocol::session::Reach::of(&session));
+    Ok(session)
 }
 
 /// The endpoints a session listens on (`tcp/127.0.0.1:41235`, …).

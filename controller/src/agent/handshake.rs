@@ -5,9 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use slidewire_protocol::plausible::check_run_info;
-use slidewire_protocol::session::fetch_run_info;
+use slidewire_protocol::session::{StartupWait, fetch_run_info};
 use slidewire_protocol::{AgentKind, RunInfo, ScenarioInfo};
-use tracing::{info, warn};
+use tracing::warn;
 use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
 
@@ -49,19 +49,65 @@ pub(super) fn wait_for_plant(
     stop: &AtomicBool,
 ) -> Result<Option<PlantRun>, ControllerAgentError> {
     let deadline = Instant::now() + config.wait_for_plant;
-    let mut logged = false;
+    let mut wait = StartupWait::new("controller", config.keys.robot());
     while Instant::now() < deadline && !stop.load(Ordering::Relaxed) {
         if let Some(run) = fetch_plant_run(session, config)? {
             return Ok(Some(run));
         }
-        if !logged {
-            info!(robot = config.keys.robot(), "waiting for the plant");
-            logged = true;
-        }
+        wait.report(session, &[missing_plant(session, config)]);
         // fetch_run_info returns at once when nobody answers: pace the retries.
         std::thread::sleep(Duration::from_millis(50));
     }
     Ok(None)
+}
+
+/// The plant this controller waits for, and the plants of other robots it does see (a wrong
+/// `--robot` shows as one of those).
+pub(super) fn missing_plant(session: &zenoh::Session, config: &ControllerAgentConfig) -> String {
+    let keys = &config.keys;
+    let others: Vec<String> = plants_seen(session, keys.prefix())
+        .into_iter()
+        .filter(|r| r != keys.robot())
+        .collect();
+    let seen = if others.is_empty() {
+        String::new()
+    } else {
+        format!("; plants of other robots answer: {}", others.join(", "))
+    };
+    format!(
+        "the plant of robot `{}` (its run description at `{}`){seen}",
+        keys.robot(),
+        keys.info(AgentKind::Plant)
+    )
+}
+
+/// The robots whose plant's liveliness token this session sees (asked once, 200 ms at most).
+fn plants_seen(session: &zenoh::Session, prefix: &str) -> Vec<String> {
+    let Ok(replies) = session
+        .liveliness()
+        .get(format!("{prefix}/*/alive/plant"))
+        .timeout(Duration::from_millis(200))
+        .wait()
+    else {
+        return Vec::new();
+    };
+    let mut robots = Vec::new();
+    while let Ok(Some(reply)) = replies.recv_timeout(Duration::from_millis(250)) {
+        if let Ok(sample) = reply.result()
+            && let Some(robot) = sample
+                .key_expr()
+                .as_str()
+                .strip_prefix(prefix)
+                .and_then(|k| k.strip_prefix('/'))
+                .and_then(|k| k.strip_suffix("/alive/plant"))
+            && slidewire_protocol::keys::validate_robot(robot).is_ok()
+        {
+            robots.push(robot.to_owned());
+        }
+    }
+    robots.sort();
+    robots.dedup();
+    robots
 }
 
 /// Waits (as long as for the plant) for a dashboard's liveliness token, so that it records the
@@ -79,15 +125,25 @@ pub(super) fn wait_for_dashboard(
         .wait()
         .map_err(zerr)?;
     let deadline = Instant::now() + config.wait_for_plant;
+    let mut wait = StartupWait::new("controller", keys.robot());
+    let missing = [format!(
+        "a dashboard (its token on `{}`)",
+        slidewire_protocol::keys::dashboard_alive(keys.prefix(), "*")
+    )];
     loop {
         match dashboards.recv_timeout(Duration::from_millis(50)) {
             Ok(Some(s)) if s.kind() == SampleKind::Put => return Ok(true),
             _ if stop.load(Ordering::Relaxed) => return Ok(false),
             _ if Instant::now() >= deadline => {
-                warn!(robot = keys.robot(), "no dashboard appeared; running without one");
+                warn!(
+                    robot = keys.robot(),
+                    "no dashboard appeared within {:?}; running without one. {}",
+                    config.wait_for_plant,
+                    StartupWait::diagnosis(session)
+                );
                 return Ok(true);
             }
-            _ => {}
+            _ => wait.report(session, &missing),
         }
     }
 }

@@ -81,13 +81,17 @@ pub enum ControllerAgentError {
     },
     /// No plant answered.
     #[error(
-        "no plant for robot `{robot}` answered within {waited:?}; start `slidewire plant --robot {robot}` and connect this controller to it"
+        "no plant answered within {waited:?}: missing {missing}. This controller: {reach}. If no plant runs, start `slidewire plant --robot {robot}`"
     )]
     NoPlant {
         /// Robot id.
         robot: String,
         /// How long we waited.
         waited: Duration,
+        /// What was waited for (and the plants of other robots seen).
+        missing: String,
+        /// What the controller's session reached, and which side to check.
+        reach: String,
     },
 }
 
@@ -137,6 +141,8 @@ pub fn run_controller(
         return Err(ControllerAgentError::NoPlant {
             robot: keys.robot().to_owned(),
             waited: config.wait_for_plant,
+            missing: handshake::missing_plant(session, config),
+            reach: slidewire_protocol::session::StartupWait::diagnosis(session),
         });
     };
     let scenario = plant.scenario.clone();

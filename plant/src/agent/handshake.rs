@@ -5,9 +5,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use slidewire_protocol::messages::ScenarioInfo;
-use slidewire_protocol::session::{declare_info_queryable, now_unix_ns};
+use slidewire_protocol::session::{StartupWait, declare_info_queryable, now_unix_ns};
 use slidewire_protocol::{AgentKind, PROTOCOL_VERSION, RunInfo};
-use tracing::info;
 use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
 
@@ -73,7 +72,7 @@ pub(super) fn wait_for_controller(
     };
     let mut controller_alive = false;
     let mut dashboard_alive = !config.wait_for_dashboard;
-    let mut logged = false;
+    let mut wait = StartupWait::new("plant", config.keys.robot());
     loop {
         while let Ok(Some(s)) = alive.try_recv() {
             controller_alive = track(s);
@@ -81,21 +80,30 @@ pub(super) fn wait_for_controller(
         while let Ok(Some(s)) = dashboards.try_recv() {
             dashboard_alive |= s.kind() == SampleKind::Put;
         }
-        if controller_alive && dashboard_alive && state_matching() {
+        let matching = state_matching();
+        if controller_alive && dashboard_alive && matching {
             return Ok(true);
         }
         let now = Instant::now();
         if now >= deadline || stop.load(Ordering::Relaxed) {
             return Ok(false);
         }
-        if !logged {
-            info!(
-                robot = config.keys.robot(),
-                "waiting for a controller{}",
-                if config.wait_for_dashboard { " and a dashboard" } else { "" }
-            );
-            logged = true;
+        let mut missing = Vec::new();
+        if !controller_alive {
+            missing.push(format!(
+                "a controller (its token on `{}`)",
+                config.keys.alive_controllers()
+            ));
+        } else if !matching {
+            missing.push(format!("the controller's subscription to `{}`", config.keys.state()));
         }
+        if !dashboard_alive {
+            missing.push(format!(
+                "a dashboard (its token on `{}`)",
+                slidewire_protocol::keys::dashboard_alive(config.keys.prefix(), "*")
+            ));
+        }
+        wait.report(session, &missing);
         // Wake on the controller's liveliness, or re-check every 20 ms.
         if let Ok(Some(s)) = alive.recv_timeout((deadline - now).min(Duration::from_millis(20))) {
             controller_alive = track(s);

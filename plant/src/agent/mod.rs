@@ -80,13 +80,15 @@ pub enum PlantAgentError {
     Zenoh(String),
     /// No controller appeared in time (lockstep).
     #[error(
-        "no controller for robot `{robot}` appeared within {waited:?}; start `slidewire controller --robot {robot}` and connect it to this plant"
+        "no controller for robot `{robot}` appeared within {waited:?}. This plant: {reach}. If no controller runs, start `slidewire controller --robot {robot}`"
     )]
     NoController {
         /// Robot id.
         robot: String,
         /// How long we waited.
         waited: Duration,
+        /// What the plant's session reached, and which side to check.
+        reach: String,
     },
     /// Lockstep: no command from any controller for the give-up time.
     #[error(
@@ -190,6 +192,7 @@ pub fn run_plant_into(
         return Err(PlantAgentError::NoController {
             robot: keys.robot().to_owned(),
             waited: config.wait_for_controller,
+            reach: slidewire_protocol::session::StartupWait::diagnosis(session),
         });
     }
     if !found && !stop.load(Ordering::Relaxed) {

@@ -1,7 +1,7 @@
 //! The agents' zenoh plumbing: connection options turned into a zenoh
 //! [`Config`](zenoh::Config), the publishers of the loop and of telemetry, run descriptions,
-//! the callback-to-thread hand-off ([`inbox`]) and the telemetry publisher thread
-//! ([`telemetry`]).
+//! the callback-to-thread hand-off ([`inbox`]), the telemetry publisher thread
+//! ([`telemetry`]) and start-up waits that say what they miss ([`reach`]).
 //!
 //! Multicast scouting is off unless asked for (`multicast_scouting`), whatever a configuration
 //! file says: agents find each other through explicit `listen`/`connect` endpoints (and zenoh's
@@ -10,9 +10,11 @@
 use std::path::PathBuf;
 
 pub mod inbox;
+pub mod reach;
 pub mod telemetry;
 
 pub use inbox::{Inbox, InboxSender, LoopWait, WaitPolicy};
+pub use reach::{Reach, StartupWait};
 pub use telemetry::TelemetryQueue;
 
 /// The zenoh role of a session.

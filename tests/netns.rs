@@ -1,0 +1,433 @@
+//! Three hosts on one machine: the network namespaces `robot` (10.77.0.1), `compute`
+//! (10.77.0.2) and `ops` (10.77.0.3), each with its own network stack and one veth into a
+//! bridge that lives in a fourth namespace, so nothing here touches the machine's own network
+//! and no packet leaves for another host. Every agent is a separate `slidewire` process started
+//! in its host's namespace, talking TCP across the bridge, with the shipped `config/` files
+//! unchanged (their addresses are these hosts').
+//!
+//! Needs root (CI runs as root). Without it the tests fail and say how to skip them on purpose:
+//! `SLIDEWIRE_SKIP_NETNS=1`. Namespaces and processes are removed when a test ends, passed or
+//! failed (a guard's `Drop` runs during the panic's unwinding).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use common::{Agent, applied_torques, assert_bit_identical, offline_torques, temp_dir};
+use slidewire_controller::ControllerKind;
+
+/// The hosts and their addresses (those of `config/two-hosts/` and `config/router/`).
+const HOSTS: [(&str, &str); 3] =
+    [("robot", "10.77.0.1"), ("compute", "10.77.0.2"), ("ops", "10.77.0.3")];
+
+/// The explicit way to skip these tests on a machine that cannot make namespaces.
+const SKIP_VAR: &str = "SLIDEWIRE_SKIP_NETNS";
+
+/// Three namespaced hosts on a bridge; removed (with every process in them) when dropped.
+struct Hosts {
+    /// Namespace names start with this (unique per test and process).
+    tag: String,
+    /// Namespaces made so far (the switch last).
+    made: Vec<String>,
+}
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let out = Command::new("ip").args(args).output().map_err(|e| format!("ip {args:?}: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!("ip {}: {}", args.join(" "), String::from_utf8_lossy(&out.stderr).trim()))
+    }
+}
+
+impl Hosts {
+    /// Builds the three hosts, or returns `None` when the skip variable is set. Panics (the
+    /// test fails) when namespaces cannot be made.
+    fn build(test: &str) -> Option<Self> {
+        if std::env::var(SKIP_VAR).is_ok_and(|v| v == "1") {
+            eprintln!("SKIPPED: {SKIP_VAR}=1");
+            return None;
+        }
+        // Short names: interface names are at most 15 bytes.
+        let tag = format!("sw{}{test}", std::process::id() % 100_000);
+        let mut hosts = Self { tag, made: Vec::new() };
+        if let Err(e) = hosts.make() {
+            panic!(
+                "cannot build the network-namespace hosts: {e}. This test needs root and \
+                 iproute2 (`ip netns`, veth, bridge). Set {SKIP_VAR}=1 to skip it explicitly."
+            );
+        }
+        Some(hosts)
+    }
+
+    fn ns(&self, host: &str) -> String {
+        format!("{}-{host}", self.tag)
+    }
+
+    fn make(&mut self) -> Result<(), String> {
+        let switch = self.ns("sw");
+        ip(&["netns", "add", &switch])?;
+        self.made.push(switch.clone());
+        ip(&["-n", &switch, "link", "add", "br0", "type", "bridge"])?;
+        ip(&["-n", &switch, "link", "set", "br0", "up"])?;
+        for (i, (host, addr)) in HOSTS.iter().enumerate() {
+            let ns = self.ns(host);
+            ip(&["netns", "add", &ns])?;
+            self.made.insert(0, ns.clone());
+            let port = format!("p{i}");
+            ip(&[
+                "link", "add", "eth0", "netns", &ns, "type", "veth", "peer", "name", &port,
+                "netns", &switch,
+            ])?;
+            ip(&["-n", &switch, "link", "set", &port, "master", "br0", "up"])?;
+            ip(&["-n", &ns, "addr", "add", &format!("{addr}/24"), "dev", "eth0"])?;
+            ip(&["-n", &ns, "link", "set", "eth0", "up"])?;
+            ip(&["-n", &ns, "link", "set", "lo", "up"])?;
+        }
+        Ok(())
+    }
+
+    /// Starts `slidewire <args>` on `host`, its log into `log`.
+    fn spawn(&self, host: &str, args: &[&str], log: &Path) -> Agent {
+        let ns = self.ns(host);
+        let mut all = vec!["netns", "exec", &ns];
+        all.push(env!("CARGO_BIN_EXE_slidewire"));
+        all.extend_from_slice(args);
+        Agent::spawn_program(Path::new("ip"), &all, "info", Some(log))
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        for ns in &self.made {
+            // Every process still in the namespace, then the namespace (its veths go with it).
+            if let Ok(out) = Command::new("ip").args(["netns", "pids", ns]).output() {
+                for pid in String::from_utf8_lossy(&out.stdout).split_whitespace() {
+                    let _ = Command::new("kill").args(["-KILL", pid]).status();
+                }
+            }
+            let _ = Command::new("ip").args(["netns", "del", ns]).status();
+        }
+    }
+}
+
+/// A shipped configuration file.
+fn config(rel: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("config").join(rel).to_string_lossy().into_owned()
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().expect("temporary paths are UTF-8")
+}
+
+/// What a lockstep run across hosts must show: the plant's torques are the offline run's bit
+/// for bit, the plant measured non-zero delays, and the dashboard recorded every sample of
+/// every stream without a gap.
+struct Expect<'a> {
+    robot: &'a str,
+    kind: ControllerKind,
+    samples: usize,
+    trace: PathBuf,
+    json: PathBuf,
+}
+
+fn check_plant(e: &Expect<'_>) -> serde_json::Value {
+    let torques = applied_torques(&e.trace);
+    assert_bit_identical(
+        &torques,
+        &offline_torques(e.kind, None, e.samples),
+        &format!("{} across hosts", e.robot),
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&e.json).unwrap()).unwrap();
+    let n = &report["network"];
+    let rtt = n["rtt_us"]["p50_us"].as_f64().unwrap();
+    assert!(rtt > 0.0, "{}: rtt p50 {rtt} µs", e.robot);
+    assert_eq!(n["rejected"].as_object().map(|r| r.values().filter_map(|v| v.as_u64()).sum()), Some(0u64));
+    report
+}
+
+fn check_recorded(dashboard: &Agent, robot: &str, samples: usize) {
+    for stream in ["state", "cmd", "telemetry/controller", "telemetry/plant"] {
+        let line = dashboard.line_with(&format!("{robot}/{stream}:"), Duration::from_secs(60));
+        assert!(line.contains(&format!(": {samples} samples, 0 gaps, 0 out of order")), "{line}");
+    }
+}
+
+fn plant_args<'a>(
+    cfg: &'a str,
+    robot: &'a str,
+    duration: &'a str,
+    trace: &'a Path,
+    json: &'a Path,
+) -> Vec<&'a str> {
+    vec![
+        "plant",
+        "--zenoh-config",
+        cfg,
+        "--robot",
+        robot,
+        "--duration",
+        duration,
+        "--wait-for-dashboard",
+        "--trace",
+        path(trace),
+        "--json",
+        path(json),
+    ]
+}
+
+/// Deployment (c): the router in `ops`, two robots' plants in `robot`, their controllers in
+/// `compute`, one dashboard in `ops`, all clients of the router (`config/router/`).
+#[test]
+fn several_robots_through_a_router_across_three_hosts() {
+    let Some(hosts) = Hosts::build("r") else { return };
+    let dir = temp_dir("netns-router");
+    let _router = hosts.spawn(
+        "ops",
+        &["router", "--zenoh-config", &config("router/router.json5")],
+        &dir.join("router.log"),
+    );
+    let rrd = dir.join("rec.rrd");
+    let mut dashboard = hosts.spawn(
+        "ops",
+        &["dashboard", "--zenoh-config", &config("router/dashboard.json5"), "--rrd", path(&rrd)],
+        &dir.join("dashboard.log"),
+    );
+    let samples = 2000;
+    let robots = [("arm1", ControllerKind::Anfsmc), ("arm2", ControllerKind::Sfsmc)];
+    let mut plants = Vec::new();
+    let mut expects = Vec::new();
+    for (robot, kind) in robots {
+        let e = Expect {
+            robot,
+            kind,
+            samples,
+            trace: dir.join(format!("{robot}.csv")),
+            json: dir.join(format!("{robot}.json")),
+        };
+        let cfg = config("router/plant.json5");
+        plants.push(hosts.spawn(
+            "robot",
+            &plant_args(&cfg, robot, "2", &e.trace, &e.json),
+            &dir.join(format!("plant-{robot}.log")),
+        ));
+        expects.push(e);
+    }
+    let mut controllers = Vec::new();
+    for (robot, kind) in robots {
+        controllers.push(hosts.spawn(
+            "compute",
+            &[
+                "controller",
+                "--zenoh-config",
+                &config("router/controller.json5"),
+                "--robot",
+                robot,
+                "--controller",
+                kind.as_str(),
+                "--wait-for-dashboard",
+            ],
+            &dir.join(format!("controller-{robot}.log")),
+        ));
+    }
+    for p in &mut plants {
+        assert!(p.wait(Duration::from_secs(120)), "a plant failed (logs in {})", dir.display());
+    }
+    for c in &mut controllers {
+        assert!(c.wait(Duration::from_secs(30)), "a controller failed");
+    }
+    dashboard.interrupt();
+    for e in &expects {
+        check_plant(e);
+        check_recorded(&dashboard, e.robot, samples);
+    }
+    assert!(dashboard.wait(Duration::from_secs(60)));
+    assert!(rrd.exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The same router deployment in real time: the loop tracks across hosts and the recording has
+/// every sample.
+#[test]
+fn a_real_time_loop_tracks_across_three_hosts() {
+    let Some(hosts) = Hosts::build("t") else { return };
+    let dir = temp_dir("netns-realtime");
+    let _router = hosts.spawn(
+        "ops",
+        &["router", "--zenoh-config", &config("router/router.json5")],
+        &dir.join("router.log"),
+    );
+    let rrd = dir.join("rec.rrd");
+    let mut dashboard = hosts.spawn(
+        "ops",
+        &["dashboard", "--zenoh-config", &config("router/dashboard.json5"), "--rrd", path(&rrd)],
+        &dir.join("dashboard.log"),
+    );
+    let (trace, json) = (dir.join("trace.csv"), dir.join("plant.json"));
+    let cfg = config("router/plant.json5");
+    let mut args = plant_args(&cfg, "arm1", "3", &trace, &json);
+    args.extend(["--realtime", "--timing", "hybrid"]);
+    let mut plant = hosts.spawn("robot", &args, &dir.join("plant.log"));
+    let mut controller = hosts.spawn(
+        "compute",
+        &[
+            "controller",
+            "--zenoh-config",
+            &config("router/controller.json5"),
+            "--robot",
+            "arm1",
+            "--controller",
+            "anfsmc",
+            "--wait-for-dashboard",
+        ],
+        &dir.join("controller.log"),
+    );
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
+    assert!(controller.wait(Duration::from_secs(30)));
+    dashboard.interrupt();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let run = &report["runs"][0];
+    // Tracking: the paper's figure for ANFSMC after 2 s is ~1e-4 rad offline; a real-time
+    // loop across a bridge has a command one period late at times, which the bound allows.
+    for j in 0..2 {
+        let e = run["max_abs_e_after_2s"][j].as_f64().unwrap();
+        assert!(e < 5e-3, "joint {}: max |e| after 2 s = {e} rad", j + 1);
+    }
+    let n = &report["network"];
+    assert!(n["rtt_us"]["p50_us"].as_f64().unwrap() > 0.0);
+    check_recorded(&dashboard, "arm1", 3000);
+    assert!(dashboard.wait(Duration::from_secs(60)));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Deployment (b): plant and controller on two hosts peer to peer (no router), the dashboard on
+/// a third dialling both (`config/two-hosts/`).
+#[test]
+fn plant_and_controller_peer_to_peer_on_two_hosts() {
+    let Some(hosts) = Hosts::build("p") else { return };
+    let dir = temp_dir("netns-p2p");
+    let rrd = dir.join("rec.rrd");
+    let mut dashboard = hosts.spawn(
+        "ops",
+        &["dashboard", "--zenoh-config", &config("two-hosts/dashboard.json5"), "--rrd", path(&rrd)],
+        &dir.join("dashboard.log"),
+    );
+    let e = Expect {
+        robot: "arm1",
+        kind: ControllerKind::Anfsmc,
+        samples: 2000,
+        trace: dir.join("trace.csv"),
+        json: dir.join("plant.json"),
+    };
+    let cfg = config("two-hosts/plant.json5");
+    let mut plant =
+        hosts.spawn("robot", &plant_args(&cfg, "arm1", "2", &e.trace, &e.json), &dir.join("plant.log"));
+    let mut controller = hosts.spawn(
+        "compute",
+        &[
+            "controller",
+            "--zenoh-config",
+            &config("two-hosts/controller.json5"),
+            "--robot",
+            "arm1",
+            "--controller",
+            "anfsmc",
+            "--wait-for-dashboard",
+        ],
+        &dir.join("controller.log"),
+    );
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
+    assert!(controller.wait(Duration::from_secs(30)));
+    dashboard.interrupt();
+    check_plant(&e);
+    check_recorded(&dashboard, "arm1", e.samples);
+    assert!(dashboard.wait(Duration::from_secs(60)));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Deployment (a): all three agents on one host over its loopback (`config/single-host/`), in
+/// a namespace so its fixed ports are free.
+#[test]
+fn the_single_host_files_run_the_loop() {
+    let Some(hosts) = Hosts::build("s") else { return };
+    let dir = temp_dir("netns-single");
+    let rrd = dir.join("rec.rrd");
+    let e = Expect {
+        robot: "arm1",
+        kind: ControllerKind::Anfsmc,
+        samples: 2000,
+        trace: dir.join("trace.csv"),
+        json: dir.join("plant.json"),
+    };
+    let cfg = config("single-host/plant.json5");
+    let mut plant =
+        hosts.spawn("robot", &plant_args(&cfg, "arm1", "2", &e.trace, &e.json), &dir.join("plant.log"));
+    let mut controller = hosts.spawn(
+        "robot",
+        &[
+            "controller",
+            "--zenoh-config",
+            &config("single-host/controller.json5"),
+            "--robot",
+            "arm1",
+            "--controller",
+            "anfsmc",
+            "--wait-for-dashboard",
+        ],
+        &dir.join("controller.log"),
+    );
+    let mut dashboard = hosts.spawn(
+        "robot",
+        &["dashboard", "--zenoh-config", &config("single-host/dashboard.json5"), "--rrd", path(&rrd)],
+        &dir.join("dashboard.log"),
+    );
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
+    assert!(controller.wait(Duration::from_secs(30)));
+    dashboard.interrupt();
+    check_plant(&e);
+    check_recorded(&dashboard, "arm1", e.samples);
+    assert!(dashboard.wait(Duration::from_secs(60)));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A wrong port across hosts: the controller's start-up says what it waits for, where it
+/// dials, and that nothing answers there; it does not blame itself.
+#[test]
+fn a_wrong_port_is_reported_with_the_endpoint_that_does_not_answer() {
+    let Some(hosts) = Hosts::build("w") else { return };
+    let dir = temp_dir("netns-wrong-port");
+    let cfg = config("two-hosts/plant.json5");
+    let (trace, json) = (dir.join("trace.csv"), dir.join("plant.json"));
+    let _plant = hosts.spawn(
+        "robot",
+        &plant_args(&cfg, "arm1", "2", &trace, &json),
+        &dir.join("plant.log"),
+    );
+    let log = dir.join("controller.log");
+    let mut controller = hosts.spawn(
+        "compute",
+        &[
+            "controller",
+            "--zenoh-config",
+            &config("two-hosts/controller.json5"),
+            "--connect",
+            "tcp/10.77.0.1:7499",
+            "--robot",
+            "arm1",
+            "--wait-for-plant",
+            "6s",
+        ],
+        &log,
+    );
+    assert!(!controller.wait(Duration::from_secs(60)), "the controller found a plant on a wrong port");
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("waiting for the plant of robot `arm1`"), "{text}");
+    assert!(text.contains("still waiting for the plant"), "{text}");
+    assert!(text.contains("nothing answered at tcp/10.77.0.1:7499"), "{text}");
+    assert!(text.contains("no plant answered within 6s"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
