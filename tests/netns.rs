@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
+use common::secure::{secure_config, write_certificates};
 use common::{Agent, applied_torques, assert_bit_identical, offline_torques, temp_dir};
 use slidewire_controller::ControllerKind;
 
@@ -91,11 +92,16 @@ impl Hosts {
 
     /// Starts `slidewire <args>` on `host`, its log into `log`.
     fn spawn(&self, host: &str, args: &[&str], log: &Path) -> Agent {
+        self.spawn_logging(host, args, log, "info")
+    }
+
+    /// [`spawn`](Self::spawn) with the log filter `rust_log`.
+    fn spawn_logging(&self, host: &str, args: &[&str], log: &Path, rust_log: &str) -> Agent {
         let ns = self.ns(host);
         let mut all = vec!["netns", "exec", &ns];
         all.push(env!("CARGO_BIN_EXE_slidewire"));
         all.extend_from_slice(args);
-        Agent::spawn_program(Path::new("ip"), &all, "info", Some(log))
+        Agent::spawn_program(Path::new("ip"), &all, rust_log, Some(log))
     }
 }
 
@@ -145,7 +151,10 @@ fn check_plant(e: &Expect<'_>) -> serde_json::Value {
     let n = &report["network"];
     let rtt = n["rtt_us"]["p50_us"].as_f64().unwrap();
     assert!(rtt > 0.0, "{}: rtt p50 {rtt} µs", e.robot);
-    assert_eq!(n["rejected"].as_object().map(|r| r.values().filter_map(|v| v.as_u64()).sum()), Some(0u64));
+    assert_eq!(
+        n["rejected"].as_object().map(|r| r.values().filter_map(|v| v.as_u64()).sum()),
+        Some(0u64)
+    );
     report
 }
 
@@ -299,7 +308,14 @@ fn a_real_time_loop_tracks_across_three_hosts() {
     }
     let n = &report["network"];
     assert!(n["rtt_us"]["p50_us"].as_f64().unwrap() > 0.0);
-    check_recorded(&dashboard, "arm1", 3000);
+    // Real time drops rather than queues (a late state is worth nothing): on a loaded machine
+    // the dashboard's copy may have gaps, which it counts. Every state was recorded or counted.
+    let line = dashboard.line_with("arm1/state:", Duration::from_secs(60));
+    let fields: Vec<u64> =
+        line.split(|c: char| !c.is_ascii_digit()).filter_map(|w| w.parse().ok()).collect();
+    assert!(fields.len() >= 3, "{line}");
+    assert_eq!(fields[fields.len() - 3] + fields[fields.len() - 2], 3000, "{line}");
+    assert_eq!(fields[fields.len() - 1], 0, "out of order: {line}");
     assert!(dashboard.wait(Duration::from_secs(60)));
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -324,8 +340,11 @@ fn plant_and_controller_peer_to_peer_on_two_hosts() {
         json: dir.join("plant.json"),
     };
     let cfg = config("two-hosts/plant.json5");
-    let mut plant =
-        hosts.spawn("robot", &plant_args(&cfg, "arm1", "2", &e.trace, &e.json), &dir.join("plant.log"));
+    let mut plant = hosts.spawn(
+        "robot",
+        &plant_args(&cfg, "arm1", "2", &e.trace, &e.json),
+        &dir.join("plant.log"),
+    );
     let mut controller = hosts.spawn(
         "compute",
         &[
@@ -364,8 +383,11 @@ fn the_single_host_files_run_the_loop() {
         json: dir.join("plant.json"),
     };
     let cfg = config("single-host/plant.json5");
-    let mut plant =
-        hosts.spawn("robot", &plant_args(&cfg, "arm1", "2", &e.trace, &e.json), &dir.join("plant.log"));
+    let mut plant = hosts.spawn(
+        "robot",
+        &plant_args(&cfg, "arm1", "2", &e.trace, &e.json),
+        &dir.join("plant.log"),
+    );
     let mut controller = hosts.spawn(
         "robot",
         &[
@@ -382,7 +404,13 @@ fn the_single_host_files_run_the_loop() {
     );
     let mut dashboard = hosts.spawn(
         "robot",
-        &["dashboard", "--zenoh-config", &config("single-host/dashboard.json5"), "--rrd", path(&rrd)],
+        &[
+            "dashboard",
+            "--zenoh-config",
+            &config("single-host/dashboard.json5"),
+            "--rrd",
+            path(&rrd),
+        ],
         &dir.join("dashboard.log"),
     );
     assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
@@ -402,11 +430,8 @@ fn a_wrong_port_is_reported_with_the_endpoint_that_does_not_answer() {
     let dir = temp_dir("netns-wrong-port");
     let cfg = config("two-hosts/plant.json5");
     let (trace, json) = (dir.join("trace.csv"), dir.join("plant.json"));
-    let _plant = hosts.spawn(
-        "robot",
-        &plant_args(&cfg, "arm1", "2", &trace, &json),
-        &dir.join("plant.log"),
-    );
+    let _plant =
+        hosts.spawn("robot", &plant_args(&cfg, "arm1", "2", &trace, &json), &dir.join("plant.log"));
     let log = dir.join("controller.log");
     let mut controller = hosts.spawn(
         "compute",
@@ -423,11 +448,79 @@ fn a_wrong_port_is_reported_with_the_endpoint_that_does_not_answer() {
         ],
         &log,
     );
-    assert!(!controller.wait(Duration::from_secs(60)), "the controller found a plant on a wrong port");
+    assert!(
+        !controller.wait(Duration::from_secs(60)),
+        "the controller found a plant on a wrong port"
+    );
     let text = std::fs::read_to_string(&log).unwrap();
     assert!(text.contains("waiting for the plant of robot `arm1`"), "{text}");
     assert!(text.contains("still waiting for the plant"), "{text}");
     assert!(text.contains("nothing answered at tcp/10.77.0.1:7499"), "{text}");
     assert!(text.contains("no plant answered within 6s"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The secure deployment of `config/secure/` across the three hosts: a TLS router with
+/// passwords and access control in `ops`, the agents its clients. The shipped files are used
+/// with only their certificate paths, passwords and router address rewritten (the certificate
+/// is made here for 10.77.0.3).
+///
+/// Known defect, not fixed: with a dashboard connected to this router, the loop was lost in
+/// 5 of 5 runs, 0.3–2 s in: the router sent the controller an undeclaration of the plant's
+/// liveliness token while the plant ran (the controller then left, and the plant saw its token
+/// go). The same deployment without access control (the tests above) keeps the loop with a
+/// dashboard. So this test runs the secure loop without a dashboard; see the README's
+/// "Securing a deployment" and the notes.
+#[test]
+fn the_secure_deployment_runs_across_three_hosts() {
+    let Some(hosts) = Hosts::build("x") else { return };
+    let dir = temp_dir("netns-secure");
+    let router_ip = HOSTS[2].1;
+    write_certificates(&dir, &[], router_ip);
+    let agents = ["plant", "controller", "dashboard"];
+    let passwords = agents.map(|a| (a, format!("{a}-{}", std::process::id())));
+    let dictionary: String = passwords.iter().map(|(u, p)| format!("{u}:{p}\n")).collect();
+    std::fs::write(dir.join("credentials.txt"), dictionary).unwrap();
+    let at_router = |text: String| text.replace("127.0.0.1:7447", &format!("{router_ip}:7447"));
+    std::fs::write(dir.join("router.json5"), at_router(secure_config(&dir, "router", None, false)))
+        .unwrap();
+    for (agent, password) in &passwords {
+        let text = at_router(secure_config(&dir, agent, Some(password), false));
+        std::fs::write(dir.join(format!("{agent}.json5")), text).unwrap();
+    }
+    let cfg = |agent: &str| path(&dir.join(format!("{agent}.json5"))).to_owned();
+    let _router = hosts.spawn_logging(
+        "ops",
+        &["router", "--zenoh-config", &cfg("router")],
+        &dir.join("router.log"),
+        "info",
+    );
+    let e = Expect {
+        robot: "arm1",
+        kind: ControllerKind::Anfsmc,
+        samples: 2000,
+        trace: dir.join("trace.csv"),
+        json: dir.join("plant.json"),
+    };
+    let plant_cfg = cfg("plant");
+    let mut args = plant_args(&plant_cfg, "arm1", "2", &e.trace, &e.json);
+    args.retain(|a| *a != "--wait-for-dashboard");
+    let mut plant = hosts.spawn("robot", &args, &dir.join("plant.log"));
+    let mut controller = hosts.spawn(
+        "compute",
+        &[
+            "controller",
+            "--zenoh-config",
+            &cfg("controller"),
+            "--robot",
+            "arm1",
+            "--controller",
+            "anfsmc",
+        ],
+        &dir.join("controller.log"),
+    );
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
+    assert!(controller.wait(Duration::from_secs(30)));
+    check_plant(&e);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -12,11 +12,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use common::secure::{secure_config, write_certificates};
 use common::{Agent, applied_torques, assert_bit_identical, offline_torques, temp_dir};
-use rcgen::{
-    BasicConstraints, CertificateParams, CertifiedIssuer, DnType, ExtendedKeyUsagePurpose, IsCa,
-    KeyPair, KeyUsagePurpose, SanType,
-};
 use slidewire_controller::ControllerKind;
 use slidewire_protocol::{Command, Keys, StateSample, decode, encode, fresh_id, id_hex};
 
@@ -24,33 +21,6 @@ static NEXT: AtomicU64 = AtomicU64::new(0);
 
 /// Log filter of the router: zenoh's access control logs every decision at trace level.
 const ROUTER_LOG: &str = "warn,zenoh::net::routing::interceptor::access_control=trace";
-
-/// A CA and certificates signed by it, written as PEM files into `dir/certs`.
-fn write_certificates(dir: &Path, mtls_clients: &[&str]) {
-    let certs = dir.join("certs");
-    std::fs::create_dir_all(&certs).unwrap();
-    let mut ca = CertificateParams::new(Vec::<String>::new()).unwrap();
-    ca.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
-    ca.distinguished_name.push(DnType::CommonName, "slidewire test CA");
-    ca.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign];
-    let ca = CertifiedIssuer::self_signed(ca, KeyPair::generate().unwrap()).unwrap();
-    std::fs::write(certs.join("ca.crt"), ca.pem()).unwrap();
-    let leaf = |name: &str, purpose: ExtendedKeyUsagePurpose| {
-        let key = KeyPair::generate().unwrap();
-        let mut p = CertificateParams::new(vec!["localhost".to_owned()]).unwrap();
-        p.subject_alt_names.push(SanType::IpAddress("127.0.0.1".parse().unwrap()));
-        // A CN in every certificate (zenoh #2400; and mTLS subjects match on it).
-        p.distinguished_name.push(DnType::CommonName, name);
-        p.extended_key_usages = vec![purpose];
-        let cert = p.signed_by(&key, &ca).unwrap();
-        std::fs::write(certs.join(format!("{name}.crt")), cert.pem()).unwrap();
-        std::fs::write(certs.join(format!("{name}.key")), key.serialize_pem()).unwrap();
-    };
-    leaf("router", ExtendedKeyUsagePurpose::ServerAuth);
-    for client in mtls_clients {
-        leaf(client, ExtendedKeyUsagePurpose::ClientAuth);
-    }
-}
 
 /// The secure setup of one test: certificates, credentials, the shipped configurations
 /// rewritten for this directory, and the router process.
@@ -90,7 +60,7 @@ impl Secure {
 
     fn start_with(tag: &str, mtls: bool, which: &Router<'_>) -> Self {
         let dir = temp_dir(&format!("secure-{tag}"));
-        write_certificates(&dir, if mtls { &AGENTS } else { &[] });
+        write_certificates(&dir, if mtls { &AGENTS } else { &[] }, "127.0.0.1");
         let passwords = AGENTS.map(|a| (a.to_owned(), id_hex(fresh_id())));
         let dictionary: String = passwords.iter().map(|(u, p)| format!("{u}:{p}\n")).collect();
         std::fs::write(dir.join("credentials.txt"), dictionary).unwrap();
@@ -100,7 +70,7 @@ impl Secure {
             Router::Slidewire => 0,
             Router::Zenohd(_) => free_port(),
         };
-        let mut router = Self::config(&dir, "router", None, mtls)
+        let mut router = secure_config(&dir, "router", None, mtls)
             .replace("127.0.0.1:7447", &format!("127.0.0.1:{listen_port}"));
         if mtls {
             router = router.replace("enable_mtls: false", "enable_mtls: true");
@@ -138,39 +108,11 @@ impl Secure {
         };
         let s = Self { dir, router, router_log, port, passwords };
         for (i, agent) in AGENTS.iter().enumerate() {
-            let text = Self::config(&s.dir, agent, Some(&s.passwords[i].1), mtls)
+            let text = secure_config(&s.dir, agent, Some(&s.passwords[i].1), mtls)
                 .replace("127.0.0.1:7447", &format!("127.0.0.1:{}", s.port));
             std::fs::write(s.dir.join(format!("{agent}.json5")), text).unwrap();
         }
         s
-    }
-
-    /// A shipped file of `config/secure/`, its paths pointed into `dir`.
-    fn config(dir: &Path, name: &str, password: Option<&str>, mtls: bool) -> String {
-        let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("config/secure");
-        let mut text = std::fs::read_to_string(shipped.join(format!("{name}.json5"))).unwrap();
-        let certs = format!("{}/", dir.join("certs").display());
-        text = text.replace("config/secure/certs/", &certs).replace(
-            "config/secure/credentials.txt",
-            &dir.join("credentials.txt").display().to_string(),
-        );
-        if let Some(p) = password {
-            text = text.replace(&format!("CHANGE-ME-{name}-password"), p);
-            assert!(text.contains(p), "{name}.json5 has no password placeholder");
-        }
-        if mtls && name != "router" {
-            text = text
-                .replace("enable_mtls: false", "enable_mtls: true")
-                .replace(
-                    &format!("// connect_private_key: \"{certs}"),
-                    &format!("connect_private_key: \"{certs}"),
-                )
-                .replace(
-                    &format!("// connect_certificate: \"{certs}"),
-                    &format!("connect_certificate: \"{certs}"),
-                );
-        }
-        text
     }
 
     fn path(&self, agent: &str) -> String {
