@@ -65,10 +65,8 @@ pub(super) fn wait_for_plant(
 /// `--robot` shows as one of those).
 pub(super) fn missing_plant(session: &zenoh::Session, config: &ControllerAgentConfig) -> String {
     let keys = &config.keys;
-    let others: Vec<String> = plants_seen(session, keys.prefix())
-        .into_iter()
-        .filter(|r| r != keys.robot())
-        .collect();
+    let others: Vec<String> =
+        plants_seen(session, keys.prefix()).into_iter().filter(|r| r != keys.robot()).collect();
     let seen = if others.is_empty() {
         String::new()
     } else {

@@ -90,10 +90,8 @@ pub(super) fn wait_for_controller(
         }
         let mut missing = Vec::new();
         if !controller_alive {
-            missing.push(format!(
-                "a controller (its token on `{}`)",
-                config.keys.alive_controllers()
-            ));
+            missing
+                .push(format!("a controller (its token on `{}`)", config.keys.alive_controllers()));
         } else if !matching {
             missing.push(format!("the controller's subscription to `{}`", config.keys.state()));
         }
