@@ -15,6 +15,7 @@
 use serde::Serialize;
 
 use crate::laws::{CompensatorParams, NfsmDesign};
+use crate::math::powf;
 
 /// Number of joints.
 pub const N_JOINTS: f64 = 2.0;
@@ -39,22 +40,22 @@ fn min2(v: &[f64; 2]) -> f64 {
 /// `T_r` of eq. (34).
 pub fn reaching_time_s(d: &NfsmDesign) -> f64 {
     let (n, m) = (N_JOINTS, d.m1 + d.m2);
-    2.0 * m.powf(-(1.0 + d.v1) / 2.0) / (min2(&d.kp) * n.powf((1.0 - d.v1) / 2.0) * (d.v1 - 1.0))
-        + 2.0 * m.powf(-(1.0 + d.v2) / 2.0) / (min2(&d.kd) * (1.0 - d.v2))
+    2.0 * powf(m, -(1.0 + d.v1) / 2.0) / (min2(&d.kp) * powf(n, (1.0 - d.v1) / 2.0) * (d.v1 - 1.0))
+        + 2.0 * powf(m, -(1.0 + d.v2) / 2.0) / (min2(&d.kd) * (1.0 - d.v2))
 }
 
 /// `T_s` of eq. (35), with `α = 1 − δ`.
 pub fn sliding_time_s(d: &NfsmDesign) -> f64 {
     let alpha = 1.0 - d.delta;
-    2.0_f64.powf((1.0 - alpha) / 2.0) / ((1.0 - alpha) * min2(&d.c1))
-        + (2.0 / N_JOINTS).powf((1.0 - d.beta) / 2.0) / ((d.beta - 1.0) * min2(&d.c2))
+    powf(2.0, (1.0 - alpha) / 2.0) / ((1.0 - alpha) * min2(&d.c1))
+        + powf(2.0 / N_JOINTS, (1.0 - d.beta) / 2.0) / ((d.beta - 1.0) * min2(&d.c2))
 }
 
 /// `T_as` of eq. (82), with the design's `α = 1 − δ` and `β`.
 pub fn compensator_time_s(d: &NfsmDesign, c: &CompensatorParams) -> f64 {
     let (alpha, beta, n) = (1.0 - d.delta, d.beta, N_JOINTS);
-    n.powf((beta - 1.0) / 2.0) * 2.0_f64.powf((1.0 - beta) / 2.0) / (c.ka * (beta - 1.0))
-        + 2.0_f64.powf((1.0 - alpha) / 2.0) / (c.kb * (1.0 - alpha))
+    powf(n, (beta - 1.0) / 2.0) * powf(2.0, (1.0 - beta) / 2.0) / (c.ka * (beta - 1.0))
+        + powf(2.0, (1.0 - alpha) / 2.0) / (c.kb * (1.0 - alpha))
 }
 
 /// `T_r`, `T_s`, `T_r + T_s` and optionally `T_as` for one design.
@@ -80,10 +81,10 @@ mod tests {
         let d = NfsmDesign::default();
         let b = fixed_time_bounds(&d, Some(&CompensatorParams::default()));
         // Worked by hand from eqs. (34), (35), (82) with m1 + m2 = 0.29, n = 2.
-        let t_r = 2.0 * 0.29_f64.powf(-1.75) / (5.0 * 2.0_f64.powf(-0.75) * 1.5)
-            + 2.0 * 0.29_f64.powf(-0.75) / (5.0 * 0.5);
-        let t_s = 2.0_f64.powf(0.15) / (0.3 * 5.0) + 1.0 / (0.9 * 5.0);
-        let t_as = 1.0 / (0.5 * 0.9) + 2.0_f64.powf(0.15) / 0.3;
+        let t_r = 2.0 * powf(0.29, -1.75) / (5.0 * powf(2.0, -0.75) * 1.5)
+            + 2.0 * powf(0.29, -0.75) / (5.0 * 0.5);
+        let t_s = powf(2.0, 0.15) / (0.3 * 5.0) + 1.0 / (0.9 * 5.0);
+        let t_as = 1.0 / (0.5 * 0.9) + powf(2.0, 0.15) / 0.3;
         assert!(
             (b.t_r_s - t_r).abs() < 1e-12 && (b.t_r_s - 5.94).abs() < 0.01,
             "T_r = {}",

@@ -17,6 +17,7 @@
 pub mod agent;
 pub mod bounds;
 pub mod laws;
+mod math;
 pub mod params;
 pub mod reference;
 pub mod shaping;

@@ -8,6 +8,8 @@
 use serde::{Deserialize, Serialize};
 use slidewire_plant::Vec2;
 
+use crate::math::exp;
+
 /// Offset of both joints' references, rad (eq. 85).
 pub const OFFSET_RAD: f64 = 1.25;
 /// Coefficients of `e^{−t}` for joints 1 and 2, rad (eq. 85: −7/5 and 1).
@@ -43,8 +45,8 @@ impl Reference {
     pub fn sample(&self, t_s: f64) -> ReferenceSample {
         match self {
             Self::Paper => {
-                let slow = (-t_s).exp();
-                let fast = (-FAST_RATE_1_S * t_s).exp();
+                let slow = exp(-t_s);
+                let fast = exp(-FAST_RATE_1_S * t_s);
                 let a = Vec2::from(SLOW_COEF_RAD);
                 let b = Vec2::from(FAST_COEF_RAD);
                 let r = FAST_RATE_1_S;

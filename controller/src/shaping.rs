@@ -4,6 +4,8 @@
 use serde::{Deserialize, Serialize};
 use slidewire_plant::{Mat2, Vec2};
 
+use crate::math::{exp, ln, powf};
+
 /// `sign(x)`, with `sign(0) = 0`.
 #[inline]
 pub fn sign(x: f64) -> f64 {
@@ -25,7 +27,7 @@ pub fn sign_vec(v: &Vec2) -> Vec2 {
 /// Eq. (1): `sig^α(x) = |x|^α sign(x)`.
 #[inline]
 pub fn sig(x: f64, alpha: f64) -> f64 {
-    sign(x) * x.abs().powf(alpha)
+    sign(x) * powf(x.abs(), alpha)
 }
 
 /// Eq. (2): `Sig^α(x) = [sig^α(x_1), …, sig^α(x_n)]ᵀ`.
@@ -37,7 +39,7 @@ pub fn sig_vec(v: &Vec2, alpha: f64) -> Vec2 {
 /// Eq. (24): the diagonal of `D^r(ξ) = diag{|ξ_i|^r}`, as a vector.
 #[inline]
 pub fn d_pow(v: &Vec2, r: f64) -> Vec2 {
-    v.map(|x| x.abs().powf(r))
+    v.map(|x| powf(x.abs(), r))
 }
 
 /// `|x|^p` for an exponent fixed at construction. The exponents of Tables 1–2 that are
@@ -91,7 +93,7 @@ impl Power {
                 }
                 r
             }
-            PowerKind::General => a.powf(self.p),
+            PowerKind::General => powf(a, self.p),
         }
     }
 
@@ -101,7 +103,7 @@ impl Power {
     #[inline]
     pub fn abs_pow_ln(&self, a: f64, ln_a: f64) -> f64 {
         match self.kind {
-            PowerKind::General => (self.p * ln_a).exp(),
+            PowerKind::General => exp(self.p * ln_a),
             _ => self.abs_pow(a),
         }
     }
@@ -151,7 +153,7 @@ impl NonsingularF {
     /// Constants of eqs. (17)–(18) for `δ` (valid for `δ ∈ (0, e⁻¹)`, checked by the
     /// parameter validation of the laws).
     pub fn new(delta: f64) -> Self {
-        let ln_delta = delta.ln();
+        let ln_delta = ln(delta);
         let r = 2.0 - delta;
         let alpha = 1.0 - delta;
         let den = alpha - delta * ln_delta;
@@ -160,7 +162,7 @@ impl NonsingularF {
             r,
             alpha,
             k1: (-1.0 - ln_delta) / den,
-            k2: delta.powf(2.0 * alpha - 2.0) / den,
+            k2: powf(delta, 2.0 * alpha - 2.0) / den,
             ln_delta,
         }
     }
@@ -169,7 +171,7 @@ impl NonsingularF {
     #[inline]
     pub fn value_and_derivative(&self, x: f64) -> (f64, f64) {
         let ax = x.abs();
-        self.value_and_derivative_ln(x, ax.ln())
+        self.value_and_derivative_ln(x, ln(ax))
     }
 
     /// `(f(x), ḟ(x))` given `ln |x|` (shared with other powers of `|x|`).
@@ -178,14 +180,14 @@ impl NonsingularF {
         let ax = x.abs();
         if ax < self.delta {
             // |x|^{r−1} = |x|^{1−δ} = |x|^α, and sig^r(x) = |x|^{r−1}·x.
-            let p = if ax == 0.0 { 0.0 } else { (self.alpha * ln_ax).exp() };
-            let d_ax = (ax * self.ln_delta).exp(); // δ^{|x|}
+            let p = if ax == 0.0 { 0.0 } else { exp(self.alpha * ln_ax) };
+            let d_ax = exp(ax * self.ln_delta); // δ^{|x|}
             let value = self.k1 * p * x + self.k2 * d_ax * x;
             let deriv = self.k1 * self.r * p + self.k2 * (ax * self.ln_delta + 1.0) * d_ax;
             (value, deriv)
         } else {
             // |x|^{α−1}; sig^α(x) = |x|^{α−1}·x.
-            let p = ((self.alpha - 1.0) * ln_ax).exp();
+            let p = exp((self.alpha - 1.0) * ln_ax);
             (x * p, self.alpha * p)
         }
     }
@@ -265,7 +267,7 @@ mod tests {
         for p in [0.5, 0.9, 1.9, 0.3] {
             let pw = Power::new(p);
             for x in [0.0f64, 1e-12, 0.2, 7.5] {
-                let (a, b) = (pw.abs_pow_ln(x, x.ln()), x.powf(p));
+                let (a, b) = (pw.abs_pow_ln(x, ln(x)), powf(x, p));
                 assert!((a - b).abs() <= 1e-14 * b.max(1e-300), "p={p} x={x}: {a} vs {b}");
             }
         }

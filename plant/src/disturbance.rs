@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::Vec2;
+use crate::math::{cos, sin};
 
 /// Amplitude of the slow component on joint 1, N·m (eq. 84: `2 sin t`).
 pub const JOINT1_SLOW_AMPLITUDE_NM: f64 = 2.0;
@@ -31,10 +32,10 @@ impl Disturbance {
         match self {
             Self::None => Vec2::zeros(),
             Self::Paper => {
-                let fast = FAST_AMPLITUDE_NM * (FAST_OMEGA_RAD_S * t_s).sin();
+                let fast = FAST_AMPLITUDE_NM * sin(FAST_OMEGA_RAD_S * t_s);
                 Vec2::new(
-                    JOINT1_SLOW_AMPLITUDE_NM * t_s.sin() + fast,
-                    JOINT2_SLOW_AMPLITUDE_NM * (2.0 * t_s).cos() + fast,
+                    JOINT1_SLOW_AMPLITUDE_NM * sin(t_s) + fast,
+                    JOINT2_SLOW_AMPLITUDE_NM * cos(2.0 * t_s) + fast,
                 )
             }
         }
@@ -52,8 +53,8 @@ mod tests {
         // At t = 1/400 s the 100 Hz term is at its peak.
         let t = 1.0 / 400.0;
         let tau = d.torque(t);
-        assert!((tau[0] - (2.0 * t.sin() + 0.5)).abs() < 1e-12);
-        assert!((tau[1] - ((2.0 * t).cos() + 0.5)).abs() < 1e-12);
+        assert!((tau[0] - (2.0 * sin(t) + 0.5)).abs() < 1e-12);
+        assert!((tau[1] - (cos(2.0 * t) + 0.5)).abs() < 1e-12);
         assert_eq!(Disturbance::None.torque(3.0), Vec2::zeros());
     }
 }

@@ -52,11 +52,11 @@ mod tests {
             for k in 0..steps {
                 x = rk4_step(&accel, k as f64 * h, &x, h);
             }
-            (x.q[0] - (omega * 2.0).cos()).abs()
+            (x.q[0] - crate::math::cos(omega * 2.0)).abs()
         };
         let (coarse, fine) = (run(100), run(200));
         assert!(coarse < 1e-5, "RK4 error {coarse}");
-        let order = (coarse / fine).log2();
+        let order = libm::log2(coarse / fine);
         assert!((order - 4.0).abs() < 0.2, "observed order {order}");
     }
 
@@ -66,7 +66,7 @@ mod tests {
         let accel = |t: f64, _q: &Vec2, _v: &Vec2| Vec2::new(t, 0.0);
         let x0 = JointState { q: Vec2::zeros(), qdot: Vec2::zeros() };
         let x = rk4_step(&accel, 0.0, &x0, 0.5);
-        assert!((x.q[0] - 0.5_f64.powi(3) / 6.0).abs() < 1e-15);
+        assert!((x.q[0] - (0.5 * 0.5 * 0.5) / 6.0).abs() < 1e-15);
         assert!((x.qdot[0] - 0.125).abs() < 1e-15);
     }
 }

@@ -13,6 +13,9 @@
 //! | [`supervisor`] | command validation and the watchdog | — |
 //! | [`agent`] | the plant behind a Zenoh session (the only I/O) | — |
 //!
+//! `sin` and `cos` come from the pure-Rust `libm` crate, not the platform's C library, so every
+//! host computes the same bits (`math`).
+//!
 //! The paper's reference is: H. Sai, Z. Xu, S. He, E. Zhang, L. Zhu, "Adaptive nonsingular
 //! fixed-time sliding mode control for uncertain robotic manipulators under actuator
 //! saturation". How its typos are read is fixed by `shared/docs/paper-interpretation.md`.
@@ -21,6 +24,7 @@
 pub mod agent;
 pub mod disturbance;
 pub mod integrator;
+mod math;
 pub mod model;
 pub mod plant;
 pub mod safe_torque;

@@ -15,6 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::math::{cos, sin, sin_cos};
 use crate::{Mat2, Vec2};
 
 /// Physical parameters of the 2-link arm (eq. 83).
@@ -101,7 +102,7 @@ impl ArmParams {
     pub fn inertia(&self, q: &Vec2) -> Mat2 {
         let Self { l1_m: l1, l2_m: l2, m1_kg: m1, m2_kg: m2, i1_kg_m2: i1, i2_kg_m2: i2, .. } =
             *self;
-        let c2 = q[1].cos();
+        let c2 = cos(q[1]);
         let m11 = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * m2 * l1 * l2 * c2 + i1;
         let m12 = m2 * l2 * l2 + m2 * l1 * l2 * c2;
         let m22 = m2 * l2 * l2 + i2;
@@ -115,7 +116,7 @@ impl ArmParams {
     /// C21 =    m2 l1 l2 sin q2 q̇1     C22 = 0
     /// ```
     pub fn coriolis(&self, q: &Vec2, qdot: &Vec2) -> Mat2 {
-        let h = self.m2_kg * self.l1_m * self.l2_m * q[1].sin();
+        let h = self.m2_kg * self.l1_m * self.l2_m * sin(q[1]);
         Mat2::new(-2.0 * h * qdot[1], -h * qdot[1], h * qdot[0], 0.0)
     }
 
@@ -123,7 +124,7 @@ impl ArmParams {
     /// `C = [[−h q̇2, −h (q̇1 + q̇2)], [h q̇1, 0]]`, `h = m2 l1 l2 sin q2`. With this `C`,
     /// `Ṁ − 2C` is skew-symmetric.
     pub fn coriolis_christoffel(&self, q: &Vec2, qdot: &Vec2) -> Mat2 {
-        let h = self.m2_kg * self.l1_m * self.l2_m * q[1].sin();
+        let h = self.m2_kg * self.l1_m * self.l2_m * sin(q[1]);
         Mat2::new(-h * qdot[1], -h * (qdot[0] + qdot[1]), h * qdot[0], 0.0)
     }
 
@@ -135,15 +136,15 @@ impl ArmParams {
     /// ```
     pub fn gravity(&self, q: &Vec2) -> Vec2 {
         let Self { l1_m: l1, l2_m: l2, m1_kg: m1, m2_kg: m2, g_m_s2: g, .. } = *self;
-        let c12 = (q[0] + q[1]).cos();
-        Vec2::new((m1 + m2) * g * l1 * q[0].cos() + m2 * g * l2 * c12, m2 * g * l2 * c12)
+        let c12 = cos(q[0] + q[1]);
+        Vec2::new((m1 + m2) * g * l1 * cos(q[0]) + m2 * g * l2 * c12, m2 * g * l2 * c12)
     }
 
     /// Potential energy `P(q)` whose gradient is `G(q)`, J:
     /// `P = (m1 + m2) g l1 sin q1 + m2 g l2 sin(q1 + q2)`.
     pub fn potential_energy(&self, q: &Vec2) -> f64 {
         let Self { l1_m: l1, l2_m: l2, m1_kg: m1, m2_kg: m2, g_m_s2: g, .. } = *self;
-        (m1 + m2) * g * l1 * q[0].sin() + m2 * g * l2 * (q[0] + q[1]).sin()
+        (m1 + m2) * g * l1 * sin(q[0]) + m2 * g * l2 * sin(q[0] + q[1])
     }
 
     /// Total mechanical energy `½ q̇ᵀ M(q) q̇ + P(q)`, J.
@@ -167,9 +168,9 @@ impl ArmParams {
             i2_kg_m2: i2,
             g_m_s2: g,
         } = *self;
-        let (s2, c2) = q[1].sin_cos();
-        let c1 = q[0].cos();
-        let c12 = (q[0] + q[1]).cos();
+        let (s2, c2) = sin_cos(q[1]);
+        let c1 = cos(q[0]);
+        let c12 = cos(q[0] + q[1]);
         let m2l1l2 = m2 * l1 * l2;
         let m2l2l2 = m2 * l2 * l2;
         // M(q), eq. (83).

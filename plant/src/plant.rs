@@ -278,7 +278,7 @@ mod tests {
         let s0 = plant.state();
         let run = |p: &mut Plant| {
             for k in 0..500 {
-                p.step(Vec2::new((k as f64).sin(), 3.0)).unwrap();
+                p.step(Vec2::new(crate::math::sin(k as f64), 3.0)).unwrap();
             }
             p.state()
         };

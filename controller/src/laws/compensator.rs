@@ -204,7 +204,7 @@ impl Compensator {
                 let a = edot[i].abs();
                 s_omega_gamma[i] = s[i]
                     * self.omega_inv[i]
-                    * self.one_minus_alpha.abs_pow_ln(a, a.ln())
+                    * self.one_minus_alpha.abs_pow_ln(a, crate::math::ln(a))
                     * delta_u[i];
             }
         }

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use slidewire_plant::integrator::JointState;
 use slidewire_plant::{ArmParams, Mat2, Vec2};
 
+use crate::math::{exp, powf};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
 use crate::shaping::{MatrixNorm, sign_vec};
@@ -128,7 +129,7 @@ pub(crate) fn validate_surface_powers(
     v1: f64,
     v2: f64,
 ) -> Result<(), ParamError> {
-    c.open_interval("delta", delta, 0.0, (-1.0_f64).exp(), "δ ∈ (0, e⁻¹), eq. 17")?;
+    c.open_interval("delta", delta, 0.0, exp(-1.0), "δ ∈ (0, e⁻¹), eq. 17")?;
     c.greater("beta", beta, 1.0, "β > 1, eq. 22")?;
     c.greater("v1", v1, 1.0, "v1 > 1, eq. 27")?;
     c.open_interval("v2", v2, 0.0, 1.0, "0 < v2 < 1, eq. 27")
@@ -195,7 +196,7 @@ impl Nfsm {
             reaching: ReachingLaw::new(d.kp, d.kd, d.v1, d.v2),
             m0,
             sigma,
-            eta_gain: (m0_inv_norm.powf(eps) - 1.0).exp() / (1.0 - sigma),
+            eta_gain: exp(powf(m0_inv_norm, eps) - 1.0) / (1.0 - sigma),
             switching: d.switching,
             nominal,
         }
@@ -245,7 +246,7 @@ mod tests {
         assert!((d.m0() - 6.896_551_724_137_931).abs() < 1e-12);
         let n = Nfsm::new(&d, ArmParams::PAPER_NOMINAL);
         // ‖M0⁻¹‖ = 0.145 < 1 → ε = −0.001; gain = exp(0.145^−0.001 − 1)/(1 − σ).
-        let expected = (0.145_f64.powf(-0.001) - 1.0).exp() / (1.0 - d.sigma());
+        let expected = exp(powf(0.145, -0.001) - 1.0) / (1.0 - d.sigma());
         assert!((n.eta_gain - expected).abs() < 1e-12);
     }
 }

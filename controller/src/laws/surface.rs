@@ -89,7 +89,7 @@ impl SlidingSurface {
         for i in 0..2 {
             // One ln |e_i| serves f, ḟ and |e_i|^{β−1}.
             let ae = e[i].abs();
-            let ln_ae = ae.ln();
+            let ln_ae = crate::math::ln(ae);
             let (f, fdot) = self.f.value_and_derivative_ln(e[i], ln_ae);
             let d = self.beta_minus_one.abs_pow_ln(ae, ln_ae); // |e_i|^{β−1}
             let sig_beta = d * e[i]; // sig^β(e_i)
@@ -148,6 +148,7 @@ impl ReachingLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::exp;
     use crate::reference::Reference;
 
     #[test]
@@ -155,8 +156,8 @@ mod tests {
         // Along q(t) = q_d(t) + e(t) with a smooth e(t), d/dt (C1 F(e) + C2 Sig^β(e)) must equal
         // sdot_shape when β is included.
         let surf = SlidingSurface::new(0.3, 1.9, [5.0, 4.0], [5.0, 3.0], BetaFactor::Included);
-        let traj = |t: f64| Vec2::new(0.8 * (-2.0 * t).exp() - 0.1, -0.5 * (1.3 * t).cos() + 0.2);
-        let dtraj = |t: f64| Vec2::new(-1.6 * (-2.0 * t).exp(), 0.65 * (1.3 * t).sin());
+        let traj = |t: f64| Vec2::new(0.8 * exp(-2.0 * t) - 0.1, -0.5 * libm::cos(1.3 * t) + 0.2);
+        let dtraj = |t: f64| Vec2::new(-1.6 * exp(-2.0 * t), 0.65 * libm::sin(1.3 * t));
         let shape = |e: Vec2| {
             Vec2::new(
                 surf.c1[0] * surf.f.value(e[0]) + surf.c2[0] * crate::shaping::sig(e[0], 1.9),
