@@ -9,9 +9,23 @@ use std::process::Command;
 /// Crates that only the agents may bring in.
 const MIDDLEWARE: [&str; 4] = ["zenoh", "tokio", "tracing", "rerun"];
 
+/// The direct dependencies of the arm model without its agent: the math, the portable
+/// transcendental functions (`libm`: the same bits on every host, `tests/golden.rs`), serde,
+/// the error derive and the wire format. A new one is a decision: add it here with its reason.
+const PLANT_DIRECT: [&str; 5] = ["libm", "nalgebra", "serde", "slidewire-protocol", "thiserror"];
+/// The direct dependencies of the control laws without their agent: as the plant's, with the
+/// arm model instead of the wire format, and toml for parameter files.
+const CONTROLLER_DIRECT: [&str; 6] =
+    ["libm", "nalgebra", "serde", "slidewire-plant", "thiserror", "toml"];
+
 /// The normal (non-dev, non-build) dependencies of `package` without default features, one
 /// crate name per line, as `cargo tree` resolves them from the committed lock file.
 fn dependencies(package: &str, features: &[&str]) -> Vec<String> {
+    tree(package, features, None)
+}
+
+/// As [`dependencies`], down to `depth` (`Some(1)`: the package and its direct dependencies).
+fn tree(package: &str, features: &[&str], depth: Option<u32>) -> Vec<String> {
     let cargo = option_env!("CARGO").unwrap_or("cargo");
     let mut cmd = Command::new(cargo);
     cmd.current_dir(env!("CARGO_MANIFEST_DIR")).args([
@@ -30,6 +44,9 @@ fn dependencies(package: &str, features: &[&str]) -> Vec<String> {
     ]);
     if !features.is_empty() {
         cmd.args(["--features", &features.join(",")]);
+    }
+    if let Some(d) = depth {
+        cmd.args(["--depth", &d.to_string()]);
     }
     let out = cmd.output().expect("cargo tree runs");
     assert!(out.status.success(), "cargo tree failed: {}", String::from_utf8_lossy(&out.stderr));
@@ -66,4 +83,19 @@ fn the_agent_feature_is_what_brings_zenoh_in() {
     // The check above can only fail if the feature really gates zenoh: with it, zenoh is there.
     let deps = dependencies("slidewire-controller", &["agent"]);
     assert!(deps.iter().any(|d| d == "zenoh"), "{deps:?}");
+}
+
+/// The direct dependencies of `package` without default features, sorted, itself excluded.
+fn direct(package: &str) -> Vec<String> {
+    let mut deps: Vec<String> =
+        tree(package, &[], Some(1)).into_iter().filter(|d| d != package).collect();
+    deps.sort();
+    deps.dedup();
+    deps
+}
+
+#[test]
+fn the_cores_depend_on_the_listed_crates_only() {
+    assert_eq!(direct("slidewire-plant"), PLANT_DIRECT, "slidewire-plant");
+    assert_eq!(direct("slidewire-controller"), CONTROLLER_DIRECT, "slidewire-controller");
 }
