@@ -18,6 +18,7 @@ pub mod agent;
 pub mod bounds;
 pub mod laws;
 pub mod params;
+pub mod phase;
 pub mod reference;
 pub mod shaping;
 
