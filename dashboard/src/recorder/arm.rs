@@ -1,6 +1,7 @@
 //! How the arm is drawn: forward kinematics of the two links, and the buffered poses of the arm
 //! (`<r>/arm/links`, from the state) and of its reference (`<r>/arm/reference`, a grey ghost from
-//! the controller's `q_d`), sent as 2D line strips in the plane.
+//! the controller's `q_d`), sent as 2D line strips in the plane (x right, y up: each carries a
+//! static transform flipping the 2D view's y-down).
 
 use rerun::RecordingStream;
 
@@ -68,7 +69,13 @@ impl RobotLog {
                 .columns(std::iter::repeat_n(1, n))
                 .map_err(rerr)?;
             rec.send_columns(format!("{robot}/{path}"), times, cols).map_err(rerr)?;
-            // Style once per batch is cheap and keeps late joiners' files self-contained.
+            // Style once per batch is cheap and keeps late joiners' files self-contained. 2D
+            // views draw y down: the transform flips it, so the arm is drawn with y up.
+            rec.log_static(
+                format!("{robot}/{path}"),
+                &rerun::Transform3D::from_scale([1.0, -1.0, 1.0]),
+            )
+            .map_err(rerr)?;
             rec.log_static(
                 format!("{robot}/{path}"),
                 &rerun::LineStrips2D::update_fields()

@@ -70,10 +70,12 @@ impl RobotLog {
     /// A buffer is due to be sent before the next flush.
     fn full(&self) -> bool {
         self.arm.len() >= MAX_BUFFERED_ROWS
+            || self.phase.len() >= MAX_BUFFERED_ROWS
             || self.scalars.values().any(|c| c.values.len() >= MAX_BUFFERED_ROWS)
     }
 
-    /// Sends every non-empty scalar column, then the poses, of `robot`, and empties them.
+    /// Sends every non-empty scalar column, then the poses and the phase planes, of `robot`, and
+    /// empties them.
     fn send(
         &mut self,
         rec: &RecordingStream,
@@ -89,7 +91,8 @@ impl RobotLog {
                 .map_err(rerr)?;
             rec.send_columns(format!("{robot}/{path}"), times, cols).map_err(rerr)?;
         }
-        self.send_poses(rec, robot, wall_timeline)
+        self.send_poses(rec, robot, wall_timeline)?;
+        self.send_phase(rec, robot, wall_timeline)
     }
 }
 

@@ -26,7 +26,7 @@ impl Recorder {
         Ok(())
     }
 
-    /// The controller's signals, and the reference pose (ghost).
+    /// The controller's signals, the phase planes, and the reference pose (ghost).
     pub fn controller_telemetry(
         &mut self,
         m: &ControllerTelemetry,
@@ -52,6 +52,7 @@ impl Recorder {
         if let Some(du) = m.delta_u_nm {
             log.push("controller/delta_u", &at, &du);
         }
+        log.phase.push(&at, m.e_rad, m.edot_rad_s);
         let links = log.links_m;
         log.ghost.push(&at, m.q_ref_rad, links);
         self.maybe_flush(&m.robot)

@@ -28,6 +28,8 @@
 //! | `<r>/plant/period_lateness_us` | lateness of each real-time period | µs | plant telemetry (real time) |
 //! | `<r>/plant/status` | watchdog tripped (0/1), deadline misses, late commands, lockstep timeouts, rejected commands | — | plant telemetry, **on change** |
 //! | `<r>/arm/links`, `<r>/arm/reference` | the arm and the reference pose (ghost), line strips in the plane | m | state / controller telemetry |
+//! | `<r>/phase/joint1/trajectory`, `joint2/…` | the state (e_i, ė_i), one segment from the previous vertex per row, decimated (`phase.rs`) | rad, rad/s | controller telemetry |
+//! | `<r>/phase/joint1/surface`, `joint2/…` | the surface s_i = 0 as a curve ė_i(e_i) (static, redrawn when the run leaves its range) | rad, rad/s | controller run info + telemetry |
 //! | `<r>/events` | watchdog trips, rejections, agents joining and leaving | text | all |
 //! | `/__properties/<r>/plant`, `…/controller` | run description: scenario, controller, parameters, protocol version | text | run info |
 //! | `dashboard/accounting` | samples and sequence gaps per stream | text | the recorder |
@@ -44,9 +46,10 @@
 //! | `entities.rs` | which message field goes to which entity (the table above) |
 //! | `columns.rs` | buffering rows per entity and sending them as columns |
 //! | `arm.rs` | drawing the arm: forward kinematics, pose columns, line strips |
+//! | `phase.rs` | the phase planes: the surface `s_i = 0` as a curve, the decimated trajectory |
 //! | `accounting.rs` | how samples, gaps and disorder are counted per stream |
 //! | `events.rs` | text events, and the plant-status changes that raise them |
-//! | `run_info.rs` | run descriptions → properties, `scenario_json`, link lengths |
+//! | `run_info.rs` | run descriptions → properties, `scenario_json`, link lengths, actuator limit, the controller's surface |
 
 mod accounting;
 mod arm;
@@ -54,6 +57,7 @@ mod columns;
 mod entities;
 mod events;
 mod output;
+mod phase;
 mod run_info;
 
 use std::collections::BTreeMap;
@@ -65,7 +69,7 @@ pub use arm::{DEFAULT_LINKS_M, arm_points};
 pub use output::Output;
 pub(crate) use run_info::agent_name;
 
-use crate::blueprint;
+use crate::blueprint::{self, Framing};
 
 /// The Rerun application id of every slidewire recording.
 pub const APPLICATION_ID: &str = "slidewire";
@@ -101,6 +105,10 @@ struct RobotLog {
     ghost: arm::PoseColumn,
     /// For drawing, from the run description (else [`DEFAULT_LINKS_M`]).
     links_m: [f64; 2],
+    /// The actuator limit of the run description, for the torque views.
+    torque_limit_nm: Option<f64>,
+    /// `phase/joint<i>/…`.
+    phase: phase::PhasePlanes,
     accounting: RobotAccounting,
     status: events::StatusWatch,
 }
@@ -112,9 +120,16 @@ impl RobotLog {
             arm: arm::PoseColumn::default(),
             ghost: arm::PoseColumn::default(),
             links_m: DEFAULT_LINKS_M,
+            torque_limit_nm: None,
+            phase: phase::PhasePlanes::default(),
             accounting: RobotAccounting::default(),
             status: events::StatusWatch::default(),
         }
+    }
+
+    /// What this robot's views are framed by.
+    fn framing(&self) -> Framing {
+        Framing { links_m: self.links_m, torque_limit_nm: self.torque_limit_nm }
     }
 }
 
@@ -123,13 +138,15 @@ pub struct Recorder {
     rec: RecordingStream,
     robots: BTreeMap<String, RobotLog>,
     wall_timeline: bool,
+    /// The robots and framings of the blueprint last sent.
+    layout: Vec<(String, Framing)>,
 }
 
 impl Recorder {
     /// Records into `rec`. `wall_timeline`: messages carry arrival times (networked).
     pub fn new(rec: RecordingStream, wall_timeline: bool) -> Self {
         rec.set_log_time_enabled(false);
-        Self { rec, robots: BTreeMap::new(), wall_timeline }
+        Self { rec, robots: BTreeMap::new(), wall_timeline, layout: Vec::new() }
     }
 
     /// The underlying stream.
@@ -147,11 +164,22 @@ impl Recorder {
         if !self.robots.contains_key(robot) {
             blueprint::log_series_styles(&self.rec, robot).map_err(rerr)?;
             self.robots.insert(robot.to_owned(), RobotLog::new());
-            let names: Vec<String> = self.robots.keys().cloned().collect();
-            blueprint::send(&self.rec, &names).map_err(rerr)?;
+            self.send_layout()?;
         }
         // Inserted above when missing.
         self.robots.get_mut(robot).ok_or_else(|| RecordError("robot table".into()))
+    }
+
+    /// Sends the blueprint again if a robot appeared or a robot's framing changed since the
+    /// last one.
+    fn send_layout(&mut self) -> Result<(), RecordError> {
+        let layout: Vec<(String, Framing)> =
+            self.robots.iter().map(|(r, l)| (r.clone(), l.framing())).collect();
+        if layout != self.layout {
+            blueprint::send(&self.rec, &layout).map_err(rerr)?;
+            self.layout = layout;
+        }
+        Ok(())
     }
 
     /// Sends every buffered column and flushes the recording to its sink.

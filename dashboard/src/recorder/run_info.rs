@@ -4,7 +4,10 @@
 //! properties `/__properties/<r>/<agent>` (`agent`, `protocol_version`, `software_version`;
 //! `controller` and `parameters_toml` from the controller; `scenario_json` from the plant), logs
 //! an event that the agent joined, and takes the link lengths for drawing the arm from the
-//! scenario's `details_json` (`{"arm": {"l1_m": …, "l2_m": …}}`).
+//! scenario's `details_json` (`{"arm": {"l1_m": …, "l2_m": …}}`), the actuator limit for the
+//! torque views from the scenario, and the sliding surface of the phase planes from the
+//! controller's kind and `parameters_toml`. A changed framing (links, limit) re-sends the
+//! blueprint.
 //!
 //! `details_json` comes from the network: it is parsed with `serde_json`, and when it does not
 //! parse the arm keeps [`DEFAULT_LINKS_M`](super::DEFAULT_LINKS_M) and `scenario_json` carries
@@ -79,6 +82,11 @@ impl Recorder {
         if let Some(links) = details.as_ref().and_then(links_from_details) {
             log.links_m = links;
         }
+        if let Some(s) = &info.scenario {
+            log.torque_limit_nm = s.torque_limit_nm.filter(|l| l.is_finite() && *l > 0.0);
+        }
+        let surface =
+            info.controller.as_ref().map(|c| log.phase.set_controller(c, &info.parameters_toml));
         let mut values = rerun::AnyValues::default()
             .with_component::<rerun::components::Text>("agent", [agent])
             .with_component::<rerun::components::Text>(
@@ -112,6 +120,11 @@ impl Recorder {
             values = values.with_component::<rerun::components::Text>("scenario_json", [scenario]);
         }
         self.rec.send_property(format!("{robot}/{agent}"), &values).map_err(rerr)?;
+        self.send_layout()?;
+        if let Some(Err(e)) = surface {
+            let text = format!("no sliding surface in the phase planes: {e}");
+            self.event(robot, None, "WARN", &text)?;
+        }
         let text = match (&info.controller, &info.scenario) {
             (Some(c), _) => {
                 format!("{agent} joined: controller {c}, protocol v{}", info.protocol_version)
