@@ -14,6 +14,7 @@ use std::time::{Duration, Instant};
 
 use slidewire::demo::{agent_configs, start_dashboard, start_pair};
 use slidewire::scenario::Scenario;
+use slidewire_controller::phase::SurfaceCurve;
 use slidewire_controller::{ControllerKind, ControllerParams};
 use slidewire_dashboard::Output;
 use slidewire_dashboard::agent::Expected;
@@ -72,6 +73,70 @@ fn inspect(rrd: &Path, robots: &[&str]) -> serde_json::Value {
 
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-12)
+}
+
+/// Rows of a phase-plane trajectory are kept at least this many samples apart (the dashboard's
+/// `phase::MAX_SKIP`).
+const PHASE_MAX_SKIP: u64 = 50;
+
+/// The phase planes of `robot` in a recording of `samples` samples: both trajectories from the
+/// first sample to (nearly) the last, decimated; both surfaces on the curve s = 0 of the
+/// controller the run description names, through the origin.
+fn assert_phase_planes(seen: &serde_json::Value, robot: &str, samples: u64) {
+    let props = &seen["robots"][robot]["properties"]["controller"];
+    let kind: ControllerKind = props["controller"].as_str().unwrap().parse().unwrap();
+    let params = props["parameters_toml"].as_str().unwrap();
+    let curve = SurfaceCurve::from_description(kind, params).unwrap();
+    for j in 1..=2 {
+        let t = &seen["entities"][format!("/{robot}/phase/joint{j}/trajectory")];
+        let rows = t["rows"].as_u64().unwrap();
+        assert!(rows >= samples / PHASE_MAX_SKIP && rows <= samples, "{robot} joint {j}: {t}");
+        assert_eq!(t["first_sample"], 0, "{robot} joint {j}: {t}");
+        assert!(t["last_sample"].as_u64().unwrap() + PHASE_MAX_SKIP >= samples, "{t}");
+        let surface = seen["surfaces"][format!("/{robot}/phase/joint{j}/surface")]
+            .as_array()
+            .unwrap_or_else(|| panic!("{robot}: no surface for joint {j}"));
+        assert!(surface.len() >= 20, "{robot} joint {j}: {} points", surface.len());
+        let mut through_origin = false;
+        for p in surface {
+            let (e, edot) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+            let on = curve.edot_on_surface(j - 1, e);
+            // Logged as f32.
+            assert!((edot - on).abs() <= 1e-5 * (1.0 + on.abs()), "{robot} {j}: {e} {edot} {on}");
+            through_origin |= e == 0.0 && edot == 0.0;
+        }
+        assert!(through_origin, "{robot} joint {j}: the surface misses the origin");
+    }
+}
+
+/// A layout of the file frames the arm to ±1.1·(l1 + l2) and the torque views around the
+/// actuator limit `limit` (1.2× applied, 3× commanded), and shows the phase planes' history.
+fn assert_layout(seen: &serde_json::Value, robot: &str, reach_m: f64, limit: Option<f64>) {
+    let layouts = seen["layouts"].as_array().unwrap();
+    let framed = layouts.iter().any(|views| {
+        let view = |name: &str, origin: &str| {
+            views.as_array().unwrap().iter().find(|v| v["name"] == name && v["origin"] == origin)
+        };
+        let r = reach_m * 1.1;
+        let arm = view(&format!("{robot}: arm"), &format!("/{robot}/arm"));
+        let bounds = arm.map(|v| v["bounds"].clone()).unwrap_or_default();
+        let range = |name: &str| {
+            view(name, &format!("/{robot}"))
+                .and_then(|v| v["y_range"].as_array().map(|a| a[1].as_f64().unwrap()))
+        };
+        (bounds[0][1].as_f64().unwrap_or(0.0) - r).abs() < 1e-9
+            && (bounds[1][0].as_f64().unwrap_or(0.0) + r).abs() < 1e-9
+            && range("applied torque τ (N·m)") == limit.map(|l| l * 1.2)
+            && range("commanded torque u (N·m)") == limit.map(|l| l * 3.0)
+            && (1..=2).all(|j| {
+                view(
+                    &format!("{robot}: phase plane (e{j}, ė{j}), s{j} = 0"),
+                    &format!("/{robot}/phase/joint{j}"),
+                )
+                .is_some_and(|v| v["history"] == true)
+            })
+    });
+    assert!(framed, "no layout frames {robot} (reach {reach_m} m, limit {limit:?}): {layouts:?}");
 }
 
 /// Every entity of a robot that must hold one row per sample, for a lockstep run.
@@ -171,6 +236,9 @@ fn the_demo_recording_passes_rerun_verify_and_holds_every_signal_of_every_sample
         seen["static"].as_array().unwrap().iter().any(|e| e == "/arm1/joints/q"),
         "series styles"
     );
+    // The arm (the paper's links, 1 m and 0.8 m) and the torques framed, the phase planes.
+    assert_layout(&seen, "arm1", 1.8, Some(50.0));
+    assert_phase_planes(&seen, "arm1", 10_000);
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -206,6 +274,14 @@ fn offline_runs_record_through_the_same_code() {
     // Offline recordings have no network entities; the plant's status is logged on change only.
     assert!(seen["entities"].get("/anfsmc/network/delay_us").is_none());
     assert_eq!(seen["entities"]["/anfsmc/plant/status"]["rows"], 1);
+    // The same views as a networked recording: each run's own surface, and its framing.
+    for name in &names {
+        assert_phase_planes(&seen, name, 2000);
+        let limit = report["runs"].as_array().unwrap().iter().find(|r| r["name"] == *name).unwrap()
+            ["saturation"]
+            .as_f64();
+        assert_layout(&seen, name, 1.8, limit);
+    }
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -258,6 +334,8 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
         for entity in documented_entities(robot, kind == "anfsmc", false) {
             assert_eq!(seen["entities"][&entity]["rows"], 3000, "{entity}");
         }
+        // Each robot's phase planes carry its own controller's surface.
+        assert_phase_planes(&seen, robot, 3000);
         // Each robot's recorded errors give that robot's own metrics.
         let metrics = slidewire::agents::metrics_of(&outcome.plant.records, &scenario);
         let m = &seen["robots"][robot.as_str()]["metrics"];
@@ -363,5 +441,152 @@ async fn a_dashboard_killed_mid_run_leaves_a_file_readable_up_to_its_last_flush(
     assert!(rerun_cli(&["rrd", "verify", fixed.to_str().unwrap()]).status.success());
     drop((plant, controller));
     let _ = observer.close().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Skips [`the_demo_recording_renders_framed_in_the_rerun_viewer`] when set to `1`.
+const SKIP_VIEWER: &str = "SLIDEWIRE_SKIP_VIEWER";
+
+/// The software Vulkan driver the headless viewer renders with (Debian: `mesa-vulkan-drivers`,
+/// lavapipe).
+fn has_software_vulkan() -> bool {
+    std::fs::read_dir("/usr/share/vulkan/icd.d").is_ok_and(|d| {
+        d.filter_map(Result::ok).any(|f| f.file_name().to_string_lossy().starts_with("lvp_icd"))
+    })
+}
+
+/// The real Rerun viewer of `rerun-sdk==0.36.3`, headless on software Vulkan, renders a short
+/// demo recording: its screenshot shows the arm whole inside its view, both phase planes with
+/// their trajectory and surface, and the torque plots spread over their height after the first
+/// samples' spike (not flattened by it).
+#[test]
+fn the_demo_recording_renders_framed_in_the_rerun_viewer() {
+    if std::env::var(SKIP_VIEWER).is_ok_and(|v| v == "1") {
+        eprintln!("{SKIP_VIEWER}=1: the viewer screenshot test is skipped");
+        return;
+    }
+    assert!(
+        has_software_vulkan(),
+        "the viewer screenshot test renders with software Vulkan: install it (Debian: \
+         `apt-get install mesa-vulkan-drivers`, as .ci/run does), or set {SKIP_VIEWER}=1 to skip \
+         this test"
+    );
+    let dir = temp_dir("rec-viewer");
+    let rrd = dir.join("demo.rrd");
+    let png = dir.join("demo.png");
+    // Two seconds: the viewer takes its screenshot a few frames after start, before a longer
+    // file has finished loading.
+    let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(["demo", "--controller", "anfsmc-as", "--saturation", "50", "--duration", "2"])
+        .arg("--rrd")
+        .arg(&rrd)
+        .env("RUST_LOG", "warn")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "demo failed: {}", String::from_utf8_lossy(&out.stderr));
+    let started = Instant::now();
+    let mut viewer = Command::new(python_bin().join("rerun"))
+        .arg(&rrd)
+        .args(["--new", "--bind", "127.0.0.1", "--headless", "--renderer", "vulkan"])
+        .args(["--window-size", "1600x900", "--screenshot-to"])
+        .arg(&png)
+        // No analytics (CI), no notifications over the views (warnings are toasts), no state
+        // or configuration from the user's home.
+        .env("CI", "1")
+        .env("RUST_LOG", "error")
+        .env("HOME", &dir)
+        .env("XDG_RUNTIME_DIR", &dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = loop {
+        if let Some(status) = viewer.try_wait().unwrap() {
+            break status;
+        }
+        if started.elapsed() > Duration::from_secs(300) {
+            let _ = viewer.kill();
+            panic!("the viewer took over 300 s to take its screenshot");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let output = viewer.wait_with_output().unwrap();
+    assert!(
+        status.success() && png.exists(),
+        "rerun --headless --screenshot-to failed ({status}): {}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    eprintln!("screenshot in {:.1} s", started.elapsed().as_secs_f64());
+
+    // Regions of the layout (fractions of the window; the top row: arm, phase planes; the
+    // grid's first row: tracking, errors, applied, commanded torque, s), inside their views.
+    const BLUE: [u8; 3] = [31, 119, 180];
+    const ORANGE: [u8; 3] = [255, 127, 14];
+    let regions = serde_json::json!({
+        "arm": {"box": [0.02, 0.12, 0.31, 0.43], "colors": {"arm": [255, 160, 40]}},
+        "phase1": {"box": [0.35, 0.12, 0.65, 0.43],
+                   "colors": {"trajectory": BLUE, "surface": [220, 220, 220]}},
+        "phase2": {"box": [0.68, 0.12, 0.98, 0.43],
+                   "colors": {"trajectory": ORANGE, "surface": [220, 220, 220]}},
+        "tracking": {"box": [0.01, 0.50, 0.19, 0.68], "colors": {"q1": BLUE, "q2": ORANGE}},
+        // The later part of each torque view: after the first samples' spike.
+        "applied": {"box": [0.50, 0.50, 0.59, 0.68], "colors": {"j1": BLUE, "j2": ORANGE}},
+        "commanded": {"box": [0.70, 0.50, 0.79, 0.68],
+                      "colors": {"j1": [44, 160, 44], "j2": [214, 39, 40]}},
+    });
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/check_screenshot.py");
+    let out = Command::new(python_bin().join("python"))
+        .arg(script)
+        .arg(&png)
+        .arg(regions.to_string())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let shot: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let region = |name: &str| &shot["regions"][name];
+    let pixels =
+        |name: &str, color: &str| region(name)["colors"][color]["pixels"].as_u64().unwrap();
+    let bbox = |name: &str, color: &str| -> Vec<f64> {
+        let b = &region(name)["colors"][color]["bbox"];
+        b.as_array()
+            .unwrap_or_else(|| panic!("{name}: no {color} pixels: {shot}"))
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    for name in ["arm", "phase1", "phase2", "tracking", "applied", "commanded"] {
+        let r = region(name);
+        assert!(
+            r["background"] != serde_json::json!([255, 255, 255])
+                && r["foreground"].as_u64().unwrap() * 500 > r["pixels"].as_u64().unwrap(),
+            "{name} is blank: {r}"
+        );
+    }
+    // The arm is drawn, whole: it touches no edge of its region.
+    assert!(pixels("arm", "arm") > 500, "{shot}");
+    let b = bbox("arm", "arm");
+    assert!(b[0] > 0.02 && b[1] > 0.02 && b[2] < 0.98 && b[3] < 0.98, "arm cut off: {b:?}");
+    // Both phase planes: a trajectory and a surface.
+    for name in ["phase1", "phase2"] {
+        assert!(pixels(name, "trajectory") > 500, "{name}: {shot}");
+        assert!(pixels(name, "surface") > 200, "{name}: {shot}");
+    }
+    // Tracking and both torque views show both joints, spread over their height.
+    for name in ["tracking", "applied", "commanded"] {
+        let colors: Vec<String> =
+            region(name)["colors"].as_object().unwrap().keys().cloned().collect();
+        for c in &colors {
+            assert!(pixels(name, c) > 200, "{name} {c}: {shot}");
+        }
+        let spread = colors
+            .iter()
+            .map(|c| {
+                let b = bbox(name, c);
+                b[3] - b[1]
+            })
+            .fold(0.0, f64::max);
+        assert!(spread > 0.4, "{name} is flattened: {spread}: {shot}");
+    }
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -5,7 +5,10 @@
 For each robot: rows, first/last and distinct sample indices per entity, the metrics the
 recorded signals imply (IAE from joints/e, ECI and AICE from joints/tau_applied, per joint,
 ordered by sample), and the recording properties of its agents. Uses `RrdReader.stream()`, which also reads
-files cut short by a kill (no footer).
+files cut short by a kill (no footer). Also: the points of every static `…/surface` line strip
+(the phase planes' s = 0), and for each blueprint in the file its views with their name,
+class, origin and properties (`bounds` of a 2D view, `y_range` of a time series, `history`: a visible time
+range from the start to the cursor).
 """
 
 import collections
@@ -22,6 +25,36 @@ def first(value):
         return str(list(value)[0])
     except (TypeError, IndexError):
         return str(value)
+
+
+def views_of(reader, blueprint):
+    """The views of one blueprint: name, class, origin and properties of each."""
+    names, props = {}, collections.defaultdict(dict)
+    for chunk in reader.stream(store=blueprint).collect().stream():
+        parts = chunk.entity_path.strip("/").split("/")
+        if parts[0] != "view":
+            continue
+        batch = chunk.to_record_batch()
+        cols = {n: batch.column(n).to_pylist()[-1] for n in batch.schema.names if ":" in n}
+        view = parts[1]
+        if len(parts) == 2:
+            names[view] = (
+                cols.get("ViewBlueprint:display_name"),
+                cols.get("ViewBlueprint:class_identifier"),
+                cols.get("ViewBlueprint:space_origin"),
+            )
+        elif parts[2] == "VisualBounds2D":
+            r = cols["VisualBounds2D:range"][0]
+            props[view]["bounds"] = [r["x_range"], r["y_range"]]
+        elif parts[2] == "ScalarAxis" and cols.get("ScalarAxis:range"):
+            props[view]["y_range"] = cols["ScalarAxis:range"][0]
+        elif parts[2] == "VisibleTimeRanges":
+            ranges = cols["VisibleTimeRanges:ranges"]
+            props[view]["history"] = all(r["range"]["start"] is None and r["range"]["end"] == 0 for r in ranges)
+    return [
+        {"name": first(name), "class": first(cls), "origin": first(origin), **props[view]}
+        for view, (name, cls, origin) in names.items()
+    ]
 
 
 def main():
@@ -47,6 +80,14 @@ def main():
             for k, v in zip(batch.column("sample").to_pylist(), batch.column(scalar_cols[0]).to_pylist()):
                 values[entity].append((k, v))
 
+    surfaces = {}
+    for entity in static_entities:
+        if entity.endswith("/surface"):
+            df = store.reader(index=None, contents=entity).to_pandas()
+            col = [c for c in df.columns if c.endswith("LineStrips2D:strips")][0]
+            strips = df[col].iloc[0]
+            surfaces[entity] = [[float(x), float(y)] for x, y in list(strips)[0]]
+
     def series(entity, index):
         pairs = sorted(values.get(entity, []), key=lambda p: p[0])
         return np.array([v[index] for _, v in pairs], dtype=float)
@@ -56,6 +97,8 @@ def main():
         "robots": {},
         "static": sorted(static_entities),
         "blueprints": len(reader.blueprints()),
+        "surfaces": surfaces,
+        "layouts": [views_of(reader, bp) for bp in reader.blueprints()],
     }
     for entity, n in rows.items():
         ks = samples.get(entity, [])
