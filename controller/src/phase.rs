@@ -143,7 +143,7 @@ mod tests {
     /// The point `(e, g(e))` of each joint must have `s = 0` as the law itself computes it.
     fn check_on_surface(kind: ControllerKind, params: &ControllerParams) {
         let curve = SurfaceCurve::from_description(kind, &params.to_toml_string_for(kind)).unwrap();
-        let mut law = params.build(kind, ArmParams::default(), Some(50.0)).unwrap();
+        let mut law = params.build(kind, ArmParams::PAPER_NOMINAL, Some(50.0)).unwrap();
         let r = Reference::Paper.sample(0.3);
         for k in -40..=40 {
             let e = [k as f64 * 0.037, -k as f64 * 0.021 + 0.004];
