@@ -586,7 +586,11 @@ fn the_demo_recording_renders_framed_in_the_rerun_viewer() {
                 b[3] - b[1]
             })
             .fold(0.0, f64::max);
-        assert!(spread > 0.4, "{name} is flattened: {spread}: {shot}");
+        // Flattened by the first samples' ±1 000 N·m (the old automatic range), the later
+        // commands of a few tens of N·m spread over a few percent of the height; around the
+        // limit, over a quarter or more (the screenshot may come before the whole file loaded,
+        // so the region's time span varies).
+        assert!(spread > 0.15, "{name} is flattened: {spread}: {shot}");
     }
     let _ = std::fs::remove_dir_all(dir);
 }
