@@ -19,6 +19,7 @@ pub mod bounds;
 pub mod laws;
 mod math;
 pub mod params;
+pub mod phase;
 pub mod reference;
 pub mod shaping;
 
