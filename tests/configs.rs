@@ -1,6 +1,8 @@
 //! Every shipped zenoh configuration under `config/` loads, through the same path the agents
 //! use (`--zenoh-config`), and is run by an integration test, so none can rot unnoticed.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
 mod common;
 
 use std::path::{Path, PathBuf};

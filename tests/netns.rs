@@ -9,6 +9,8 @@
 //! `SLIDEWIRE_SKIP_NETNS=1`. Namespaces and processes are removed when a test ends, passed or
 //! failed (a guard's `Drop` runs during the panic's unwinding).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
 mod common;
 
 use std::path::{Path, PathBuf};
