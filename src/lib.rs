@@ -14,10 +14,12 @@
 //! | [`commands`] | the `simulate` and `compare` commands |
 //! | [`agents`] | the `plant` and `controller` commands (one Zenoh agent each) |
 //! | [`demo`] | `demo`: both agents on loopback, metrics and delays |
+//! | [`link`] | `link`: a TCP relay that delays, jitters, rate-limits and stalls Zenoh's traffic |
 
 pub mod agents;
 pub mod commands;
 pub mod demo;
+pub mod link;
 pub mod metrics;
 pub mod offline;
 pub mod plots;

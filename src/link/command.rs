@@ -1,0 +1,125 @@
+//! `slidewire link`: the command-line shell around [`spawn`](super::spawn).
+
+use std::time::Duration;
+
+use tracing::info;
+
+use super::parse::{parse_endpoint, parse_rate, parse_stall, parse_time};
+use super::{DEFAULT_BACKLOG_BYTES, Direction, LinkConfig, Rate, Stall};
+
+/// `slidewire link`: a TCP relay that delays, jitters, rate-limits and stalls what Zenoh agents
+/// send each other. `--delay`, `--jitter`, `--rate` and `--stall` apply both ways; the `--up-*`
+/// (towards `--upstream`) and `--down-*` (back) forms override one direction.
+#[derive(clap::Args, Debug)]
+pub struct LinkArgs {
+    /// Endpoint agents connect to instead of upstream, e.g. tcp/127.0.0.1:7448 (port 0: any
+    /// free port; the line `link listening on tcp/…` says which).
+    #[arg(long, value_name = "ENDPOINT", value_parser = parse_endpoint)]
+    listen: String,
+    /// Where each connection is relayed to: a router or a listening peer, e.g.
+    /// tcp/127.0.0.1:7447.
+    #[arg(long, value_name = "ENDPOINT", value_parser = parse_endpoint)]
+    upstream: String,
+    /// Fixed delay each way, e.g. 5ms, 250us, 1.5s.
+    #[arg(long, value_name = "TIME", default_value = "0", value_parser = parse_time)]
+    delay: Duration,
+    /// Fixed delay towards upstream (overrides --delay).
+    #[arg(long, value_name = "TIME", value_parser = parse_time)]
+    up_delay: Option<Duration>,
+    /// Fixed delay back from upstream (overrides --delay).
+    #[arg(long, value_name = "TIME", value_parser = parse_time)]
+    down_delay: Option<Duration>,
+    /// Extra delay per chunk drawn uniformly from [0, JITTER] (seeded; order is kept).
+    #[arg(long, value_name = "TIME", default_value = "0", value_parser = parse_time)]
+    jitter: Duration,
+    /// Jitter towards upstream (overrides --jitter).
+    #[arg(long, value_name = "TIME", value_parser = parse_time)]
+    up_jitter: Option<Duration>,
+    /// Jitter back from upstream (overrides --jitter).
+    #[arg(long, value_name = "TIME", value_parser = parse_time)]
+    down_jitter: Option<Duration>,
+    /// Rate each way: 10mbit, 1gbit, 100kbit, 500kbyte (k = 1000), or none.
+    #[arg(long, value_name = "RATE", default_value = "none", value_parser = parse_rate)]
+    rate: Rate,
+    /// Rate towards upstream (overrides --rate).
+    #[arg(long, value_name = "RATE", value_parser = parse_rate)]
+    up_rate: Option<Rate>,
+    /// Rate back from upstream (overrides --rate).
+    #[arg(long, value_name = "RATE", value_parser = parse_rate)]
+    down_rate: Option<Rate>,
+    /// Stalls each way, P:TIME: each chunk, with probability P, holds its direction for TIME
+    /// (a retransmission timeout after a lost segment), e.g. 0.001:200ms; or none.
+    #[arg(long, value_name = "P:TIME", default_value = "none", value_parser = parse_stall)]
+    stall: Stall,
+    /// Stalls towards upstream (overrides --stall).
+    #[arg(long, value_name = "P:TIME", value_parser = parse_stall)]
+    up_stall: Option<Stall>,
+    /// Stalls back from upstream (overrides --stall).
+    #[arg(long, value_name = "P:TIME", value_parser = parse_stall)]
+    down_stall: Option<Stall>,
+    /// Seed of the jitter and stall draws (per connection and direction).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Most KiB one direction of a connection holds before it stops reading (TCP's flow
+    /// control then slows the sender); keep it above rate × delay.
+    #[arg(long, value_name = "KIB", default_value_t = (DEFAULT_BACKLOG_BYTES / 1024) as u32,
+          value_parser = clap::value_parser!(u32).range(64..=4_194_303))]
+    backlog_kib: u32,
+    /// Log the counters this often (0: only at the end).
+    #[arg(long, value_name = "TIME", default_value = "10s", value_parser = parse_time)]
+    stats_every: Duration,
+}
+
+impl LinkArgs {
+    /// The link these arguments describe.
+    pub fn config(&self) -> LinkConfig {
+        let direction = |delay: Option<Duration>,
+                         jitter: Option<Duration>,
+                         rate: Option<Rate>,
+                         stall: Option<Stall>| Direction {
+            delay: delay.unwrap_or(self.delay),
+            jitter: jitter.unwrap_or(self.jitter),
+            rate: rate.unwrap_or(self.rate),
+            stall: stall.unwrap_or(self.stall),
+        };
+        LinkConfig {
+            listen: self.listen.clone(),
+            upstream: self.upstream.clone(),
+            up: direction(self.up_delay, self.up_jitter, self.up_rate, self.up_stall),
+            down: direction(self.down_delay, self.down_jitter, self.down_rate, self.down_stall),
+            seed: self.seed,
+            backlog_bytes: self.backlog_kib as usize * 1024,
+        }
+    }
+}
+
+/// Runs the link until SIGINT or SIGTERM; prints `link listening on tcp/ADDR` when ready and the
+/// counters when it stops.
+pub async fn run(args: LinkArgs) -> anyhow::Result<()> {
+    let config = args.config();
+    info!("up (towards {}): {}", config.upstream, config.up);
+    info!("down: {}", config.down);
+    let upstream = config.upstream.clone();
+    let link = super::spawn(config).await?;
+    println!("link listening on tcp/{}", link.local_addr());
+    info!("relaying to tcp/{upstream}; SIGINT or SIGTERM stops it");
+    let signal = crate::agents::shutdown_signal();
+    tokio::pin!(signal);
+    if args.stats_every.is_zero() {
+        signal.await;
+    } else {
+        let mut every = tokio::time::interval(args.stats_every);
+        every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        every.tick().await;
+        loop {
+            tokio::select! {
+                _ = &mut signal => break,
+                _ = every.tick() => info!("{}", link.stats()),
+            }
+        }
+    }
+    info!("signal received: stopping");
+    let stats = link.shutdown().await;
+    println!("link stats: {stats}");
+    Ok(())
+}
