@@ -239,6 +239,9 @@ enum Command {
         #[arg(long, value_name = "ENDPOINT")]
         connect: Vec<String>,
     },
+    /// A link emulator: a TCP relay between Zenoh agents that delays, jitters, rate-limits and
+    /// stalls their traffic (see the README's "Link emulator").
+    Link(slidewire::link::LinkArgs),
     /// Print the effective controller parameters as a TOML file (the paper's values, or those
     /// of --params merged over them): a starting point for your own parameter file.
     Params {
@@ -452,6 +455,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Router { zenoh_config, listen, connect } => {
             slidewire::agents::router(zenoh_config, listen, connect).await
         }
+        Command::Link(args) => slidewire::link::run(args).await,
         Command::Params { params } => {
             commands::load_params(params.as_ref()).map(|p| print!("{}", p.to_toml_string()))
         }
