@@ -3,7 +3,7 @@
 
 use std::io;
 use std::sync::Arc;
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use slidewire_protocol::inject::stream_seed;
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
@@ -145,38 +145,34 @@ async fn pipe(
     counters: &DirectionCounters,
 ) -> io::Result<()> {
     // `spawn` checked that the backlog fits a u32 and holds one read.
-    let room = Arc::new(Semaphore::new(backlog));
+    let room = Semaphore::new(backlog);
     let read_permits = u32::try_from(READ_CHUNK_BYTES).unwrap_or(u32::MAX);
     let (tx, mut rx) = mpsc::unbounded_channel::<Option<Chunk>>();
-    let held = Arc::new(std::sync::atomic::AtomicU64::new(0));
-    let reader = {
-        let room = Arc::clone(&room);
-        let held = Arc::clone(&held);
-        async move {
-            let mut buf = vec![0u8; READ_CHUNK_BYTES];
-            loop {
-                let Ok(permit) = room.acquire_many(read_permits).await else {
-                    return Ok::<(), io::Error>(());
-                };
-                permit.forget();
-                let n = from.read(&mut buf).await?;
-                room.add_permits(READ_CHUNK_BYTES - n);
-                if n == 0 {
-                    let _ = tx.send(None);
-                    return Ok(());
-                }
-                let now = Instant::now();
-                let release = schedule.release(now.duration_since(origin), n);
-                if release.stalled {
-                    counters.stalls.fetch_add(1, Ordering::Relaxed);
-                }
-                let backlog = held.fetch_add(n as u64, Ordering::Relaxed) + n as u64;
-                counters.max_backlog_bytes.fetch_max(backlog, Ordering::Relaxed);
-                trace!(bytes = n, stalled = release.stalled, "chunk in");
-                let chunk = Chunk { bytes: buf[..n].to_vec(), due: origin + release.at };
-                if tx.send(Some(chunk)).is_err() {
-                    return Ok(());
-                }
+    let held = AtomicU64::new(0);
+    let reader = async {
+        let mut buf = vec![0u8; READ_CHUNK_BYTES];
+        loop {
+            let Ok(permit) = room.acquire_many(read_permits).await else {
+                return Ok::<(), io::Error>(());
+            };
+            permit.forget();
+            let n = from.read(&mut buf).await?;
+            room.add_permits(READ_CHUNK_BYTES - n);
+            if n == 0 {
+                let _ = tx.send(None);
+                return Ok(());
+            }
+            let now = Instant::now();
+            let release = schedule.release(now.duration_since(origin), n);
+            if release.stalled {
+                counters.stalls.fetch_add(1, Ordering::Relaxed);
+            }
+            let backlog = held.fetch_add(n as u64, Ordering::Relaxed) + n as u64;
+            counters.max_backlog_bytes.fetch_max(backlog, Ordering::Relaxed);
+            trace!(bytes = n, stalled = release.stalled, "chunk in");
+            let chunk = Chunk { bytes: buf[..n].to_vec(), due: origin + release.at };
+            if tx.send(Some(chunk)).is_err() {
+                return Ok(());
             }
         }
     };
