@@ -372,3 +372,26 @@ fn a_zenoh_loop_through_the_link_sees_twice_the_delay_and_stays_bit_identical() 
     println!("{stats}");
     assert!(stats.contains(" connections (") && !stats.contains(": 0 connections"), "{stats}");
 }
+
+#[test]
+fn the_command_refuses_bad_values_with_what_to_write_instead() {
+    for (flag, value, hint) in [
+        ("--rate", "10mbps", "10mbit"),
+        ("--delay", "5", "give a time with a unit"),
+        ("--stall", "0.1", "PROBABILITY:DURATION"),
+        ("--up-stall", "2:10ms", "not in [0, 1]"),
+        ("--listen", "udp/127.0.0.1:0", "the link relays TCP"),
+    ] {
+        let mut args = vec!["link", "--upstream", "tcp/127.0.0.1:9", flag, value];
+        if flag != "--listen" {
+            args.extend(["--listen", "tcp/127.0.0.1:0"]);
+        }
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_slidewire"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{flag} {value} was accepted");
+        assert!(stderr.contains(hint), "{flag} {value}: {stderr}");
+    }
+}
