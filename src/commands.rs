@@ -1,15 +1,18 @@
-//! The offline commands of the `slidewire` binary: `simulate` and `compare`.
+//! The offline commands of the `slidewire` binary: `simulate` and `compare` (`sweep` is
+//! [`crate::sweep::sweep`]).
 
-use std::path::PathBuf;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context as _;
 use slidewire_controller::{ControllerKind, ControllerParams};
 
+use crate::offline::CommandPath;
 use crate::plots::write_figures;
 use crate::report::{Report, ReportCommand, RunEntry, bounds_table, metrics_table};
 use crate::scenario::Scenario;
-use crate::studies::{RunResult, RunSpec, paper_studies, run_all, run_offline};
+use crate::studies::{RunResult, RunSpec, paper_studies, run_all, run_offline_with};
 
 /// Options shared by the offline commands.
 #[derive(Clone, Debug, Default)]
@@ -50,23 +53,34 @@ fn scenario_for(opts: &OfflineOptions) -> anyhow::Result<Scenario> {
     Ok(scenario)
 }
 
-/// `slidewire simulate`: one run, printed and optionally saved.
+/// `slidewire simulate`: one run, printed and optionally saved. The command is delayed by
+/// `delay_samples`, or, with `delay_trace`, follows that trace's `command_from_k` (see
+/// [`slidewire_protocol::inject::DelayTrace`]).
 pub fn simulate(
     kind: ControllerKind,
     saturation_nm: Option<f64>,
     delay_samples: usize,
+    delay_trace: Option<&Path>,
     opts: &OfflineOptions,
 ) -> anyhow::Result<Report> {
     let params = load_params(opts.params.as_ref())?;
     let scenario = scenario_for(opts)?;
     let spec = RunSpec::new(kind, saturation_nm);
+    let path = match delay_trace {
+        Some(file) => {
+            anyhow::ensure!(delay_samples == 0, "--delay-trace replaces --delay-samples: give one");
+            CommandPath::replay(crate::sweep::load_delay_trace(file)?)
+        }
+        None => CommandPath::delay(delay_samples),
+    };
     let started = Instant::now();
     let mut trace = Vec::new();
     let keep = opts.keep_traces();
-    let report = run_offline(&spec, &scenario, &params, delay_samples, &mut |s| {
+    let report = run_offline_with(&spec, &scenario, &params, &path, &mut |s| {
         if keep {
             trace.push(*s);
         }
+        ControlFlow::Continue(())
     })?;
     let elapsed = started.elapsed();
     print!("{}", metrics_table(std::slice::from_ref(&report)));

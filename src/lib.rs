@@ -12,6 +12,7 @@
 //! | [`plots`] | `--plots` figures |
 //! | [`recording`] | `--rrd` recordings of offline runs (through the dashboard's recorder) |
 //! | [`commands`] | the `simulate` and `compare` commands |
+//! | [`sweep`] | the `sweep` command: robustness to delay, jitter, loss, misses; margins |
 //! | [`agents`] | the `plant` and `controller` commands (one Zenoh agent each) |
 //! | [`demo`] | `demo`: both agents on loopback, metrics and delays |
 
@@ -26,3 +27,4 @@ pub mod report;
 pub mod scenario;
 pub mod sink;
 pub mod studies;
+pub mod sweep;

@@ -8,6 +8,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use slidewire::commands::{self, OfflineOptions};
 use slidewire::demo::DemoOptions;
 use slidewire::scenario::Scenario;
+use slidewire::sweep::SweepOptions;
+use slidewire::sweep::grid::{List, Loss, Misses, SpanList};
 use slidewire_controller::ControllerKind;
 use slidewire_controller::agent::ControllerAgentConfig;
 use slidewire_plant::SafeTorque;
@@ -103,6 +105,10 @@ enum Command {
         /// Delay the command by this many control samples (the plant applies u(k − d)).
         #[arg(long, value_name = "SAMPLES", default_value_t = 0)]
         delay_samples: usize,
+        /// Replay the delays of a plant's --trace CSV: period k applies the command of the state
+        /// its `command_from_k` names (empty: the safe torque).
+        #[arg(long, value_name = "FILE", conflicts_with = "delay_samples")]
+        delay_trace: Option<PathBuf>,
         #[command(flatten)]
         common: CommonArgs,
         /// Write PNG figures into this directory.
@@ -123,6 +129,10 @@ enum Command {
         #[arg(long, value_name = "PATH")]
         rrd: Option<PathBuf>,
     },
+    /// The robustness study: every controller in lockstep with the command delayed, jittered,
+    /// lost or missed, judged bounded or not; delay margin, jitter margin and miss tolerance
+    /// per controller by bisection. See the README's "Robustness sweep".
+    Sweep(SweepArgs),
     /// The plant agent: simulates the arm and serves it over Zenoh.
     Plant {
         /// Symmetric actuator limit in N·m (the plant owns it; the controller learns it).
@@ -179,6 +189,10 @@ enum Command {
         /// Write every sample as CSV (floats in round-trip form).
         #[arg(long, value_name = "PATH")]
         trace: Option<PathBuf>,
+        /// Lockstep: replay the command delays of a --trace CSV (period k applies the command
+        /// of the state its `command_from_k` names) instead of --inject-in-*.
+        #[arg(long, value_name = "FILE", conflicts_with = "realtime")]
+        delay_trace: Option<PathBuf>,
         #[command(flatten)]
         zenoh: ZenohArgs,
         #[command(flatten)]
@@ -246,6 +260,70 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         params: Option<PathBuf>,
     },
+}
+
+/// `slidewire sweep`. Lists are comma-separated; in a delay list a bare number takes the unit
+/// of the last item (`0,1,2,5,10,20ms` is all milliseconds), else it counts samples.
+#[derive(Args, Debug)]
+struct SweepArgs {
+    /// Controllers (anfsmc-as runs with the paper's ±50 N·m actuator, the others ideal).
+    #[arg(long, value_name = "LIST", default_value = "nfsmc,anfsmc,anfsmc-as,sfsmc,anftsmc,fntsmc", value_parser = List::<ControllerKind>::parse)]
+    controllers: List<ControllerKind>,
+    /// Constant command delays of the grid.
+    #[arg(long, value_name = "LIST", default_value = "0,1,2,5,10,20ms", value_parser = SpanList::parse)]
+    delays: SpanList,
+    /// Jitters of the grid: each command's delay is uniform in [delay, delay + jitter].
+    #[arg(long, value_name = "LIST", default_value = "0", value_parser = SpanList::parse)]
+    jitter: SpanList,
+    /// Loss probabilities of the grid.
+    #[arg(long, value_name = "LIST", default_value = "0", value_parser = List::<Loss>::parse)]
+    loss: List<Loss>,
+    /// Deadline-miss patterns of the grid: m/K misses the last m commands of every K samples
+    /// (0: none).
+    #[arg(long, value_name = "LIST", default_value = "0", value_parser = List::<Misses>::parse)]
+    misses: List<Misses>,
+    /// Seeds per random cell (jitter or loss) and per jitter-margin probe: 0..N.
+    #[arg(long, value_name = "N", default_value_t = slidewire::sweep::DEFAULT_SEEDS, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    seeds: u64,
+    /// The constant delay L of the jitter margin (delays in [L, L + J]).
+    #[arg(long, value_name = "DELAY", default_value = "1ms", value_parser = parse_span)]
+    jitter_at: Span,
+    /// The grid only: no margin searches.
+    #[arg(long)]
+    no_margins: bool,
+    /// Replay a plant --trace CSV's command delays: one more cell per controller.
+    #[arg(long, value_name = "FILE")]
+    delay_trace: Option<PathBuf>,
+    #[command(flatten)]
+    common: CommonArgs,
+    /// Write the figures (IAE against delay, delay × jitter map) into this directory.
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
+    /// Write a Rerun recording of every grid cell (one entity tree per cell).
+    #[arg(long, value_name = "PATH")]
+    rrd: Option<PathBuf>,
+}
+
+impl From<SweepArgs> for SweepOptions {
+    fn from(a: SweepArgs) -> Self {
+        Self {
+            controllers: a.controllers.0,
+            delays: a.delays,
+            jitters: a.jitter,
+            losses: a.loss.0.into_iter().map(|l| l.0).collect(),
+            misses: a.misses.0.into_iter().map(|m| m.0).collect(),
+            seeds: a.seeds,
+            jitter_at: a.jitter_at,
+            margins: !a.no_margins,
+            delay_trace: a.delay_trace,
+            duration_s: a.common.duration,
+            params: a.common.params,
+            json: a.common.json,
+            plots: a.plots,
+            rrd: a.rrd,
+            ..SweepOptions::default()
+        }
+    }
 }
 
 #[derive(Args, Debug)]
@@ -428,10 +506,23 @@ fn offline(common: CommonArgs, plots: Option<PathBuf>, rrd: Option<PathBuf>) -> 
 
 async fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Simulate { controller, saturation, delay_samples, common, plots, rrd } => {
-            commands::simulate(controller, saturation, delay_samples, &offline(common, plots, rrd))
-                .map(drop)
-        }
+        Command::Simulate {
+            controller,
+            saturation,
+            delay_samples,
+            delay_trace,
+            common,
+            plots,
+            rrd,
+        } => commands::simulate(
+            controller,
+            saturation,
+            delay_samples,
+            delay_trace.as_deref(),
+            &offline(common, plots, rrd),
+        )
+        .map(drop),
+        Command::Sweep(args) => slidewire::sweep::sweep(&args.into()).map(drop),
         Command::Compare { common, plots, rrd } => {
             commands::compare(&offline(common, plots, rrd)).map(drop)
         }
@@ -515,6 +606,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             duration,
             json,
             trace,
+            delay_trace,
             zenoh,
             inject,
             names,
@@ -550,6 +642,13 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             config.inject_out = inject.outbound();
             config.inject_in = inject.inbound();
             config.seed = inject.seed;
+            if let Some(file) = delay_trace {
+                anyhow::ensure!(
+                    inject.inbound().is_ideal(),
+                    "--delay-trace replaces --inject-in-*: give one"
+                );
+                config.inject_in_trace = Some(slidewire::sweep::load_delay_trace(&file)?);
+            }
             slidewire::agents::plant(&zenoh.into(), config, &scenario, json, trace).await.map(drop)
         }
         Command::Controller {

@@ -11,10 +11,10 @@ use plotters::style::FontStyle;
 use crate::offline::LoopSample;
 use crate::studies::RunResult;
 
-const WIDTH: u32 = 1200;
+pub(crate) const WIDTH: u32 = 1200;
 const PANEL_HEIGHT: u32 = 380;
-const FONT: &str = "sans-serif";
-const PALETTE: [RGBColor; 6] = [
+pub(crate) const FONT: &str = "sans-serif";
+pub(crate) const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -33,7 +33,7 @@ pub struct PlotError {
     pub message: String,
 }
 
-fn register_font() {
+pub(crate) fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The embedded font is valid TrueType; if registration failed, text would be

@@ -1,13 +1,14 @@
 //! The `--json` report and the printed tables.
 //!
-//! Every command that takes `--json` (`simulate`, `compare`, `demo`, `plant`) writes one shape,
+//! Every command that takes `--json` (`simulate`, `compare`, `sweep`, `demo`, `plant`) writes one
+//! shape,
 //! [`Report`]; later tooling relies on it, and fields are only ever added. Every key below is
 //! always present (`null` where the command has nothing to say), so one script reads the
 //! output of any command.
 //!
 //! ```text
 //! {"schema": "slidewire.report/1",
-//!  "command": "simulate" | "compare" | "demo" | "plant",
+//!  "command": "simulate" | "compare" | "sweep" | "demo" | "plant",
 //!  "scenario": {"plant": {...}, "nominal": {...}, "reference": ..., "duration_s": 10.0,
 //!               "safe_torque": ..., "settling_tolerance_rad": 0.001, "samples": N,
 //!               "parameters": {every controller's effective parameters} | null},
@@ -18,9 +19,20 @@
 //!            "max_abs_tau": [j1, j2],
 //!            "final_b_hat": [b0, b1, b2] | null, "final_zeta": [z1, z2] | null,
 //!            "delay_samples": d,
-//!            "fixed_time_bounds": {"t_r_s", "t_s_s", "t_max_s", "t_as_s"} | null}],
+//!            "fixed_time_bounds": {"t_r_s", "t_s_s", "t_max_s", "t_as_s"} | null,
+//!            "cell": {"label", "backend", "delay_samples", "jitter_samples", "loss",
+//!                     "misses": "m/K" | null, "seed": n | null, "delay_trace": bool,
+//!                     "bounded": bool, "verdict": "bounded" | "outside_bound" | "diverged"
+//!                     | "plant_failed", "max_error_rad", "at_s", "message"} | null}],
 //!  "network": {the plant's figures: "mode", "rtt_us", ...} | null,
 //!  "recording": {"output", "bytes", "accounting", "queue_drops", "malformed"} | null,
+//!  "sweep": {"criterion": {"text", "bound_rad", "window_s", "diverged_rad"}, "backend",
+//!            "period_s", "seeds", "jitter_at_samples", "miss_window", "limits",
+//!            "delay_trace", "runs", "wall_time_s",
+//!            "margins": [{"name", "controller", "saturation",
+//!                         "delay" | "jitter" | "misses": {"kind", "value": n | null, "limit",
+//!                             "at_limit", "probes", "violations", "checked", "runs",
+//!                             "note"}}]} | null,
 //!  "interrupted": false}
 //! ```
 //!
@@ -35,6 +47,12 @@
 //! - `network`: `null` offline; the plant's figures for `plant` and `demo`, the demo adding
 //!   `offline_bit_identical`, `controller_states_received` and `controller_states_rejected`.
 //! - `recording`: the dashboard's recording of a `demo`, else `null`.
+//! - `runs[].cell`: `sweep` only (one entry per grid cell; its metrics cover the samples run,
+//!   fewer than `scenario.samples` for a cell cut short by divergence): the perturbation, in
+//!   control samples, and the criterion's verdict; `null` for every other command.
+//! - `sweep`: `sweep` only: the criterion, the search settings and the margins per
+//!   controller, values in control samples (`value: null`: not bounded even at 0; `at_limit`:
+//!   still bounded at `limit`, the margin is `≥ limit`); `null` for every other command.
 //! - `interrupted`: the run was stopped early by SIGINT/SIGTERM (networked runs); `false`
 //!   offline.
 
@@ -64,6 +82,8 @@ pub enum ReportCommand {
     Simulate,
     /// `slidewire compare`.
     Compare,
+    /// `slidewire sweep`.
+    Sweep,
     /// `slidewire demo`.
     Demo,
     /// `slidewire plant`.
@@ -106,6 +126,53 @@ pub struct RunEntry {
     pub delay_samples: usize,
     /// `T_r`, `T_s`, `T_as` of the proposed designs, else `None`.
     pub fixed_time_bounds: Option<FixedTimeBounds>,
+    /// The sweep cell this run is (`sweep` only), else `None`.
+    pub cell: Option<CellEntry>,
+}
+
+/// What a sweep cell perturbed, and the criterion's verdict on it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CellEntry {
+    /// `fntsmc d5 j2 s1`, as the tables print it.
+    pub label: String,
+    /// Where it ran.
+    pub backend: crate::sweep::cell::Backend,
+    /// Constant delay, samples.
+    pub delay_samples: u64,
+    /// Jitter, samples (delays uniform in `[delay, delay + jitter]`).
+    pub jitter_samples: u64,
+    /// Loss probability.
+    pub loss: f64,
+    /// Miss pattern `m/K`, or `None`.
+    pub misses: Option<String>,
+    /// Seed of jitter and loss; `None` for a deterministic cell.
+    pub seed: Option<u64>,
+    /// Whether the cell replays the sweep's `--delay-trace` (the other keys are then unused).
+    pub delay_trace: bool,
+    /// The criterion holds.
+    pub bounded: bool,
+    /// The verdict and its figures.
+    #[serde(flatten)]
+    pub verdict: crate::sweep::criterion::Verdict,
+}
+
+impl CellEntry {
+    /// The entry of one sweep cell.
+    pub fn of(r: &crate::sweep::cell::CellResult) -> Self {
+        let c = &r.cell;
+        Self {
+            label: c.label(),
+            backend: c.backend,
+            delay_samples: c.delay,
+            jitter_samples: c.jitter,
+            loss: c.loss,
+            misses: (!c.misses.is_none()).then(|| c.misses.to_string()),
+            seed: c.seed,
+            delay_trace: c.trace.is_some(),
+            bounded: r.verdict.is_bounded(),
+            verdict: r.verdict.clone(),
+        }
+    }
 }
 
 impl From<&RunReport> for RunEntry {
@@ -148,6 +215,7 @@ impl From<&RunReport> for RunEntry {
             final_zeta,
             delay_samples,
             fixed_time_bounds,
+            cell: None,
         }
     }
 }
@@ -174,6 +242,7 @@ impl RunEntry {
             final_zeta: None,
             delay_samples: 0,
             fixed_time_bounds: None,
+            cell: None,
         }
     }
 }
@@ -193,6 +262,8 @@ pub struct Report<N: Serialize = ()> {
     pub network: Option<N>,
     /// The dashboard's recording, when one was made.
     pub recording: Option<RecordingReport>,
+    /// The robustness sweep's criterion and margins (`sweep` only).
+    pub sweep: Option<crate::sweep::SweepReport>,
     /// Whether a signal stopped the run early.
     pub interrupted: bool,
 }
@@ -231,6 +302,7 @@ impl<N: Serialize> Report<N> {
             runs,
             network: None,
             recording: None,
+            sweep: None,
             interrupted: false,
         }
     }
@@ -392,7 +464,16 @@ mod tests {
         keys.sort_unstable();
         assert_eq!(
             keys,
-            ["command", "interrupted", "network", "recording", "runs", "scenario", "schema"]
+            [
+                "command",
+                "interrupted",
+                "network",
+                "recording",
+                "runs",
+                "scenario",
+                "schema",
+                "sweep"
+            ]
         );
         assert_eq!(v["schema"], SCHEMA);
         assert_eq!(v["command"], "plant");

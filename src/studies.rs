@@ -1,5 +1,6 @@
 //! The paper's simulation studies as runs: which controller, which actuator limit, which name.
 
+use std::ops::ControlFlow;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -9,7 +10,7 @@ use slidewire_controller::{Controller, ControllerKind, ControllerParams, ParamEr
 use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
 
 use crate::metrics::Metrics;
-use crate::offline::{LoopSample, RunError, RunOutcome, run_closed_loop};
+use crate::offline::{CommandPath, LoopSample, RunError, RunOutcome, run_closed_loop_with};
 use crate::scenario::Scenario;
 
 /// One run of a study.
@@ -183,10 +184,26 @@ pub fn run_offline(
     delay_samples: usize,
     on_sample: &mut dyn FnMut(&LoopSample),
 ) -> Result<RunReport, StudyError> {
+    run_offline_with(spec, scenario, params, &CommandPath::delay(delay_samples), &mut |s| {
+        on_sample(s);
+        ControlFlow::Continue(())
+    })
+}
+
+/// Runs one spec offline over the command `path`; `on_sample` sees every sample and may end
+/// the run early (the report then covers the samples run).
+pub fn run_offline_with(
+    spec: &RunSpec,
+    scenario: &Scenario,
+    params: &ControllerParams,
+    path: &CommandPath,
+    on_sample: &mut dyn FnMut(&LoopSample) -> ControlFlow<()>,
+) -> Result<RunReport, StudyError> {
     let mut controller = build_controller(spec, scenario, params)?;
     let run_scenario = scenario.clone().with_saturation(spec.saturation_nm);
-    let outcome = run_closed_loop(&run_scenario, controller.as_mut(), delay_samples, on_sample)
+    let outcome = run_closed_loop_with(&run_scenario, controller.as_mut(), path, on_sample)
         .map_err(|source| StudyError::Run { run: spec.name.clone(), source })?;
+    let delay_samples = path.delay_samples(scenario.plant.control_period_s);
     Ok(RunReport::new(spec, params, &outcome, delay_samples))
 }
 
@@ -216,29 +233,11 @@ pub fn run_all(
         })?;
         Ok(RunResult { report, trace })
     };
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(specs.len());
-    let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<Result<RunResult, StudyError>>>> =
-        specs.iter().map(|_| Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(spec) = specs.get(i) else { break };
-                    let result = run_one(spec);
-                    if let Ok(mut slot) = slots[i].lock() {
-                        *slot = Some(result);
-                    }
-                }
-            });
-        }
-    });
-    specs
-        .iter()
-        .zip(slots)
-        .map(|(spec, slot)| {
-            slot.into_inner().ok().flatten().unwrap_or_else(|| {
+    par_map(specs, run_one)
+        .into_iter()
+        .zip(specs)
+        .map(|(result, spec)| {
+            result.unwrap_or_else(|| {
                 Err(StudyError::Run {
                     run: spec.name.clone(),
                     source: RunError::Scenario(crate::scenario::ScenarioError(
@@ -248,4 +247,28 @@ pub fn run_all(
             })
         })
         .collect()
+}
+
+/// Maps `f` over `items` on `available_parallelism` scoped threads, each taking the next item
+/// as it finishes one, keeping the item order (`None`: a slot never filled, which a panic in `f`
+/// would cause, though the scope re-raises the panic first).
+pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<Option<R>> {
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len());
+    let next = AtomicUsize::new(0);
+    let slots: Vec<Mutex<Option<R>>> = items.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(item) = items.get(i) else { break };
+                    let result = f(item);
+                    if let Ok(mut slot) = slots[i].lock() {
+                        *slot = Some(result);
+                    }
+                }
+            });
+        }
+    });
+    slots.into_iter().map(|slot| slot.into_inner().ok().flatten()).collect()
 }

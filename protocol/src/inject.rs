@@ -6,9 +6,19 @@
 //! lockstep loop counts control samples (a delay of `d` means the plant applies the command
 //! computed from state `k − d`), the real-time loop counts nanoseconds of wall clock. Randomness
 //! comes from a seeded SplitMix64, so a run is reproducible for a seed.
+//!
+//! Two more ways to perturb the command path, used by the offline robustness sweep (and the
+//! trace replay by the lockstep plant too): [`MissPattern`] (periodic bursts of missed
+//! commands) and [`DelayTrace`] (replaying which command a recorded run applied when).
 
 use std::collections::VecDeque;
 use std::time::Duration;
+
+mod misses;
+mod trace;
+
+pub use misses::MissPattern;
+pub use trace::{DelayTrace, FROM_K_COLUMN, TraceError, TraceReplay};
 
 /// Delay, jitter and loss of one direction of one agent's traffic.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

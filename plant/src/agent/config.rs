@@ -3,7 +3,9 @@
 use std::time::Duration;
 
 use serde::Serialize;
-use slidewire_protocol::inject::LinkSpec;
+use std::sync::Arc;
+
+use slidewire_protocol::inject::{DelayTrace, LinkSpec};
 use slidewire_protocol::session::LoopWait;
 use slidewire_protocol::{Keys, LoopMode};
 
@@ -63,6 +65,9 @@ pub struct PlantAgentConfig {
     pub inject_out: LinkSpec,
     /// Emulation of the command direction (inbound).
     pub inject_in: LinkSpec,
+    /// Lockstep: replay this delay trace on the command direction instead of `inject_in`
+    /// (period `k` applies the command of the state the trace names).
+    pub inject_in_trace: Option<Arc<DelayTrace>>,
     /// Seed of the emulation.
     pub seed: u64,
     /// Publish [`PlantTelemetry`] every period.
@@ -98,6 +103,7 @@ impl PlantAgentConfig {
             wait_for_dashboard: false,
             inject_out: LinkSpec::default(),
             inject_in: LinkSpec::default(),
+            inject_in_trace: None,
             seed: 0,
             telemetry: true,
             record: false,

@@ -92,20 +92,11 @@ impl Lockstep {
     ) -> Result<(), PlantAgentError> {
         let Some(st) = self.state.as_mut() else { return Ok(()) };
         let k = self.tick;
-        if let Some((c, arrival)) = cmd {
-            st.account(&c, arrival);
-            if c.torque_nm.is_some() {
-                if st.in_link.is_ideal() {
-                    st.held = Some(c);
-                } else {
-                    let _ = st.in_link.push(k, c);
-                }
-            }
+        if let Some((c, arrival)) = &cmd {
+            st.account(c, *arrival);
         }
-        while let Some(c) = st.in_link.pop_due(k) {
-            st.held = Some(c);
-        }
-        let held = if timed_out { None } else { st.held };
+        let held = st.deliver_lockstep(k, cmd.map(|(c, _)| c));
+        let held = if timed_out { None } else { held };
         self.tau_prev = st.step(held.as_ref(), WatchdogState::Ok, None)?;
         self.tick += 1;
         Ok(())

@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
+use slidewire_protocol::inject::{LinkEmulator, LinkSpec, TraceReplay, stream_seed};
 use slidewire_protocol::session::{
     TelemetryQueue, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
 };
@@ -72,6 +72,8 @@ pub(super) struct LoopState {
     pub(super) last_exchange: Option<Exchange>,
     pub(super) out_link: LinkEmulator<StateSample>,
     pub(super) in_link: LinkEmulator<ValidCommand>,
+    /// Lockstep: the delay trace replayed on the command direction, if any.
+    pub(super) in_replay: Option<TraceReplay<ValidCommand>>,
     pub(super) progress_at: Instant,
     pub(super) started: Instant,
     /// The `foreign_controller` count when a refusal of that kind was last logged.
@@ -105,6 +107,7 @@ impl LoopState {
         let seed = |stream| stream_seed(config.seed, stream);
         let out_link = link(config.mode, &config.inject_out, period, seed("plant/out"));
         let in_link = link(config.mode, &config.inject_in, period, seed("plant/in"));
+        let in_replay = config.inject_in_trace.clone().map(TraceReplay::new);
         // Preallocate a 10 s run at most; longer ones grow as they go.
         const PREALLOCATED_RECORDS: u64 = 10_000;
         let capacity = if config.record { config.samples.min(PREALLOCATED_RECORDS) } else { 0 };
@@ -130,6 +133,7 @@ impl LoopState {
             last_exchange: None,
             out_link,
             in_link,
+            in_replay,
             progress_at: Instant::now() + config.progress_every,
             started: Instant::now(),
             config,
@@ -222,6 +226,38 @@ impl LoopState {
         self.one_way_state.record_ns(x.one_way_state_ns);
         self.one_way_cmd.record_ns(x.one_way_cmd_ns);
         self.last_exchange = Some(x);
+    }
+
+    /// Lockstep: hands `cmd` (the command that answered state `k`, if any) to the command
+    /// direction and returns what the actuator holds over period `k`. On an ideal link the
+    /// command is held at once; through the emulator, every command due at `k` arrives and the
+    /// newest (highest `computed_from_k`) is held, as in real time (jitter can deliver an older
+    /// command after a newer one: it is not applied); a replayed trace applies the command of
+    /// the state it names. The offline loop (`slidewire::offline::CommandPath`) does the same.
+    pub(super) fn deliver_lockstep(
+        &mut self,
+        k: u64,
+        cmd: Option<ValidCommand>,
+    ) -> Option<ValidCommand> {
+        if let Some(replay) = self.in_replay.as_mut() {
+            if let Some(c) = cmd.filter(|c| c.torque_nm.is_some()) {
+                replay.offer(c.computed_from_k, c);
+            }
+            return replay.applied(k).copied();
+        }
+        if let Some(c) = cmd.filter(|c| c.torque_nm.is_some()) {
+            if self.in_link.is_ideal() {
+                self.held = Some(c);
+            } else {
+                let _ = self.in_link.push(k, c);
+            }
+        }
+        while let Some(c) = self.in_link.pop_due(k) {
+            if self.held.is_none_or(|h| c.computed_from_k >= h.computed_from_k) {
+                self.held = Some(c);
+            }
+        }
+        self.held
     }
 
     /// Offers the current state to the outbound emulator (or sends it at once on an ideal

@@ -1,0 +1,314 @@
+//! `slidewire sweep`: the robustness study. Every controller of the paper on the paper's
+//! scenario, in lockstep, with the command path perturbed (constant delay, jitter, loss,
+//! deadline misses, or a replayed delay trace), judged by one criterion, and the margins of
+//! each controller found by bisection.
+//!
+//! | file | what |
+//! |---|---|
+//! | [`criterion`] | *bounded tracking*: the bound, the window, divergence, the verdict |
+//! | [`cell`] | one run: a perturbation and a seed |
+//! | [`grid`] | the command line's lists and the cells they span |
+//! | [`bisect`] | the largest value at which a predicate holds, and its monotonicity check |
+//! | [`margins`] | delay margin, jitter margin, miss tolerance |
+//! | [`progress`] | progress on stderr |
+//! | [`table`] | the printed tables |
+//! | [`figures`] | `--plots` |
+//!
+//! Cells run in parallel (`std::thread::scope` over `available_parallelism`), each exactly
+//! repeatable for its seed: the command path is the lockstep plant's own ([`CommandPath`]).
+//!
+//! [`CommandPath`]: crate::offline::CommandPath
+
+pub mod bisect;
+pub mod cell;
+pub mod criterion;
+pub mod figures;
+pub mod grid;
+pub mod margins;
+pub mod progress;
+pub mod table;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use serde::Serialize;
+use slidewire_controller::ControllerKind;
+use slidewire_protocol::inject::{DelayTrace, MissPattern};
+use tracing::info;
+
+use self::cell::{Backend, Cell, CellResult, run_cell};
+use self::criterion::{CriterionReport, Stop, WINDOW_S};
+use self::grid::{Grid, SpanList, sweep_spec};
+use self::margins::{
+    ControllerMargins, DELAY_LIMIT, JITTER_LIMIT, MISS_LIMIT, MISS_WINDOW, MarginKind, MarginTask,
+};
+use self::progress::Progress;
+use crate::commands::load_params;
+use crate::report::{CellEntry, Report, ReportCommand, RunEntry};
+use crate::scenario::Scenario;
+use crate::studies::{RunResult, StudyError, par_map};
+
+/// Seeds of a random cell and of every jitter probe, by default.
+pub const DEFAULT_SEEDS: u64 = 4;
+
+/// What `slidewire sweep` runs.
+#[derive(Clone, Debug)]
+pub struct SweepOptions {
+    /// Controllers (default: all six).
+    pub controllers: Vec<ControllerKind>,
+    /// Constant delays.
+    pub delays: SpanList,
+    /// Jitters.
+    pub jitters: SpanList,
+    /// Loss probabilities.
+    pub losses: Vec<f64>,
+    /// Miss patterns.
+    pub misses: Vec<MissPattern>,
+    /// Seeds per random cell and per jitter probe (`0..seeds`).
+    pub seeds: u64,
+    /// `L` of the jitter margin.
+    pub jitter_at: slidewire_protocol::inject::Span,
+    /// Search the margins (else the grid only).
+    pub margins: bool,
+    /// A delay trace file to replay (one more cell per controller).
+    pub delay_trace: Option<PathBuf>,
+    /// Where cells run.
+    pub backend: Backend,
+    /// Run length, s (default: the paper's 10 s).
+    pub duration_s: Option<f64>,
+    /// Parameter file.
+    pub params: Option<PathBuf>,
+    /// `--json`.
+    pub json: Option<PathBuf>,
+    /// `--plots`.
+    pub plots: Option<PathBuf>,
+    /// `--rrd`: every grid cell, one entity tree each.
+    pub rrd: Option<PathBuf>,
+}
+
+impl Default for SweepOptions {
+    fn default() -> Self {
+        let list = |s: &str| SpanList::parse(s).unwrap_or(SpanList(Vec::new()));
+        Self {
+            controllers: ControllerKind::ALL.to_vec(),
+            delays: list("0,1,2,5,10,20ms"),
+            jitters: list("0"),
+            losses: vec![0.0],
+            misses: vec![MissPattern::none()],
+            seeds: DEFAULT_SEEDS,
+            jitter_at: slidewire_protocol::inject::Span::Samples(1),
+            margins: true,
+            delay_trace: None,
+            backend: Backend::Lockstep,
+            duration_s: None,
+            params: None,
+            json: None,
+            plots: None,
+            rrd: None,
+        }
+    }
+}
+
+/// The `sweep` key of the report.
+#[derive(Clone, Debug, Serialize)]
+pub struct SweepReport {
+    /// The criterion every verdict applies.
+    pub criterion: CriterionReport,
+    /// Where cells ran.
+    pub backend: Backend,
+    /// Control period, s (every `*_samples` value counts these).
+    pub period_s: f64,
+    /// Seeds per random cell and per jitter probe.
+    pub seeds: u64,
+    /// `L` of the jitter margin, samples.
+    pub jitter_at_samples: u64,
+    /// `K` of the miss tolerance's `m/K`.
+    pub miss_window: u64,
+    /// Upper limits of the searches, samples.
+    pub limits: Limits,
+    /// The delay trace replayed, if any.
+    pub delay_trace: Option<String>,
+    /// Per controller (empty without margins).
+    pub margins: Vec<ControllerMargins>,
+    /// Runs made (grid cells and probes).
+    pub runs: u64,
+    /// Wall time, s.
+    pub wall_time_s: f64,
+}
+
+/// Upper limits of the margin searches.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Limits {
+    /// Delay margin.
+    pub delay: u64,
+    /// Jitter margin.
+    pub jitter: u64,
+    /// Miss tolerance.
+    pub misses: u64,
+}
+
+/// Reads and checks a `--delay-trace` file.
+pub fn load_delay_trace(path: &std::path::Path) -> anyhow::Result<Arc<DelayTrace>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading --delay-trace {}", path.display()))?;
+    let trace = DelayTrace::parse_csv(&text)
+        .map_err(|e| anyhow::anyhow!("--delay-trace {}: {e}", path.display()))?;
+    Ok(Arc::new(trace))
+}
+
+fn collect<T>(results: Vec<Option<Result<T, StudyError>>>) -> anyhow::Result<Vec<T>> {
+    results
+        .into_iter()
+        .map(|r| match r {
+            Some(r) => r.map_err(anyhow::Error::from),
+            None => Err(anyhow::anyhow!("a sweep worker did not report")),
+        })
+        .collect()
+}
+
+/// The whole sweep, without printing or writing: grid cells, then margins.
+pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepReport, Scenario)> {
+    let params = load_params(opts.params.as_ref())?;
+    let mut scenario = Scenario::paper();
+    if let Some(d) = opts.duration_s {
+        scenario = scenario.with_duration(d);
+    }
+    scenario.validate().context("check --duration")?;
+    anyhow::ensure!(
+        scenario.duration_s > WINDOW_S,
+        "the criterion judges the last {WINDOW_S} s of a run: --duration must be longer"
+    );
+    anyhow::ensure!(opts.seeds >= 1, "--seeds must be at least 1");
+    anyhow::ensure!(!opts.controllers.is_empty(), "--controllers is empty");
+    let period_s = scenario.plant.control_period_s;
+    let period = std::time::Duration::from_secs_f64(period_s);
+    let trace = opts.delay_trace.as_deref().map(load_delay_trace).transpose()?;
+    let grid = Grid {
+        specs: opts.controllers.iter().map(|k| sweep_spec(*k)).collect(),
+        delays: opts.delays.samples(period_s),
+        jitters: opts.jitters.samples(period_s),
+        losses: opts.losses.clone(),
+        misses: opts.misses.clone(),
+        seeds: opts.seeds,
+        trace,
+    };
+    let started = Instant::now();
+    let progress = Progress::default();
+    let cells: Vec<Cell> =
+        grid.cells().into_iter().map(|c| Cell { backend: opts.backend, ..c }).collect();
+    let keep = opts.rrd.is_some();
+    let results = progress.show("cells", cells.len(), started, || {
+        par_map(&cells, |cell| {
+            let r = run_cell(cell, &scenario, &params, Stop::AtDivergence, keep);
+            progress.run_done();
+            progress.task_done();
+            r
+        })
+    });
+    let results = collect(results)?;
+    let jitter_at = opts.jitter_at.samples(period);
+    let mut margins = Vec::new();
+    if opts.margins {
+        let tasks: Vec<MarginTask> =
+            grid.specs
+                .iter()
+                .flat_map(|spec| {
+                    [MarginKind::Jitter, MarginKind::Delay, MarginKind::Misses].map(|kind| {
+                        MarginTask { spec: spec.clone(), kind, jitter_at, seeds: opts.seeds }
+                    })
+                })
+                .collect();
+        let found = progress.show("margins", tasks.len(), started, || {
+            par_map(&tasks, |task| {
+                let m = task.run(&scenario, &params, &results, &|| progress.run_done());
+                if let Ok(m) = &m {
+                    info!(
+                        "{} {:?} margin: {} samples ({} runs)",
+                        task.spec.name,
+                        task.kind,
+                        m.text(),
+                        m.runs
+                    );
+                }
+                progress.task_done();
+                m
+            })
+        });
+        let found = collect(found)?;
+        for (spec, chunk) in grid.specs.iter().zip(found.chunks(3)) {
+            let [jitter, delay, misses] = chunk else { continue };
+            margins.push(ControllerMargins {
+                name: spec.name.clone(),
+                controller: spec.kind,
+                saturation: spec.saturation_nm,
+                delay: delay.clone(),
+                jitter: jitter.clone(),
+                misses: misses.clone(),
+            });
+        }
+    }
+    let report = SweepReport {
+        criterion: CriterionReport::current(),
+        backend: opts.backend,
+        period_s,
+        seeds: opts.seeds,
+        jitter_at_samples: jitter_at,
+        miss_window: MISS_WINDOW,
+        limits: Limits { delay: DELAY_LIMIT, jitter: JITTER_LIMIT, misses: MISS_LIMIT },
+        delay_trace: opts.delay_trace.as_ref().map(|p| p.display().to_string()),
+        margins,
+        runs: progress.runs(),
+        wall_time_s: started.elapsed().as_secs_f64(),
+    };
+    Ok((results, report, scenario))
+}
+
+/// `slidewire sweep`: runs, prints the tables, writes what was asked.
+pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
+    let params = load_params(opts.params.as_ref())?;
+    let (results, sweep, scenario) = run_sweep(opts)?;
+    println!(
+        "{} cells and {} margin searches: {} runs of {} samples in {:.1} s\n",
+        results.len(),
+        sweep.margins.len() * 3,
+        sweep.runs,
+        scenario.samples(),
+        sweep.wall_time_s
+    );
+    print!("{}", table::cells_table(&results, scenario.plant.control_period_s));
+    if !sweep.margins.is_empty() {
+        println!();
+        print!("{}", table::margins_table(&sweep));
+    }
+    let runs = results
+        .iter()
+        .map(|r| RunEntry { cell: Some(CellEntry::of(r)), ..RunEntry::from(&r.report) })
+        .collect();
+    let mut out = Report::new(ReportCommand::Sweep, &scenario, Some(&params), runs);
+    out.sweep = Some(sweep);
+    if let Some(path) = &opts.json {
+        out.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(dir) = &opts.plots {
+        let files = figures::write_sweep_figures(dir, &results, &scenario)?;
+        println!("wrote {} figures to {}", files.len(), dir.display());
+    }
+    if let Some(path) = &opts.rrd {
+        let runs: Vec<RunResult> = results
+            .iter()
+            .map(|r| RunResult {
+                report: crate::studies::RunReport {
+                    name: r.cell.entity_name(),
+                    ..r.report.clone()
+                },
+                trace: r.trace.clone(),
+            })
+            .collect();
+        crate::recording::write_offline_rrd(path, &runs, &scenario, &params)?;
+        println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
+    }
+    Ok(out)
+}
