@@ -194,8 +194,8 @@ pub fn assert_bit_identical(networked: &[[f64; 2]], offline: &[[f64; 2]], what: 
 // The shape of every `--json` report (README, "JSON reports"), shared by the tests that check it.
 
 /// The top-level keys of every report.
-pub const REPORT_KEYS: [&str; 7] =
-    ["schema", "command", "scenario", "runs", "network", "recording", "interrupted"];
+pub const REPORT_KEYS: [&str; 8] =
+    ["schema", "command", "scenario", "runs", "network", "recording", "sweep", "interrupted"];
 
 /// The keys of `scenario`.
 pub const SCENARIO_KEYS: [&str; 8] = [
@@ -210,7 +210,7 @@ pub const SCENARIO_KEYS: [&str; 8] = [
 ];
 
 /// The keys of every entry of `runs`.
-pub const RUN_KEYS: [&str; 16] = [
+pub const RUN_KEYS: [&str; 17] = [
     "name",
     "controller",
     "saturation",
@@ -227,4 +227,5 @@ pub const RUN_KEYS: [&str; 16] = [
     "final_zeta",
     "delay_samples",
     "fixed_time_bounds",
+    "cell",
 ];
