@@ -27,8 +27,9 @@ pub struct Search {
 }
 
 /// The largest `x ∈ [0, limit]` with `holds(x)`, bisecting between known facts `known`
-/// (`(x, holds(x))`, e.g. from a grid: they save probes). Probes at most
-/// `⌈log2(limit + 1)⌉ + 2` values.
+/// (`(x, holds(x))`, e.g. from a grid: they narrow the bracket). Without a known failure it
+/// probes `limit` first. At most `⌈log2(limit + 1)⌉ + 2` probes. (Galloping up from the
+/// grid instead cost more runs overall: the jitter margins lie far from any grid cell.)
 pub fn largest_holding(
     limit: u64,
     known: &[(u64, bool)],
@@ -53,6 +54,8 @@ pub fn largest_holding(
             lo = Some(0);
         }
         let mut lo = lo.unwrap_or(0);
+        // No known failure: probe the limit (a success ends the search; a failure there
+        // usually diverges, and ends, early).
         let mut hi = match hi.take() {
             Some(h) => h,
             None if lo == limit => break 'search Some(limit),
