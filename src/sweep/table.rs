@@ -7,8 +7,10 @@ use super::cell::CellResult;
 use super::criterion::Verdict;
 use super::margins::Margin;
 
+/// `samples` of `period_s` in ms, to the µs, without trailing zeros.
 fn ms(samples: u64, period_s: f64) -> String {
-    format!("{}", samples as f64 * period_s * 1e3)
+    let text = format!("{:.3}", samples as f64 * period_s * 1e3);
+    text.trim_end_matches('0').trim_end_matches('.').to_owned()
 }
 
 /// One row per cell: perturbation, IAE per joint, max ‖e‖ over the final window, verdict. A
