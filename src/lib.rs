@@ -12,6 +12,7 @@
 //! | [`plots`] | `--plots` figures |
 //! | [`recording`] | `--rrd` recordings of offline runs (through the dashboard's recorder) |
 //! | [`commands`] | the `simulate` and `compare` commands |
+//! | [`sweep`] | the `sweep` command: robustness to delay, jitter, loss, misses; margins |
 //! | [`agents`] | the `plant` and `controller` commands (one Zenoh agent each) |
 //! | [`demo`] | `demo`: both agents on loopback, metrics and delays |
 //! | [`link`] | `link`: a TCP relay that delays, jitters, rate-limits and stalls Zenoh's traffic |
@@ -28,3 +29,4 @@ pub mod report;
 pub mod scenario;
 pub mod sink;
 pub mod studies;
+pub mod sweep;
