@@ -526,3 +526,81 @@ fn the_secure_deployment_runs_across_three_hosts() {
     check_plant(&e);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The link emulator between the robot host and the router: the plant dials `slidewire link`
+/// on its own host, which relays to the router on `ops` with 5 ms each way. The plant's
+/// measured round trip rises by about twice the delay, and the lockstep run stays the offline
+/// run bit for bit.
+#[test]
+fn the_link_emulator_adds_its_delay_across_hosts() {
+    let Some(hosts) = Hosts::build("l") else { return };
+    let dir = temp_dir("netns-link");
+    let _router = hosts.spawn(
+        "ops",
+        &["router", "--zenoh-config", &config("router/router.json5")],
+        &dir.join("router.log"),
+    );
+    let mut link = hosts.spawn(
+        "robot",
+        &[
+            "link",
+            "--listen",
+            "tcp/127.0.0.1:7450",
+            "--upstream",
+            "tcp/10.77.0.3:7447",
+            "--delay",
+            "5ms",
+        ],
+        &dir.join("link.log"),
+    );
+    link.line_with("link listening on", Duration::from_secs(30));
+    let median_rtt_us = |tag: &str, via_link: bool| {
+        let e = Expect {
+            robot: "arm1",
+            kind: ControllerKind::Anfsmc,
+            samples: 1000,
+            trace: dir.join(format!("{tag}.csv")),
+            json: dir.join(format!("{tag}.json")),
+        };
+        let cfg = config("router/plant.json5");
+        let mut args = plant_args(&cfg, "arm1", "1", &e.trace, &e.json);
+        args.retain(|a| *a != "--wait-for-dashboard");
+        if via_link {
+            args.extend(["--connect", "tcp/127.0.0.1:7450"]);
+        }
+        let mut plant = hosts.spawn("robot", &args, &dir.join(format!("plant-{tag}.log")));
+        let mut controller = hosts.spawn(
+            "compute",
+            &[
+                "controller",
+                "--zenoh-config",
+                &config("router/controller.json5"),
+                "--robot",
+                "arm1",
+                "--controller",
+                "anfsmc",
+            ],
+            &dir.join(format!("controller-{tag}.log")),
+        );
+        assert!(
+            plant.wait(Duration::from_secs(120)),
+            "{tag}: the plant failed ({})",
+            dir.display()
+        );
+        assert!(controller.wait(Duration::from_secs(30)));
+        check_plant(&e)["network"]["rtt_us"]["p50_us"].as_f64().unwrap()
+    };
+    let direct = median_rtt_us("direct", false);
+    let through = median_rtt_us("link", true);
+    let rise_ms = (through - direct) / 1e3;
+    println!(
+        "round-trip median across hosts: {direct:.0} µs direct, {through:.0} µs through a 5 ms link (+{rise_ms:.2} ms)"
+    );
+    // Twice the delay, never less; tokio's timer rounds each release up to its 1 ms tick (the
+    // link's README section), hence the slack above.
+    assert!(rise_ms >= 10.0 && rise_ms <= 10.0 + 8.0, "rise {rise_ms:.2} ms for 2 × 5 ms");
+    link.interrupt();
+    let stats = link.line_with("link stats:", Duration::from_secs(30));
+    assert!(stats.contains("connections"), "{stats}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
