@@ -647,7 +647,15 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
                     inject.inbound().is_ideal(),
                     "--delay-trace replaces --inject-in-*: give one"
                 );
-                config.inject_in_trace = Some(slidewire::sweep::load_delay_trace(&file)?);
+                let trace = slidewire::sweep::load_delay_trace(&file)?;
+                anyhow::ensure!(
+                    trace.len() as u64 >= scenario.samples(),
+                    "--delay-trace {} has {} periods, the run {}: shorten it with --duration",
+                    file.display(),
+                    trace.len(),
+                    scenario.samples()
+                );
+                config.inject_in_trace = Some(trace);
             }
             slidewire::agents::plant(&zenoh.into(), config, &scenario, json, trace).await.map(drop)
         }

@@ -431,7 +431,10 @@ mod tests {
             [(ControllerKind::AnfsmcAs, Some(50.0)), (ControllerKind::Sfsmc, None)]
         {
             let run = short_run(kind, saturation);
-            let entry = serde_json::to_value(RunEntry::from(&run)).unwrap();
+            let mut entry = serde_json::to_value(RunEntry::from(&run)).unwrap();
+            // Plus `cell`, the sweep's, null for a run that is no sweep cell.
+            let cell = entry.as_object_mut().unwrap().remove("cell");
+            assert_eq!(cell, Some(serde_json::Value::Null), "{kind}");
             assert_eq!(entry, serde_json::to_value(&run).unwrap(), "{kind}");
         }
     }
