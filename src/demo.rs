@@ -101,6 +101,7 @@ pub struct PairHandle {
         Result<ControllerRunReport, slidewire_controller::agent::ControllerAgentError>,
     >,
     sessions: [zenoh::Session; 2],
+    link: Option<crate::link::LinkHandle>,
 }
 
 /// Starts a plant and a controller on loopback: the plant listens on `tcp/127.0.0.1:0`, the
@@ -121,15 +122,48 @@ pub async fn start_pair_into(
     stop: Arc<AtomicBool>,
     sink: Option<Box<dyn RecordSink>>,
 ) -> anyhow::Result<PairHandle> {
+    start_pair_linked(plant, controller, stop, sink, None).await
+}
+
+/// [`start_pair_into`], the controller reaching the plant through a link emulator started with
+/// `link` (its `listen` and `upstream` are set here: loopback, and the plant's endpoint). "Up"
+/// is then the command path, "down" the state path. The controller is a client of the plant's
+/// session (it listens nowhere and gossips nothing), so the two never meet past the link.
+pub async fn start_pair_linked(
+    plant: PlantAgentConfig,
+    controller: ControllerAgentConfig,
+    stop: Arc<AtomicBool>,
+    sink: Option<Box<dyn RecordSink>>,
+    link: Option<crate::link::LinkConfig>,
+) -> anyhow::Result<PairHandle> {
     let plant_session = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await?;
     let plant_endpoints = locators(&plant_session).await;
     anyhow::ensure!(!plant_endpoints.is_empty(), "the plant session has no listening endpoint");
-    let controller_session = open_session(&SessionOptions {
-        listen: vec!["tcp/127.0.0.1:0".into()],
-        connect: plant_endpoints.clone(),
-        ..SessionOptions::default()
-    })
-    .await?;
+    let (link, controller_opts) = match link {
+        None => (
+            None,
+            SessionOptions {
+                listen: vec!["tcp/127.0.0.1:0".into()],
+                connect: plant_endpoints.clone(),
+                ..SessionOptions::default()
+            },
+        ),
+        Some(mut config) => {
+            let upstream = plant_endpoints[0].trim_start_matches("tcp/").to_owned();
+            config.listen = "127.0.0.1:0".to_owned();
+            config.upstream = upstream;
+            let handle = crate::link::spawn(config).await.context("starting the link")?;
+            let at = format!("tcp/{}", handle.local_addr());
+            // A client: a peer would learn the plant's own endpoint by gossip and connect to
+            // it straight past the link.
+            let opts = SessionOptions {
+                mode: Some(slidewire_protocol::session::Mode::Client),
+                ..SessionOptions::connecting([at])
+            };
+            (Some(handle), opts)
+        }
+    };
+    let controller_session = open_session(&controller_opts).await?;
     let controller_endpoints = locators(&controller_session).await;
     let controller_stop = Arc::new(AtomicBool::new(false));
     let (plant_tx, plant_rx) = tokio::sync::oneshot::channel();
@@ -160,13 +194,14 @@ pub async fn start_pair_into(
         plant_rx,
         controller_rx,
         sessions: [plant_session, controller_session],
+        link,
     })
 }
 
 impl PairHandle {
     /// Waits for the plant to finish (SIGINT/SIGTERM stop it early), then stops the controller.
     pub async fn join(self) -> anyhow::Result<PairOutcome> {
-        let Self { stop, controller_stop, plant_rx, controller_rx, sessions, .. } = self;
+        let Self { stop, controller_stop, plant_rx, controller_rx, sessions, link, .. } = self;
         tokio::pin!(plant_rx);
         let plant_result = tokio::select! {
             r = &mut plant_rx => r,
@@ -178,7 +213,12 @@ impl PairHandle {
         };
         controller_stop.store(true, Ordering::Relaxed);
         let controller_result = controller_rx.await;
-        for s in sessions {
+        // The link first, then the controller's session: a controller left dialling a closed
+        // plant through a live link would make the link log refused connections.
+        if let Some(link) = link {
+            link.shutdown().await;
+        }
+        for s in sessions.into_iter().rev() {
             let _ = s.close().await;
         }
         let plant = plant_result.context("the plant thread died")??;

@@ -305,6 +305,12 @@ struct SweepArgs {
     /// Write a Rerun recording of every grid cell (one entity tree per cell).
     #[arg(long, value_name = "PATH")]
     rrd: Option<PathBuf>,
+    /// Also run every controller × delay × jitter cell for real, one after the other: the
+    /// plant paced at 1 kHz, the controller reaching it through `slidewire link` with the
+    /// cell's delay and jitter on the command path; beside each, the lockstep runs at the
+    /// delay the plant measured. Each takes --duration of wall time.
+    #[arg(long)]
+    realtime: bool,
 }
 
 impl From<SweepArgs> for SweepOptions {
@@ -324,6 +330,7 @@ impl From<SweepArgs> for SweepOptions {
             json: a.common.json,
             plots: a.plots,
             rrd: a.rrd,
+            realtime: a.realtime,
             ..SweepOptions::default()
         }
     }

@@ -598,7 +598,7 @@ fn the_link_emulator_adds_its_delay_across_hosts() {
     );
     // Twice the delay, never less; tokio's timer rounds each release up to its 1 ms tick (the
     // link's README section), hence the slack above.
-    assert!(rise_ms >= 10.0 && rise_ms <= 10.0 + 8.0, "rise {rise_ms:.2} ms for 2 × 5 ms");
+    assert!((10.0..=18.0).contains(&rise_ms), "rise {rise_ms:.2} ms for 2 × 5 ms");
     link.interrupt();
     let stats = link.line_with("link stats:", Duration::from_secs(30));
     assert!(stats.contains("connections"), "{stats}");

@@ -367,3 +367,52 @@ fn a_bad_delay_trace_is_refused_with_its_line() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("line 3") && err.contains("command_from_k = 5"), "{err}");
 }
+
+/// `--realtime`: cells run for real through the link emulator. The link's 5 ms show in the
+/// measured delays (in the plant's samples: a plant that falls behind its deadlines on a
+/// loaded machine counts fewer of them for the same wall-clock delay, so the bound is loose),
+/// and the lockstep replay of the measured delays applies the same commands at the same
+/// periods, so its IAE is the real run's up to the states the real controller skipped.
+#[test]
+fn real_time_cells_run_through_the_link_beside_their_lockstep_predictions() {
+    let dir = common::temp_dir("sweep-realtime");
+    let json = dir.join("sweep.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(["sweep", "--controllers", "anfsmc", "--delays", "0,5ms", "--no-margins"])
+        .args(["--realtime", "--duration", "3", "--json"])
+        .arg(&json)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("real time through `slidewire link`"), "{stdout}");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let cells = v["sweep"]["realtime"].as_array().unwrap();
+    assert_eq!(cells.len(), 2);
+    let p50 = |c: &serde_json::Value| c["measured"]["p50"].as_u64().unwrap();
+    assert_eq!(
+        (cells[0]["delay_samples"].as_u64(), cells[1]["delay_samples"].as_u64()),
+        (Some(0), Some(5))
+    );
+    assert!(
+        p50(&cells[1]) >= p50(&cells[0]) + 3,
+        "{} vs {}",
+        cells[1]["measured"],
+        cells[0]["measured"]
+    );
+    for c in cells {
+        for run in ["real", "lockstep_at_median", "replay"] {
+            assert_eq!(c[run]["verdict"], "bounded", "{run}: {}", c[run]);
+        }
+        let iae = |run: &str, j: usize| c[run]["iae"][j].as_f64().unwrap();
+        for j in 0..2 {
+            let (real, replay) = (iae("real", j), iae("replay", j));
+            assert!(
+                (real - replay).abs() <= 0.05 * real,
+                "joint {j}: real {real}, replay {replay}"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -108,25 +108,25 @@ impl Judge {
 
     /// Takes one sample; breaks when the run may end.
     pub fn sample(&mut self, s: &LoopSample) -> ControlFlow<()> {
-        self.last_t_s = s.t_s;
-        let e = s.control.e.norm();
         // A non-finite command too: the plant would refuse it at this very step.
-        let finite = e.is_finite()
-            && s.x
-                .q
-                .iter()
-                .chain(s.x.qdot.iter())
-                .chain(s.tau_cmd_nm.iter())
-                .all(|v| v.is_finite());
-        if !finite || e > DIVERGED_RAD {
-            self.diverged_at_s = Some(s.t_s);
+        let finite =
+            s.x.q.iter().chain(s.x.qdot.iter()).chain(s.tau_cmd_nm.iter()).all(|v| v.is_finite());
+        self.observe(s.t_s, s.control.e.norm(), finite)
+    }
+
+    /// Takes one sample given as its time, ‖e‖ and whether its state and command are finite
+    /// (a real-time run's plant records: [`super::realtime`]); breaks when the run may end.
+    pub fn observe(&mut self, t_s: f64, e: f64, finite: bool) -> ControlFlow<()> {
+        self.last_t_s = t_s;
+        if !(finite && e.is_finite()) || e > DIVERGED_RAD {
+            self.diverged_at_s = Some(t_s);
             return ControlFlow::Break(());
         }
         // Half a period of slack: `t_k` is `k·T` in floating point.
-        if s.t_s >= self.window_from_s - 1e-9 {
+        if t_s >= self.window_from_s - 1e-9 {
             self.max_in_window = self.max_in_window.max(e);
             if e > BOUND_RAD && self.first_outside_s.is_none() {
-                self.first_outside_s = Some(s.t_s);
+                self.first_outside_s = Some(t_s);
                 if self.stop == Stop::AtVerdict {
                     return ControlFlow::Break(());
                 }

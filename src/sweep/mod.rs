@@ -13,6 +13,7 @@
 //! | [`progress`] | progress on stderr |
 //! | [`table`] | the printed tables |
 //! | [`figures`] | `--plots` |
+//! | [`realtime`] | `--realtime`: cells run for real through `slidewire link`, beside lockstep |
 //!
 //! Cells run in parallel (`std::thread::scope` over `available_parallelism`), each exactly
 //! repeatable for its seed: the command path is the lockstep plant's own ([`CommandPath`]).
@@ -26,6 +27,7 @@ pub mod figures;
 pub mod grid;
 pub mod margins;
 pub mod progress;
+pub mod realtime;
 pub mod table;
 
 use std::path::PathBuf;
@@ -86,6 +88,8 @@ pub struct SweepOptions {
     pub plots: Option<PathBuf>,
     /// `--rrd`: every grid cell, one entity tree each.
     pub rrd: Option<PathBuf>,
+    /// `--realtime`: run the delay × jitter cells for real too ([`realtime`]).
+    pub realtime: bool,
 }
 
 impl Default for SweepOptions {
@@ -107,6 +111,7 @@ impl Default for SweepOptions {
             json: None,
             plots: None,
             rrd: None,
+            realtime: false,
         }
     }
 }
@@ -136,6 +141,8 @@ pub struct SweepReport {
     pub runs: u64,
     /// Wall time, s.
     pub wall_time_s: f64,
+    /// `--realtime`: the cells run for real and their lockstep predictions (else empty).
+    pub realtime: Vec<realtime::RealtimeCell>,
 }
 
 /// Upper limits of the margin searches.
@@ -261,6 +268,7 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
         margins,
         runs: progress.runs(),
         wall_time_s: started.elapsed().as_secs_f64(),
+        realtime: Vec::new(),
     };
     Ok((results, report, scenario))
 }
@@ -268,7 +276,10 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
 /// `slidewire sweep`: runs, prints the tables, writes what was asked.
 pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
     let params = load_params(opts.params.as_ref())?;
-    let (results, sweep, scenario) = run_sweep(opts)?;
+    let (results, mut sweep, scenario) = run_sweep(opts)?;
+    if opts.realtime {
+        sweep.realtime = run_realtime_cells(&results, &scenario, &params)?;
+    }
     println!(
         "{} cells and {} margin searches: {} runs of {} samples in {:.1} s\n",
         results.len(),
@@ -281,6 +292,10 @@ pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
     if !sweep.margins.is_empty() {
         println!();
         print!("{}", table::margins_table(&sweep));
+    }
+    if !sweep.realtime.is_empty() {
+        println!();
+        print!("{}", realtime::realtime_table(&sweep.realtime, scenario.plant.control_period_s));
     }
     let runs = results
         .iter()
@@ -311,4 +326,51 @@ pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
         println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
     }
     Ok(out)
+}
+
+/// The grid's delay × jitter cells (first seed, no loss or misses, no replay), each run for
+/// real after the other on a runtime of their own.
+fn run_realtime_cells(
+    results: &[CellResult],
+    scenario: &Scenario,
+    params: &slidewire_controller::ControllerParams,
+) -> anyhow::Result<Vec<realtime::RealtimeCell>> {
+    let mut cells: Vec<Cell> = Vec::new();
+    for r in results {
+        let c = &r.cell;
+        let plain = c.loss == 0.0 && c.misses == MissPattern::none() && c.trace.is_none();
+        let seen =
+            cells.iter().any(|o| o.spec == c.spec && o.delay == c.delay && o.jitter == c.jitter);
+        if plain && !seen {
+            cells.push(c.clone());
+        }
+    }
+    anyhow::ensure!(!cells.is_empty(), "--realtime: the grid has no cell without loss or misses");
+    let scenario = scenario.clone();
+    let params = params.clone();
+    // A runtime of their own, made and dropped on a thread of their own (this function runs
+    // inside the command's runtime, where another cannot be dropped).
+    std::thread::scope(|scope| {
+        scope
+            .spawn(|| {
+                let runtime = tokio::runtime::Builder::new_multi_thread()
+                    .worker_threads(2)
+                    .enable_all()
+                    .build()
+                    .context("starting the runtime of the real-time cells")?;
+                runtime.block_on(async {
+                    let mut out = Vec::new();
+                    for (i, cell) in cells.iter().enumerate() {
+                        info!("real-time cell {}/{}: {}", i + 1, cells.len(), cell.label());
+                        let robot = format!("rt{}-{i}", std::process::id());
+                        out.push(
+                            realtime::run_realtime_cell(cell, &scenario, &params, &robot).await?,
+                        );
+                    }
+                    Ok(out)
+                })
+            })
+            .join()
+            .map_err(|_| anyhow::anyhow!("the real-time cells' thread panicked"))?
+    })
 }
