@@ -190,6 +190,21 @@ fn plant_args<'a>(
     ]
 }
 
+/// `slidewire controller` with a configuration file, for `robot`, running `kind`.
+fn controller_args<'a>(
+    cfg: &'a str,
+    robot: &'a str,
+    kind: &'a str,
+    wait_for_dashboard: bool,
+) -> Vec<&'a str> {
+    let mut args =
+        vec!["controller", "--zenoh-config", cfg, "--robot", robot, "--controller", kind];
+    if wait_for_dashboard {
+        args.push("--wait-for-dashboard");
+    }
+    args
+}
+
 /// Deployment (c): the router in `ops`, two robots' plants in `robot`, their controllers in
 /// `compute`, one dashboard in `ops`, all clients of the router (`config/router/`).
 #[test]
@@ -231,16 +246,7 @@ fn several_robots_through_a_router_across_three_hosts() {
     for (robot, kind) in robots {
         controllers.push(hosts.spawn(
             "compute",
-            &[
-                "controller",
-                "--zenoh-config",
-                &config("router/controller.json5"),
-                "--robot",
-                robot,
-                "--controller",
-                kind.as_str(),
-                "--wait-for-dashboard",
-            ],
+            &controller_args(&config("router/controller.json5"), robot, kind.as_str(), true),
             &dir.join(format!("controller-{robot}.log")),
         ));
     }
@@ -284,16 +290,7 @@ fn a_real_time_loop_tracks_across_three_hosts() {
     let mut plant = hosts.spawn("robot", &args, &dir.join("plant.log"));
     let mut controller = hosts.spawn(
         "compute",
-        &[
-            "controller",
-            "--zenoh-config",
-            &config("router/controller.json5"),
-            "--robot",
-            "arm1",
-            "--controller",
-            "anfsmc",
-            "--wait-for-dashboard",
-        ],
+        &controller_args(&config("router/controller.json5"), "arm1", "anfsmc", true),
         &dir.join("controller.log"),
     );
     assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
@@ -349,16 +346,7 @@ fn plant_and_controller_peer_to_peer_on_two_hosts() {
     );
     let mut controller = hosts.spawn(
         "compute",
-        &[
-            "controller",
-            "--zenoh-config",
-            &config("two-hosts/controller.json5"),
-            "--robot",
-            "arm1",
-            "--controller",
-            "anfsmc",
-            "--wait-for-dashboard",
-        ],
+        &controller_args(&config("two-hosts/controller.json5"), "arm1", "anfsmc", true),
         &dir.join("controller.log"),
     );
     assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
@@ -392,16 +380,7 @@ fn the_single_host_files_run_the_loop() {
     );
     let mut controller = hosts.spawn(
         "robot",
-        &[
-            "controller",
-            "--zenoh-config",
-            &config("single-host/controller.json5"),
-            "--robot",
-            "arm1",
-            "--controller",
-            "anfsmc",
-            "--wait-for-dashboard",
-        ],
+        &controller_args(&config("single-host/controller.json5"), "arm1", "anfsmc", true),
         &dir.join("controller.log"),
     );
     let mut dashboard = hosts.spawn(
@@ -510,15 +489,7 @@ fn the_secure_deployment_runs_across_three_hosts() {
     let mut plant = hosts.spawn("robot", &args, &dir.join("plant.log"));
     let mut controller = hosts.spawn(
         "compute",
-        &[
-            "controller",
-            "--zenoh-config",
-            &cfg("controller"),
-            "--robot",
-            "arm1",
-            "--controller",
-            "anfsmc",
-        ],
+        &controller_args(&cfg("controller"), "arm1", "anfsmc", false),
         &dir.join("controller.log"),
     );
     assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
@@ -571,15 +542,7 @@ fn the_link_emulator_adds_its_delay_across_hosts() {
         let mut plant = hosts.spawn("robot", &args, &dir.join(format!("plant-{tag}.log")));
         let mut controller = hosts.spawn(
             "compute",
-            &[
-                "controller",
-                "--zenoh-config",
-                &config("router/controller.json5"),
-                "--robot",
-                "arm1",
-                "--controller",
-                "anfsmc",
-            ],
+            &controller_args(&config("router/controller.json5"), "arm1", "anfsmc", false),
             &dir.join(format!("controller-{tag}.log")),
         );
         assert!(
