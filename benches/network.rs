@@ -420,7 +420,7 @@ fn run_load(robots: usize, seconds: u64) {
         s.k = k;
         s.t_s = k as f64 * 1e-3;
         for (robot, p) in &pubs {
-            let (state, ctrl, plant) = sample_messages(robot, &s, [0.0; 2], 0);
+            let (state, ctrl, plant) = sample_messages(robot, &s, [0.0; 2]);
             let cmd = Command {
                 robot: robot.clone(),
                 run_id: state.run_id,

@@ -68,7 +68,6 @@ pub fn sample_messages(
     robot: &str,
     s: &LoopSample,
     prev_applied: [f64; 2],
-    delay: usize,
 ) -> (StateSample, ControllerTelemetry, PlantTelemetry) {
     let c = &s.control;
     let state = StateSample {
@@ -111,7 +110,8 @@ pub fn sample_messages(
         t_s: s.t_s,
         tau_cmd_nm: s.tau_cmd_nm.into(),
         tau_applied_nm: s.tau_applied_nm.into(),
-        command_from_k: (!s.safe_torque).then(|| s.k - delay as u64),
+        // What the command path delivered (a jittered, lossy or replayed cell is not `k − d`).
+        command_from_k: s.command_from_k,
         watchdog: WatchdogState::Ok,
         rtt_us: None,
         one_way_state_us: None,
@@ -158,8 +158,7 @@ pub fn write_offline_rrd(
         })?;
         let mut prev = [0.0; 2];
         for s in &run.trace {
-            let (state, controller, plant) =
-                sample_messages(robot, s, prev, run.report.delay_samples);
+            let (state, controller, plant) = sample_messages(robot, s, prev);
             recorder.state(&state, None)?;
             recorder.controller_telemetry(&controller, None)?;
             recorder.plant_telemetry(&plant, None)?;
