@@ -319,16 +319,15 @@ fn a_real_time_loop_tracks_across_three_hosts() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Deployment (b): plant and controller on two hosts peer to peer (no router), the dashboard on
-/// a third dialling both (`config/two-hosts/`).
-#[test]
-fn plant_and_controller_peer_to_peer_on_two_hosts() {
-    let Some(hosts) = Hosts::build("p") else { return };
-    let dir = temp_dir("netns-p2p");
+/// A lockstep run of ANFSMC with one file per agent (`[plant, controller, dashboard]`), each
+/// agent on its host of `on`, checked by [`check_plant`] and [`check_recorded`].
+fn lockstep_with_files(hosts: &Hosts, tag: &str, files: [String; 3], on: [&str; 3]) {
+    let [plant_cfg, controller_cfg, dashboard_cfg] = files;
+    let dir = temp_dir(tag);
     let rrd = dir.join("rec.rrd");
     let mut dashboard = hosts.spawn(
-        "ops",
-        &["dashboard", "--zenoh-config", &config("two-hosts/dashboard.json5"), "--rrd", path(&rrd)],
+        on[2],
+        &["dashboard", "--zenoh-config", &dashboard_cfg, "--rrd", path(&rrd)],
         &dir.join("dashboard.log"),
     );
     let e = Expect {
@@ -338,15 +337,14 @@ fn plant_and_controller_peer_to_peer_on_two_hosts() {
         trace: dir.join("trace.csv"),
         json: dir.join("plant.json"),
     };
-    let cfg = config("two-hosts/plant.json5");
     let mut plant = hosts.spawn(
-        "robot",
-        &plant_args(&cfg, "arm1", "2", &e.trace, &e.json),
+        on[0],
+        &plant_args(&plant_cfg, "arm1", "2", &e.trace, &e.json),
         &dir.join("plant.log"),
     );
     let mut controller = hosts.spawn(
-        "compute",
-        &controller_args(&config("two-hosts/controller.json5"), "arm1", "anfsmc", true),
+        on[1],
+        &controller_args(&controller_cfg, "arm1", "anfsmc", true),
         &dir.join("controller.log"),
     );
     assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
@@ -358,49 +356,30 @@ fn plant_and_controller_peer_to_peer_on_two_hosts() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Deployment (b): plant and controller on two hosts peer to peer (no router), the dashboard on
+/// a third dialling both (`config/two-hosts/`).
+#[test]
+fn plant_and_controller_peer_to_peer_on_two_hosts() {
+    let Some(hosts) = Hosts::build("p") else { return };
+    let files = [
+        config("two-hosts/plant.json5"),
+        config("two-hosts/controller.json5"),
+        config("two-hosts/dashboard.json5"),
+    ];
+    lockstep_with_files(&hosts, "netns-p2p", files, ["robot", "compute", "ops"]);
+}
+
 /// Deployment (a): all three agents on one host over its loopback (`config/single-host/`), in
 /// a namespace so its fixed ports are free.
 #[test]
 fn the_single_host_files_run_the_loop() {
     let Some(hosts) = Hosts::build("s") else { return };
-    let dir = temp_dir("netns-single");
-    let rrd = dir.join("rec.rrd");
-    let e = Expect {
-        robot: "arm1",
-        kind: ControllerKind::Anfsmc,
-        samples: 2000,
-        trace: dir.join("trace.csv"),
-        json: dir.join("plant.json"),
-    };
-    let cfg = config("single-host/plant.json5");
-    let mut plant = hosts.spawn(
-        "robot",
-        &plant_args(&cfg, "arm1", "2", &e.trace, &e.json),
-        &dir.join("plant.log"),
-    );
-    let mut controller = hosts.spawn(
-        "robot",
-        &controller_args(&config("single-host/controller.json5"), "arm1", "anfsmc", true),
-        &dir.join("controller.log"),
-    );
-    let mut dashboard = hosts.spawn(
-        "robot",
-        &[
-            "dashboard",
-            "--zenoh-config",
-            &config("single-host/dashboard.json5"),
-            "--rrd",
-            path(&rrd),
-        ],
-        &dir.join("dashboard.log"),
-    );
-    assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
-    assert!(controller.wait(Duration::from_secs(30)));
-    dashboard.interrupt();
-    check_plant(&e);
-    check_recorded(&dashboard, "arm1", e.samples);
-    assert!(dashboard.wait(Duration::from_secs(60)));
-    let _ = std::fs::remove_dir_all(&dir);
+    let files = [
+        config("single-host/plant.json5"),
+        config("single-host/controller.json5"),
+        config("single-host/dashboard.json5"),
+    ];
+    lockstep_with_files(&hosts, "netns-single", files, ["robot", "robot", "robot"]);
 }
 
 /// A wrong port across hosts: the controller's start-up says what it waits for, where it
