@@ -421,16 +421,15 @@ fn a_wrong_port_is_reported_with_the_endpoint_that_does_not_answer() {
 }
 
 /// The secure deployment of `config/secure/` across the three hosts: a TLS router with
-/// passwords and access control in `ops`, the agents its clients. The shipped files are used
-/// with only their certificate paths, passwords and router address rewritten (the certificate
-/// is made here for 10.77.0.3).
+/// passwords and access control in `ops`, the agents its clients, the dashboard recording. The
+/// shipped files are used with only their certificate paths, passwords and router address
+/// rewritten (the certificate is made here for 10.77.0.3).
 ///
-/// Known defect, not fixed: with a dashboard connected to this router, the loop was lost in
-/// 5 of 5 runs, 0.3–2 s in: the router sent the controller an undeclaration of the plant's
-/// liveliness token while the plant ran (the controller then left, and the plant saw its token
-/// go). The same deployment without access control (the tests above) keeps the loop with a
-/// dashboard. So this test runs the secure loop without a dashboard; see the README's
-/// "Securing a deployment" and the issue's notes.
+/// With the dashboard on, the controller sends its telemetry right after each command, so the
+/// next state arrives while it still writes: that is what broke the published zenoh-link-tls
+/// 1.10.2 (zenoh issue #2557, a data race in its stream; the session closed 25–2000 samples
+/// in, every run). The workspace patches that crate (third_party/zenoh-link-tls); this test
+/// is the regression test of the patch.
 #[test]
 fn the_secure_deployment_runs_across_three_hosts() {
     let Some(hosts) = Hosts::build("x") else { return };
@@ -455,25 +454,8 @@ fn the_secure_deployment_runs_across_three_hosts() {
         &dir.join("router.log"),
         "info",
     );
-    let e = Expect {
-        robot: "arm1",
-        kind: ControllerKind::Anfsmc,
-        samples: 2000,
-        trace: dir.join("trace.csv"),
-        json: dir.join("plant.json"),
-    };
-    let plant_cfg = cfg("plant");
-    let mut args = plant_args(&plant_cfg, "arm1", "2", &e.trace, &e.json);
-    args.retain(|a| *a != "--wait-for-dashboard");
-    let mut plant = hosts.spawn("robot", &args, &dir.join("plant.log"));
-    let mut controller = hosts.spawn(
-        "compute",
-        &controller_args(&cfg("controller"), "arm1", "anfsmc", false),
-        &dir.join("controller.log"),
-    );
-    assert!(plant.wait(Duration::from_secs(120)), "the plant failed (logs in {})", dir.display());
-    assert!(controller.wait(Duration::from_secs(30)));
-    check_plant(&e);
+    let files = [cfg("plant"), cfg("controller"), cfg("dashboard")];
+    lockstep_with_files(&hosts, "netns-secure-run", files, ["robot", "compute", "ops"]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

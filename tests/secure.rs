@@ -171,8 +171,20 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         .await;
     assert!(plain.is_err(), "a plain TCP session connected");
 
-    // The loop, through the router.
+    // The loop, through the router, with the dashboard recording: its subscription makes the
+    // controller send telemetry after every command, so reads and writes overlap on the TLS
+    // links (what the zenoh-link-tls patch of third_party/ is for).
     let samples = 4000usize;
+    let rrd = secure.dir.join("rec.rrd");
+    let mut dashboard = Agent::spawn(&[
+        "dashboard",
+        "--zenoh-config",
+        &secure.path("dashboard"),
+        "--robot",
+        &robot,
+        "--rrd",
+        rrd.to_str().unwrap(),
+    ]);
     let trace = secure.dir.join("trace.csv");
     let json = secure.dir.join("plant.json");
     let mut plant = Agent::spawn(&[
@@ -183,6 +195,7 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         &robot,
         "--duration",
         &(samples as f64 * 1e-3).to_string(),
+        "--wait-for-dashboard",
         "--trace",
         trace.to_str().unwrap(),
         "--json",
@@ -196,6 +209,7 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         &robot,
         "-c",
         "anfsmc",
+        "--wait-for-dashboard",
     ]);
 
     // The intruder: logged in with the dashboard's credentials (it may watch everything), a
@@ -256,6 +270,13 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         n["messages_rejected"]
     );
     let _ = intruder.close().await;
+    // The dashboard recorded the whole run: every state, command and telemetry sample.
+    dashboard.interrupt();
+    for stream in ["state", "cmd", "telemetry/controller", "telemetry/plant"] {
+        let line = dashboard.line_with(&format!("{robot}/{stream}:"), Duration::from_secs(60));
+        assert!(line.contains(&format!(": {samples} samples, 0 gaps")), "{line}");
+    }
+    assert!(dashboard.wait(Duration::from_secs(60)), "the dashboard failed");
     assert!(
         refused as u64 >= forged,
         "the router logged {refused} refused puts on {} for {forged} attempts",
