@@ -3,44 +3,21 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
 
+mod common;
+
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use slidewire::demo::{PairOutcome, agent_configs, run_pair, start_pair};
+use common::pair::{configs, pair};
+use slidewire::demo::{PairOutcome, start_pair};
 use slidewire::scenario::Scenario;
 use slidewire::studies::{RunSpec, run_offline};
-use slidewire_controller::agent::ControllerAgentConfig;
 use slidewire_controller::{ControllerKind, ControllerParams};
 use slidewire_plant::Vec2;
-use slidewire_plant::agent::PlantAgentConfig;
 use slidewire_protocol::inject::{LinkSpec, Span};
 use slidewire_protocol::session::{LoopWait, SessionOptions};
-use slidewire_protocol::{
-    Command, Keys, LoopMode, PROTOCOL_VERSION, PlantTelemetry, decode, encode,
-};
-
-static NEXT_ROBOT: AtomicU64 = AtomicU64::new(0);
-
-/// A fresh robot id per test, so concurrent tests never hear each other.
-fn keys(tag: &str) -> Keys {
-    let n = NEXT_ROBOT.fetch_add(1, Ordering::Relaxed);
-    Keys::new("slidewire-test", &format!("{tag}-{}-{n}", std::process::id())).unwrap()
-}
-
-fn configs(
-    tag: &str,
-    kind: ControllerKind,
-    scenario: &Scenario,
-) -> (PlantAgentConfig, ControllerAgentConfig) {
-    let (mut plant, mut controller) =
-        agent_configs(scenario, &keys(tag), kind, ControllerParams::default(), LoopMode::Lockstep);
-    plant.wait_for_controller = Duration::from_secs(20);
-    plant.record = true;
-    plant.lockstep_timeout = Duration::from_secs(5);
-    controller.wait_for_plant = Duration::from_secs(20);
-    (plant, controller)
-}
+use slidewire_protocol::{Command, LoopMode, PROTOCOL_VERSION, PlantTelemetry, decode, encode};
 
 fn offline_torques(
     kind: ControllerKind,
@@ -74,23 +51,13 @@ fn assert_bit_identical(a: &[Vec2], b: &[Vec2], what: &str) {
     }
 }
 
-async fn pair(plant: PlantAgentConfig, controller: ControllerAgentConfig) -> PairOutcome {
-    tokio::time::timeout(
-        Duration::from_secs(120),
-        run_pair(plant, controller, Arc::new(AtomicBool::new(false))),
-    )
-    .await
-    .expect("networked run timed out")
-    .unwrap()
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn lockstep_over_zenoh_is_bit_identical_to_offline() {
     for (kind, saturation) in
         [(ControllerKind::Anfsmc, None), (ControllerKind::AnfsmcAs, Some(50.0))]
     {
         let scenario = Scenario::paper().with_saturation(saturation);
-        let (plant, controller) = configs("bitexact", kind, &scenario);
+        let (plant, controller) = configs("bitexact", kind, &scenario, LoopMode::Lockstep);
         let outcome = pair(plant, controller).await;
         assert_eq!(outcome.plant.network.timeouts, 0);
         assert_eq!(outcome.plant.network.messages_rejected, 0);
@@ -129,7 +96,7 @@ async fn lockstep_with_an_injected_delay_equals_the_offline_delayed_loop() {
     let kind = ControllerKind::Fntsmc;
     let mut iae = Vec::new();
     for d in [0u64, 1, 2, 5] {
-        let (mut plant, controller) = configs("delay", kind, &scenario);
+        let (mut plant, controller) = configs("delay", kind, &scenario, LoopMode::Lockstep);
         plant.inject_in = LinkSpec { delay: Span::Samples(d), ..LinkSpec::default() };
         let outcome = pair(plant, controller).await;
         let offline = offline_torques(kind, &scenario, None, d as usize);
@@ -154,7 +121,7 @@ async fn a_delay_anywhere_on_the_loop_is_the_same_delay() {
     let two = LinkSpec { delay: Span::Samples(2), ..LinkSpec::default() };
     let one = LinkSpec { delay: Span::Time(Duration::from_millis(1)), ..LinkSpec::default() };
     for place in ["plant-in", "plant-out", "controller-in", "controller-out", "split"] {
-        let (mut plant, mut controller) = configs("placement", kind, &scenario);
+        let (mut plant, mut controller) = configs("placement", kind, &scenario, LoopMode::Lockstep);
         match place {
             "plant-in" => plant.inject_in = two,
             "plant-out" => plant.inject_out = two,
@@ -187,7 +154,7 @@ async fn every_way_of_waiting_runs_the_same_lockstep_loop() {
     ];
     for (plant_wait, controller_wait) in pairs {
         for d in [0u64, 2] {
-            let (mut plant, mut controller) = configs("wait", kind, &scenario);
+            let (mut plant, mut controller) = configs("wait", kind, &scenario, LoopMode::Lockstep);
             plant.lockstep_wait = plant_wait;
             controller.wait = controller_wait;
             plant.inject_in = LinkSpec { delay: Span::Samples(d), ..LinkSpec::default() };
@@ -220,7 +187,7 @@ async fn next(
 async fn garbage_and_foreign_commands_are_rejected_counted_and_the_loop_goes_on() {
     let scenario = Scenario::paper().with_duration(1000.0);
     let kind = ControllerKind::Anfsmc;
-    let (plant_cfg, controller_cfg) = configs("garbage", kind, &scenario);
+    let (plant_cfg, controller_cfg) = configs("garbage", kind, &scenario, LoopMode::Lockstep);
     let keys = plant_cfg.keys.clone();
     let stop = Arc::new(AtomicBool::new(false));
     let handle = start_pair(plant_cfg, controller_cfg, stop.clone()).await.unwrap();

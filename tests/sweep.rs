@@ -9,10 +9,10 @@ mod common;
 use std::collections::BTreeSet;
 use std::ops::ControlFlow;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
-use slidewire::demo::{PairOutcome, agent_configs, run_pair};
+use common::pair::{configs, pair};
+use slidewire::demo::PairOutcome;
 use slidewire::offline::{CommandPath, LoopSample};
 use slidewire::scenario::Scenario;
 use slidewire::sink::{TRACE_HEADER, trace_row};
@@ -20,45 +20,11 @@ use slidewire::studies::{RunSpec, run_offline, run_offline_with};
 use slidewire::sweep::cell::{Cell, run_cell};
 use slidewire::sweep::criterion::Stop;
 use slidewire::sweep::grid::sweep_spec;
-use slidewire_controller::agent::ControllerAgentConfig;
 use slidewire_controller::{ControllerKind, ControllerParams};
-use slidewire_plant::agent::PlantAgentConfig;
+use slidewire_protocol::LoopMode;
 use slidewire_protocol::inject::{
     Admission, DelayTrace, LinkEmulator, LinkSpec, MissPattern, Span, stream_seed,
 };
-use slidewire_protocol::{Keys, LoopMode};
-
-static NEXT_ROBOT: AtomicU64 = AtomicU64::new(0);
-
-fn keys(tag: &str) -> Keys {
-    let n = NEXT_ROBOT.fetch_add(1, Ordering::Relaxed);
-    Keys::new("slidewire-test", &format!("{tag}-{}-{n}", std::process::id())).unwrap()
-}
-
-fn configs(
-    tag: &str,
-    kind: ControllerKind,
-    scenario: &Scenario,
-    mode: LoopMode,
-) -> (PlantAgentConfig, ControllerAgentConfig) {
-    let (mut plant, mut controller) =
-        agent_configs(scenario, &keys(tag), kind, ControllerParams::default(), mode);
-    plant.wait_for_controller = Duration::from_secs(20);
-    plant.record = true;
-    plant.lockstep_timeout = Duration::from_secs(5);
-    controller.wait_for_plant = Duration::from_secs(20);
-    (plant, controller)
-}
-
-async fn pair(plant: PlantAgentConfig, controller: ControllerAgentConfig) -> PairOutcome {
-    tokio::time::timeout(
-        Duration::from_secs(120),
-        run_pair(plant, controller, Arc::new(AtomicBool::new(false))),
-    )
-    .await
-    .expect("networked run timed out")
-    .unwrap()
-}
 
 fn samples(spec: &RunSpec, scenario: &Scenario, path: &CommandPath) -> Vec<LoopSample> {
     let mut out = Vec::new();
