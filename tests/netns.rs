@@ -160,13 +160,6 @@ fn check_plant(e: &Expect<'_>) -> serde_json::Value {
     report
 }
 
-fn check_recorded(dashboard: &Agent, robot: &str, samples: usize) {
-    for stream in ["state", "cmd", "telemetry/controller", "telemetry/plant"] {
-        let line = dashboard.line_with(&format!("{robot}/{stream}:"), Duration::from_secs(60));
-        assert!(line.contains(&format!(": {samples} samples, 0 gaps, 0 out of order")), "{line}");
-    }
-}
-
 fn plant_args<'a>(
     cfg: &'a str,
     robot: &'a str,
@@ -259,7 +252,7 @@ fn several_robots_through_a_router_across_three_hosts() {
     dashboard.interrupt();
     for e in &expects {
         check_plant(e);
-        check_recorded(&dashboard, e.robot, samples);
+        dashboard.assert_recorded(e.robot, samples);
     }
     assert!(dashboard.wait(Duration::from_secs(60)));
     assert!(rrd.exists());
@@ -320,7 +313,7 @@ fn a_real_time_loop_tracks_across_three_hosts() {
 }
 
 /// A lockstep run of ANFSMC with one file per agent (`[plant, controller, dashboard]`), each
-/// agent on its host of `on`, checked by [`check_plant`] and [`check_recorded`].
+/// agent on its host of `on`, checked by [`check_plant`] and [`Agent::assert_recorded`].
 fn lockstep_with_files(hosts: &Hosts, tag: &str, files: [String; 3], on: [&str; 3]) {
     let [plant_cfg, controller_cfg, dashboard_cfg] = files;
     let dir = temp_dir(tag);
@@ -351,7 +344,7 @@ fn lockstep_with_files(hosts: &Hosts, tag: &str, files: [String; 3], on: [&str; 
     assert!(controller.wait(Duration::from_secs(30)));
     dashboard.interrupt();
     check_plant(&e);
-    check_recorded(&dashboard, "arm1", e.samples);
+    dashboard.assert_recorded("arm1", e.samples);
     assert!(dashboard.wait(Duration::from_secs(60)));
     let _ = std::fs::remove_dir_all(&dir);
 }

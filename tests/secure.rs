@@ -272,10 +272,7 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
     let _ = intruder.close().await;
     // The dashboard recorded the whole run: every state, command and telemetry sample.
     dashboard.interrupt();
-    for stream in ["state", "cmd", "telemetry/controller", "telemetry/plant"] {
-        let line = dashboard.line_with(&format!("{robot}/{stream}:"), Duration::from_secs(60));
-        assert!(line.contains(&format!(": {samples} samples, 0 gaps")), "{line}");
-    }
+    dashboard.assert_recorded(&robot, samples);
     assert!(dashboard.wait(Duration::from_secs(60)), "the dashboard failed");
     assert!(
         refused as u64 >= forged,

@@ -107,6 +107,18 @@ impl Agent {
         }
     }
 
+    /// A dashboard's closing summary (after [`interrupt`](Self::interrupt)): `samples` of
+    /// each of `robot`'s four streams, 0 gaps, 0 out of order (bounded waits).
+    pub fn assert_recorded(&self, robot: &str, samples: usize) {
+        for stream in ["state", "cmd", "telemetry/controller", "telemetry/plant"] {
+            let line = self.line_with(&format!("{robot}/{stream}:"), Duration::from_secs(60));
+            assert!(
+                line.contains(&format!(": {samples} samples, 0 gaps, 0 out of order")),
+                "{line}"
+            );
+        }
+    }
+
     /// SIGKILL, and reap.
     pub fn kill(&mut self) {
         let _ = self.child.kill();
