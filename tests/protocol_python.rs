@@ -74,6 +74,10 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
                 states_missed: 4,
                 states_rejected: 5,
                 state_queue_drops: 6,
+                signals: vec![
+                    Signal { name: "integral_1".into(), value: -0.25 },
+                    Signal { name: "kp-eff".into(), value: 300.0 },
+                ],
             };
             (
                 encode(&m).unwrap(),
@@ -82,7 +86,8 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
                 "e_rad": [0.8, -0.5], "edot_rad_s": [0.0, 1.0], "s": [1.4, -0.75], "eta": 12.5,
                 "b_hat": [0.1, 0.2, 0.3], "zeta": null, "tau_sa_nm": [-0.003, 0.0], "delta_u_nm": [950.0, -1200.0],
                 "tau_cmd_nm": [1000.0, -1250.0], "compute_time_ns": 310, "states_missed": 4,
-                "states_rejected": 5, "state_queue_drops": 6}}),
+                "states_rejected": 5, "state_queue_drops": 6,
+                "signals": [{"name": "integral_1", "value": -0.25}, {"name": "kp-eff", "value": 300.0}]}}),
             )
         },
         {
@@ -155,6 +160,7 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
                     qdot0_rad_s: [0.0, 0.0],
                     mode: LoopMode::RealTime,
                     details_json: "{\"disturbance\":\"paper\"}".into(),
+                    scenario_toml: "[plant]\nsubsteps = 10\n".into(),
                 }),
                 controller: None,
                 parameters_toml: "ζ = 1".into(),
@@ -167,7 +173,7 @@ fn the_python_decoder_reads_every_message_the_rust_encoder_writes() {
                 "protocol_version": PROTOCOL_VERSION, "robot": "arm1", "agent": "Plant", "run_id": 3, "instance_id": 3,
                 "scenario": {"duration_s": 10.0, "control_period_s": 0.001, "substeps": 10, "torque_limit_nm": 50.0,
                     "q0_rad": [1.0, 1.5], "qdot0_rad_s": [0.0, 0.0], "mode": "RealTime",
-                    "details_json": "{\"disturbance\":\"paper\"}"},
+                    "details_json": "{\"disturbance\":\"paper\"}", "scenario_toml": "[plant]\nsubsteps = 10\n"},
                 "controller": null, "parameters_toml": "ζ = 1", "started_time_ns": 5, "software_version": "0.1.0"}}),
             )
         },

@@ -1,4 +1,4 @@
-"""A dependency-free decoder of the slidewire wire protocol, version 2 (see ../PROTOCOL.md).
+"""A dependency-free decoder of the slidewire wire protocol, version 3 (see ../PROTOCOL.md).
 
 Usage as a library:
 
@@ -13,7 +13,7 @@ import struct
 import sys
 
 MAGIC = b"SW"
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 
 
 class DecodeError(ValueError):
@@ -96,6 +96,7 @@ def controller_telemetry(r):
         "tau_sa_nm": r.f64s(2), "delta_u_nm": r.option(lambda: r.f64s(2)), "tau_cmd_nm": r.f64s(2),
         "compute_time_ns": r.varint(), "states_missed": r.varint(),
         "states_rejected": r.varint(), "state_queue_drops": r.varint(),
+        "signals": [{"name": r.string(), "value": r.f64()} for _ in range(r.varint())],
     }
 
 
@@ -127,6 +128,7 @@ def scenario_info(r):
         "duration_s": r.f64(), "control_period_s": r.f64(), "substeps": r.varint(),
         "torque_limit_nm": r.option(r.f64), "q0_rad": r.f64s(2), "qdot0_rad_s": r.f64s(2),
         "mode": r.enum(["Lockstep", "RealTime"]), "details_json": r.string(),
+        "scenario_toml": r.string(),
     }
 
 

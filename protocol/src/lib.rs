@@ -24,7 +24,7 @@ pub mod wire;
 pub use keys::{KeyError, Keys};
 pub use messages::{
     AgentKind, Command, ControllerTelemetry, DelaySummary, LoopMode, PlantTelemetry, RejectCounts,
-    RunInfo, ScenarioInfo, StateSample, WatchdogState, fresh_id, id_hex,
+    RunInfo, ScenarioInfo, Signal, StateSample, WatchdogState, fresh_id, id_hex,
 };
 pub use wire::{
     DecodeError, MessageKind, PROTOCOL_VERSION, WireMessage, decode, encode, encode_into,

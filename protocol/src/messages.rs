@@ -1,4 +1,4 @@
-//! The messages of protocol version 2. Field order is the wire order (postcard encodes structs
+//! The messages of protocol version 3. Field order is the wire order (postcard encodes structs
 //! as their fields in declaration order); `PROTOCOL.md` gives the byte layout.
 //!
 //! Timestamps (`*_time_ns`) are nanoseconds since the Unix epoch on the clock of the agent that
@@ -112,6 +112,20 @@ pub struct ControllerTelemetry {
     pub states_rejected: u64,
     /// States the hand-off queue dropped (cumulative).
     pub state_queue_drops: u64,
+    /// The law's own signals at this sample (a user's law; empty for the paper's laws), at most
+    /// [`MAX_SIGNALS`](crate::plausible::MAX_SIGNALS), each name one key chunk.
+    pub signals: Vec<Signal>,
+}
+
+/// One named signal of a law (`ControllerTelemetry::signals`), recorded as
+/// `<robot>/controller/signals/<name>`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Signal {
+    /// Its name: 1 to [`MAX_SIGNAL_NAME`](crate::plausible::MAX_SIGNAL_NAME) bytes of
+    /// `[A-Za-z0-9_-]`.
+    pub name: String,
+    /// Its value at this sample.
+    pub value: f64,
 }
 
 /// The plant's watchdog.
@@ -287,6 +301,10 @@ pub struct ScenarioInfo {
     pub mode: LoopMode,
     /// Free-form description: disturbance, reference, safe torque, watchdog (JSON text).
     pub details_json: String,
+    /// The whole scenario as the plant runs it, as a `slidewire scenario` TOML file (arm,
+    /// nominal model, disturbance, reference, initial state, period, actuator): a controller on
+    /// another host builds its law and its reference from it. Empty: the paper's scenario.
+    pub scenario_toml: String,
 }
 
 /// A run description an agent answers on `<prefix>/<robot>/info/<agent>` so that late joiners

@@ -24,6 +24,13 @@ pub const MAX_CONTROL_PERIOD_S: f64 = 1.0;
 /// Most RK4 sub-steps per period a run description may ask for.
 pub const MAX_SUBSTEPS: u32 = 10_000;
 
+/// Most signals of its own a law may send per telemetry message.
+pub const MAX_SIGNALS: usize = 8;
+/// Longest signal name, bytes.
+pub const MAX_SIGNAL_NAME: usize = 32;
+/// Longest `ScenarioInfo::scenario_toml`, bytes.
+pub const MAX_SCENARIO_TOML: usize = 1 << 20;
+
 /// Why a decoded message is not plausible.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum Implausible {
@@ -81,6 +88,9 @@ pub enum Implausible {
         /// Which id.
         field: &'static str,
     },
+    /// A signal name that cannot be an entity path chunk, or too many signals.
+    #[error("signals: {0}")]
+    BadSignal(String),
     /// The sample's time is not `k · T` (within half a period).
     #[error("t = {t_s} s is not sample {k} of a {period_s} s period")]
     TimeMismatch {
@@ -185,7 +195,47 @@ fn check_scenario(s: &crate::ScenarioInfo) -> Result<(), Implausible> {
     }
     bounded("q0_rad", &s.q0_rad, MAX_ABS_Q_RAD)?;
     bounded("qdot0_rad_s", &s.qdot0_rad_s, MAX_ABS_QDOT_RAD_S)?;
+    if s.scenario_toml.len() > MAX_SCENARIO_TOML {
+        return Err(Implausible::OutOfRange {
+            field: "scenario_toml",
+            value: s.scenario_toml.len() as f64,
+            limit: MAX_SCENARIO_TOML as f64,
+        });
+    }
     bounded("duration_s", &[s.duration_s], 1e9)
+}
+
+/// Checks a law's own signals (they become entity paths of the recording): at most
+/// [`MAX_SIGNALS`], each name 1 to [`MAX_SIGNAL_NAME`] bytes of `[A-Za-z0-9_-]`, names
+/// distinct, values finite.
+pub fn check_signals(signals: &[crate::Signal]) -> Result<(), Implausible> {
+    if signals.len() > MAX_SIGNALS {
+        return Err(Implausible::BadSignal(format!(
+            "{} signals, at most {MAX_SIGNALS}",
+            signals.len()
+        )));
+    }
+    for (i, s) in signals.iter().enumerate() {
+        if !is_signal_name(&s.name) {
+            return Err(Implausible::BadSignal(format!(
+                "name {:?}: give 1 to {MAX_SIGNAL_NAME} characters of A-Z a-z 0-9 _ -",
+                s.name.chars().take(40).collect::<String>()
+            )));
+        }
+        if signals[..i].iter().any(|o| o.name == s.name) {
+            return Err(Implausible::BadSignal(format!("name {:?} given twice", s.name)));
+        }
+        if !s.value.is_finite() {
+            return Err(Implausible::NonFinite { field: "signals" });
+        }
+    }
+    Ok(())
+}
+
+/// A signal name: 1 to [`MAX_SIGNAL_NAME`] bytes of `[A-Za-z0-9_-]`.
+pub fn is_signal_name(name: &str) -> bool {
+    (1..=MAX_SIGNAL_NAME).contains(&name.len())
+        && name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
 }
 
 /// Checks a command's torque (when it has one).
@@ -263,6 +313,7 @@ mod tests {
                 qdot0_rad_s: [0.0, 0.0],
                 mode: crate::LoopMode::Lockstep,
                 details_json: "{}".into(),
+                scenario_toml: String::new(),
             }),
             controller: None,
             parameters_toml: String::new(),
@@ -320,5 +371,20 @@ mod tests {
         assert_eq!(check_torque(Some([1000.0, -1000.0])), Ok(()));
         assert!(check_torque(Some([2e6, 0.0])).is_err());
         assert!(check_torque(Some([0.0, f64::NAN])).is_err());
+    }
+
+    #[test]
+    fn a_laws_signals_must_be_entity_path_chunks() {
+        let sig = |name: &str, value: f64| crate::Signal { name: name.into(), value };
+        assert_eq!(check_signals(&[sig("gravity_1", 1.0), sig("kp-eff", -2.0)]), Ok(()));
+        assert_eq!(check_signals(&[]), Ok(()));
+        for bad in ["", "a/b", "..", "é", &"x".repeat(MAX_SIGNAL_NAME + 1)] {
+            assert!(check_signals(&[sig(bad, 0.0)]).is_err(), "{bad:?}");
+        }
+        assert!(check_signals(&[sig("a", 0.0), sig("a", 1.0)]).is_err(), "twice");
+        assert!(check_signals(&[sig("a", f64::NAN)]).is_err());
+        let many: Vec<_> = (0..=MAX_SIGNALS).map(|i| sig(&format!("s{i}"), 0.0)).collect();
+        assert!(check_signals(&many).is_err());
+        assert!(check_signals(&many[..MAX_SIGNALS]).is_ok());
     }
 }

@@ -26,7 +26,7 @@ use crate::messages::{Command, ControllerTelemetry, PlantTelemetry, RunInfo, Sta
 /// The envelope's magic bytes.
 pub const MAGIC: [u8; 2] = *b"SW";
 /// The protocol version this crate speaks. Bumped on any incompatible change of a message.
-pub const PROTOCOL_VERSION: u8 = 2;
+pub const PROTOCOL_VERSION: u8 = 3;
 /// Length of the envelope header, bytes.
 pub const HEADER_LEN: usize = 4;
 
@@ -262,6 +262,7 @@ mod tests {
             states_missed: 1,
             states_rejected: 2,
             state_queue_drops: 3,
+            signals: vec![Signal { name: "integral_1".into(), value: -0.25 }],
         }
     }
 
@@ -324,6 +325,7 @@ mod tests {
                 qdot0_rad_s: [0.0, 0.0],
                 mode: LoopMode::RealTime,
                 details_json: "{\"disturbance\":\"paper\"}".into(),
+                scenario_toml: String::new(),
             }),
             controller: Some("anfsmc-as".into()),
             parameters_toml: "[anfsmc_as.compensator]\nka = 0.5\n".into(),

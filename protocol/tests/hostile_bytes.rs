@@ -220,6 +220,7 @@ proptest! {
                 qdot0_rad_s: [0.0, 0.0],
                 mode: LoopMode::Lockstep,
                 details_json: text,
+                scenario_toml: String::new(),
             }),
             controller: None,
             parameters_toml: String::new(),
