@@ -6,7 +6,8 @@
 //! | [`reference`] | desired trajectory `q_d(t)` and its derivatives | eq. (85) |
 //! | [`shaping`] | `sign`, `Sig^α`, `D^r`, the nonsingular `f`, matrix norms | eqs. (1)–(2), (17)–(24) |
 //! | [`laws`] | one type per controller behind the [`Controller`] trait | Sections 3.1–3.3, eqs. (86)–(88) |
-//! | [`params`] | parameter sets (defaults = Tables 1–2), TOML, validation | Tables 1–2 |
+//! | [`params`] | parameter errors and checks | Tables 1–2 |
+//! | [`registry`] | the laws by name (the paper's six and a user's own), `--params` tables | — |
 //! | [`bounds`] | fixed-time bounds `T_r`, `T_s`, `T_as` | eqs. (34), (35), (82) |
 //! | [`agent`] | a law behind a Zenoh session (the only I/O) | — |
 //!
@@ -21,9 +22,11 @@ mod math;
 pub mod params;
 pub mod phase;
 pub mod reference;
+pub mod registry;
 pub mod shaping;
 
-pub use laws::{ControlOutput, Controller, ControllerKind};
-pub use params::{ControllerParams, ParamError, ParamFileError};
+pub use laws::{ControlOutput, Controller, ControllerKind, Signals};
+pub use params::{ParamError, ParamFileError};
 pub use reference::{Reference, ReferenceSample};
+pub use registry::{Law, LawEntry, LawParams, LawSetup, LawSpec, ParamSet, Registry};
 pub use slidewire_plant::integrator::JointState;

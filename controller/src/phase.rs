@@ -9,15 +9,10 @@
 //! | FNTSMC | `s = e + sig^{Γ1}(e) + sig^{Γ2}(ė)`, eq. (88) | `ė = sig^{1/Γ2}(−(e + sig^{Γ1}(e)))` |
 //!
 //! (`sig^p` is odd and strictly increasing for `p > 0`, so `sig^β(ė) = y ⇔ ė = sig^{1/β}(y)`.)
-//! The parameters come from a run description's `parameters_toml`: the table of one law, as
-//! [`ControllerParams::to_toml_string_for`](crate::ControllerParams::to_toml_string_for) writes
-//! it; anything it does not state keeps the paper's value.
+//! Each law's registry entry says which curve is its surface
+//! ([`LawSpec::surface`](crate::registry::LawSpec::surface)), from the effective parameters a
+//! run description carries; a user's law without one draws none.
 
-use crate::laws::{
-    AnfsmcAsParams, AnfsmcParams, AnftsmcParams, ControllerKind, FntsmcParams, NfsmcParams,
-    SfsmcParams,
-};
-use crate::params::ParamFileError;
 use crate::shaping::{NonsingularF, sig};
 
 /// The surface of one law, per joint, solved for `ė`.
@@ -55,55 +50,6 @@ pub enum SurfaceCurve {
 }
 
 impl SurfaceCurve {
-    /// The surface of `kind` with the parameters of `parameters_toml` (that law's table; empty:
-    /// the paper's values). Unreadable or invalid parameters are an error.
-    pub fn from_description(
-        kind: ControllerKind,
-        parameters_toml: &str,
-    ) -> Result<Self, ParamFileError> {
-        fn parse<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, ParamFileError> {
-            toml::from_str(text).map_err(|e| ParamFileError::Parse(e.to_string()))
-        }
-        let nfsm = |d: &crate::laws::NfsmDesign| Self::Nfsm {
-            f: NonsingularF::new(d.delta),
-            beta: d.beta,
-            c1: d.c1,
-            c2: d.c2,
-        };
-        Ok(match kind {
-            ControllerKind::Nfsmc => {
-                let p: NfsmcParams = parse(parameters_toml)?;
-                p.validate("nfsmc")?;
-                nfsm(&p.design)
-            }
-            ControllerKind::Anfsmc => {
-                let p: AnfsmcParams = parse(parameters_toml)?;
-                p.validate("anfsmc")?;
-                nfsm(&p.design)
-            }
-            ControllerKind::AnfsmcAs => {
-                let p: AnfsmcAsParams = parse(parameters_toml)?;
-                p.validate("anfsmc_as")?;
-                nfsm(&p.anfsmc.design)
-            }
-            ControllerKind::Sfsmc => {
-                let p: SfsmcParams = parse(parameters_toml)?;
-                p.validate("sfsmc")?;
-                Self::Nfsm { f: NonsingularF::new(p.delta), beta: p.beta, c1: p.c1, c2: p.c2 }
-            }
-            ControllerKind::Anftsmc => {
-                let p: AnftsmcParams = parse(parameters_toml)?;
-                p.validate("anftsmc")?;
-                Self::Anftsm { alpha: p.alpha, beta: p.beta, k1: p.k1, k2: p.k2 }
-            }
-            ControllerKind::Fntsmc => {
-                let p: FntsmcParams = parse(parameters_toml)?;
-                p.validate("fntsmc")?;
-                Self::Fntsm { gamma1: p.gamma1, gamma2: p.gamma2 }
-            }
-        })
-    }
-
     /// `ė_i` on the surface at `e_i` for joint `joint` (0 or 1; anything else is joint 1).
     pub fn edot_on_surface(&self, joint: usize, e: f64) -> f64 {
         let i = joint.min(1);
@@ -133,17 +79,17 @@ impl SurfaceCurve {
 
 #[cfg(test)]
 mod tests {
-    use slidewire_plant::ArmParams;
     use slidewire_plant::integrator::JointState;
 
     use super::*;
-    use crate::ControllerParams;
     use crate::reference::Reference;
+    use crate::registry::{LawSetup, ParamSet, Registry};
 
     /// The point `(e, g(e))` of each joint must have `s = 0` as the law itself computes it.
-    fn check_on_surface(kind: ControllerKind, params: &ControllerParams) {
-        let curve = SurfaceCurve::from_description(kind, &params.to_toml_string_for(kind)).unwrap();
-        let mut law = params.build(kind, ArmParams::PAPER_NOMINAL, Some(50.0)).unwrap();
+    fn check_on_surface(name: &str, params: &ParamSet) {
+        let law = Registry::paper().get(name).unwrap();
+        let curve = law.surface(&params.effective(&law).unwrap()).unwrap();
+        let mut ctl = params.build(&law, &LawSetup::paper(Some(50.0))).unwrap();
         let r = Reference::Paper.sample(0.3);
         for k in -40..=40 {
             let e = [k as f64 * 0.037, -k as f64 * 0.021 + 0.004];
@@ -152,56 +98,56 @@ mod tests {
                 q: r.q + slidewire_plant::Vec2::from(e),
                 qdot: r.qdot + slidewire_plant::Vec2::from(edot),
             };
-            law.reset();
-            let out = law.step(&x, &r, 1e-3);
+            ctl.reset();
+            let out = ctl.step(&x, &r, 1e-3);
             for i in 0..2 {
                 let scale = 1.0 + e[i].abs() + edot[i].abs();
-                assert!(out.s[i].abs() < 1e-9 * scale, "{kind} joint {i} e = {e:?}: s = {}", out.s);
+                assert!(out.s[i].abs() < 1e-9 * scale, "{name} joint {i} e = {e:?}: s = {}", out.s);
             }
         }
     }
 
+    fn curve(name: &str, params: &ParamSet) -> SurfaceCurve {
+        let law = Registry::paper().get(name).unwrap();
+        law.surface(&params.effective(&law).unwrap()).unwrap()
+    }
+
     #[test]
     fn the_curve_lies_on_every_laws_surface_with_the_papers_values() {
-        for kind in ControllerKind::ALL {
-            check_on_surface(kind, &ControllerParams::default());
+        for law in Registry::paper().laws() {
+            check_on_surface(law.name(), &ParamSet::defaults());
         }
     }
 
     #[test]
     fn the_curve_follows_the_stated_parameters() {
-        let params = ControllerParams::from_toml_str(
+        let params = ParamSet::from_toml_str(
             "[anfsmc.design]\nbeta = 1.4\nc1 = [2.0, 7.0]\ndelta = 0.2\n\
              [sfsmc]\nc2 = [1.0, 4.0]\n\
              [anftsmc]\nalpha = 0.2\nk2 = 3.0\n\
              [fntsmc]\ngamma1 = [2.5, 1.8]\ngamma2 = [1.2, 1.7]\n",
+            &Registry::paper(),
         )
         .unwrap();
-        for kind in [ControllerKind::Anfsmc, ControllerKind::Sfsmc, ControllerKind::Anftsmc] {
-            check_on_surface(kind, &params);
+        for name in ["anfsmc", "sfsmc", "anftsmc", "fntsmc"] {
+            check_on_surface(name, &params);
         }
-        check_on_surface(ControllerKind::Fntsmc, &params);
-        let default = SurfaceCurve::from_description(ControllerKind::Anfsmc, "").unwrap();
-        let stated = SurfaceCurve::from_description(
-            ControllerKind::Anfsmc,
-            &params.to_toml_string_for(ControllerKind::Anfsmc),
-        )
-        .unwrap();
+        let default = curve("anfsmc", &ParamSet::defaults());
+        let stated = curve("anfsmc", &params);
         assert_ne!(default.edot_on_surface(0, 0.5), stated.edot_on_surface(0, 0.5));
     }
 
     #[test]
-    fn bad_parameters_are_errors() {
-        assert!(
-            SurfaceCurve::from_description(ControllerKind::Nfsmc, "[design]\nbeta = 0.5").is_err()
-        );
-        assert!(SurfaceCurve::from_description(ControllerKind::Fntsmc, "gamma2 = ").is_err());
-        assert!(SurfaceCurve::from_description(ControllerKind::Anftsmc, "oops = 1").is_err());
+    fn bad_parameters_draw_no_curve() {
+        let law = Registry::paper().get("nfsmc").unwrap();
+        let mut t = law.params(None).unwrap();
+        t.insert("oops".into(), toml::Value::Integer(1));
+        assert!(law.surface(&t).is_none());
     }
 
     #[test]
     fn the_curve_spans_the_range_through_zero() {
-        let c = SurfaceCurve::from_description(ControllerKind::Fntsmc, "").unwrap();
+        let c = curve("fntsmc", &ParamSet::defaults());
         let pts = c.curve(0, -0.5, 0.8, 20);
         assert_eq!(pts.len(), 41);
         assert_eq!(pts[0][0], -0.5);
@@ -210,7 +156,7 @@ mod tests {
         assert!(pts.windows(2).all(|w| w[0][0] < w[1][0]));
         // ė falls as e grows (the surface attracts to the origin).
         assert!(pts.windows(2).all(|w| w[0][1] > w[1][1]));
-        let c = SurfaceCurve::from_description(ControllerKind::AnfsmcAs, "").unwrap();
+        let c = curve("anfsmc-as", &ParamSet::defaults());
         assert_eq!(c.curve(1, 0.1, 0.3, 5).len(), 11, "a range not holding 0 is widened to it");
     }
 }

@@ -7,19 +7,18 @@ use slidewire_protocol::Keys;
 use slidewire_protocol::inject::LinkSpec;
 use slidewire_protocol::session::LoopWait;
 
-use crate::laws::ControllerKind;
-use crate::params::ControllerParams;
 use crate::reference::Reference;
+use crate::registry::{Law, ParamSet};
 
 /// Everything the controller agent needs.
 #[derive(Clone, Debug)]
 pub struct ControllerAgentConfig {
     /// Keys of this robot.
     pub keys: Keys,
-    /// Which law.
-    pub kind: ControllerKind,
-    /// Its parameters.
-    pub params: ControllerParams,
+    /// Which law (from a [`Registry`](crate::registry::Registry): the paper's or a user's).
+    pub law: Law,
+    /// The parameter tables (`--params`); the law uses its own.
+    pub params: ParamSet,
     /// The nominal model the law uses.
     pub nominal: ArmParams,
     /// The reference to track.
@@ -54,12 +53,13 @@ pub struct ControllerAgentConfig {
 }
 
 impl ControllerAgentConfig {
-    /// Defaults for `keys` and `kind`: the paper's parameters and reference, no injection.
-    pub fn new(keys: Keys, kind: ControllerKind) -> Self {
+    /// Defaults for `keys` and `law`: the law's own parameters, the paper's reference, no
+    /// injection.
+    pub fn new(keys: Keys, law: Law) -> Self {
         Self {
             keys,
-            kind,
-            params: ControllerParams::default(),
+            law,
+            params: ParamSet::defaults(),
             nominal: ArmParams::PAPER_NOMINAL,
             reference: Reference::Paper,
             inject_in: LinkSpec::default(),

@@ -44,7 +44,9 @@ use slidewire_protocol::session::{
     Inbox, TelemetryQueue, WaitPolicy, declare_info_queryable, declare_loop_publisher,
     declare_telemetry_publisher, now_unix_ns,
 };
-use slidewire_protocol::{AgentKind, LoopMode, PROTOCOL_VERSION, RunInfo, fresh_id, id_hex};
+use slidewire_protocol::{
+    AgentKind, LoopMode, PROTOCOL_VERSION, RunInfo, ScenarioInfo, fresh_id, id_hex,
+};
 use tracing::info;
 use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
@@ -52,7 +54,8 @@ use zenoh::sample::SampleKind;
 pub use config::ControllerAgentConfig;
 pub use report::ControllerRunReport;
 
-use crate::params::ParamError;
+use crate::params::{ParamError, ParamFileError};
+use crate::registry::LawSetup;
 use handshake::{wait_for_command_subscriber, wait_for_dashboard, wait_for_plant};
 use injection::pump_real_time;
 use respond::{Responder, ResponderCounts, Role};
@@ -64,6 +67,17 @@ pub enum ControllerAgentError {
     /// The law could not be built.
     #[error(transparent)]
     Params(#[from] ParamError),
+    /// The law's parameters could not be used.
+    #[error(transparent)]
+    ParamFile(#[from] ParamFileError),
+    /// The law names signals that cannot be recorded.
+    #[error("law `{law}`: {reason}")]
+    Signals {
+        /// The law.
+        law: String,
+        /// What is wrong with its signal names.
+        reason: String,
+    },
     /// A zenoh declaration failed.
     #[error("zenoh: {0}")]
     Zenoh(String),
@@ -93,6 +107,31 @@ pub enum ControllerAgentError {
         /// What the controller's session reached, and which side to check.
         reach: String,
     },
+}
+
+// A law may produce exactly as many signals as the wire carries.
+const _: () = assert!(crate::laws::MAX_SIGNALS == slidewire_protocol::plausible::MAX_SIGNALS);
+
+/// What the law is built for: the plant's actuator and period, the configured nominal model.
+pub(super) fn law_setup(config: &ControllerAgentConfig, scenario: &ScenarioInfo) -> LawSetup {
+    LawSetup {
+        nominal: config.nominal,
+        actuator_limit_nm: scenario.torque_limit_nm,
+        control_period_s: scenario.control_period_s,
+    }
+}
+
+/// The law's signal names, checked as the dashboard will check them.
+pub(super) fn checked_signal_names(
+    law: &dyn crate::Controller,
+) -> Result<Vec<String>, ControllerAgentError> {
+    let names = law.signal_names();
+    let probe: Vec<slidewire_protocol::Signal> =
+        names.iter().map(|n| slidewire_protocol::Signal { name: n.clone(), value: 0.0 }).collect();
+    slidewire_protocol::plausible::check_signals(&probe).map_err(|e| {
+        ControllerAgentError::Signals { law: law.name().to_owned(), reason: e.to_string() }
+    })?;
+    Ok(names)
 }
 
 /// A received state: zenoh's sample and its arrival time (Unix ns, stamped in the callback).
@@ -127,8 +166,8 @@ pub fn run_controller(
         run_id: 0,
         instance_id: controller_id,
         scenario: None,
-        controller: Some(config.kind.as_str().to_owned()),
-        parameters_toml: config.params.to_toml_string_for(config.kind),
+        controller: Some(config.law.name().to_owned()),
+        parameters_toml: config.params.effective_toml(&config.law)?,
         started_time_ns: now_unix_ns(),
         software_version: env!("CARGO_PKG_VERSION").to_owned(),
     };
@@ -146,10 +185,11 @@ pub fn run_controller(
         });
     };
     let scenario = plant.scenario.clone();
-    let law = config.params.build(config.kind, config.nominal, scenario.torque_limit_nm)?;
+    let law = config.params.build(&config.law, &law_setup(config, &scenario))?;
+    let signal_names = checked_signal_names(law.as_ref())?;
     info!(
         robot = keys.robot(),
-        controller = config.kind.as_str(),
+        controller = config.law.name(),
         id = id_hex(controller_id),
         role = if config.standby { "standby" } else { "primary" },
         run = id_hex(plant.run_id),
@@ -178,6 +218,7 @@ pub fn run_controller(
         robot: keys.robot().to_owned(),
         controller_id,
         law,
+        signal_names,
         reference: config.reference,
         dt_s: scenario.control_period_s,
         telemetry: config.telemetry,

@@ -29,7 +29,7 @@ use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::plausible::check_state;
 use slidewire_protocol::session::{TelemetryQueue, now_unix_ns};
 use slidewire_protocol::{
-    Command, ControllerTelemetry, StateSample, decode, encode, encode_into, id_hex,
+    Command, ControllerTelemetry, Signal, StateSample, decode, encode, encode_into, id_hex,
 };
 use tracing::{debug, info, warn};
 use zenoh::Wait as _;
@@ -54,6 +54,8 @@ pub(super) struct Responder {
     pub(super) robot: String,
     pub(super) controller_id: u64,
     pub(super) law: Box<dyn Controller>,
+    /// The law's own signal names (checked), in the order of its outputs' signals.
+    pub(super) signal_names: Vec<String>,
     pub(super) reference: Reference,
     pub(super) dt_s: f64,
     pub(super) telemetry: bool,
@@ -143,6 +145,12 @@ impl Responder {
             states_missed: self.counts.missed,
             states_rejected: self.counts.rejected,
             state_queue_drops: self.queue_drops.load(Ordering::Relaxed),
+            signals: self
+                .signal_names
+                .iter()
+                .zip(out.signals.as_slice())
+                .map(|(name, &value)| Signal { name: name.clone(), value })
+                .collect(),
         });
         Outgoing {
             cmd: self.answer(answers, Some(state.k), Some(out.tau_nm.into()), recv_ns),
@@ -348,11 +356,13 @@ impl Responder {
         &mut self,
         run_id: u64,
         law: Box<dyn Controller>,
+        signal_names: Vec<String>,
         dt_s: f64,
         lockstep_line: Option<LinkEmulator<StateSample>>,
     ) {
         self.run_id = run_id;
         self.law = law;
+        self.signal_names = signal_names;
         self.dt_s = dt_s;
         self.lockstep_line = lockstep_line;
         self.last_k = None;

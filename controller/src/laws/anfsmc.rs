@@ -128,8 +128,8 @@ impl Anfsmc {
 }
 
 impl Controller for Anfsmc {
-    fn kind(&self) -> ControllerKind {
-        ControllerKind::Anfsmc
+    fn name(&self) -> &str {
+        ControllerKind::Anfsmc.as_str()
     }
 
     fn step(&mut self, x: &JointState, r: &ReferenceSample, dt_s: f64) -> ControlOutput {

@@ -96,8 +96,8 @@ impl AnfsmcAs {
 }
 
 impl Controller for AnfsmcAs {
-    fn kind(&self) -> ControllerKind {
-        ControllerKind::AnfsmcAs
+    fn name(&self) -> &str {
+        ControllerKind::AnfsmcAs.as_str()
     }
 
     fn step(&mut self, x: &JointState, r: &ReferenceSample, dt_s: f64) -> ControlOutput {

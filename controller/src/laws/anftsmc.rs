@@ -162,8 +162,8 @@ impl Anftsmc {
 }
 
 impl Controller for Anftsmc {
-    fn kind(&self) -> ControllerKind {
-        ControllerKind::Anftsmc
+    fn name(&self) -> &str {
+        ControllerKind::Anftsmc.as_str()
     }
 
     fn step(&mut self, x: &JointState, r: &ReferenceSample, dt_s: f64) -> ControlOutput {

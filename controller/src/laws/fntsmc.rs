@@ -122,8 +122,8 @@ impl Fntsmc {
 }
 
 impl Controller for Fntsmc {
-    fn kind(&self) -> ControllerKind {
-        ControllerKind::Fntsmc
+    fn name(&self) -> &str {
+        ControllerKind::Fntsmc.as_str()
     }
 
     fn step(&mut self, x: &JointState, r: &ReferenceSample, _dt_s: f64) -> ControlOutput {

@@ -26,6 +26,7 @@ use slidewire_plant::Vec2;
 use slidewire_plant::integrator::JointState;
 
 use crate::reference::ReferenceSample;
+use crate::registry::UnknownController;
 
 pub mod anfsmc;
 pub mod anfsmc_as;
@@ -70,6 +71,37 @@ pub struct ControlOutput {
     pub zeta: Option<Vec2>,
     /// Saturation error `Δu = u − sat(u)` that drives `ζ` (ANFSMC-AS), N·m.
     pub delta_u_nm: Option<Vec2>,
+    /// The law's own signals, in the order of [`Controller::signal_names`] (recorded as
+    /// `<robot>/controller/signals/<name>`). Empty for the paper's laws, whose signals are
+    /// the fields above.
+    pub signals: Signals,
+}
+
+/// The most signals of its own a law may record per sample.
+pub const MAX_SIGNALS: usize = 8;
+
+/// A law's own signals at one sample: up to [`MAX_SIGNALS`] values, stored inline (no
+/// allocation in `step`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Signals {
+    values: [f64; MAX_SIGNALS],
+    len: usize,
+}
+
+impl Signals {
+    /// The first [`MAX_SIGNALS`] values of `values`.
+    pub fn from_slice(values: &[f64]) -> Self {
+        let mut s = Self::default();
+        let n = values.len().min(MAX_SIGNALS);
+        s.values[..n].copy_from_slice(&values[..n]);
+        s.len = n;
+        s
+    }
+
+    /// The values.
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values[..self.len]
+    }
 }
 
 impl ControlOutput {
@@ -86,14 +118,34 @@ impl ControlOutput {
             b_hat: None,
             zeta: None,
             delta_u_nm: None,
+            signals: Signals::default(),
         }
+    }
+
+    /// The same output with the law's own signals (see [`Controller::signal_names`]).
+    pub fn with_signals(mut self, values: &[f64]) -> Self {
+        self.signals = Signals::from_slice(values);
+        self
     }
 }
 
-/// A sampled controller: state and reference in, torque and signals out.
+/// A sampled controller: state and reference in, torque and signals out. The paper's six
+/// laws implement it, and so does a user's own law (register it with
+/// [`Registry::register`](crate::registry::Registry::register) to run it through every
+/// command).
+///
+/// The contract, which the lockstep loop's bit-identity with the offline run relies on:
+/// - `step` at sample `k` receives the state `x = (q(t_k), q̇(t_k))` and the reference at
+///   `t_k`, returns the torque computed from the memory as it is at `k`, and only then
+///   advances that memory to `k + 1` by `dt_s`;
+/// - `step` reads no clock, does no I/O, never allocates and never panics: a law that cannot
+///   compute a finite torque returns a non-finite one, which the plant refuses and counts;
+/// - the result depends only on the inputs and the memory (no randomness, no global state), so
+///   a run repeated is the same run bit for bit;
+/// - `reset` brings the memory back to its initial value (a new run starts from it).
 pub trait Controller: Send {
-    /// Which law this is.
-    fn kind(&self) -> ControllerKind;
+    /// The law's name: its registry name (`anfsmc-as`, `pd-gravity`).
+    fn name(&self) -> &str;
 
     /// One sample: the torque for the state `x` at reference `r`, then the internal memory
     /// advances by the control period `dt_s`.
@@ -101,9 +153,18 @@ pub trait Controller: Send {
 
     /// Back to the initial memory (`b̂(0)`, `ζ(0)`).
     fn reset(&mut self);
+
+    /// The names of the signals of its own the law records (the values are
+    /// [`ControlOutput::signals`], in this order; at most [`MAX_SIGNALS`]). Called once when a
+    /// run starts, never per sample. Each name is one key chunk: letters, digits, `_`, `-`.
+    fn signal_names(&self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
-/// The six controllers of the paper.
+/// The six controllers of the paper: a shorthand for the paper's own studies and tests. Nothing
+/// outside the paper's studies matches on it: the agents, the sweep, the recorder and the
+/// reports take a [`Law`](crate::registry::Law) from a [`Registry`](crate::registry::Registry).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum ControllerKind {
     /// NFSMC, Section 3.1.
@@ -162,13 +223,6 @@ impl fmt::Display for ControllerKind {
     }
 }
 
-/// An unknown controller name.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error(
-    "unknown controller `{0}`: expected one of nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc, fntsmc"
-)]
-pub struct UnknownController(pub String);
-
 impl FromStr for ControllerKind {
     type Err = UnknownController;
 
@@ -176,6 +230,9 @@ impl FromStr for ControllerKind {
         Self::ALL
             .into_iter()
             .find(|k| k.as_str() == s || k.as_str().replace('-', "_") == s)
-            .ok_or_else(|| UnknownController(s.to_owned()))
+            .ok_or_else(|| UnknownController {
+                name: s.to_owned(),
+                known: "nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc, fntsmc".into(),
+            })
     }
 }

@@ -67,8 +67,8 @@ impl Nfsmc {
 }
 
 impl Controller for Nfsmc {
-    fn kind(&self) -> ControllerKind {
-        ControllerKind::Nfsmc
+    fn name(&self) -> &str {
+        ControllerKind::Nfsmc.as_str()
     }
 
     fn step(&mut self, x: &JointState, r: &ReferenceSample, _dt_s: f64) -> ControlOutput {

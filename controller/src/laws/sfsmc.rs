@@ -146,8 +146,8 @@ impl Sfsmc {
 }
 
 impl Controller for Sfsmc {
-    fn kind(&self) -> ControllerKind {
-        ControllerKind::Sfsmc
+    fn name(&self) -> &str {
+        ControllerKind::Sfsmc.as_str()
     }
 
     fn step(&mut self, x: &JointState, r: &ReferenceSample, _dt_s: f64) -> ControlOutput {
