@@ -362,15 +362,15 @@ fn run_load(robots: usize, seconds: u64) {
     use slidewire::recording::sample_messages;
     use slidewire::scenario::Scenario;
     use slidewire::studies::{RunSpec, run_offline};
-    use slidewire_controller::{ControllerKind, ControllerParams};
+    use slidewire_controller::{ControllerKind, ParamSet};
     use slidewire_protocol::{Command, Keys, encode};
     let session = zenoh_session(&SessionOptions::listening("tcp/127.0.0.1:0"));
     println!("listening on {}", session.info().locators().wait()[0]);
     let mut trace = Vec::new();
     run_offline(
-        &RunSpec::new(ControllerKind::Anfsmc, None),
+        &RunSpec::new(ControllerKind::Anfsmc.law(), None),
         &Scenario::paper(),
-        &ControllerParams::default(),
+        &ParamSet::defaults(),
         0,
         &mut |s| trace.push(*s),
     )
@@ -420,7 +420,7 @@ fn run_load(robots: usize, seconds: u64) {
         s.k = k;
         s.t_s = k as f64 * 1e-3;
         for (robot, p) in &pubs {
-            let (state, ctrl, plant) = sample_messages(robot, &s, [0.0; 2]);
+            let (state, ctrl, plant) = sample_messages(robot, &s, [0.0; 2], &[]);
             let cmd = Command {
                 robot: robot.clone(),
                 run_id: state.run_id,

@@ -6,11 +6,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
-use slidewire_controller::ControllerKind;
+use slidewire_controller::Registry;
 use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controller};
 use slidewire_plant::agent::{
     NetworkReport, PlantAgentConfig, PlantRecord, PlantRunReport, RecordSink, run_plant_into,
 };
+use slidewire_protocol::plausible::is_signal_name;
 use slidewire_protocol::session::{SessionOptions, fetch_run_info};
 use slidewire_protocol::{AgentKind, Keys};
 use tracing::{debug, info};
@@ -169,12 +170,13 @@ pub fn network_table(n: &NetworkReport) -> String {
 
 /// Asks the controller of `keys`' robot which law it runs (its run description on
 /// `<prefix>/<robot>/info/controller`), again and again until it answers or `done` is set (one
-/// last try after that); `None` if no controller answered with a kind we know.
-fn learn_controller_kind(
+/// last try after that); `None` if no controller answered with a name that can be a law's
+/// (1 to 32 characters of `[A-Za-z0-9_-]`: it goes into reports and file names).
+fn learn_controller_name(
     session: &zenoh::Session,
     keys: &Keys,
     done: &AtomicBool,
-) -> Option<ControllerKind> {
+) -> Option<String> {
     let selector = keys.info(AgentKind::Controller);
     loop {
         let last_try = done.load(Ordering::Relaxed);
@@ -182,7 +184,8 @@ fn learn_controller_kind(
             Ok(replies) => {
                 let kind = replies
                     .into_iter()
-                    .find_map(|r| r.ok().and_then(|info| info.controller)?.parse().ok());
+                    .find_map(|r| r.ok().and_then(|info| info.controller))
+                    .filter(|name| is_signal_name(name));
                 if kind.is_some() {
                     return kind;
                 }
@@ -206,6 +209,7 @@ pub async fn plant(
     scenario: &Scenario,
     json: Option<PathBuf>,
     trace: Option<PathBuf>,
+    laws: &Registry,
 ) -> anyhow::Result<PlantRunReport> {
     let session = open_session(session_opts).await?;
     for l in locators(&session).await {
@@ -222,7 +226,7 @@ pub async fn plant(
     let plant_done = Arc::new(AtomicBool::new(false));
     let controller_kind = json.is_some().then(|| {
         let (s, keys, done) = (session.clone(), config.keys.clone(), plant_done.clone());
-        tokio::task::spawn_blocking(move || learn_controller_kind(&s, &keys, &done))
+        tokio::task::spawn_blocking(move || learn_controller_name(&s, &keys, &done))
     });
     let stop = Arc::new(AtomicBool::new(false));
     let s = session.clone();
@@ -246,7 +250,8 @@ pub async fn plant(
     if let (Some(path), Some(kind)) = (&json, controller_kind) {
         // The task only fails if it panicked: then the kind is as unknown as if nobody answered.
         let controller = kind.await.ok().flatten();
-        let run = RunEntry::measured_at_plant(controller, scenario.plant.torque_limit_nm, metrics);
+        let run =
+            RunEntry::measured_at_plant(controller, laws, scenario.plant.torque_limit_nm, metrics);
         let mut doc = Report::new(ReportCommand::Plant, scenario, None, vec![run]);
         doc.network = Some(report.network.clone());
         doc.interrupted = report.interrupted;
@@ -326,6 +331,7 @@ pub async fn dashboard(
     viewer: Option<String>,
     flush_every: std::time::Duration,
     footer: bool,
+    laws: &Registry,
 ) -> anyhow::Result<slidewire_dashboard::DashboardReport> {
     use slidewire_dashboard::agent::{default_rrd_path, report_text, utc_stamp};
     use slidewire_dashboard::{DashboardConfig, DashboardControl, Output, run_dashboard};
@@ -362,7 +368,7 @@ pub async fn dashboard(
                     // network becomes a path unchecked.
                     replies.into_iter().find_map(|r| {
                         let name = r.ok()?.controller?;
-                        Some(name.parse::<ControllerKind>().ok()?.as_str().to_owned())
+                        is_signal_name(&name).then_some(name)
                     })
                 })
                 .unwrap_or_else(|| "unknown".to_owned());
@@ -378,6 +384,7 @@ pub async fn dashboard(
     let mut config = DashboardConfig::new(prefix, output.clone());
     config.robots = robots;
     config.flush_every = flush_every;
+    config.laws = laws.clone();
     let control = Arc::new(DashboardControl::default());
     let (tx, rx) = tokio::sync::oneshot::channel();
     {

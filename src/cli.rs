@@ -1,20 +1,29 @@
-//! The `slidewire` command line: a thin front door over the library.
+//! The `slidewire` command line: a thin front door over the library, and the entry point a
+//! user's own binary calls with its own laws ([`main`]).
+//!
+//! ```no_run
+//! use slidewire_controller::Registry;
+//!
+//! fn main() -> std::process::ExitCode {
+//!     let laws = Registry::paper(); // .register(your law) here
+//!     slidewire::cli::main(laws)
+//! }
+//! ```
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
+use crate::commands::{self, OfflineOptions};
+use crate::demo::DemoOptions;
+use crate::scenario::Scenario;
+use crate::sweep::SweepOptions;
+use crate::sweep::grid::{List, Loss, Misses, SpanList};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use slidewire::commands::{self, OfflineOptions};
-use slidewire::demo::DemoOptions;
-use slidewire::scenario::Scenario;
-use slidewire::sweep::SweepOptions;
-use slidewire::sweep::grid::{List, Loss, Misses, SpanList};
-use slidewire_controller::ControllerKind;
 use slidewire_controller::agent::ControllerAgentConfig;
+use slidewire_controller::{ControllerKind, Law, Registry};
 use slidewire_plant::SafeTorque;
 use slidewire_plant::agent::Timing;
-use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
 use slidewire_protocol::inject::{LinkSpec, Span, parse_span};
 use slidewire_protocol::keys::{DEFAULT_PREFIX, DEFAULT_ROBOT};
 use slidewire_protocol::session::{LoopWait, Mode, SessionOptions};
@@ -34,9 +43,10 @@ enum Command {
     /// The paper's scenario over Zenoh on this machine: plant and controller agents with their
     /// own sessions on loopback; prints the metrics and the delay figures.
     Demo {
-        /// Controller: nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc or fntsmc.
+        /// Controller: a registered law (`laws` lists them): the paper's nfsmc, anfsmc,
+        /// anfsmc-as, sfsmc, anftsmc, fntsmc, and those of the program's own registry.
         #[arg(long, short, default_value = "anfsmc-as")]
-        controller: ControllerKind,
+        controller: String,
         /// Symmetric actuator limit in N·m (eq. 3). Default: 50 (the paper's Section 4.4) for
         /// anfsmc-as, whose compensator exists for a saturated actuator; none for the others.
         #[arg(long, value_name = "NM", conflicts_with = "no_saturation")]
@@ -96,9 +106,10 @@ enum Command {
     },
     /// Run one controller offline (in-process) on the paper's scenario and print its metrics.
     Simulate {
-        /// Controller: nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc or fntsmc.
+        /// Controller: a registered law (`laws` lists them): the paper's nfsmc, anfsmc,
+        /// anfsmc-as, sfsmc, anftsmc, fntsmc, and those of the program's own registry.
         #[arg(long, short)]
-        controller: ControllerKind,
+        controller: String,
         /// Symmetric actuator limit in N·m (eq. 3); the paper's saturation study uses 50.
         #[arg(long, value_name = "NM")]
         saturation: Option<f64>,
@@ -202,9 +213,10 @@ enum Command {
     },
     /// The controller agent: answers the plant's states with torques over Zenoh.
     Controller {
-        /// Controller: nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc or fntsmc.
+        /// Controller: a registered law (`laws` lists them): the paper's nfsmc, anfsmc,
+        /// anfsmc-as, sfsmc, anftsmc, fntsmc, and those of the program's own registry.
         #[arg(long, short, default_value = "anfsmc-as")]
-        controller: ControllerKind,
+        controller: String,
         /// TOML file overriding controller parameters (see `slidewire params`).
         #[arg(long, value_name = "FILE")]
         params: Option<PathBuf>,
@@ -255,7 +267,9 @@ enum Command {
     },
     /// A link emulator: a TCP relay between Zenoh agents that delays, jitters, rate-limits and
     /// stalls their traffic (see the README's "Link emulator").
-    Link(slidewire::link::LinkArgs),
+    Link(crate::link::LinkArgs),
+    /// List the registered laws: the paper's six and the program's own.
+    Laws,
     /// Print the effective controller parameters as a TOML file (the paper's values, or those
     /// of --params merged over them): a starting point for your own parameter file.
     Params {
@@ -269,9 +283,10 @@ enum Command {
 /// of the last item (`0,1,2,5,10,20ms` is all milliseconds), else it counts samples.
 #[derive(Args, Debug)]
 struct SweepArgs {
-    /// Controllers (anfsmc-as runs with the paper's ±50 N·m actuator, the others ideal).
-    #[arg(long, value_name = "LIST", default_value = "nfsmc,anfsmc,anfsmc-as,sfsmc,anftsmc,fntsmc", value_parser = List::<ControllerKind>::parse)]
-    controllers: List<ControllerKind>,
+    /// Controllers, comma-separated, or `all` for every registered law (anfsmc-as runs with
+    /// the paper's ±50 N·m actuator, the others ideal).
+    #[arg(long, value_name = "LIST", default_value = "all")]
+    controllers: String,
     /// Constant command delays of the grid.
     #[arg(long, value_name = "LIST", default_value = "0,1,2,5,10,20ms", value_parser = SpanList::parse)]
     delays: SpanList,
@@ -286,7 +301,7 @@ struct SweepArgs {
     #[arg(long, value_name = "LIST", default_value = "0", value_parser = List::<Misses>::parse)]
     misses: List<Misses>,
     /// Seeds per random cell (jitter or loss) and per jitter-margin probe: 0..N.
-    #[arg(long, value_name = "N", default_value_t = slidewire::sweep::DEFAULT_SEEDS, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    #[arg(long, value_name = "N", default_value_t = crate::sweep::DEFAULT_SEEDS, value_parser = clap::value_parser!(u64).range(1..=1000))]
     seeds: u64,
     /// The constant delay L of the jitter margin (delays in [L, L + J]).
     #[arg(long, value_name = "DELAY", default_value = "1ms", value_parser = parse_span)]
@@ -313,10 +328,17 @@ struct SweepArgs {
     realtime: bool,
 }
 
-impl From<SweepArgs> for SweepOptions {
-    fn from(a: SweepArgs) -> Self {
-        Self {
-            controllers: a.controllers.0,
+impl SweepArgs {
+    fn into_options(self, laws: &Registry) -> anyhow::Result<SweepOptions> {
+        let a = self;
+        let controllers = if a.controllers == "all" {
+            laws.laws().to_vec()
+        } else {
+            laws.parse_list(&a.controllers).map_err(|e| anyhow::anyhow!("--controllers: {e}"))?
+        };
+        Ok(SweepOptions {
+            controllers,
+            laws: laws.clone(),
             delays: a.delays,
             jitters: a.jitter,
             losses: a.loss.0.into_iter().map(|l| l.0).collect(),
@@ -332,7 +354,7 @@ impl From<SweepArgs> for SweepOptions {
             rrd: a.rrd,
             realtime: a.realtime,
             ..SweepOptions::default()
-        }
+        })
     }
 }
 
@@ -504,17 +526,28 @@ fn parse_duration(text: &str) -> Result<Duration, String> {
     }
 }
 
-fn offline(common: CommonArgs, plots: Option<PathBuf>, rrd: Option<PathBuf>) -> OfflineOptions {
+fn offline(
+    common: CommonArgs,
+    plots: Option<PathBuf>,
+    rrd: Option<PathBuf>,
+    laws: &Registry,
+) -> OfflineOptions {
     OfflineOptions {
         duration_s: common.duration,
         params: common.params,
         json: common.json,
         plots,
         rrd,
+        laws: laws.clone(),
     }
 }
 
-async fn run(cli: Cli) -> anyhow::Result<()> {
+/// The law `-c` names.
+fn law(laws: &Registry, name: &str) -> anyhow::Result<Law> {
+    laws.get(name).map_err(|e| anyhow::anyhow!("--controller: {e}"))
+}
+
+async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate {
             controller,
@@ -525,20 +558,20 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             plots,
             rrd,
         } => commands::simulate(
-            controller,
+            law(laws, &controller)?,
             saturation,
             delay_samples,
             delay_trace.as_deref(),
-            &offline(common, plots, rrd),
+            &offline(common, plots, rrd, laws),
         )
         .map(drop),
-        Command::Sweep(args) => slidewire::sweep::sweep(&args.into()).map(drop),
+        Command::Sweep(args) => crate::sweep::sweep(&args.into_options(laws)?).map(drop),
         Command::Compare { common, plots, rrd } => {
-            commands::compare(&offline(common, plots, rrd)).map(drop)
+            commands::compare(&offline(common, plots, rrd, laws)).map(drop)
         }
         Command::Dashboard { rrd, viewer, robots, prefix, flush_every, no_footer, zenoh } => {
             let session = zenoh.into();
-            slidewire::agents::dashboard(
+            crate::agents::dashboard(
                 &session,
                 &prefix,
                 robots,
@@ -546,17 +579,23 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
                 viewer,
                 flush_every,
                 !no_footer,
+                laws,
             )
             .await
             .map(drop)
         }
         Command::Router { zenoh_config, listen, connect } => {
-            slidewire::agents::router(zenoh_config, listen, connect).await
+            crate::agents::router(zenoh_config, listen, connect).await
         }
-        Command::Link(args) => slidewire::link::run(args).await,
-        Command::Params { params } => {
-            commands::load_params(params.as_ref()).map(|p| print!("{}", p.to_toml_string()))
+        Command::Link(args) => crate::link::run(args).await,
+        Command::Laws => {
+            for l in laws.laws() {
+                println!("{:<12} {:<10} {}", l.name(), l.title(), l.summary());
+            }
+            Ok(())
         }
+        Command::Params { params } => commands::load_params(params.as_ref(), laws)
+            .map(|p| print!("{}", p.to_toml_string(laws))),
         Command::Demo {
             controller,
             saturation,
@@ -577,13 +616,15 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
                  --inject-loss; --inject-in-* are per-agent options of `slidewire plant` and \
                  `slidewire controller`"
             );
-            let saturation = match (saturation, no_saturation, controller) {
-                (Some(limit), _, _) => Some(limit),
-                (None, false, ControllerKind::AnfsmcAs) => Some(PAPER_TORQUE_LIMIT_NM),
-                _ => None,
+            let law = law(laws, &controller)?;
+            let saturation = match (saturation, no_saturation) {
+                (Some(limit), _) => Some(limit),
+                (None, false) => law.default_actuator_limit_nm(),
+                (None, true) => None,
             };
             let opts = DemoOptions {
-                kind: controller,
+                law,
+                laws: laws.clone(),
                 saturation_nm: saturation,
                 real_time: realtime,
                 duration_s: common.duration,
@@ -598,7 +639,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
                 rrd,
                 viewer,
             };
-            slidewire::demo::demo(&opts).await.map(drop)
+            crate::demo::demo(&opts).await.map(drop)
         }
         Command::Plant {
             saturation,
@@ -634,10 +675,10 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             scenario.validate()?;
             let keys = Keys::new(&names.prefix, &names.robot)?;
             let mode = if realtime { LoopMode::RealTime } else { LoopMode::Lockstep };
-            let (mut config, _) = slidewire::demo::agent_configs(
+            let (mut config, _) = crate::demo::agent_configs(
                 &scenario,
                 &keys,
-                ControllerKind::Anfsmc,
+                ControllerKind::Anfsmc.law(),
                 Default::default(),
                 mode,
             );
@@ -658,7 +699,7 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
                     inject.inbound().is_ideal(),
                     "--delay-trace replaces --inject-in-*: give one"
                 );
-                let trace = slidewire::sweep::load_delay_trace(&file)?;
+                let trace = crate::sweep::load_delay_trace(&file)?;
                 anyhow::ensure!(
                     trace.len() as u64 >= scenario.samples(),
                     "--delay-trace {} has {} periods, the run {}: shorten it with --duration",
@@ -668,7 +709,9 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
                 );
                 config.inject_in_trace = Some(trace);
             }
-            slidewire::agents::plant(&zenoh.into(), config, &scenario, json, trace).await.map(drop)
+            crate::agents::plant(&zenoh.into(), config, &scenario, json, trace, laws)
+                .await
+                .map(drop)
         }
         Command::Controller {
             controller,
@@ -685,8 +728,8 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             inject.validate()?;
             let keys = Keys::new(&names.prefix, &names.robot)?;
-            let mut config = ControllerAgentConfig::new(keys, controller);
-            config.params = commands::load_params(params.as_ref())?;
+            let mut config = ControllerAgentConfig::new(keys, law(laws, &controller)?);
+            config.params = commands::load_params(params.as_ref(), laws)?;
             config.wait_for_plant = wait_for_plant;
             config.exit_when_plant_leaves = !stay;
             config.standby = standby;
@@ -696,12 +739,16 @@ async fn run(cli: Cli) -> anyhow::Result<()> {
             config.inject_in = inject.inbound();
             config.inject_out = inject.outbound();
             config.seed = inject.seed;
-            slidewire::agents::controller(&zenoh.into(), config).await.map(drop)
+            crate::agents::controller(&zenoh.into(), config).await.map(drop)
         }
     }
 }
 
-fn main() -> ExitCode {
+/// Runs the `slidewire` command line with the laws of `laws`: every command (`simulate`,
+/// `compare`, `sweep`, `demo`, `plant`, `controller`, `dashboard`, `params`, `laws`, …) takes
+/// `-c` from it, and `--params` tables are checked against it. A user's binary registers its
+/// own laws beside the paper's and calls this from its `main`.
+pub fn main(laws: Registry) -> ExitCode {
     // ANSI colours only on a terminal, and never when NO_COLOR is set to anything non-empty
     // (https://no-color.org): logs redirected to a file or a pipe stay plain text.
     let colour = std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
@@ -713,7 +760,8 @@ fn main() -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .with_ansi(colour)
-        .init();
+        .try_init()
+        .ok();
     let cli = Cli::parse();
     let runtime =
         match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
@@ -723,7 +771,7 @@ fn main() -> ExitCode {
                 return ExitCode::FAILURE;
             }
         };
-    match runtime.block_on(run(cli)) {
+    match runtime.block_on(run(cli, &laws)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context as _;
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::{Law, ParamSet, Registry};
 
 use crate::offline::CommandPath;
 use crate::plots::write_figures;
@@ -27,6 +27,8 @@ pub struct OfflineOptions {
     pub plots: Option<PathBuf>,
     /// Where to write a Rerun recording of the runs.
     pub rrd: Option<PathBuf>,
+    /// The laws `-c` and the parameter file's tables may name.
+    pub laws: Registry,
 }
 
 impl OfflineOptions {
@@ -35,11 +37,11 @@ impl OfflineOptions {
     }
 }
 
-/// Loads the parameter file, or the paper's defaults.
-pub fn load_params(path: Option<&PathBuf>) -> anyhow::Result<ControllerParams> {
+/// Loads the parameter file against the registered laws, or every law's own defaults.
+pub fn load_params(path: Option<&PathBuf>, laws: &Registry) -> anyhow::Result<ParamSet> {
     match path {
-        None => Ok(ControllerParams::default()),
-        Some(p) => ControllerParams::from_toml_file(p)
+        None => Ok(ParamSet::defaults()),
+        Some(p) => ParamSet::from_toml_file(p, laws)
             .with_context(|| format!("loading --params {}", p.display())),
     }
 }
@@ -57,15 +59,15 @@ fn scenario_for(opts: &OfflineOptions) -> anyhow::Result<Scenario> {
 /// `delay_samples`, or, with `delay_trace`, follows that trace's `command_from_k` (see
 /// [`slidewire_protocol::inject::DelayTrace`]).
 pub fn simulate(
-    kind: ControllerKind,
+    law: Law,
     saturation_nm: Option<f64>,
     delay_samples: usize,
     delay_trace: Option<&Path>,
     opts: &OfflineOptions,
 ) -> anyhow::Result<Report> {
-    let params = load_params(opts.params.as_ref())?;
+    let params = load_params(opts.params.as_ref(), &opts.laws)?;
     let scenario = scenario_for(opts)?;
-    let spec = RunSpec::new(kind, saturation_nm);
+    let spec = RunSpec::new(law, saturation_nm);
     let path = match delay_trace {
         Some(file) => {
             anyhow::ensure!(delay_samples == 0, "--delay-trace replaces --delay-samples: give one");
@@ -97,16 +99,17 @@ pub fn simulate(
     let out = Report::new(
         ReportCommand::Simulate,
         &scenario,
-        Some(&params),
+        Some(params.effective_all(&opts.laws)),
         vec![RunEntry::from(&report)],
     );
-    finish(&out, opts, &scenario, &params, &[RunResult { report, trace }])?;
+    let signal_names = crate::studies::signal_names(&spec, &scenario, &params)?;
+    finish(&out, opts, &scenario, &params, &[RunResult { report, trace, signal_names }])?;
     Ok(out)
 }
 
 /// `slidewire compare`: the paper's studies in one go.
 pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
-    let params = load_params(opts.params.as_ref())?;
+    let params = load_params(opts.params.as_ref(), &opts.laws)?;
     let scenario = scenario_for(opts)?;
     let specs = paper_studies();
     let started = Instant::now();
@@ -126,7 +129,7 @@ pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
     let out = Report::new(
         ReportCommand::Compare,
         &scenario,
-        Some(&params),
+        Some(params.effective_all(&opts.laws)),
         reports.iter().map(RunEntry::from).collect(),
     );
     finish(&out, opts, &scenario, &params, &results)?;
@@ -137,7 +140,7 @@ fn finish(
     report: &Report,
     opts: &OfflineOptions,
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
     runs: &[RunResult],
 ) -> anyhow::Result<()> {
     if let Some(path) = &opts.json {
@@ -149,7 +152,7 @@ fn finish(
         println!("wrote {} figures to {}", files.len(), dir.display());
     }
     if let Some(path) = &opts.rrd {
-        crate::recording::write_offline_rrd(path, runs, scenario, params)?;
+        crate::recording::write_offline_rrd(path, runs, scenario, params, &opts.laws)?;
         println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
     }
     Ok(())

@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
 use serde::Serialize;
-use slidewire_controller::ControllerKind;
 use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controller};
+use slidewire_controller::{Law, ParamSet, Registry};
 use slidewire_dashboard::agent::{Expected, default_rrd_path};
 use slidewire_dashboard::{
     DashboardConfig, DashboardControl, DashboardReport, Output, run_dashboard,
@@ -33,8 +33,10 @@ use crate::studies::{RunReport, RunSpec, run_offline};
 /// What `slidewire demo` runs.
 #[derive(Clone, Debug)]
 pub struct DemoOptions {
-    /// The controller.
-    pub kind: ControllerKind,
+    /// The law.
+    pub law: Law,
+    /// The laws the parameter file may name and the dashboard draws surfaces of.
+    pub laws: Registry,
     /// Actuator limit, N·m.
     pub saturation_nm: Option<f64>,
     /// Real-time loop instead of lockstep.
@@ -253,10 +255,12 @@ pub async fn start_dashboard(
     prefix: &str,
     output: Output,
     recording_name: &str,
+    laws: &Registry,
 ) -> anyhow::Result<DashboardHandle> {
     let session = open_session(&SessionOptions::connecting(endpoints)).await?;
     let mut config = DashboardConfig::new(prefix, output.clone());
     config.recording_name = recording_name.to_owned();
+    config.laws = laws.clone();
     let control = Arc::new(DashboardControl::default());
     let (tx, rx) = tokio::sync::oneshot::channel();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
@@ -305,8 +309,8 @@ impl DashboardHandle {
 pub fn agent_configs(
     scenario: &Scenario,
     keys: &Keys,
-    kind: ControllerKind,
-    params: slidewire_controller::ControllerParams,
+    law: Law,
+    params: ParamSet,
     mode: LoopMode,
 ) -> (PlantAgentConfig, ControllerAgentConfig) {
     let mut plant = PlantAgentConfig::new(keys.clone(), scenario.plant.clone(), scenario.samples());
@@ -314,7 +318,7 @@ pub fn agent_configs(
     plant.mode = mode;
     plant.safe_torque = scenario.safe_torque;
     plant.details_json = crate::recording::scenario_details(scenario);
-    let mut controller = ControllerAgentConfig::new(keys.clone(), kind);
+    let mut controller = ControllerAgentConfig::new(keys.clone(), law);
     controller.params = params;
     controller.nominal = scenario.nominal;
     controller.reference = scenario.reference;
@@ -323,7 +327,7 @@ pub fn agent_configs(
 
 /// `slidewire demo`.
 pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
-    let params = load_params(opts.params.as_ref())?;
+    let params = load_params(opts.params.as_ref(), &opts.laws)?;
     let mut scenario = Scenario::paper().with_saturation(opts.saturation_nm);
     if let Some(d) = opts.duration_s {
         scenario = scenario.with_duration(d);
@@ -332,7 +336,7 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     let keys = Keys::new(&opts.prefix, &opts.robot)?;
     let mode = if opts.real_time { LoopMode::RealTime } else { LoopMode::Lockstep };
     let (mut plant, mut controller) =
-        agent_configs(&scenario, &keys, opts.kind, params.clone(), mode);
+        agent_configs(&scenario, &keys, opts.law.clone(), params.clone(), mode);
     plant.inject_in = opts.inject;
     plant.seed = opts.seed;
     plant.timing = opts.timing;
@@ -341,7 +345,7 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     controller.seed = opts.seed;
     println!(
         "demo: {} on robot `{}`, {}, {} mode, {} samples{}",
-        opts.kind.paper_name(),
+        opts.law.title(),
         opts.robot,
         match opts.saturation_nm {
             Some(limit) => format!("actuator limit ±{limit} N·m"),
@@ -373,7 +377,7 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
             (None, Some(path)) => Output::File(path.clone()),
             (None, None) => Output::File(default_rrd_path(
                 &opts.robot,
-                opts.kind.as_str(),
+                opts.law.name(),
                 std::time::SystemTime::now(),
             )),
         };
@@ -384,7 +388,8 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
                 endpoints,
                 &opts.prefix,
                 output,
-                &format!("{} {}", opts.robot, opts.kind),
+                &format!("{} {}", opts.robot, opts.law),
+                &opts.laws,
             )
             .await?,
         )
@@ -413,7 +418,7 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
         None => None,
     };
     let outcome = outcome?;
-    let spec = RunSpec::new(opts.kind, opts.saturation_nm);
+    let spec = RunSpec::new(opts.law.clone(), opts.saturation_nm);
     let (metrics, digest) = {
         let mut s = sink.lock().map_err(|_| anyhow::anyhow!("the plant's sink was poisoned"))?;
         (s.finish()?.0, s.digest)
@@ -449,8 +454,12 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
         print!("\n{}", slidewire_dashboard::agent::report_text(&r.1));
         println!("recording: {} (open it with `rerun {}`)", r.0.output, r.0.output);
     }
-    let mut report =
-        Report::new(ReportCommand::Demo, &scenario, Some(&params), vec![RunEntry::from(&run)]);
+    let mut report = Report::new(
+        ReportCommand::Demo,
+        &scenario,
+        Some(params.effective_all(&opts.laws)),
+        vec![RunEntry::from(&run)],
+    );
     report.recording = recording.map(|r| r.0);
     report.interrupted = outcome.plant.interrupted;
     report.network = Some(DemoNetwork {

@@ -13,11 +13,13 @@
 //! | [`recording`] | `--rrd` recordings of offline runs (through the dashboard's recorder) |
 //! | [`commands`] | the `simulate` and `compare` commands |
 //! | [`sweep`] | the `sweep` command: robustness to delay, jitter, loss, misses; margins |
+//! | [`cli`] | the command line as a library function: [`cli::main`] takes the registry of laws |
 //! | [`agents`] | the `plant` and `controller` commands (one Zenoh agent each) |
 //! | [`demo`] | `demo`: both agents on loopback, metrics and delays |
 //! | [`link`] | `link`: a TCP relay that delays, jitters, rate-limits and stalls Zenoh's traffic |
 
 pub mod agents;
+pub mod cli;
 pub mod commands;
 pub mod demo;
 pub mod link;

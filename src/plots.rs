@@ -219,8 +219,8 @@ pub fn write_figures(dir: &Path, runs: &[RunResult]) -> Result<Vec<PathBuf>, Plo
     let full = f64::INFINITY;
 
     // Per run: tracking, errors, torques (Figs. 3–6, 8–11, 15–17, 21–25).
-    for RunResult { report, trace } in runs {
-        let label = report.controller.paper_name();
+    for RunResult { report, trace, .. } in runs {
+        let label = report.controller.title();
         let file = dir.join(format!("{}_tracking.png", report.name));
         let panels: Vec<Panel<'_>> = (0..2)
             .map(|j| Panel {
@@ -275,9 +275,7 @@ pub fn write_figures(dir: &Path, runs: &[RunResult]) -> Result<Vec<PathBuf>, Plo
                     .iter()
                     .enumerate()
                     .map(|(i, (r, t))| {
-                        series(r.controller.paper_name().into(), t, &PALETTE[i], 4.0, |s| {
-                            s.control.e[j]
-                        })
+                        series(r.controller.title().into(), t, &PALETTE[i], 4.0, |s| s.control.e[j])
                     })
                     .collect(),
             })
@@ -291,7 +289,7 @@ pub fn write_figures(dir: &Path, runs: &[RunResult]) -> Result<Vec<PathBuf>, Plo
         ] {
             let bars: Vec<(&str, [f64; 2])> = present
                 .iter()
-                .map(|(r, _)| (r.controller.paper_name(), [r.iae, r.eci, r.aice][pick]))
+                .map(|(r, _)| (r.controller.title(), [r.iae, r.eci, r.aice][pick]))
                 .collect();
             let file = dir.join(fig);
             draw_bars(&file, metric, unit, &bars)?;

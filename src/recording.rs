@@ -5,12 +5,12 @@
 use std::path::Path;
 
 use anyhow::Context as _;
-use slidewire_controller::ControllerParams;
+use slidewire_controller::{ParamSet, Registry};
 use slidewire_dashboard::{Output, Recorder};
 use slidewire_protocol::messages::ScenarioInfo;
 use slidewire_protocol::{
     AgentKind, ControllerTelemetry, LoopMode, PROTOCOL_VERSION, PlantTelemetry, RejectCounts,
-    RunInfo, StateSample, WatchdogState,
+    RunInfo, Signal, StateSample, WatchdogState,
 };
 
 use crate::offline::LoopSample;
@@ -43,6 +43,7 @@ pub fn plant_info(
             qdot0_rad_s: scenario.plant.qdot0_rad_s,
             mode,
             details_json: scenario_details(scenario),
+            scenario_toml: String::new(),
         }),
         controller: None,
         parameters_toml: String::new(),
@@ -68,6 +69,7 @@ pub fn sample_messages(
     robot: &str,
     s: &LoopSample,
     prev_applied: [f64; 2],
+    signal_names: &[String],
 ) -> (StateSample, ControllerTelemetry, PlantTelemetry) {
     let c = &s.control;
     let state = StateSample {
@@ -102,6 +104,11 @@ pub fn sample_messages(
         states_missed: 0,
         states_rejected: 0,
         state_queue_drops: 0,
+        signals: signal_names
+            .iter()
+            .zip(c.signals.as_slice())
+            .map(|(name, &value)| Signal { name: name.clone(), value })
+            .collect(),
     };
     let plant = PlantTelemetry {
         robot: robot.to_owned(),
@@ -136,11 +143,13 @@ pub fn write_offline_rrd(
     path: &Path,
     runs: &[RunResult],
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
+    laws: &Registry,
 ) -> anyhow::Result<()> {
     let mut recorder =
         Recorder::create(&Output::File(path.to_owned()), "slidewire offline runs", false)
-            .with_context(|| format!("creating --rrd {}", path.display()))?;
+            .with_context(|| format!("creating --rrd {}", path.display()))?
+            .with_laws(laws.clone());
     for run in runs {
         let robot = run.report.name.as_str();
         recorder.run_info(&plant_info(
@@ -152,13 +161,13 @@ pub fn write_offline_rrd(
         recorder.run_info(&RunInfo {
             agent: AgentKind::Controller,
             scenario: None,
-            controller: Some(run.report.controller.as_str().to_owned()),
-            parameters_toml: params.to_toml_string_for(run.report.controller),
+            controller: Some(run.report.controller.name().to_owned()),
+            parameters_toml: params.effective_toml(&run.report.controller)?,
             ..plant_info(robot, scenario, None, LoopMode::Lockstep)
         })?;
         let mut prev = [0.0; 2];
         for s in &run.trace {
-            let (state, controller, plant) = sample_messages(robot, s, prev);
+            let (state, controller, plant) = sample_messages(robot, s, prev, &run.signal_names);
             recorder.state(&state, None)?;
             recorder.controller_telemetry(&controller, None)?;
             recorder.plant_telemetry(&plant, None)?;

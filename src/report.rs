@@ -61,7 +61,7 @@ use std::path::Path;
 
 use serde::Serialize;
 use slidewire_controller::bounds::FixedTimeBounds;
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::{Registry, registry::table_name};
 
 use crate::metrics::Metrics;
 use crate::scenario::Scenario;
@@ -98,9 +98,9 @@ pub struct ScenarioReport {
     pub scenario: Scenario,
     /// Number of control samples.
     pub samples: u64,
-    /// Every controller's effective parameters (`None` from the plant, which does not know
-    /// them).
-    pub parameters: Option<ControllerParams>,
+    /// Every registered law's effective parameters, one table per law (`None` from the plant,
+    /// which does not know them).
+    pub parameters: Option<toml::Table>,
 }
 
 /// One entry of `runs`: which run, its metrics (eqs. 89–91 and the rest of [`Metrics`], keys
@@ -110,8 +110,9 @@ pub struct RunEntry {
     /// Run name (`anfsmc`, `anfsmc_saturated`, …; [`UNKNOWN_RUN_NAME`] when the controller is
     /// unknown).
     pub name: String,
-    /// Controller (`anfsmc`, `anfsmc-as`, …), `None` when the writer does not know it.
-    pub controller: Option<ControllerKind>,
+    /// Controller (`anfsmc`, `anfsmc-as`, a user's law), `None` when the writer does not know
+    /// it.
+    pub controller: Option<String>,
     /// Actuator limit, N·m, or `None` for an ideal actuator.
     pub saturation: Option<f64>,
     /// The metrics, computed by [`crate::metrics::MetricsAccumulator`] for every command.
@@ -198,7 +199,7 @@ impl From<&RunReport> for RunEntry {
         } = r.clone();
         Self {
             name,
-            controller: Some(controller),
+            controller: Some(controller.name().to_owned()),
             saturation,
             metrics: Metrics {
                 samples,
@@ -222,19 +223,24 @@ impl From<&RunReport> for RunEntry {
 
 impl RunEntry {
     /// A run measured at the plant, which knows its actuator limit and its samples'
-    /// `metrics` but of the controller at most its kind: named like the offline run of that
-    /// kind ([`RunSpec::new`]), or [`UNKNOWN_RUN_NAME`]; parameters, bounds and the
-    /// controller's final state are `None`.
+    /// `metrics` but of the controller at most its law's name: named like the offline run of
+    /// that law ([`RunSpec::new`]; a law `laws` does not know is named the same way from its
+    /// name), or [`UNKNOWN_RUN_NAME`]; parameters, bounds and the controller's final state are
+    /// `None`.
     pub fn measured_at_plant(
-        controller: Option<ControllerKind>,
+        controller: Option<String>,
+        laws: &Registry,
         saturation_nm: Option<f64>,
         metrics: Metrics,
     ) -> Self {
+        let name = match controller.as_deref().map(|c| (c, laws.get(c))) {
+            None => UNKNOWN_RUN_NAME.to_owned(),
+            Some((_, Ok(law))) => RunSpec::new(law, saturation_nm).name,
+            Some((c, Err(_))) if saturation_nm.is_some() => format!("{}_saturated", table_name(c)),
+            Some((c, Err(_))) => table_name(c),
+        };
         Self {
-            name: controller.map_or_else(
-                || UNKNOWN_RUN_NAME.to_owned(),
-                |kind| RunSpec::new(kind, saturation_nm).name,
-            ),
+            name,
             controller,
             saturation: saturation_nm,
             metrics,
@@ -288,7 +294,7 @@ impl<N: Serialize> Report<N> {
     pub fn new(
         command: ReportCommand,
         scenario: &Scenario,
-        parameters: Option<&ControllerParams>,
+        parameters: Option<toml::Table>,
         runs: Vec<RunEntry>,
     ) -> Self {
         Self {
@@ -297,7 +303,7 @@ impl<N: Serialize> Report<N> {
             scenario: ScenarioReport {
                 scenario: scenario.clone(),
                 samples: scenario.samples(),
-                parameters: parameters.cloned(),
+                parameters,
             },
             runs,
             network: None,
@@ -418,11 +424,12 @@ pub fn metrics_lines(m: &crate::metrics::Metrics, name: &str) -> String {
 mod tests {
     use super::*;
     use crate::studies::run_offline;
+    use slidewire_controller::{ControllerKind, ParamSet};
 
     fn short_run(kind: ControllerKind, saturation_nm: Option<f64>) -> RunReport {
         let scenario = Scenario::paper().with_duration(0.05);
-        let spec = RunSpec::new(kind, saturation_nm);
-        run_offline(&spec, &scenario, &ControllerParams::default(), 0, &mut |_| {}).unwrap()
+        let spec = RunSpec::new(kind.law(), saturation_nm);
+        run_offline(&spec, &scenario, &ParamSet::defaults(), 0, &mut |_| {}).unwrap()
     }
 
     #[test]
@@ -448,11 +455,19 @@ mod tests {
             k.sort();
             k
         };
-        for (controller, name) in
-            [(Some(ControllerKind::Anfsmc), "anfsmc_saturated"), (None, UNKNOWN_RUN_NAME)]
-        {
-            let entry =
-                RunEntry::measured_at_plant(controller, Some(50.0), offline.metrics.clone());
+        for (controller, name) in [
+            (Some("anfsmc"), "anfsmc_saturated"),
+            (Some("anfsmc-as"), "anfsmc_as"),
+            (Some("my-law"), "my_law_saturated"),
+            (None, UNKNOWN_RUN_NAME),
+        ] {
+            let controller = controller.map(str::to_owned);
+            let entry = RunEntry::measured_at_plant(
+                controller.clone(),
+                &Registry::paper(),
+                Some(50.0),
+                offline.metrics.clone(),
+            );
             assert_eq!(entry.name, name);
             assert_eq!(entry.controller, controller);
             assert_eq!(keys(&entry), keys(&offline));

@@ -5,8 +5,8 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::Serialize;
-use slidewire_controller::bounds::{FixedTimeBounds, fixed_time_bounds};
-use slidewire_controller::{Controller, ControllerKind, ControllerParams, ParamError};
+use slidewire_controller::bounds::FixedTimeBounds;
+use slidewire_controller::{Controller, ControllerKind, Law, LawSetup, ParamFileError, ParamSet};
 use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
 
 use crate::metrics::Metrics;
@@ -18,23 +18,31 @@ use crate::scenario::Scenario;
 pub struct RunSpec {
     /// Run name in reports (`anfsmc`, `anfsmc_saturated`, …).
     pub name: String,
-    /// The controller.
-    pub kind: ControllerKind,
+    /// The law.
+    pub law: Law,
     /// Actuator limit, N·m (`None`: ideal actuator).
     pub saturation_nm: Option<f64>,
 }
 
 impl RunSpec {
-    /// A run of `kind` with the conventional name: `<kind>` (with `-` as `_`), plus
-    /// `_saturated` for a limited actuator without compensation.
-    pub fn new(kind: ControllerKind, saturation_nm: Option<f64>) -> Self {
-        let base = kind.as_str().replace('-', "_");
-        let name = if saturation_nm.is_some() && kind != ControllerKind::AnfsmcAs {
+    /// A run of `law` with the conventional name: its table name (`anfsmc_as`), plus
+    /// `_saturated` for a limited actuator the law is not designed for (a law whose entry runs
+    /// it with a limit by default, ANFSMC-AS, keeps its plain name).
+    pub fn new(law: Law, saturation_nm: Option<f64>) -> Self {
+        let base = law.table();
+        let name = if saturation_nm.is_some() && law.default_actuator_limit_nm().is_none() {
             format!("{base}_saturated")
         } else {
             base
         };
-        Self { name, kind, saturation_nm }
+        Self { name, law, saturation_nm }
+    }
+
+    /// A run of `law` with the actuator its entry asks for by default (ANFSMC-AS: the paper's
+    /// ±50 N·m; the others: ideal).
+    pub fn with_default_actuator(law: Law) -> Self {
+        let limit = law.default_actuator_limit_nm();
+        Self::new(law, limit)
     }
 }
 
@@ -44,27 +52,20 @@ impl RunSpec {
 pub fn paper_studies() -> Vec<RunSpec> {
     let sat = Some(PAPER_TORQUE_LIMIT_NM);
     vec![
-        RunSpec::new(ControllerKind::Anfsmc, None),
-        RunSpec::new(ControllerKind::Sfsmc, None),
-        RunSpec::new(ControllerKind::Anftsmc, None),
-        RunSpec::new(ControllerKind::Fntsmc, None),
-        RunSpec::new(ControllerKind::Nfsmc, None),
-        RunSpec::new(ControllerKind::Anfsmc, sat),
-        RunSpec::new(ControllerKind::AnfsmcAs, sat),
+        RunSpec::new(ControllerKind::Anfsmc.law(), None),
+        RunSpec::new(ControllerKind::Sfsmc.law(), None),
+        RunSpec::new(ControllerKind::Anftsmc.law(), None),
+        RunSpec::new(ControllerKind::Fntsmc.law(), None),
+        RunSpec::new(ControllerKind::Nfsmc.law(), None),
+        RunSpec::new(ControllerKind::Anfsmc.law(), sat),
+        RunSpec::new(ControllerKind::AnfsmcAs.law(), sat),
     ]
 }
 
-/// The fixed-time bounds of a proposed design (`None` for the baselines).
-pub fn bounds_for(kind: ControllerKind, params: &ControllerParams) -> Option<FixedTimeBounds> {
-    match kind {
-        ControllerKind::Nfsmc => Some(fixed_time_bounds(&params.nfsmc.design, None)),
-        ControllerKind::Anfsmc => Some(fixed_time_bounds(&params.anfsmc.design, None)),
-        ControllerKind::AnfsmcAs => Some(fixed_time_bounds(
-            &params.anfsmc_as.anfsmc.design,
-            Some(&params.anfsmc_as.compensator),
-        )),
-        ControllerKind::Sfsmc | ControllerKind::Anftsmc | ControllerKind::Fntsmc => None,
-    }
+/// The fixed-time bounds of a law's design, when its entry has them (the proposed designs:
+/// `None` for the baselines and for a user's law without them).
+pub fn bounds_for(law: &Law, params: &ParamSet) -> Option<FixedTimeBounds> {
+    params.effective(law).ok().and_then(|t| law.fixed_time_bounds(&t))
 }
 
 /// The result of one run, in the shape of the `--json` report.
@@ -72,8 +73,8 @@ pub fn bounds_for(kind: ControllerKind, params: &ControllerParams) -> Option<Fix
 pub struct RunReport {
     /// Run name.
     pub name: String,
-    /// Controller (`anfsmc`, `anfsmc-as`, …).
-    pub controller: ControllerKind,
+    /// Controller (`anfsmc`, `anfsmc-as`, a user's law's name).
+    pub controller: Law,
     /// Actuator limit, N·m, or `null`.
     pub saturation: Option<f64>,
     /// Eq. (89) per joint, rad.
@@ -108,7 +109,7 @@ impl RunReport {
     /// Assembles the report of `spec` from its outcome.
     pub fn new(
         spec: &RunSpec,
-        params: &ControllerParams,
+        params: &ParamSet,
         outcome: &RunOutcome,
         delay_samples: usize,
     ) -> Self {
@@ -125,7 +126,7 @@ impl RunReport {
         } = outcome.metrics.clone();
         Self {
             name: spec.name.clone(),
-            controller: spec.kind,
+            controller: spec.law.clone(),
             saturation: spec.saturation_nm,
             iae,
             eci,
@@ -139,7 +140,7 @@ impl RunReport {
             settling_tolerance_rad,
             samples,
             delay_samples,
-            fixed_time_bounds: bounds_for(spec.kind, params),
+            fixed_time_bounds: bounds_for(&spec.law, params),
         }
     }
 }
@@ -153,7 +154,7 @@ pub enum StudyError {
         /// Run name.
         run: String,
         /// The violated rule.
-        source: ParamError,
+        source: ParamFileError,
     },
     /// The run failed.
     #[error("run `{run}` failed")]
@@ -169,10 +170,15 @@ pub enum StudyError {
 pub fn build_controller(
     spec: &RunSpec,
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
 ) -> Result<Box<dyn Controller>, StudyError> {
+    let setup = LawSetup {
+        nominal: scenario.nominal,
+        actuator_limit_nm: spec.saturation_nm,
+        control_period_s: scenario.plant.control_period_s,
+    };
     params
-        .build(spec.kind, scenario.nominal, spec.saturation_nm)
+        .build(&spec.law, &setup)
         .map_err(|source| StudyError::Params { run: spec.name.clone(), source })
 }
 
@@ -180,7 +186,7 @@ pub fn build_controller(
 pub fn run_offline(
     spec: &RunSpec,
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
     delay_samples: usize,
     on_sample: &mut dyn FnMut(&LoopSample),
 ) -> Result<RunReport, StudyError> {
@@ -195,7 +201,7 @@ pub fn run_offline(
 pub fn run_offline_with(
     spec: &RunSpec,
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
     path: &CommandPath,
     on_sample: &mut dyn FnMut(&LoopSample) -> ControlFlow<()>,
 ) -> Result<RunReport, StudyError> {
@@ -207,6 +213,15 @@ pub fn run_offline_with(
     Ok(RunReport::new(spec, params, &outcome, delay_samples))
 }
 
+/// The names of the law's own signals, as the law built for `spec` states them.
+pub fn signal_names(
+    spec: &RunSpec,
+    scenario: &Scenario,
+    params: &ParamSet,
+) -> Result<Vec<String>, StudyError> {
+    Ok(build_controller(spec, scenario, params)?.signal_names())
+}
+
 /// A finished run: its report and, when asked for, every sample.
 #[derive(Clone, Debug)]
 pub struct RunResult {
@@ -214,6 +229,8 @@ pub struct RunResult {
     pub report: RunReport,
     /// The samples (empty unless traces were kept).
     pub trace: Vec<LoopSample>,
+    /// The names of the law's own signals (`LoopSample::control.signals`, in order).
+    pub signal_names: Vec<String>,
 }
 
 /// Runs every spec offline, in parallel over the machine's cores, keeping the spec order.
@@ -221,7 +238,7 @@ pub struct RunResult {
 pub fn run_all(
     specs: &[RunSpec],
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
     keep_traces: bool,
 ) -> Result<Vec<RunResult>, StudyError> {
     let run_one = |spec: &RunSpec| {
@@ -231,7 +248,8 @@ pub fn run_all(
                 trace.push(*s);
             }
         })?;
-        Ok(RunResult { report, trace })
+        let signal_names = signal_names(spec, scenario, params)?;
+        Ok(RunResult { report, trace, signal_names })
     };
     par_map(specs, run_one)
         .into_iter()

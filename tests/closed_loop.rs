@@ -5,14 +5,14 @@
 use slidewire::offline::LoopSample;
 use slidewire::scenario::Scenario;
 use slidewire::studies::{RunReport, RunResult, RunSpec, paper_studies, run_all, run_offline};
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::{ControllerKind, ParamSet};
 
 fn run(kind: ControllerKind, saturation: Option<f64>) -> (RunReport, Vec<LoopSample>) {
     let mut trace = Vec::new();
     let report = run_offline(
-        &RunSpec::new(kind, saturation),
+        &RunSpec::new(kind.law(), saturation),
         &Scenario::paper(),
-        &ControllerParams::default(),
+        &ParamSet::defaults(),
         0,
         &mut |s| trace.push(*s),
     )
@@ -22,9 +22,10 @@ fn run(kind: ControllerKind, saturation: Option<f64>) -> (RunReport, Vec<LoopSam
 
 #[test]
 fn every_controller_tracks_the_reference_under_the_disturbance() {
-    for (spec, RunResult { report, trace }) in paper_studies().iter().zip(
-        run_all(&paper_studies(), &Scenario::paper(), &ControllerParams::default(), true).unwrap(),
-    ) {
+    for (spec, RunResult { report, trace, .. }) in paper_studies()
+        .iter()
+        .zip(run_all(&paper_studies(), &Scenario::paper(), &ParamSet::defaults(), true).unwrap())
+    {
         assert_eq!(trace.len(), 10_000, "{}", spec.name);
         assert!(
             trace.iter().all(|s| s.x.q.iter().chain(s.tau_cmd_nm.iter()).all(|v| v.is_finite())),

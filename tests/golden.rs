@@ -30,7 +30,7 @@ use sha2::{Digest, Sha256};
 use slidewire::offline::LoopSample;
 use slidewire::scenario::Scenario;
 use slidewire::studies::{paper_studies, run_offline};
-use slidewire_controller::ControllerParams;
+use slidewire_controller::ParamSet;
 
 /// Set to regenerate the golden file instead of checking it.
 const BLESS_VAR: &str = "SLIDEWIRE_BLESS_GOLDEN";
@@ -62,7 +62,7 @@ fn digest_sample(h: &mut Sha256, s: &LoopSample) {
 
 /// `(run name, controller, hex SHA-256 of its trace)` for every paper run, in order.
 fn digests() -> Vec<(String, String, String)> {
-    let (scenario, params) = (Scenario::paper(), ControllerParams::default());
+    let (scenario, params) = (Scenario::paper(), ParamSet::defaults());
     paper_studies()
         .iter()
         .map(|spec| {
@@ -78,7 +78,7 @@ fn digests() -> Vec<(String, String, String)> {
                 let _ = write!(out, "{b:02x}");
                 out
             });
-            (spec.name.clone(), spec.kind.as_str().to_owned(), hex)
+            (spec.name.clone(), spec.law.name().to_owned(), hex)
         })
         .collect()
 }
@@ -155,7 +155,7 @@ fn offline_traces_match_the_golden_digests() {
 fn the_trace_digest_sees_the_last_bit() {
     // One ulp in one torque of one sample changes the digest: the comparison is of bits.
     let spec = paper_studies().remove(0);
-    let (scenario, params) = (Scenario::paper(), ControllerParams::default());
+    let (scenario, params) = (Scenario::paper(), ParamSet::defaults());
     let (mut exact, mut nudged) = (Sha256::new(), Sha256::new());
     run_offline(&spec, &scenario, &params, 0, &mut |s| {
         digest_sample(&mut exact, s);

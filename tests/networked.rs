@@ -13,7 +13,7 @@ use common::pair::{configs, pair};
 use slidewire::demo::{PairOutcome, start_pair};
 use slidewire::scenario::Scenario;
 use slidewire::studies::{RunSpec, run_offline};
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::{ControllerKind, ParamSet};
 use slidewire_plant::Vec2;
 use slidewire_protocol::inject::{LinkSpec, Span};
 use slidewire_protocol::session::{LoopWait, SessionOptions};
@@ -27,9 +27,9 @@ fn offline_torques(
 ) -> Vec<Vec2> {
     let mut out = Vec::new();
     run_offline(
-        &RunSpec::new(kind, saturation),
+        &RunSpec::new(kind.law(), saturation),
         scenario,
-        &ControllerParams::default(),
+        &ParamSet::defaults(),
         delay,
         &mut |s| out.push(s.tau_applied_nm),
     )
@@ -68,9 +68,9 @@ async fn lockstep_over_zenoh_is_bit_identical_to_offline() {
         let networked = slidewire::agents::metrics_of(&outcome.plant.records, &scenario);
         let mut offline_report = None;
         let _ = run_offline(
-            &RunSpec::new(kind, saturation),
+            &RunSpec::new(kind.law(), saturation),
             &scenario,
-            &ControllerParams::default(),
+            &ParamSet::defaults(),
             0,
             &mut |_| {},
         )

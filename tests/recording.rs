@@ -6,53 +6,22 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 use slidewire::demo::{agent_configs, start_dashboard, start_pair};
 use slidewire::scenario::Scenario;
-use slidewire_controller::phase::SurfaceCurve;
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::{ControllerKind, ParamSet, Registry};
 use slidewire_dashboard::Output;
 use slidewire_dashboard::agent::Expected;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{Keys, LoopMode, PROTOCOL_VERSION, PlantTelemetry, decode};
 
+use common::rerun_sdk::python_bin;
 use common::{Agent, temp_dir};
-
-/// The pinned Rerun Python SDK (it ships the `rerun` CLI and the reader).
-const RERUN_SDK: &str = "rerun-sdk[datafusion]==0.36.3";
-
-/// The virtual environment's `bin/` directory, created and filled once.
-fn python_bin() -> &'static Path {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("rerun-sdk-0.36.3");
-        let bin = venv.join("bin");
-        let marker = venv.join(".installed");
-        if !marker.exists() {
-            let ok = Command::new("python3")
-                .arg("-m")
-                .arg("venv")
-                .arg(&venv)
-                .status()
-                .unwrap()
-                .success();
-            assert!(ok, "python3 -m venv failed");
-            let ok = Command::new(bin.join("python"))
-                .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", RERUN_SDK])
-                .status()
-                .unwrap()
-                .success();
-            assert!(ok, "pip install {RERUN_SDK} failed");
-            std::fs::write(&marker, RERUN_SDK).unwrap();
-        }
-        bin
-    })
-}
 
 fn rerun_cli(args: &[&str]) -> std::process::Output {
     Command::new(python_bin().join("rerun")).args(args).output().unwrap()
@@ -84,9 +53,9 @@ const PHASE_MAX_SKIP: u64 = 50;
 /// controller the run description names, through the origin.
 fn assert_phase_planes(seen: &serde_json::Value, robot: &str, samples: u64) {
     let props = &seen["robots"][robot]["properties"]["controller"];
-    let kind: ControllerKind = props["controller"].as_str().unwrap().parse().unwrap();
-    let params = props["parameters_toml"].as_str().unwrap();
-    let curve = SurfaceCurve::from_description(kind, params).unwrap();
+    let law = Registry::paper().get(props["controller"].as_str().unwrap()).unwrap();
+    let params: toml::Table = toml::from_str(props["parameters_toml"].as_str().unwrap()).unwrap();
+    let curve = law.surface(&law.params(Some(&params)).unwrap()).unwrap();
     for j in 1..=2 {
         let t = &seen["entities"][format!("/{robot}/phase/joint{j}/trajectory")];
         let rows = t["rows"].as_u64().unwrap();
@@ -298,7 +267,7 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
     for (robot, kind) in [(&a, ControllerKind::Anfsmc), (&b, ControllerKind::Sfsmc)] {
         let keys = Keys::new(&prefix, robot).unwrap();
         let (mut plant, mut controller) =
-            agent_configs(&scenario, &keys, kind, ControllerParams::default(), LoopMode::Lockstep);
+            agent_configs(&scenario, &keys, kind.law(), ParamSet::defaults(), LoopMode::Lockstep);
         plant.wait_for_dashboard = true;
         plant.record = true;
         controller.wait_for_dashboard = true;
@@ -307,8 +276,15 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
         endpoints.extend(h.controller_endpoints.iter().cloned());
         handles.push(h);
     }
-    let dashboard =
-        start_dashboard(endpoints, &prefix, Output::File(rrd.clone()), "two robots").await.unwrap();
+    let dashboard = start_dashboard(
+        endpoints,
+        &prefix,
+        Output::File(rrd.clone()),
+        "two robots",
+        &Registry::paper(),
+    )
+    .await
+    .unwrap();
     let mut outcomes = Vec::new();
     for h in handles {
         outcomes

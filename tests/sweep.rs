@@ -20,7 +20,7 @@ use slidewire::studies::{RunSpec, run_offline, run_offline_with};
 use slidewire::sweep::cell::{Cell, run_cell};
 use slidewire::sweep::criterion::Stop;
 use slidewire::sweep::grid::sweep_spec;
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::{ControllerKind, ParamSet};
 use slidewire_protocol::LoopMode;
 use slidewire_protocol::inject::{
     Admission, DelayTrace, LinkEmulator, LinkSpec, MissPattern, Span, stream_seed,
@@ -28,7 +28,7 @@ use slidewire_protocol::inject::{
 
 fn samples(spec: &RunSpec, scenario: &Scenario, path: &CommandPath) -> Vec<LoopSample> {
     let mut out = Vec::new();
-    run_offline_with(spec, scenario, &ControllerParams::default(), path, &mut |s| {
+    run_offline_with(spec, scenario, &ParamSet::defaults(), path, &mut |s| {
         out.push(*s);
         ControlFlow::Continue(())
     })
@@ -46,13 +46,13 @@ fn applied(s: &[LoopSample]) -> Vec<[u64; 2]> {
 
 /// A cell with delay, jitter and loss.
 fn noisy(kind: ControllerKind, seed: u64) -> Cell {
-    Cell { jitter: 3, loss: 0.1, seed: Some(seed), ..Cell::delayed(sweep_spec(kind), 2) }
+    Cell { jitter: 3, loss: 0.1, seed: Some(seed), ..Cell::delayed(sweep_spec(kind.law()), 2) }
 }
 
 #[test]
 fn a_cell_is_repeatable_to_the_bit_and_its_seed_matters() {
     let scenario = Scenario::paper().with_duration(3.0);
-    let params = ControllerParams::default();
+    let params = ParamSet::defaults();
     let run = |seed| {
         let r = run_cell(
             &noisy(ControllerKind::Anfsmc, seed),
@@ -72,9 +72,9 @@ fn a_cell_is_repeatable_to_the_bit_and_its_seed_matters() {
 #[test]
 fn a_zero_injection_cell_is_the_plain_offline_run() {
     let scenario = Scenario::paper().with_duration(2.0);
-    let params = ControllerParams::default();
+    let params = ParamSet::defaults();
     for kind in [ControllerKind::AnfsmcAs, ControllerKind::Fntsmc] {
-        let spec = sweep_spec(kind);
+        let spec = sweep_spec(kind.law());
         let mut plain = Vec::new();
         let report = run_offline(&spec, &scenario, &params, 0, &mut |s| plain.push(*s)).unwrap();
         let cell = run_cell(&Cell::delayed(spec, 0), &scenario, &params, Stop::AtDivergence, true)
@@ -87,7 +87,7 @@ fn a_zero_injection_cell_is_the_plain_offline_run() {
 #[test]
 fn a_constant_delay_applies_u_of_k_minus_d_and_the_safe_torque_before() {
     let scenario = Scenario::paper().with_duration(1.0);
-    let spec = sweep_spec(ControllerKind::Fntsmc);
+    let spec = sweep_spec(ControllerKind::Fntsmc.law());
     for d in [0usize, 1, 5] {
         let s = samples(&spec, &scenario, &CommandPath::delay(d));
         for (k, x) in s.iter().enumerate() {
@@ -105,7 +105,7 @@ fn a_constant_delay_applies_u_of_k_minus_d_and_the_safe_torque_before() {
 #[test]
 fn misses_hold_the_last_command_for_the_last_m_samples_of_every_window() {
     let scenario = Scenario::paper().with_duration(1.0);
-    let spec = sweep_spec(ControllerKind::Anfsmc);
+    let spec = sweep_spec(ControllerKind::Anfsmc.law());
     let misses = MissPattern::new(3, 10).unwrap();
     let s = samples(&spec, &scenario, &CommandPath { misses, ..CommandPath::default() });
     let mut stale = 0;
@@ -121,7 +121,7 @@ fn misses_hold_the_last_command_for_the_last_m_samples_of_every_window() {
 #[test]
 fn a_replayed_trace_applies_exactly_the_commands_it_names() {
     let scenario = Scenario::paper().with_duration(0.5);
-    let spec = sweep_spec(ControllerKind::Sfsmc);
+    let spec = sweep_spec(ControllerKind::Sfsmc.law());
     // Safe torque first, then delays 0..4 cycling, a safe-torque gap, and a long hold.
     let from: Vec<Option<u64>> = (0..500u64)
         .map(|k| match k {
@@ -149,7 +149,7 @@ fn a_replayed_trace_applies_exactly_the_commands_it_names() {
         run_offline_with(
             &spec,
             &scenario,
-            &ControllerParams::default(),
+            &ParamSet::defaults(),
             &CommandPath::replay(short),
             &mut |_| ControlFlow::Continue(())
         )
@@ -177,14 +177,9 @@ async fn an_injected_cell_equals_the_networked_lockstep_plant_bit_for_bit() {
     let outcome = pair(plant, controller).await;
     assert_eq!(outcome.plant.network.timeouts, 0);
     assert!(outcome.plant.network.injected_drops > 100, "losses happened");
-    let cell = run_cell(
-        &noisy(kind, seed),
-        &scenario,
-        &ControllerParams::default(),
-        Stop::AtDivergence,
-        true,
-    )
-    .unwrap();
+    let cell =
+        run_cell(&noisy(kind, seed), &scenario, &ParamSet::defaults(), Stop::AtDivergence, true)
+            .unwrap();
     let networked: Vec<[u64; 2]> =
         outcome.plant.records.iter().map(|r| bits(&r.tau_applied_nm.into())).collect();
     assert_eq!(networked, applied(&cell.trace));
@@ -221,7 +216,7 @@ async fn a_real_time_trace_replayed_offline_and_by_the_plant_reproduces_its_comm
     let trace = Arc::new(DelayTrace::parse_csv(&csv).unwrap());
     let from_rt: Vec<Option<u64>> = rt.plant.records.iter().map(|r| r.command_from_k).collect();
     assert_eq!(trace.applied(), from_rt.as_slice());
-    let spec = sweep_spec(kind);
+    let spec = sweep_spec(kind.law());
     let offline = samples(&spec, &scenario, &CommandPath::replay(trace.clone()));
     let from_offline: Vec<Option<u64>> = offline.iter().map(|s| s.command_from_k).collect();
     assert_eq!(from_offline, from_rt, "offline replay");

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use serde::Serialize;
-use slidewire_controller::ControllerParams;
+use slidewire_controller::ParamSet;
 use slidewire_protocol::inject::{DelayTrace, LinkSpec, MissPattern, Span};
 
 use super::criterion::{Judge, Stop, Verdict};
@@ -130,7 +130,7 @@ pub struct CellResult {
 pub fn run_cell(
     cell: &Cell,
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
     stop: Stop,
     keep_trace: bool,
 ) -> Result<CellResult, StudyError> {
@@ -167,7 +167,7 @@ pub fn run_cell(
 fn failed_report(
     cell: &Cell,
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
     last_k: Option<u64>,
 ) -> Result<RunReport, StudyError> {
     let until = last_k.unwrap_or(0);

@@ -4,19 +4,17 @@ use std::str::FromStr;
 use std::sync::Arc;
 use std::time::Duration;
 
-use slidewire_controller::ControllerKind;
-use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
+use slidewire_controller::Law;
 use slidewire_protocol::inject::{DelayTrace, MissPattern, Span, parse_span};
 
 use super::cell::{Backend, Cell};
 use crate::studies::RunSpec;
 
-/// The run of `kind` in a sweep: ANFSMC-AS with the paper's ±50 N·m actuator (as `compare`
-/// runs it: its compensator exists for a saturated actuator), every other law with an ideal
-/// actuator (as Section 4.3 compares them).
-pub fn sweep_spec(kind: ControllerKind) -> RunSpec {
-    let saturation = (kind == ControllerKind::AnfsmcAs).then_some(PAPER_TORQUE_LIMIT_NM);
-    RunSpec::new(kind, saturation)
+/// The run of `law` in a sweep, with the actuator its entry asks for: ANFSMC-AS with the
+/// paper's ±50 N·m actuator (as `compare` runs it: its compensator exists for a saturated
+/// actuator), every other law with an ideal actuator (as Section 4.3 compares them).
+pub fn sweep_spec(law: Law) -> RunSpec {
+    RunSpec::with_default_actuator(law)
 }
 
 /// A comma-separated list of delays: `0,1,2,5,10,20ms`. Each item is a span (`5ms`, `250us`,
@@ -157,6 +155,9 @@ impl Grid {
 
 #[cfg(test)]
 mod tests {
+    use slidewire_controller::ControllerKind;
+    use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
+
     use super::*;
 
     #[test]
@@ -178,7 +179,10 @@ mod tests {
     #[test]
     fn a_grid_runs_random_cells_once_per_seed() {
         let grid = Grid {
-            specs: vec![sweep_spec(ControllerKind::Fntsmc), sweep_spec(ControllerKind::AnfsmcAs)],
+            specs: vec![
+                sweep_spec(ControllerKind::Fntsmc.law()),
+                sweep_spec(ControllerKind::AnfsmcAs.law()),
+            ],
             delays: vec![0, 2],
             jitters: vec![0, 1],
             losses: vec![0.0],
@@ -194,6 +198,6 @@ mod tests {
         assert_eq!(cells[2].label(), "fntsmc d0 j1 s1");
         assert_eq!(List::<Loss>::parse("0, 0.5").unwrap().0, [Loss(0.0), Loss(0.5)]);
         assert!(List::<Loss>::parse("1.5").is_err());
-        assert!(List::<ControllerKind>::parse("anfsmc,nope").is_err());
+        assert!(slidewire_controller::Registry::paper().parse_list("anfsmc,nope").is_err());
     }
 }

@@ -11,7 +11,7 @@
 //!   delay otherwise.
 
 use serde::Serialize;
-use slidewire_controller::ControllerParams;
+use slidewire_controller::ParamSet;
 use slidewire_protocol::inject::MissPattern;
 
 use super::bisect::{Search, largest_holding};
@@ -149,7 +149,7 @@ impl MarginTask {
     pub fn run(
         &self,
         scenario: &Scenario,
-        params: &ControllerParams,
+        params: &ParamSet,
         grid: &[CellResult],
         on_run: &(dyn Fn() + Sync),
     ) -> Result<Margin, StudyError> {
@@ -214,7 +214,7 @@ pub struct ControllerMargins {
     /// Run name.
     pub name: String,
     /// Controller.
-    pub controller: slidewire_controller::ControllerKind,
+    pub controller: slidewire_controller::Law,
     /// Actuator limit, N·m, or `null`.
     pub saturation: Option<f64>,
     /// Largest bounded constant delay, samples.

@@ -36,7 +36,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use serde::Serialize;
-use slidewire_controller::ControllerKind;
+use slidewire_controller::{Law, Registry};
 use slidewire_protocol::inject::{DelayTrace, MissPattern};
 use tracing::info;
 
@@ -58,8 +58,10 @@ pub const DEFAULT_SEEDS: u64 = 4;
 /// What `slidewire sweep` runs.
 #[derive(Clone, Debug)]
 pub struct SweepOptions {
-    /// Controllers (default: all six).
-    pub controllers: Vec<ControllerKind>,
+    /// Controllers (default: every law of `laws`).
+    pub controllers: Vec<Law>,
+    /// The laws the parameter file's tables may name (default: the paper's six).
+    pub laws: Registry,
     /// Constant delays.
     pub delays: SpanList,
     /// Jitters.
@@ -96,7 +98,8 @@ impl Default for SweepOptions {
     fn default() -> Self {
         let list = |s: &str| SpanList::parse(s).unwrap_or(SpanList(Vec::new()));
         Self {
-            controllers: ControllerKind::ALL.to_vec(),
+            controllers: Registry::paper().laws().to_vec(),
+            laws: Registry::paper(),
             delays: list("0,1,2,5,10,20ms"),
             jitters: list("0"),
             losses: vec![0.0],
@@ -177,7 +180,7 @@ fn collect<T>(results: Vec<Option<Result<T, StudyError>>>) -> anyhow::Result<Vec
 
 /// The whole sweep, without printing or writing: grid cells, then margins.
 pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepReport, Scenario)> {
-    let params = load_params(opts.params.as_ref())?;
+    let params = load_params(opts.params.as_ref(), &opts.laws)?;
     let mut scenario = Scenario::paper();
     if let Some(d) = opts.duration_s {
         scenario = scenario.with_duration(d);
@@ -193,7 +196,7 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
     let period = std::time::Duration::from_secs_f64(period_s);
     let trace = opts.delay_trace.as_deref().map(load_delay_trace).transpose()?;
     let grid = Grid {
-        specs: opts.controllers.iter().map(|k| sweep_spec(*k)).collect(),
+        specs: opts.controllers.iter().map(|law| sweep_spec(law.clone())).collect(),
         delays: opts.delays.samples(period_s),
         jitters: opts.jitters.samples(period_s),
         losses: opts.losses.clone(),
@@ -248,7 +251,7 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
             let [jitter, delay, misses] = chunk else { continue };
             margins.push(ControllerMargins {
                 name: spec.name.clone(),
-                controller: spec.kind,
+                controller: spec.law.clone(),
                 saturation: spec.saturation_nm,
                 delay: delay.clone(),
                 jitter: jitter.clone(),
@@ -275,7 +278,7 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
 
 /// `slidewire sweep`: runs, prints the tables, writes what was asked.
 pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
-    let params = load_params(opts.params.as_ref())?;
+    let params = load_params(opts.params.as_ref(), &opts.laws)?;
     let (results, mut sweep, scenario) = run_sweep(opts)?;
     if opts.realtime {
         sweep.realtime = run_realtime_cells(&results, &scenario, &params)?;
@@ -301,7 +304,8 @@ pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
         .iter()
         .map(|r| RunEntry { cell: Some(CellEntry::of(r)), ..RunEntry::from(&r.report) })
         .collect();
-    let mut out = Report::new(ReportCommand::Sweep, &scenario, Some(&params), runs);
+    let mut out =
+        Report::new(ReportCommand::Sweep, &scenario, Some(params.effective_all(&opts.laws)), runs);
     out.sweep = Some(sweep);
     if let Some(path) = &opts.json {
         out.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
@@ -320,9 +324,11 @@ pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
                     ..r.report.clone()
                 },
                 trace: r.trace.clone(),
+                signal_names: crate::studies::signal_names(&r.cell.spec, &scenario, &params)
+                    .unwrap_or_default(),
             })
             .collect();
-        crate::recording::write_offline_rrd(path, &runs, &scenario, &params)?;
+        crate::recording::write_offline_rrd(path, &runs, &scenario, &params, &opts.laws)?;
         println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
     }
     Ok(out)
@@ -333,7 +339,7 @@ pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
 fn run_realtime_cells(
     results: &[CellResult],
     scenario: &Scenario,
-    params: &slidewire_controller::ControllerParams,
+    params: &slidewire_controller::ParamSet,
 ) -> anyhow::Result<Vec<realtime::RealtimeCell>> {
     let mut cells: Vec<Cell> = Vec::new();
     for r in results {

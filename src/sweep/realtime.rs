@@ -24,7 +24,7 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use serde::Serialize;
-use slidewire_controller::ControllerParams;
+use slidewire_controller::ParamSet;
 use slidewire_plant::agent::Timing;
 use slidewire_protocol::inject::DelayTrace;
 use slidewire_protocol::{Keys, LoopMode};
@@ -112,7 +112,7 @@ fn measured_delay(applied: &[Option<u64>]) -> MeasuredDelay {
 pub async fn run_realtime_cell(
     cell: &Cell,
     scenario: &Scenario,
-    params: &ControllerParams,
+    params: &ParamSet,
     robot: &str,
 ) -> anyhow::Result<RealtimeCell> {
     let period_s = scenario.plant.control_period_s;
@@ -120,7 +120,7 @@ pub async fn run_realtime_cell(
     let keys = Keys::new("slidewire-sweep", robot)?;
     let scenario = scenario.clone().with_saturation(cell.spec.saturation_nm);
     let (mut plant, controller) =
-        agent_configs(&scenario, &keys, cell.spec.kind, params.clone(), LoopMode::RealTime);
+        agent_configs(&scenario, &keys, cell.spec.law.clone(), params.clone(), LoopMode::RealTime);
     // Sleep, then spin the last 200 µs: leaves cores for the controller and the link.
     plant.timing = Timing::Hybrid;
     plant.record = true;

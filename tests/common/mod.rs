@@ -4,27 +4,11 @@
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)] // not every test uses every helper
 
 pub mod pair;
+pub mod process;
+pub mod rerun_sdk;
 pub mod secure;
 
-use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{Receiver, channel};
-use std::time::{Duration, Instant};
-
-/// A scratch directory for one test (`<tmp>/slidewire-<tag>-<pid>`).
-pub fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("slidewire-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// A `slidewire` child process, killed when dropped, with its stdout lines on a channel.
-pub struct Agent {
-    /// The process.
-    pub child: Child,
-    lines: Receiver<String>,
-}
+pub use process::*;
 
 impl Agent {
     /// Starts `slidewire <args>` with warnings-only logs.
@@ -36,142 +20,6 @@ impl Agent {
     pub fn spawn_logging(args: &[&str], rust_log: &str, log: Option<&std::path::Path>) -> Self {
         Self::spawn_program(env!("CARGO_BIN_EXE_slidewire").as_ref(), args, rust_log, log)
     }
-
-    /// Starts `program <args>` (e.g. `zenohd`) like [`spawn_logging`](Self::spawn_logging).
-    pub fn spawn_program(
-        program: &std::path::Path,
-        args: &[&str],
-        rust_log: &str,
-        log: Option<&std::path::Path>,
-    ) -> Self {
-        let stderr = match log {
-            Some(path) => Stdio::from(std::fs::File::create(path).unwrap()),
-            None => Stdio::inherit(),
-        };
-        let mut child = Command::new(program)
-            .args(args)
-            .env("RUST_LOG", rust_log)
-            .stdout(Stdio::piped())
-            .stderr(stderr)
-            .spawn()
-            .unwrap();
-        let stdout = child.stdout.take().unwrap();
-        let (tx, lines) = channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        Self { child, lines }
-    }
-
-    /// The endpoint of its "listening on" line (readiness by message, bounded wait).
-    pub fn endpoint(&self) -> String {
-        let deadline = Instant::now() + Duration::from_secs(30);
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            let line =
-                self.lines.recv_timeout(left).expect("the agent never reported its endpoint");
-            if let Some((_, ep)) = line.split_once("listening on ") {
-                return ep.trim().to_owned();
-            }
-        }
-    }
-
-    /// Waits (bounded) for a stdout line containing `text`; returns it.
-    pub fn line_with(&self, text: &str, timeout: Duration) -> String {
-        let deadline = Instant::now() + timeout;
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            let line = self
-                .lines
-                .recv_timeout(left)
-                .unwrap_or_else(|_| panic!("no line with `{text}` within {timeout:?}"));
-            if line.contains(text) {
-                return line;
-            }
-        }
-    }
-
-    /// Waits (bounded) for the process to exit; returns whether it succeeded.
-    pub fn wait(&mut self, timeout: Duration) -> bool {
-        let deadline = Instant::now() + timeout;
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status.success();
-            }
-            assert!(Instant::now() < deadline, "the agent did not exit within {timeout:?}");
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-
-    /// A dashboard's closing summary (after [`interrupt`](Self::interrupt)): `samples` of
-    /// each of `robot`'s four streams, 0 gaps, 0 out of order (bounded waits).
-    pub fn assert_recorded(&self, robot: &str, samples: usize) {
-        for stream in ["state", "cmd", "telemetry/controller", "telemetry/plant"] {
-            let line = self.line_with(&format!("{robot}/{stream}:"), Duration::from_secs(60));
-            assert!(
-                line.contains(&format!(": {samples} samples, 0 gaps, 0 out of order")),
-                "{line}"
-            );
-        }
-    }
-
-    /// SIGKILL, and reap.
-    pub fn kill(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-
-    /// SIGINT (a clean stop).
-    pub fn interrupt(&mut self) {
-        let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
-    }
-}
-
-impl Drop for Agent {
-    fn drop(&mut self) {
-        self.kill();
-    }
-}
-
-// What the plant's `--trace` says, and the offline run to compare it with.
-
-/// One row of the plant's `--trace`.
-#[derive(Clone, Copy, Debug)]
-pub struct Row {
-    /// Sample index.
-    pub k: u64,
-    /// The command held over the period (or the safe torque), N·m.
-    pub tau_cmd: [f64; 2],
-    /// The torque applied, N·m.
-    pub tau_applied: [f64; 2],
-    /// The state the command was computed from (`None`: safe torque).
-    pub from_k: Option<u64>,
-}
-
-/// Every row of a `--trace` file.
-pub fn read_trace(path: &std::path::Path) -> Vec<Row> {
-    let text = std::fs::read_to_string(path).unwrap();
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            Row {
-                k: f[0].parse().unwrap(),
-                tau_cmd: [f[6].parse().unwrap(), f[7].parse().unwrap()],
-                tau_applied: [f[8].parse().unwrap(), f[9].parse().unwrap()],
-                from_k: f[10].parse().ok(),
-            }
-        })
-        .collect()
-}
-
-/// The applied torques of a `--trace` file.
-pub fn applied_torques(path: &std::path::Path) -> Vec<[f64; 2]> {
-    read_trace(path).iter().map(|r| r.tau_applied).collect()
 }
 
 /// The applied torques of the offline run of the paper's scenario, `samples` long.
@@ -185,25 +33,14 @@ pub fn offline_torques(
         .with_saturation(saturation)
         .with_duration(samples as f64 * 1e-3);
     slidewire::studies::run_offline(
-        &slidewire::studies::RunSpec::new(kind, saturation),
+        &slidewire::studies::RunSpec::new(kind.law(), saturation),
         &scenario,
-        &slidewire_controller::ControllerParams::default(),
+        &slidewire_controller::ParamSet::defaults(),
         0,
         &mut |s| out.push([s.tau_applied_nm[0], s.tau_applied_nm[1]]),
     )
     .unwrap();
     out
-}
-
-/// Same length, and every torque the same to the bit.
-pub fn assert_bit_identical(networked: &[[f64; 2]], offline: &[[f64; 2]], what: &str) {
-    assert_eq!(networked.len(), offline.len(), "{what}");
-    for (k, (a, b)) in networked.iter().zip(offline).enumerate() {
-        assert!(
-            a[0].to_bits() == b[0].to_bits() && a[1].to_bits() == b[1].to_bits(),
-            "{what}: k = {k}: {a:?} vs {b:?}"
-        );
-    }
 }
 
 // The shape of every `--json` report (README, "JSON reports"), shared by the tests that check it.

@@ -8,7 +8,7 @@ use std::time::Duration;
 use slidewire::demo::{PairOutcome, agent_configs, run_pair};
 use slidewire::scenario::Scenario;
 use slidewire_controller::agent::ControllerAgentConfig;
-use slidewire_controller::{ControllerKind, ControllerParams};
+use slidewire_controller::{ControllerKind, ParamSet};
 use slidewire_plant::agent::PlantAgentConfig;
 use slidewire_protocol::{Keys, LoopMode};
 
@@ -29,7 +29,7 @@ pub fn configs(
     mode: LoopMode,
 ) -> (PlantAgentConfig, ControllerAgentConfig) {
     let (mut plant, mut controller) =
-        agent_configs(scenario, &keys(tag), kind, ControllerParams::default(), mode);
+        agent_configs(scenario, &keys(tag), kind.law(), ParamSet::defaults(), mode);
     plant.wait_for_controller = Duration::from_secs(20);
     plant.record = true;
     plant.lockstep_timeout = Duration::from_secs(5);

@@ -84,8 +84,12 @@ def main():
     for entity in static_entities:
         if entity.endswith("/surface"):
             df = store.reader(index=None, contents=entity).to_pandas()
-            col = [c for c in df.columns if c.endswith("LineStrips2D:strips")][0]
-            strips = df[col].iloc[0]
+            cols = [c for c in df.columns if c.endswith("LineStrips2D:strips")]
+            if not cols:
+                # Cleared: the controller's law has no sliding surface to draw.
+                surfaces[entity] = None
+                continue
+            strips = df[cols[0]].iloc[0]
             surfaces[entity] = [[float(x), float(y)] for x, y in list(strips)[0]]
 
     def series(entity, index):

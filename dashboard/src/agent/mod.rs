@@ -63,6 +63,8 @@ pub struct DashboardConfig {
     pub queue_capacity: usize,
     /// Recording name shown by the viewer.
     pub recording_name: String,
+    /// The laws whose sliding surfaces the phase planes draw (default: the paper's six).
+    pub laws: slidewire_controller::Registry,
 }
 
 impl DashboardConfig {
@@ -75,6 +77,7 @@ impl DashboardConfig {
             flush_every: Duration::from_secs(1),
             queue_capacity: 1 << 17,
             recording_name: "slidewire".to_owned(),
+            laws: slidewire_controller::Registry::paper(),
         }
     }
 }
@@ -120,7 +123,8 @@ pub fn run_dashboard(
     control: &DashboardControl,
     ready: Option<std::sync::mpsc::Sender<()>>,
 ) -> Result<DashboardReport, DashboardError> {
-    let mut recorder = Recorder::create(&config.output, &config.recording_name, true)?;
+    let mut recorder = Recorder::create(&config.output, &config.recording_name, true)?
+        .with_laws(config.laws.clone());
     let (queue, rx) = queue::queue(config.queue_capacity);
     let data_sub = {
         let queue = queue.clone();
@@ -196,8 +200,10 @@ pub fn run_dashboard(
                         slidewire_protocol::id_hex(run_id)
                     );
                     let name = format!("{} (run {recordings})", config.recording_name);
-                    let old =
-                        std::mem::replace(&mut recorder, Recorder::create(&next, &name, true)?);
+                    let old = std::mem::replace(
+                        &mut recorder,
+                        Recorder::create(&next, &name, true)?.with_laws(config.laws.clone()),
+                    );
                     let line =
                         format!("{robot}: run ended, a new one continues in {}\n", next.describe());
                     closed.push((closing, old.finish(&line)?));

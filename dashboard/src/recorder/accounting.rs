@@ -50,6 +50,9 @@ pub struct RobotAccounting {
     pub controller_telemetry: StreamCount,
     /// `…/telemetry/plant`.
     pub plant_telemetry: StreamCount,
+    /// Controller telemetry whose law signals were refused (bad names, too many, non-finite):
+    /// the message was recorded without them.
+    pub refused_signals: u64,
 }
 
 impl RobotAccounting {
@@ -76,6 +79,13 @@ pub fn accounting_text(accounting: &BTreeMap<String, RobotAccounting>, extra: &s
                 out,
                 "{robot}/{name}: {} samples, {} gaps, {} out of order",
                 s.received, s.gaps, s.out_of_order
+            );
+        }
+        if a.refused_signals > 0 {
+            let _ = writeln!(
+                out,
+                "{robot}/telemetry/controller: {} messages recorded without their law signals (refused names or values)",
+                a.refused_signals
             );
         }
     }

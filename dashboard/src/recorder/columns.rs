@@ -61,7 +61,18 @@ pub(super) struct Column {
 impl RobotLog {
     /// Appends one row of `values` to the entity `<robot>/<path>`.
     pub(super) fn push(&mut self, path: &'static str, at: &Stamp, values: &[f64]) {
-        let c = self.scalars.entry(path).or_default();
+        let c = self.scalars.entry(std::borrow::Cow::Borrowed(path)).or_default();
+        c.width = values.len();
+        c.times.push(at);
+        c.values.extend_from_slice(values);
+    }
+
+    /// [`push`](Self::push) for a path made at run time (a law's own signal).
+    pub(super) fn push_named(&mut self, path: &str, at: &Stamp, values: &[f64]) {
+        if !self.scalars.contains_key(path) {
+            self.scalars.insert(std::borrow::Cow::Owned(path.to_owned()), Column::default());
+        }
+        let Some(c) = self.scalars.get_mut(path) else { return };
         c.width = values.len();
         c.times.push(at);
         c.values.extend_from_slice(values);

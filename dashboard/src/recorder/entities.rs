@@ -52,9 +52,28 @@ impl Recorder {
         if let Some(du) = m.delta_u_nm {
             log.push("controller/delta_u", &at, &du);
         }
+        // A law's own signals become entity paths: only checked names are recorded, and a
+        // refusal is counted (and told once per robot in the events).
+        let mut refused = None;
+        match slidewire_protocol::plausible::check_signals(&m.signals) {
+            Ok(()) => {
+                for sig in &m.signals {
+                    log.push_named(&format!("controller/signals/{}", sig.name), &at, &[sig.value]);
+                }
+            }
+            Err(e) => {
+                log.accounting.refused_signals += 1;
+                if log.accounting.refused_signals == 1 {
+                    refused = Some(format!("controller telemetry: signals not recorded: {e}"));
+                }
+            }
+        }
         log.phase.push(&at, m.e_rad, m.edot_rad_s);
         let links = log.links_m;
         log.ghost.push(&at, m.q_ref_rad, links);
+        if let Some(text) = refused {
+            self.event(&m.robot, Some(&at), "WARN", &text)?;
+        }
         self.maybe_flush(&m.robot)
     }
 

@@ -63,6 +63,7 @@ mod run_info;
 use std::collections::BTreeMap;
 
 use rerun::RecordingStream;
+use slidewire_controller::Registry;
 
 pub use accounting::{RobotAccounting, StreamCount, accounting_text};
 pub use arm::{DEFAULT_LINKS_M, arm_points};
@@ -98,7 +99,7 @@ pub struct Stamp {
 /// What the recorder keeps per robot: buffered columns, geometry, accounting, last status.
 struct RobotLog {
     /// Keyed by the entity path below the robot (`joints/q`, …).
-    scalars: BTreeMap<&'static str, columns::Column>,
+    scalars: BTreeMap<std::borrow::Cow<'static, str>, columns::Column>,
     /// `arm/links`.
     arm: arm::PoseColumn,
     /// `arm/reference`.
@@ -140,13 +141,28 @@ pub struct Recorder {
     wall_timeline: bool,
     /// The robots and framings of the blueprint last sent.
     layout: Vec<(String, Framing)>,
+    /// The laws whose sliding surfaces can be drawn (a controller's run description names one).
+    laws: Registry,
 }
 
 impl Recorder {
     /// Records into `rec`. `wall_timeline`: messages carry arrival times (networked).
     pub fn new(rec: RecordingStream, wall_timeline: bool) -> Self {
         rec.set_log_time_enabled(false);
-        Self { rec, robots: BTreeMap::new(), wall_timeline, layout: Vec::new() }
+        Self {
+            rec,
+            robots: BTreeMap::new(),
+            wall_timeline,
+            layout: Vec::new(),
+            laws: Registry::paper(),
+        }
+    }
+
+    /// The laws this recorder knows (default: the paper's six); a controller of a law it does
+    /// not know is recorded all the same, without its sliding surface.
+    pub fn with_laws(mut self, laws: Registry) -> Self {
+        self.laws = laws;
+        self
     }
 
     /// The underlying stream.

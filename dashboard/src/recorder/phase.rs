@@ -18,7 +18,7 @@
 //! with ė up whatever the units (the values logged are the true e, ė).
 
 use rerun::{RecordingStream, Transform3D as Transform};
-use slidewire_controller::ControllerKind;
+use slidewire_controller::Law;
 use slidewire_controller::phase::SurfaceCurve;
 
 use super::columns::Times;
@@ -123,11 +123,14 @@ impl PhasePlanes {
     /// kind or the parameters cannot be read (the error says why); the curve is then not drawn.
     pub(super) fn set_controller(
         &mut self,
-        kind: &str,
+        law: Result<Law, String>,
         parameters_toml: &str,
     ) -> Result<(), String> {
-        let curve = kind.parse::<ControllerKind>().map_err(|e| e.to_string()).and_then(|k| {
-            SurfaceCurve::from_description(k, parameters_toml).map_err(|e| e.to_string())
+        let curve = law.and_then(|l| {
+            let table: toml::Table =
+                toml::from_str(parameters_toml).map_err(|e| format!("parameters of `{l}`: {e}"))?;
+            let effective = l.params(Some(&table)).map_err(|e| e.to_string())?;
+            l.surface(&effective).ok_or_else(|| format!("law `{l}` has no sliding surface to draw"))
         });
         self.drawn = None;
         match curve {
@@ -333,11 +336,13 @@ mod tests {
 
     #[test]
     fn an_unknown_controller_draws_no_surface() {
+        let laws = slidewire_controller::Registry::paper();
+        let law = |name: &str| laws.get(name).map_err(|e| e.to_string());
         let mut p = PhasePlanes::default();
-        assert!(p.set_controller("pid", "").is_err());
+        assert!(p.set_controller(law("pid"), "").is_err());
         assert!(p.surface.is_none());
-        assert!(p.set_controller("anfsmc-as", "[anfsmc.design]\nbeta = 1.5\n").is_ok());
-        assert!(p.set_controller("anfsmc-as", "[anfsmc.design]\nbeta = 0.5\n").is_err());
-        assert!(p.set_controller("sfsmc", "").is_ok());
+        assert!(p.set_controller(law("anfsmc-as"), "[anfsmc.design]\nbeta = 1.5\n").is_ok());
+        assert!(p.set_controller(law("anfsmc-as"), "[anfsmc.design]\nbeta = 0.5\n").is_err());
+        assert!(p.set_controller(law("sfsmc"), "").is_ok());
     }
 }

@@ -78,6 +78,7 @@ impl Recorder {
         let robot = info.robot.as_str();
         let agent = agent_name(info.agent);
         let details = info.scenario.as_ref().map(|s| details_value(&s.details_json));
+        let law = info.controller.as_ref().map(|c| self.laws.get(c).map_err(|e| e.to_string()));
         let log = self.robot(robot)?;
         if let Some(links) = details.as_ref().and_then(links_from_details) {
             log.links_m = links;
@@ -85,8 +86,7 @@ impl Recorder {
         if let Some(s) = &info.scenario {
             log.torque_limit_nm = s.torque_limit_nm.filter(|l| l.is_finite() && *l > 0.0);
         }
-        let surface =
-            info.controller.as_ref().map(|c| log.phase.set_controller(c, &info.parameters_toml));
+        let surface = law.map(|l| log.phase.set_controller(l, &info.parameters_toml));
         let mut values = rerun::AnyValues::default()
             .with_component::<rerun::components::Text>("agent", [agent])
             .with_component::<rerun::components::Text>(
@@ -157,6 +157,7 @@ mod tests {
             qdot0_rad_s: [0.0, 0.0],
             mode: LoopMode::RealTime,
             details_json: details_json.to_owned(),
+            scenario_toml: String::new(),
         }
     }
 

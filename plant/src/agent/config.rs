@@ -78,6 +78,8 @@ pub struct PlantAgentConfig {
     pub record: bool,
     /// Free-form scenario description for the run info (JSON text).
     pub details_json: String,
+    /// The whole scenario as TOML (`ScenarioInfo::scenario_toml`; empty: the paper's).
+    pub scenario_toml: String,
     /// Log progress this often.
     pub progress_every: Duration,
 }
@@ -108,6 +110,7 @@ impl PlantAgentConfig {
             telemetry: true,
             record: false,
             details_json: String::from("{}"),
+            scenario_toml: String::new(),
             progress_every: Duration::from_secs(1),
         }
     }

@@ -28,6 +28,7 @@ pub(super) fn run_info(config: &PlantAgentConfig, run_id: u64) -> RunInfo {
             qdot0_rad_s: config.plant.qdot0_rad_s,
             mode: config.mode,
             details_json: config.details_json.clone(),
+            scenario_toml: config.scenario_toml.clone(),
         }),
         controller: None,
         parameters_toml: String::new(),
