@@ -182,12 +182,12 @@ fn learn_controller_name(
         let last_try = done.load(Ordering::Relaxed);
         match fetch_run_info(session, &selector, CONTROLLER_INFO_TIMEOUT) {
             Ok(replies) => {
-                let kind = replies
+                let name = replies
                     .into_iter()
                     .find_map(|r| r.ok().and_then(|info| info.controller))
                     .filter(|name| is_signal_name(name));
-                if kind.is_some() {
-                    return kind;
+                if name.is_some() {
+                    return name;
                 }
             }
             Err(e) => debug!(robot = keys.robot(), "asking the controller for its kind: {e}"),

@@ -102,8 +102,7 @@ pub fn simulate(
         Some(params.effective_all(&opts.laws)),
         vec![RunEntry::from(&report)],
     );
-    let signal_names = crate::studies::signal_names(&spec, &scenario, &params)?;
-    finish(&out, opts, &scenario, &params, &[RunResult { report, trace, signal_names }])?;
+    finish(&out, opts, &scenario, &params, &[RunResult { report, trace }])?;
     Ok(out)
 }
 

@@ -431,6 +431,8 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
             metrics,
             final_b_hat: last.and_then(|o| o.b_hat),
             final_zeta: last.and_then(|o| o.zeta).map(Into::into),
+            // Not recorded from here: the dashboard has the controller's own telemetry.
+            signal_names: Vec::new(),
         },
         0,
     );

@@ -55,6 +55,8 @@ pub struct RunOutcome {
     pub final_b_hat: Option<[f64; 3]>,
     /// `ζ` the controller used at the last sample (ANFSMC-AS).
     pub final_zeta: Option<[f64; 2]>,
+    /// The names of the law's own signals (`LoopSample::control.signals`, in order).
+    pub signal_names: Vec<String>,
 }
 
 /// A run could not complete.
@@ -237,5 +239,6 @@ pub fn run_closed_loop_with(
         metrics: metrics.finish(),
         final_b_hat: last.and_then(|c| c.b_hat),
         final_zeta: last.and_then(|c| c.zeta).map(Into::into),
+        signal_names: controller.signal_names(),
     })
 }

@@ -219,7 +219,7 @@ pub fn write_figures(dir: &Path, runs: &[RunResult]) -> Result<Vec<PathBuf>, Plo
     let full = f64::INFINITY;
 
     // Per run: tracking, errors, torques (Figs. 3–6, 8–11, 15–17, 21–25).
-    for RunResult { report, trace, .. } in runs {
+    for RunResult { report, trace } in runs {
         let label = report.controller.title();
         let file = dir.join(format!("{}_tracking.png", report.name));
         let panels: Vec<Panel<'_>> = (0..2)

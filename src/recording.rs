@@ -167,7 +167,8 @@ pub fn write_offline_rrd(
         })?;
         let mut prev = [0.0; 2];
         for s in &run.trace {
-            let (state, controller, plant) = sample_messages(robot, s, prev, &run.signal_names);
+            let (state, controller, plant) =
+                sample_messages(robot, s, prev, &run.report.signal_names);
             recorder.state(&state, None)?;
             recorder.controller_telemetry(&controller, None)?;
             recorder.plant_telemetry(&plant, None)?;

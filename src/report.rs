@@ -196,6 +196,8 @@ impl From<&RunReport> for RunEntry {
             samples,
             delay_samples,
             fixed_time_bounds,
+            // Not part of the report: what a recording of the run names its signals.
+            signal_names: _,
         } = r.clone();
         Self {
             name,

@@ -103,6 +103,9 @@ pub struct RunReport {
     pub delay_samples: usize,
     /// `T_r`, `T_s`, `T_as` of the proposed designs, else `null`.
     pub fixed_time_bounds: Option<FixedTimeBounds>,
+    /// The names of the law's own signals, for recordings of the run (not in the report).
+    #[serde(skip)]
+    pub signal_names: Vec<String>,
 }
 
 impl RunReport {
@@ -141,6 +144,7 @@ impl RunReport {
             samples,
             delay_samples,
             fixed_time_bounds: bounds_for(&spec.law, params),
+            signal_names: outcome.signal_names.clone(),
         }
     }
 }
@@ -213,15 +217,6 @@ pub fn run_offline_with(
     Ok(RunReport::new(spec, params, &outcome, delay_samples))
 }
 
-/// The names of the law's own signals, as the law built for `spec` states them.
-pub fn signal_names(
-    spec: &RunSpec,
-    scenario: &Scenario,
-    params: &ParamSet,
-) -> Result<Vec<String>, StudyError> {
-    Ok(build_controller(spec, scenario, params)?.signal_names())
-}
-
 /// A finished run: its report and, when asked for, every sample.
 #[derive(Clone, Debug)]
 pub struct RunResult {
@@ -229,8 +224,6 @@ pub struct RunResult {
     pub report: RunReport,
     /// The samples (empty unless traces were kept).
     pub trace: Vec<LoopSample>,
-    /// The names of the law's own signals (`LoopSample::control.signals`, in order).
-    pub signal_names: Vec<String>,
 }
 
 /// Runs every spec offline, in parallel over the machine's cores, keeping the spec order.
@@ -248,8 +241,7 @@ pub fn run_all(
                 trace.push(*s);
             }
         })?;
-        let signal_names = signal_names(spec, scenario, params)?;
-        Ok(RunResult { report, trace, signal_names })
+        Ok(RunResult { report, trace })
     };
     par_map(specs, run_one)
         .into_iter()

@@ -22,7 +22,7 @@ fn run(kind: ControllerKind, saturation: Option<f64>) -> (RunReport, Vec<LoopSam
 
 #[test]
 fn every_controller_tracks_the_reference_under_the_disturbance() {
-    for (spec, RunResult { report, trace, .. }) in paper_studies()
+    for (spec, RunResult { report, trace }) in paper_studies()
         .iter()
         .zip(run_all(&paper_studies(), &Scenario::paper(), &ParamSet::defaults(), true).unwrap())
     {

@@ -72,7 +72,11 @@ pub struct LawSetup {
 impl LawSetup {
     /// The paper's plant: its nominal model, 1 kHz, and the given actuator limit.
     pub fn paper(actuator_limit_nm: Option<f64>) -> Self {
-        Self { nominal: ArmParams::PAPER_NOMINAL, actuator_limit_nm, control_period_s: 1e-3 }
+        Self {
+            nominal: ArmParams::PAPER_NOMINAL,
+            actuator_limit_nm,
+            control_period_s: slidewire_plant::plant::PAPER_CONTROL_PERIOD_S,
+        }
     }
 }
 
@@ -498,38 +502,7 @@ impl ParamSet {
 }
 
 // ---------------------------------------------------------------------------------------------
-// The paper's six laws as registry entries.
-
-impl LawParams for NfsmcParams {
-    fn validate(&self, table: &str) -> Result<(), ParamError> {
-        NfsmcParams::validate(self, table)
-    }
-}
-impl LawParams for AnfsmcParams {
-    fn validate(&self, table: &str) -> Result<(), ParamError> {
-        AnfsmcParams::validate(self, table)
-    }
-}
-impl LawParams for AnfsmcAsParams {
-    fn validate(&self, table: &str) -> Result<(), ParamError> {
-        AnfsmcAsParams::validate(self, table)
-    }
-}
-impl LawParams for SfsmcParams {
-    fn validate(&self, table: &str) -> Result<(), ParamError> {
-        SfsmcParams::validate(self, table)
-    }
-}
-impl LawParams for AnftsmcParams {
-    fn validate(&self, table: &str) -> Result<(), ParamError> {
-        AnftsmcParams::validate(self, table)
-    }
-}
-impl LawParams for FntsmcParams {
-    fn validate(&self, table: &str) -> Result<(), ParamError> {
-        FntsmcParams::validate(self, table)
-    }
-}
+// The paper's six laws as registry entries (their `LawParams` impls are beside each law).
 
 fn nfsm_curve(d: &crate::laws::NfsmDesign) -> SurfaceCurve {
     SurfaceCurve::Nfsm { f: NonsingularF::new(d.delta), beta: d.beta, c1: d.c1, c2: d.c2 }

@@ -324,8 +324,6 @@ pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
                     ..r.report.clone()
                 },
                 trace: r.trace.clone(),
-                signal_names: crate::studies::signal_names(&r.cell.spec, &scenario, &params)
-                    .unwrap_or_default(),
             })
             .collect();
         crate::recording::write_offline_rrd(path, &runs, &scenario, &params, &opts.laws)?;

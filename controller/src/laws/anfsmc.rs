@@ -24,6 +24,7 @@ use super::nfsm::{Nfsm, NfsmDesign, NfsmTerms};
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
+use crate::registry::LawParams;
 
 /// Adaptation gains μ0 = μ1 = μ2, Table 1 ("adaptive constant λ = 0.67").
 pub const MU: [f64; 3] = [0.67, 0.67, 0.67];
@@ -48,9 +49,9 @@ impl Default for AnfsmcParams {
     }
 }
 
-impl AnfsmcParams {
+impl LawParams for AnfsmcParams {
     /// Checks every rule; `prefix` is the TOML path of this table.
-    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+    fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         self.design.validate(&format!("{prefix}.design"))?;
         let c = Check::new(prefix);
         c.positive_diag("mu", &self.mu, "positive gains of eq. 61")?;

@@ -23,6 +23,7 @@ use super::compensator::{Compensator, CompensatorParams};
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::ParamError;
 use crate::reference::ReferenceSample;
+use crate::registry::LawParams;
 
 /// The sign of `τ0` in eq. (74) (interpretation doc item 7).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -47,9 +48,9 @@ pub struct AnfsmcAsParams {
     pub tau0_sign: Tau0Sign,
 }
 
-impl AnfsmcAsParams {
+impl LawParams for AnfsmcAsParams {
     /// Checks every rule; `prefix` is the TOML path of this table.
-    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+    fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         self.anfsmc.validate(&format!("{prefix}.anfsmc"))?;
         self.compensator.validate(&format!("{prefix}.compensator"))
     }

@@ -36,6 +36,7 @@ use slidewire_plant::{ArmParams, Vec2};
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
+use crate::registry::LawParams;
 use crate::shaping::{Power, sign};
 
 /// α: this project's nonsingular reading (Table 2 prints 0.2).
@@ -97,9 +98,9 @@ impl Default for AnftsmcParams {
     }
 }
 
-impl AnftsmcParams {
+impl LawParams for AnftsmcParams {
     /// Checks every rule; `prefix` is the TOML path of this table.
-    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+    fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         let c = Check::new(prefix);
         c.open_interval(
             "beta",

@@ -26,6 +26,7 @@ use slidewire_plant::{ArmParams, Vec2};
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
+use crate::registry::LawParams;
 use crate::shaping::{MatrixNorm, Power, sign};
 
 /// Diagonal of Γ1, Table 2.
@@ -70,9 +71,9 @@ impl Default for FntsmcParams {
     }
 }
 
-impl FntsmcParams {
+impl LawParams for FntsmcParams {
     /// Checks every rule; `prefix` is the TOML path of this table.
-    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+    fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         let c = Check::new(prefix);
         for g2 in self.gamma2 {
             c.open_interval(

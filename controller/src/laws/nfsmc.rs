@@ -22,6 +22,7 @@ use super::nfsm::{Nfsm, NfsmDesign};
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
+use crate::registry::LawParams;
 
 /// Known bounds (b0, b1, b2) of eq. (32), Table 1.
 pub const B_KNOWN: [f64; 3] = [9.5, 2.2, 2.8];
@@ -43,9 +44,9 @@ impl Default for NfsmcParams {
     }
 }
 
-impl NfsmcParams {
+impl LawParams for NfsmcParams {
     /// Checks every rule; `prefix` is the TOML path of this table.
-    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+    fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         self.design.validate(&format!("{prefix}.design"))?;
         Check::new(prefix).positive_diag("b", &self.b, "positive constants of eq. 32")
     }

@@ -32,6 +32,7 @@ use super::surface::{BetaFactor, ReachingLaw, SlidingSurface, equivalent_torque}
 use super::{ControlOutput, Controller, ControllerKind};
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
+use crate::registry::LawParams;
 
 /// δ, Table 2.
 pub const DELTA: f64 = 0.3;
@@ -102,9 +103,9 @@ impl Default for SfsmcParams {
     }
 }
 
-impl SfsmcParams {
+impl LawParams for SfsmcParams {
     /// Checks every rule; `prefix` is the TOML path of this table.
-    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+    fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         let c = Check::new(prefix);
         validate_inverse_inertia_bounds(&c, self.m1, self.m2)?;
         validate_surface_powers(&c, self.delta, self.beta, self.v1, self.v2)?;

@@ -58,24 +58,32 @@ pub(super) struct Column {
     values: Vec<f64>,
 }
 
+impl Column {
+    /// One row of `values` at `at`.
+    fn append(&mut self, at: &Stamp, values: &[f64]) {
+        self.width = values.len();
+        self.times.push(at);
+        self.values.extend_from_slice(values);
+    }
+}
+
 impl RobotLog {
     /// Appends one row of `values` to the entity `<robot>/<path>`.
     pub(super) fn push(&mut self, path: &'static str, at: &Stamp, values: &[f64]) {
-        let c = self.scalars.entry(std::borrow::Cow::Borrowed(path)).or_default();
-        c.width = values.len();
-        c.times.push(at);
-        c.values.extend_from_slice(values);
+        self.scalars.entry(std::borrow::Cow::Borrowed(path)).or_default().append(at, values);
     }
 
-    /// [`push`](Self::push) for a path made at run time (a law's own signal).
+    /// [`push`](Self::push) for a path made at run time (a law's own signal): the path is
+    /// copied only the first time it is seen.
     pub(super) fn push_named(&mut self, path: &str, at: &Stamp, values: &[f64]) {
-        if !self.scalars.contains_key(path) {
-            self.scalars.insert(std::borrow::Cow::Owned(path.to_owned()), Column::default());
+        match self.scalars.get_mut(path) {
+            Some(c) => c.append(at, values),
+            None => {
+                let mut c = Column::default();
+                c.append(at, values);
+                self.scalars.insert(std::borrow::Cow::Owned(path.to_owned()), c);
+            }
         }
-        let Some(c) = self.scalars.get_mut(path) else { return };
-        c.width = values.len();
-        c.times.push(at);
-        c.values.extend_from_slice(values);
     }
 
     /// A buffer is due to be sent before the next flush.
