@@ -322,17 +322,28 @@ pub async fn controller(
     Ok(report)
 }
 
+/// Where `slidewire dashboard` records: `--rrd`, `--viewer`, and whether the file gets its
+/// footer (`--no-footer`).
+#[derive(Clone, Debug)]
+pub struct DashboardDestination {
+    /// The `.rrd` file (default: named after the robot and its controller, or the prefix).
+    pub rrd: Option<PathBuf>,
+    /// A running viewer to stream to instead.
+    pub viewer: Option<String>,
+    /// Write the footer (its chunk index grows with the run).
+    pub footer: bool,
+}
+
 /// `slidewire dashboard`: records until SIGINT/SIGTERM, then prints the accounting.
 pub async fn dashboard(
     session_opts: &SessionOptions,
     prefix: &str,
     robots: Vec<String>,
-    rrd: Option<PathBuf>,
-    viewer: Option<String>,
+    destination: DashboardDestination,
     flush_every: std::time::Duration,
-    footer: bool,
     laws: &Registry,
 ) -> anyhow::Result<slidewire_dashboard::DashboardReport> {
+    let DashboardDestination { rrd, viewer, footer } = destination;
     use slidewire_dashboard::agent::{default_rrd_path, report_text, utc_stamp};
     use slidewire_dashboard::{DashboardConfig, DashboardControl, Output, run_dashboard};
     slidewire_protocol::keys::validate_prefix(prefix)?;
@@ -364,7 +375,7 @@ pub async fn dashboard(
                 .ok()
                 .and_then(Result::ok)
                 .and_then(|replies| {
-                    // Only a controller name we know goes into the file name: nothing from the
+                    // Only a name of `[A-Za-z0-9_-]` goes into the file name: nothing from the
                     // network becomes a path unchecked.
                     replies.into_iter().find_map(|r| {
                         let name = r.ok()?.controller?;

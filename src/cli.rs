@@ -571,18 +571,11 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
         }
         Command::Dashboard { rrd, viewer, robots, prefix, flush_every, no_footer, zenoh } => {
             let session = zenoh.into();
-            crate::agents::dashboard(
-                &session,
-                &prefix,
-                robots,
-                rrd,
-                viewer,
-                flush_every,
-                !no_footer,
-                laws,
-            )
-            .await
-            .map(drop)
+            let destination =
+                crate::agents::DashboardDestination { rrd, viewer, footer: !no_footer };
+            crate::agents::dashboard(&session, &prefix, robots, destination, flush_every, laws)
+                .await
+                .map(drop)
         }
         Command::Router { zenoh_config, listen, connect } => {
             crate::agents::router(zenoh_config, listen, connect).await
