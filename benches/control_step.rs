@@ -20,7 +20,7 @@ fn control_step(c: &mut Criterion) {
     // A state in the transient (errors outside δ for joint 1, inside for joint 2) so every
     // branch of f and the saturated compensator path are exercised.
     let x = JointState { q: Vec2::new(0.9, 1.6), qdot: Vec2::new(0.4, -0.3) };
-    let r = Reference::Paper.sample(0.05);
+    let r = Reference::PAPER.sample(0.05);
     let laws = Registry::paper();
     let setup = LawSetup::paper(Some(50.0));
     for kind in laws.laws() {

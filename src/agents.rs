@@ -219,7 +219,7 @@ pub async fn plant(
     let mut config = config;
     config.record = false;
     let sink = Arc::new(std::sync::Mutex::new(crate::sink::PlantSink::new(
-        scenario.reference,
+        scenario.reference.clone(),
         scenario.settling_tolerance_rad,
         trace.as_deref(),
     )?));

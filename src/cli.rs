@@ -16,7 +16,6 @@ use std::time::Duration;
 
 use crate::commands::{self, OfflineOptions};
 use crate::demo::DemoOptions;
-use crate::scenario::Scenario;
 use crate::sweep::SweepOptions;
 use crate::sweep::grid::{List, Loss, Misses, SpanList};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -146,7 +145,12 @@ enum Command {
     Sweep(SweepArgs),
     /// The plant agent: simulates the arm and serves it over Zenoh.
     Plant {
-        /// Symmetric actuator limit in N·m (the plant owns it; the controller learns it).
+        /// A scenario TOML file (see `slidewire scenario`); the controller learns it from the
+        /// plant's run description. Default: the paper's Section 4.
+        #[arg(long, value_name = "FILE")]
+        scenario: Option<PathBuf>,
+        /// Symmetric actuator limit in N·m, over the scenario's (the plant owns it; the
+        /// controller learns it).
         #[arg(long, value_name = "NM")]
         saturation: Option<f64>,
         /// Pace on the wall clock instead of lockstep.
@@ -182,9 +186,10 @@ enum Command {
         /// Real time: a period starting later than this after its deadline is a deadline miss.
         #[arg(long, value_name = "DURATION", default_value = "100us", value_parser = parse_duration)]
         deadline_tolerance: Duration,
-        /// What the actuator applies without a valid command.
-        #[arg(long, value_enum, default_value = "zero")]
-        safe_torque: SafeTorqueArg,
+        /// What the actuator applies without a valid command (default: the scenario's; the
+        /// paper's is zero).
+        #[arg(long, value_enum)]
+        safe_torque: Option<SafeTorqueArg>,
         /// How long to wait for a controller before starting.
         #[arg(long, value_name = "DURATION", default_value = "30s", value_parser = parse_duration)]
         wait_for_controller: Duration,
@@ -270,6 +275,13 @@ enum Command {
     Link(crate::link::LinkArgs),
     /// List the registered laws: the paper's six and the program's own.
     Laws,
+    /// Print a scenario as a TOML file: the paper's Section 4, or --scenario FILE checked field
+    /// by field (a CSV reference inline): a starting point for your own arm and scenario.
+    Scenario {
+        /// A scenario file to check and print.
+        #[arg(long, value_name = "FILE")]
+        scenario: Option<PathBuf>,
+    },
     /// Print the effective controller parameters as a TOML file (the paper's values, or those
     /// of --params merged over them): a starting point for your own parameter file.
     Params {
@@ -338,6 +350,7 @@ impl SweepArgs {
         };
         Ok(SweepOptions {
             controllers,
+            scenario: a.common.scenario,
             laws: laws.clone(),
             delays: a.delays,
             jitters: a.jitter,
@@ -360,7 +373,11 @@ impl SweepArgs {
 
 #[derive(Args, Debug)]
 struct CommonArgs {
-    /// Run length in seconds (default: the paper's 10 s).
+    /// A scenario TOML file: arm, nominal model, disturbance, reference, initial state, period,
+    /// actuator (see `slidewire scenario`). Default: the paper's Section 4.
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Run length in seconds (default: the scenario's; the paper's is 10 s).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
     /// TOML file overriding controller parameters (see `slidewire params`).
@@ -518,6 +535,18 @@ enum SafeTorqueArg {
     GravityHold,
 }
 
+/// The comment `slidewire scenario` puts above the file.
+const SCENARIO_HEADER: &str = "\
+# A slidewire scenario (`--scenario FILE` on simulate, compare, sweep, demo, plant).
+# Every field is required but `actuator_limit_nm` (absent: an ideal actuator) and `[nominal]`
+# (absent: the laws get no nominal model, and those that need one refuse the scenario).
+# safe_torque: \"zero\" or \"gravity_hold\".  [disturbance] kind: \"eq84\" (these coefficients) or
+# \"none\".  [reference] kind: \"eq85\"; \"step\" (from_rad, to_rad, at_s); \"sines\" (offset_rad and
+# [[reference.terms]] of amplitude_rad, frequency_hz, phase_rad); \"csv\" (path, relative to
+# this file, or data inline: a header q_d1,q_d2,qdot_d1,qdot_d2,qddot_d1,qddot_d2 and a row per
+# control period). Two joints only. Units are in the names (s, rad, N·m, kg, m).
+";
+
 fn parse_duration(text: &str) -> Result<Duration, String> {
     match parse_span(text)? {
         Span::Zero => Ok(Duration::ZERO),
@@ -533,6 +562,7 @@ fn offline(
     laws: &Registry,
 ) -> OfflineOptions {
     OfflineOptions {
+        scenario: common.scenario,
         duration_s: common.duration,
         params: common.params,
         json: common.json,
@@ -587,6 +617,11 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Scenario { scenario } => {
+            let s = commands::load_scenario(scenario.as_deref(), None)?;
+            print!("{SCENARIO_HEADER}{}", s.to_toml_string());
+            Ok(())
+        }
         Command::Params { params } => commands::load_params(params.as_ref(), laws)
             .map(|p| print!("{}", p.to_toml_string(laws))),
         Command::Demo {
@@ -610,13 +645,19 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
                  `slidewire controller`"
             );
             let law = law(laws, &controller)?;
+            // --saturation, else the scenario's actuator, else the law's default.
+            let scenario_limit = match &common.scenario {
+                Some(file) => commands::load_scenario(Some(file), None)?.plant.torque_limit_nm,
+                None => None,
+            };
             let saturation = match (saturation, no_saturation) {
                 (Some(limit), _) => Some(limit),
-                (None, false) => law.default_actuator_limit_nm(),
+                (None, false) => scenario_limit.or(law.default_actuator_limit_nm()),
                 (None, true) => None,
             };
             let opts = DemoOptions {
                 law,
+                scenario: common.scenario,
                 laws: laws.clone(),
                 saturation_nm: saturation,
                 real_time: realtime,
@@ -635,6 +676,7 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
             crate::demo::demo(&opts).await.map(drop)
         }
         Command::Plant {
+            scenario,
             saturation,
             realtime,
             timing,
@@ -657,14 +699,16 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
             names,
         } => {
             inject.validate()?;
-            let mut scenario = Scenario::paper().with_saturation(saturation);
-            if let Some(d) = duration {
-                scenario = scenario.with_duration(d);
+            let mut scenario = commands::load_scenario(scenario.as_deref(), duration)?;
+            if saturation.is_some() {
+                scenario = scenario.with_saturation(saturation);
             }
-            scenario.safe_torque = match safe_torque {
-                SafeTorqueArg::Zero => SafeTorque::Zero,
-                SafeTorqueArg::GravityHold => SafeTorque::GravityHold,
-            };
+            if let Some(safe) = safe_torque {
+                scenario.safe_torque = match safe {
+                    SafeTorqueArg::Zero => SafeTorque::Zero,
+                    SafeTorqueArg::GravityHold => SafeTorque::GravityHold,
+                };
+            }
             scenario.validate()?;
             let keys = Keys::new(&names.prefix, &names.robot)?;
             let mode = if realtime { LoopMode::RealTime } else { LoopMode::Lockstep };

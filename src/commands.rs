@@ -17,7 +17,9 @@ use crate::studies::{RunResult, RunSpec, paper_studies, run_all, run_offline_wit
 /// Options shared by the offline commands.
 #[derive(Clone, Debug, Default)]
 pub struct OfflineOptions {
-    /// Run length, s (default: the paper's 10 s).
+    /// A scenario file (default: the paper's scenario).
+    pub scenario: Option<PathBuf>,
+    /// Run length, s (default: the scenario's).
     pub duration_s: Option<f64>,
     /// A TOML parameter file (default: the paper's values).
     pub params: Option<PathBuf>,
@@ -46,13 +48,23 @@ pub fn load_params(path: Option<&PathBuf>, laws: &Registry) -> anyhow::Result<Pa
     }
 }
 
-fn scenario_for(opts: &OfflineOptions) -> anyhow::Result<Scenario> {
-    let mut scenario = Scenario::paper();
-    if let Some(d) = opts.duration_s {
+/// The scenario of `--scenario FILE` (default: the paper's) with `--duration` over it, checked
+/// field by field.
+pub fn load_scenario(path: Option<&Path>, duration_s: Option<f64>) -> anyhow::Result<Scenario> {
+    let mut scenario = match path {
+        None => Scenario::paper(),
+        Some(p) => Scenario::from_toml_file(p)
+            .with_context(|| format!("loading --scenario {}", p.display()))?,
+    };
+    if let Some(d) = duration_s {
         scenario = scenario.with_duration(d);
+        scenario.validate().context("check --duration")?;
     }
-    scenario.validate().context("check --duration")?;
     Ok(scenario)
+}
+
+fn scenario_for(opts: &OfflineOptions) -> anyhow::Result<Scenario> {
+    load_scenario(opts.scenario.as_deref(), opts.duration_s)
 }
 
 /// `slidewire simulate`: one run, printed and optionally saved. The command is delayed by
@@ -67,7 +79,8 @@ pub fn simulate(
 ) -> anyhow::Result<Report> {
     let params = load_params(opts.params.as_ref(), &opts.laws)?;
     let scenario = scenario_for(opts)?;
-    let spec = RunSpec::new(law, saturation_nm);
+    // --saturation over the scenario's actuator.
+    let spec = RunSpec::new(law, saturation_nm.or(scenario.plant.torque_limit_nm));
     let path = match delay_trace {
         Some(file) => {
             anyhow::ensure!(delay_samples == 0, "--delay-trace replaces --delay-samples: give one");
@@ -110,6 +123,13 @@ pub fn simulate(
 pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
     let params = load_params(opts.params.as_ref(), &opts.laws)?;
     let scenario = scenario_for(opts)?;
+    if let Some(limit) = scenario.plant.torque_limit_nm {
+        tracing::warn!(
+            "the scenario's actuator_limit_nm = {limit} is not used: each of the paper's studies \
+             sets its own actuator (ideal, or ±{} N·m for Section 4.4)",
+            slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM
+        );
+    }
     let specs = paper_studies();
     let started = Instant::now();
     let results = run_all(&specs, &scenario, &params, opts.keep_traces())?;

@@ -35,6 +35,8 @@ use crate::studies::{RunReport, RunSpec, run_offline};
 pub struct DemoOptions {
     /// The law.
     pub law: Law,
+    /// A scenario file (default: the paper's scenario).
+    pub scenario: Option<PathBuf>,
     /// The laws the parameter file may name and the dashboard draws surfaces of.
     pub laws: Registry,
     /// Actuator limit, N·m.
@@ -223,9 +225,16 @@ impl PairHandle {
         for s in sessions.into_iter().rev() {
             let _ = s.close().await;
         }
-        let plant = plant_result.context("the plant thread died")??;
-        let controller = controller_result.context("the controller thread died")??;
-        Ok(PairOutcome { plant, controller })
+        let plant = plant_result.context("the plant thread died")?;
+        let controller = controller_result.context("the controller thread died")?;
+        match (plant, controller) {
+            (Ok(plant), Ok(controller)) => Ok(PairOutcome { plant, controller }),
+            // A controller that refused the run is why the plant then found no controller: its
+            // reason comes first.
+            (Err(p), Err(c)) => Err(anyhow::anyhow!("{c} (and then the plant stopped: {p})")),
+            (Err(p), Ok(_)) => Err(p.into()),
+            (Ok(_), Err(c)) => Err(c.into()),
+        }
     }
 }
 
@@ -318,21 +327,17 @@ pub fn agent_configs(
     plant.mode = mode;
     plant.safe_torque = scenario.safe_torque;
     plant.details_json = crate::recording::scenario_details(scenario);
+    plant.scenario_toml = scenario.to_toml_string();
     let mut controller = ControllerAgentConfig::new(keys.clone(), law);
     controller.params = params;
-    controller.nominal = scenario.nominal;
-    controller.reference = scenario.reference;
     (plant, controller)
 }
 
 /// `slidewire demo`.
 pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     let params = load_params(opts.params.as_ref(), &opts.laws)?;
-    let mut scenario = Scenario::paper().with_saturation(opts.saturation_nm);
-    if let Some(d) = opts.duration_s {
-        scenario = scenario.with_duration(d);
-    }
-    scenario.validate().context("check --duration")?;
+    let scenario = crate::commands::load_scenario(opts.scenario.as_deref(), opts.duration_s)?
+        .with_saturation(opts.saturation_nm);
     let keys = Keys::new(&opts.prefix, &opts.robot)?;
     let mode = if opts.real_time { LoopMode::RealTime } else { LoopMode::Lockstep };
     let (mut plant, mut controller) =
@@ -364,7 +369,7 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     // per-sample records.
     plant.record = false;
     let sink = Arc::new(std::sync::Mutex::new(PlantSink::new(
-        scenario.reference,
+        scenario.reference.clone(),
         scenario.settling_tolerance_rad,
         None,
     )?));

@@ -15,7 +15,7 @@ use serde::Serialize;
 use slidewire_plant::Vec2;
 
 /// Default tolerance of the settling time, rad.
-pub const SETTLING_TOLERANCE_RAD: f64 = 1e-3;
+pub const SETTLING_TOLERANCE_RAD: f64 = crate::scenario::PAPER_SETTLING_TOLERANCE_RAD;
 
 /// Metrics of one run, per joint.
 #[derive(Clone, Debug, PartialEq, Serialize)]

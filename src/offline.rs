@@ -72,6 +72,9 @@ pub enum RunError {
     /// than the run).
     #[error("command path: {0}")]
     Path(String),
+    /// The worker thread running it did not report (it panicked).
+    #[error("the worker running it did not report")]
+    Worker,
 }
 
 /// How commands travel from the controller to the actuator: an emulated link (delay, jitter,
@@ -214,7 +217,10 @@ pub fn run_closed_loop_with(
         let held = commands.step(state.k, control.tau_nm);
         let tau_cmd = match held {
             Some(c) => c.tau_nm,
-            None => scenario.safe_torque.torque(&scenario.nominal, &x.q),
+            // Gravity hold without a nominal model is refused by `validate` above.
+            None => {
+                scenario.nominal.map_or_else(Vec2::zeros, |n| scenario.safe_torque.torque(&n, &x.q))
+            }
         };
         let tau_applied = saturate(&tau_cmd, limit);
         metrics.push(state.t_s, &control.e, &tau_applied);

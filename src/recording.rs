@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use anyhow::Context as _;
-use slidewire_controller::{ParamSet, Registry};
+use slidewire_controller::{ParamSet, Reference, Registry};
 use slidewire_dashboard::{Output, Recorder};
 use slidewire_protocol::messages::ScenarioInfo;
 use slidewire_protocol::{
@@ -43,7 +43,7 @@ pub fn plant_info(
             qdot0_rad_s: scenario.plant.qdot0_rad_s,
             mode,
             details_json: scenario_details(scenario),
-            scenario_toml: String::new(),
+            scenario_toml: scenario.clone().with_saturation(saturation_nm).to_toml_string(),
         }),
         controller: None,
         parameters_toml: String::new(),
@@ -58,7 +58,11 @@ pub fn scenario_details(scenario: &Scenario) -> String {
         "arm": scenario.plant.arm,
         "nominal": scenario.nominal,
         "disturbance": scenario.plant.disturbance,
-        "reference": scenario.reference,
+        "reference": match &scenario.reference {
+            // The rows are in `scenario_toml`; the summary says how many.
+            Reference::Csv(table) => serde_json::json!({"kind": "csv", "rows": table.rows()}),
+            other => serde_json::to_value(other).unwrap_or_default(),
+        },
         "safe_torque": scenario.safe_torque,
     })
     .to_string()

@@ -7,11 +7,12 @@
 //! output of any command.
 //!
 //! ```text
-//! {"schema": "slidewire.report/1",
+//! {"schema": "slidewire.report/2",
 //!  "command": "simulate" | "compare" | "sweep" | "demo" | "plant",
-//!  "scenario": {"plant": {...}, "nominal": {...}, "reference": ..., "duration_s": 10.0,
-//!               "safe_torque": ..., "settling_tolerance_rad": 0.001, "samples": N,
-//!               "parameters": {every controller's effective parameters} | null},
+//!  "scenario": {the scenario file's keys: "duration_s", "control_period_s", "substeps",
+//!               "actuator_limit_nm" (null: ideal), "safe_torque", "settling_tolerance_rad",
+//!               "initial", "arm", "nominal" (null: none), "disturbance", "reference";
+//!               "samples": N, "parameters": {every law's effective parameters} | null},
 //!  "runs": [{"name": "anfsmc", "controller": "anfsmc" | null, "saturation": 50.0 | null,
 //!            "samples": N, "iae": [j1, j2], "eci": [j1, j2], "aice": [j1, j2],
 //!            "settling_time": [j1 | null, j2 | null], "settling_tolerance_rad": 0.001,
@@ -69,7 +70,7 @@ use crate::studies::{RunReport, RunSpec};
 
 /// The value of every report's `schema` key; the suffix grows only when a key changes meaning or
 /// goes away (adding keys keeps it).
-pub const SCHEMA: &str = "slidewire.report/1";
+pub const SCHEMA: &str = "slidewire.report/2";
 
 /// The `name` of a run whose controller is unknown (a plant no controller told its kind).
 pub const UNKNOWN_RUN_NAME: &str = "unknown";

@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::Serialize;
 use slidewire_controller::bounds::FixedTimeBounds;
-use slidewire_controller::{Controller, ControllerKind, Law, LawSetup, ParamFileError, ParamSet};
+use slidewire_controller::{Controller, ControllerKind, Law, ParamFileError, ParamSet};
 use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
 
 use crate::metrics::Metrics;
@@ -176,11 +176,7 @@ pub fn build_controller(
     scenario: &Scenario,
     params: &ParamSet,
 ) -> Result<Box<dyn Controller>, StudyError> {
-    let setup = LawSetup {
-        nominal: scenario.nominal,
-        actuator_limit_nm: spec.saturation_nm,
-        control_period_s: scenario.plant.control_period_s,
-    };
+    let setup = scenario.law_setup(spec.saturation_nm);
     params
         .build(&spec.law, &setup)
         .map_err(|source| StudyError::Params { run: spec.name.clone(), source })
@@ -248,12 +244,7 @@ pub fn run_all(
         .zip(specs)
         .map(|(result, spec)| {
             result.unwrap_or_else(|| {
-                Err(StudyError::Run {
-                    run: spec.name.clone(),
-                    source: RunError::Scenario(crate::scenario::ScenarioError(
-                        "the worker running it did not report".into(),
-                    )),
-                })
+                Err(StudyError::Run { run: spec.name.clone(), source: RunError::Worker })
             })
         })
         .collect()

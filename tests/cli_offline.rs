@@ -104,3 +104,72 @@ fn bad_parameters_fail_with_a_message_naming_the_parameter() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("anfsmc-as"));
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn the_printed_scenario_is_the_default_run_and_a_bad_one_is_refused_by_field() {
+    let dir = temp_dir("scenario");
+    let out = slidewire().arg("scenario").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let file = dir.join("s.toml");
+    std::fs::write(&file, &out.stdout).unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let run = |extra: &[&std::ffi::OsStr], json: &std::path::Path| {
+        let out = slidewire()
+            .args(["simulate", "-c", "anfsmc-as", "--saturation", "50", "--json"])
+            .arg(json)
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(json).unwrap()).unwrap();
+        v
+    };
+    let default = run(&[], &dir.join("default.json"));
+    let from_file = run(&["--scenario".as_ref(), file.as_os_str()], &dir.join("file.json"));
+    assert_eq!(from_file["runs"], default["runs"]);
+    assert_eq!(from_file["scenario"], default["scenario"]);
+    assert_eq!(default["scenario"]["reference"]["kind"], "eq85");
+
+    // A CSV reference next to the scenario file, by relative path.
+    let csv = dir.join("ref.csv");
+    let mut rows = String::from("q_d1,q_d2,qdot_d1,qdot_d2,qddot_d1,qddot_d2\n");
+    for _ in 0..1000 {
+        rows.push_str("1.25,1.25,0,0,0,0\n");
+    }
+    std::fs::write(&csv, rows).unwrap();
+    let with_csv = dir.join("csv.toml");
+    let edited = text
+        .replace("duration_s = 10.0", "duration_s = 1.0")
+        .replace("kind = \"eq85\"", "kind = \"csv\"\npath = \"ref.csv\"");
+    std::fs::write(&with_csv, &edited).unwrap();
+    let v = run(&["--scenario".as_ref(), with_csv.as_os_str()], &dir.join("csv.json"));
+    assert_eq!(v["runs"][0]["samples"], 1000);
+    let printed = slidewire().args(["scenario", "--scenario"]).arg(&with_csv).output().unwrap();
+    assert!(String::from_utf8_lossy(&printed.stdout).contains("data = "), "the CSV goes inline");
+    // --duration past the CSV's rows is refused, saying so.
+    let out = slidewire()
+        .args(["simulate", "-c", "anfsmc", "--duration", "2", "--scenario"])
+        .arg(&with_csv)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("1000 rows, the run 2000 samples"), "{stderr}");
+
+    // A bad field, a misspelt key: refused with the name.
+    for (from, to, named) in [
+        ("m1_kg = 0.5", "m1_kg = -0.5", "arm.m1_kg"),
+        ("fast_frequency_hz = 100.0", "fast_frequency_hz = nan", "disturbance.fast_frequency_hz"),
+        ("substeps = 10", "substeps = 10\nsubstep = 4", "substep"),
+    ] {
+        let bad = dir.join("bad.toml");
+        std::fs::write(&bad, text.replacen(from, to, 1)).unwrap();
+        for command in [&["simulate", "-c", "anfsmc"][..], &["sweep", "--controllers", "anfsmc"]] {
+            let out = slidewire().args(command).arg("--scenario").arg(&bad).output().unwrap();
+            assert!(!out.status.success(), "{to} was accepted by {command:?}");
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert!(stderr.contains(named) && stderr.contains("--scenario"), "{stderr}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

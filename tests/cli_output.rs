@@ -36,7 +36,7 @@ fn report(args: &[&str], json: &std::path::Path) -> serde_json::Value {
 /// Checks the shape every command shares; returns the runs.
 fn check_shape<'a>(v: &'a serde_json::Value, command: &str) -> &'a [serde_json::Value] {
     assert_eq!(keys(v), set(&REPORT_KEYS), "{command}");
-    assert_eq!(v["schema"], "slidewire.report/1", "{command}");
+    assert_eq!(v["schema"], "slidewire.report/2", "{command}");
     assert_eq!(v["command"], command);
     assert_eq!(keys(&v["scenario"]), set(&SCENARIO_KEYS), "{command}");
     assert!(v["interrupted"].is_boolean(), "{command}");

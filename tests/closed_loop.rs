@@ -122,3 +122,60 @@ fn saturation_slows_anfsmc_down() {
     let (sat, _) = run(ControllerKind::Anfsmc, Some(50.0));
     assert!(sat.iae[0] > free.iae[0] && sat.settling_time[0] > free.settling_time[0]);
 }
+
+fn torques(scenario: &Scenario, kind: ControllerKind, saturation: Option<f64>) -> Vec<[u64; 2]> {
+    let mut out = Vec::new();
+    run_offline(
+        &RunSpec::new(kind.law(), saturation),
+        scenario,
+        &ParamSet::defaults(),
+        0,
+        &mut |s| out.push([s.tau_applied_nm[0].to_bits(), s.tau_applied_nm[1].to_bits()]),
+    )
+    .unwrap();
+    out
+}
+
+#[test]
+fn the_paper_scenario_through_its_file_is_the_default_run_bit_for_bit() {
+    let text = Scenario::paper().to_toml_string();
+    let read = Scenario::from_toml_str(&text).unwrap();
+    for (kind, saturation) in
+        [(ControllerKind::Anfsmc, None), (ControllerKind::AnfsmcAs, Some(50.0))]
+    {
+        assert_eq!(
+            torques(&read, kind, saturation),
+            torques(&Scenario::paper(), kind, saturation),
+            "{kind:?}"
+        );
+    }
+}
+
+#[test]
+fn eq85_sampled_into_a_csv_reference_is_eq85_bit_for_bit() {
+    // Row k of the CSV is eq. (85) at t_k, written in round-trip form: the run must not see
+    // the difference.
+    use slidewire_controller::Reference;
+    use slidewire_controller::reference::CsvReference;
+    let paper = Scenario::paper();
+    let t = paper.plant.control_period_s;
+    let rows = (0..paper.samples())
+        .map(|k| {
+            let r = Reference::PAPER.sample(k as f64 * t);
+            [r.q[0], r.q[1], r.qdot[0], r.qdot[1], r.qddot[0], r.qddot[1]]
+        })
+        .collect();
+    let table = CsvReference::new(t, rows).unwrap();
+    let inline = CsvReference::parse(&table.to_csv(), t).unwrap();
+    let csv = Scenario { reference: Reference::Csv(std::sync::Arc::new(inline)), ..paper.clone() };
+    csv.validate().unwrap();
+    let again = Scenario::from_toml_str(&csv.to_toml_string()).unwrap();
+    assert_eq!(
+        torques(&again, ControllerKind::Anfsmc, None),
+        torques(&paper, ControllerKind::Anfsmc, None)
+    );
+    // One row short of the run is refused by name.
+    let short = Scenario { duration_s: paper.duration_s + t, ..csv };
+    let err = short.validate().unwrap_err().to_string();
+    assert!(err.contains("reference") && err.contains("10000 rows, the run 10001"), "{err}");
+}

@@ -287,3 +287,93 @@ async fn an_agent_told_only_to_connect_listens_nowhere() {
     let _ = connecting.close().await;
     let _ = listener.close().await;
 }
+
+/// A scenario unlike the paper's in every part the controller must learn from the plant: its
+/// arm, nominal model, disturbance, reference, initial state and actuator.
+fn other_scenario() -> Scenario {
+    let text = r#"
+duration_s = 2.0
+control_period_s = 0.001
+substeps = 5
+actuator_limit_nm = 80.0
+safe_torque = "gravity_hold"
+settling_tolerance_rad = 0.002
+
+[initial]
+q_rad = [0.5, -0.25]
+qdot_rad_s = [0.1, 0.0]
+
+[arm]
+l1_m = 0.9
+l2_m = 0.7
+m1_kg = 0.8
+m2_kg = 1.2
+i1_kg_m2 = 4.0
+i2_kg_m2 = 3.0
+g_m_s2 = 9.81
+
+[nominal]
+l1_m = 0.9
+l2_m = 0.7
+m1_kg = 1.0
+m2_kg = 1.0
+i1_kg_m2 = 4.5
+i2_kg_m2 = 3.5
+g_m_s2 = 9.81
+
+[disturbance]
+kind = "none"
+
+[reference]
+kind = "sines"
+offset_rad = [0.6, -0.2]
+[[reference.terms]]
+amplitude_rad = [0.3, 0.2]
+frequency_hz = 0.5
+phase_rad = [0.0, 1.0]
+"#;
+    Scenario::from_toml_str(text).unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_controller_runs_the_scenario_the_plant_describes() {
+    // The controller's configuration names no reference, nominal model or actuator: it builds
+    // them from the scenario in the plant's run description, so the lockstep loop is the
+    // offline loop of this scenario, bit for bit.
+    let scenario = other_scenario();
+    let limit = scenario.plant.torque_limit_nm;
+    let (plant, controller) =
+        configs("scenario", ControllerKind::AnfsmcAs, &scenario, LoopMode::Lockstep);
+    let outcome = pair(plant, controller).await;
+    assert_eq!(outcome.controller.steps, 2_000);
+    let offline = offline_torques(ControllerKind::AnfsmcAs, &scenario, limit, 0);
+    assert_bit_identical(&networked_torques(&outcome), &offline, "anfsmc-as on a user scenario");
+    // And not the paper's loop by accident.
+    let paper =
+        offline_torques(ControllerKind::AnfsmcAs, &Scenario::paper().with_duration(2.0), limit, 0);
+    assert_ne!(offline[1..100], paper[1..100]);
+    let described = outcome.controller.scenario.as_ref().unwrap();
+    assert_eq!(Scenario::from_toml_str(&described.scenario_toml).unwrap(), scenario);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_scenario_the_law_cannot_serve_is_refused_with_the_reason() {
+    // No nominal model: every paper law uses one, so the controller refuses the run, and the
+    // pair's error says why (not only that the plant then found no controller).
+    let scenario = Scenario { nominal: None, ..other_scenario() };
+    let scenario = Scenario { safe_torque: slidewire_plant::SafeTorque::Zero, ..scenario };
+    let (mut plant, controller) =
+        configs("unservable", ControllerKind::Anfsmc, &scenario, LoopMode::Lockstep);
+    plant.lockstep_timeout = Duration::from_millis(200);
+    plant.lockstep_give_up = Duration::from_secs(1);
+    let err = tokio::time::timeout(
+        Duration::from_secs(120),
+        slidewire::demo::run_pair(plant, controller, Arc::new(AtomicBool::new(false))),
+    )
+    .await
+    .expect("the refused run did not end")
+    .err()
+    .expect("a scenario without a nominal model ran");
+    let text = format!("{err:#}");
+    assert!(text.contains("cannot serve") && text.contains("[nominal]"), "{text}");
+}

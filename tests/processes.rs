@@ -29,7 +29,7 @@ fn check_report_shape(v: &serde_json::Value) {
     };
     let set = |k: &[&str]| -> BTreeSet<String> { k.iter().map(|s| (*s).to_owned()).collect() };
     assert_eq!(keys(v), set(&common::REPORT_KEYS));
-    assert_eq!(v["schema"], "slidewire.report/1");
+    assert_eq!(v["schema"], "slidewire.report/2");
     assert_eq!(keys(&v["scenario"]), set(&common::SCENARIO_KEYS));
     for r in v["runs"].as_array().unwrap() {
         assert_eq!(keys(r), set(&common::RUN_KEYS));

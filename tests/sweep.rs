@@ -260,7 +260,7 @@ fn sweep_json_follows_the_report_schema() {
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let set = |k: &[&'static str]| k.iter().copied().collect::<BTreeSet<_>>();
     assert_eq!(keys_of(&v), set(&common::REPORT_KEYS));
-    assert_eq!(v["schema"], "slidewire.report/1");
+    assert_eq!(v["schema"], "slidewire.report/2");
     assert_eq!(v["command"], "sweep");
     assert_eq!(keys_of(&v["scenario"]), set(&common::SCENARIO_KEYS));
     let runs = v["runs"].as_array().unwrap();

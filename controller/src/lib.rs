@@ -3,7 +3,8 @@
 //!
 //! | module | what | paper |
 //! |---|---|---|
-//! | [`reference`] | desired trajectory `q_d(t)` and its derivatives | eq. (85) |
+//! | [`reference`] | desired trajectory `q_d(t)` and its derivatives: eq. (85), a step, sines, CSV | eq. (85) |
+//! | [`scenario`] | what a run simulates and the controller is told: the scenario TOML file | Section 4 |
 //! | [`shaping`] | `sign`, `Sig^α`, `D^r`, the nonsingular `f`, matrix norms | eqs. (1)–(2), (17)–(24) |
 //! | [`laws`] | one type per controller behind the [`Controller`] trait | Sections 3.1–3.3, eqs. (86)–(88) |
 //! | [`params`] | parameter errors and checks | Tables 1–2 |
@@ -23,10 +24,12 @@ pub mod params;
 pub mod phase;
 pub mod reference;
 pub mod registry;
+pub mod scenario;
 pub mod shaping;
 
 pub use laws::{ControlOutput, Controller, ControllerKind, Signals};
 pub use params::{ParamError, ParamFileError};
 pub use reference::{Reference, ReferenceSample};
 pub use registry::{Law, LawEntry, LawParams, LawSetup, LawSpec, ParamSet, Registry};
+pub use scenario::{Scenario, ScenarioError};
 pub use slidewire_plant::integrator::JointState;

@@ -90,7 +90,7 @@ mod tests {
         let law = Registry::paper().get(name).unwrap();
         let curve = law.surface(&params.effective(&law).unwrap()).unwrap();
         let mut ctl = params.build(&law, &LawSetup::paper(Some(50.0))).unwrap();
-        let r = Reference::Paper.sample(0.3);
+        let r = Reference::PAPER.sample(0.3);
         for k in -40..=40 {
             let e = [k as f64 * 0.037, -k as f64 * 0.021 + 0.004];
             let edot = [curve.edot_on_surface(0, e[0]), curve.edot_on_surface(1, e[1])];

@@ -61,8 +61,9 @@ use crate::shaping::NonsingularF;
 /// What a law is built for: the plant it will control, as the plant describes it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LawSetup {
-    /// The nominal model the law may use (`M0`, `C0`, `G0`).
-    pub nominal: ArmParams,
+    /// The nominal model the law may use (`M0`, `C0`, `G0`), if the scenario gives one; a law
+    /// that needs it calls [`LawSetup::nominal`], which refuses a scenario without one.
+    pub nominal: Option<ArmParams>,
     /// The actuator limit of eq. (3) the plant applies, N·m (`None`: an ideal actuator).
     pub actuator_limit_nm: Option<f64>,
     /// The control period `T`, s.
@@ -73,10 +74,22 @@ impl LawSetup {
     /// The paper's plant: its nominal model, 1 kHz, and the given actuator limit.
     pub fn paper(actuator_limit_nm: Option<f64>) -> Self {
         Self {
-            nominal: ArmParams::PAPER_NOMINAL,
+            nominal: Some(ArmParams::PAPER_NOMINAL),
             actuator_limit_nm,
             control_period_s: slidewire_plant::plant::PAPER_CONTROL_PERIOD_S,
         }
+    }
+
+    /// The nominal model, or the error that says the scenario lacks one (for a law that uses
+    /// `M0`, `C0`, `G0`).
+    pub fn nominal(&self) -> Result<ArmParams, ParamError> {
+        self.nominal.ok_or_else(|| {
+            ParamError::new(
+                "nominal",
+                "absent",
+                "this law uses the nominal model (M0, C0, G0): give the scenario a [nominal] table",
+            )
+        })
     }
 }
 
@@ -244,8 +257,8 @@ where
         params: &toml::Table,
         setup: &LawSetup,
     ) -> Result<Box<dyn Controller>, ParamFileError> {
-        if let Err(e) = setup.nominal.validate() {
-            return Err(ParamError::new("nominal", e.value, e.rule).into());
+        if let Some(Err(e)) = setup.nominal.map(|n| n.validate()) {
+            return Err(ParamError::new(format!("nominal.{}", e.name), e.value, e.rule).into());
         }
         let law = (self.build)(self.typed(params)?, setup)?;
         Ok(Box::new(law))
@@ -514,7 +527,7 @@ pub fn paper_law(kind: ControllerKind) -> Law {
     match kind {
         ControllerKind::Nfsmc => Law::new(
             LawEntry::new(name, "Sai et al. Section 3.1: NFSMC, eqs. (17)-(31)", |p, s| {
-                Nfsmc::new(p, s.nominal)
+                Nfsmc::new(p, s.nominal()?)
             })
             .title(title)
             .surface(|p: &NfsmcParams| nfsm_curve(&p.design))
@@ -524,7 +537,7 @@ pub fn paper_law(kind: ControllerKind) -> Law {
             LawEntry::new(
                 name,
                 "Sai et al. Section 3.2: adaptive NFSMC, eqs. (60)-(62)",
-                |p, s| Anfsmc::new(p, s.nominal),
+                |p, s| Anfsmc::new(p, s.nominal()?),
             )
             .title(title)
             .surface(|p: &AnfsmcParams| nfsm_curve(&p.design))
@@ -534,7 +547,7 @@ pub fn paper_law(kind: ControllerKind) -> Law {
             LawEntry::new(
                 name,
                 "Sai et al. Section 3.3: ANFSMC with the saturation compensator, eqs. (71)-(74)",
-                |p, s| AnfsmcAs::new(p, s.nominal, s.actuator_limit_nm),
+                |p, s| AnfsmcAs::new(p, s.nominal()?, s.actuator_limit_nm),
             )
             .title(title)
             .surface(|p: &AnfsmcAsParams| nfsm_curve(&p.anfsmc.design))
@@ -543,7 +556,7 @@ pub fn paper_law(kind: ControllerKind) -> Law {
         ),
         ControllerKind::Sfsmc => Law::new(
             LawEntry::new(name, "baseline SFSMC of Sai et al., eq. (86), Table 2", |p, s| {
-                Sfsmc::new(p, s.nominal)
+                Sfsmc::new(p, s.nominal()?)
             })
             .title(title)
             .surface(|p: &SfsmcParams| SurfaceCurve::Nfsm {
@@ -555,7 +568,7 @@ pub fn paper_law(kind: ControllerKind) -> Law {
         ),
         ControllerKind::Anftsmc => Law::new(
             LawEntry::new(name, "baseline ANFTSMC of Sai et al., eq. (87), Table 2", |p, s| {
-                Anftsmc::new(p, s.nominal)
+                Anftsmc::new(p, s.nominal()?)
             })
             .title(title)
             .surface(|p: &AnftsmcParams| SurfaceCurve::Anftsm {
@@ -567,7 +580,7 @@ pub fn paper_law(kind: ControllerKind) -> Law {
         ),
         ControllerKind::Fntsmc => Law::new(
             LawEntry::new(name, "baseline FNTSMC of Sai et al., eq. (88), Table 2", |p, s| {
-                Fntsmc::new(p, s.nominal)
+                Fntsmc::new(p, s.nominal()?)
             })
             .title(title)
             .surface(|p: &FntsmcParams| SurfaceCurve::Fntsm { gamma1: p.gamma1, gamma2: p.gamma2 }),
@@ -718,7 +731,7 @@ mod tests {
         let entry = |name: &str| {
             LawEntry::new(name, "test", |p: Gain, s: &LawSetup| {
                 let _ = (p.k, s.control_period_s);
-                Fntsmc::new(FntsmcParams::default(), s.nominal)
+                Fntsmc::new(FntsmcParams::default(), s.nominal()?)
             })
         };
         assert!(r.register(entry("my-law")).is_none());

@@ -50,7 +50,7 @@ impl Default for PlantConfig {
             control_period_s: PAPER_CONTROL_PERIOD_S,
             substeps: PAPER_SUBSTEPS,
             torque_limit_nm: None,
-            disturbance: Disturbance::Paper,
+            disturbance: Disturbance::PAPER,
             q0_rad: PAPER_Q0_RAD,
             qdot0_rad_s: PAPER_QDOT0_RAD_S,
         }

@@ -28,8 +28,9 @@ pub const MAX_SUBSTEPS: u32 = 10_000;
 pub const MAX_SIGNALS: usize = 8;
 /// Longest signal name, bytes.
 pub const MAX_SIGNAL_NAME: usize = 32;
-/// Longest `ScenarioInfo::scenario_toml`, bytes.
-pub const MAX_SCENARIO_TOML: usize = 1 << 20;
+/// Longest `ScenarioInfo::scenario_toml`, bytes: 16 MiB, room for a CSV reference of about two
+/// minutes at 1 kHz (a row is about 110 bytes).
+pub const MAX_SCENARIO_TOML: usize = 16 << 20;
 
 /// Why a decoded message is not plausible.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

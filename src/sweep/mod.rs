@@ -47,10 +47,10 @@ use self::margins::{
     ControllerMargins, DELAY_LIMIT, JITTER_LIMIT, MISS_LIMIT, MISS_WINDOW, MarginKind, MarginTask,
 };
 use self::progress::Progress;
-use crate::commands::load_params;
+use crate::commands::{load_params, load_scenario};
 use crate::report::{CellEntry, Report, ReportCommand, RunEntry};
 use crate::scenario::Scenario;
-use crate::studies::{RunResult, StudyError, par_map};
+use crate::studies::{RunResult, RunSpec, StudyError, par_map};
 
 /// Seeds of a random cell and of every jitter probe, by default.
 pub const DEFAULT_SEEDS: u64 = 4;
@@ -60,6 +60,8 @@ pub const DEFAULT_SEEDS: u64 = 4;
 pub struct SweepOptions {
     /// Controllers (default: every law of `laws`).
     pub controllers: Vec<Law>,
+    /// A scenario file (default: the paper's scenario).
+    pub scenario: Option<PathBuf>,
     /// The laws the parameter file's tables may name (default: the paper's six).
     pub laws: Registry,
     /// Constant delays.
@@ -99,6 +101,7 @@ impl Default for SweepOptions {
         let list = |s: &str| SpanList::parse(s).unwrap_or(SpanList(Vec::new()));
         Self {
             controllers: Registry::paper().laws().to_vec(),
+            scenario: None,
             laws: Registry::paper(),
             delays: list("0,1,2,5,10,20ms"),
             jitters: list("0"),
@@ -181,11 +184,7 @@ fn collect<T>(results: Vec<Option<Result<T, StudyError>>>) -> anyhow::Result<Vec
 /// The whole sweep, without printing or writing: grid cells, then margins.
 pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepReport, Scenario)> {
     let params = load_params(opts.params.as_ref(), &opts.laws)?;
-    let mut scenario = Scenario::paper();
-    if let Some(d) = opts.duration_s {
-        scenario = scenario.with_duration(d);
-    }
-    scenario.validate().context("check --duration")?;
+    let scenario = load_scenario(opts.scenario.as_deref(), opts.duration_s)?;
     anyhow::ensure!(
         scenario.duration_s > WINDOW_S,
         "the criterion judges the last {WINDOW_S} s of a run: --duration must be longer"
@@ -196,7 +195,15 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
     let period = std::time::Duration::from_secs_f64(period_s);
     let trace = opts.delay_trace.as_deref().map(load_delay_trace).transpose()?;
     let grid = Grid {
-        specs: opts.controllers.iter().map(|law| sweep_spec(law.clone())).collect(),
+        // The scenario's actuator for every law, or each law's own default when it sets none.
+        specs: opts
+            .controllers
+            .iter()
+            .map(|law| match scenario.plant.torque_limit_nm {
+                Some(limit) => RunSpec::new(law.clone(), Some(limit)),
+                None => sweep_spec(law.clone()),
+            })
+            .collect(),
         delays: opts.delays.samples(period_s),
         jitters: opts.jitters.samples(period_s),
         losses: opts.losses.clone(),

@@ -50,13 +50,18 @@ pub const REPORT_KEYS: [&str; 8] =
     ["schema", "command", "scenario", "runs", "network", "recording", "sweep", "interrupted"];
 
 /// The keys of `scenario`.
-pub const SCENARIO_KEYS: [&str; 8] = [
-    "plant",
-    "nominal",
-    "reference",
+pub const SCENARIO_KEYS: [&str; 13] = [
     "duration_s",
+    "control_period_s",
+    "substeps",
+    "actuator_limit_nm",
     "safe_torque",
     "settling_tolerance_rad",
+    "initial",
+    "arm",
+    "nominal",
+    "disturbance",
+    "reference",
     "samples",
     "parameters",
 ];

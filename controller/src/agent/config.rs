@@ -2,12 +2,10 @@
 
 use std::time::Duration;
 
-use slidewire_plant::ArmParams;
 use slidewire_protocol::Keys;
 use slidewire_protocol::inject::LinkSpec;
 use slidewire_protocol::session::LoopWait;
 
-use crate::reference::Reference;
 use crate::registry::{Law, ParamSet};
 
 /// Everything the controller agent needs.
@@ -19,10 +17,6 @@ pub struct ControllerAgentConfig {
     pub law: Law,
     /// The parameter tables (`--params`); the law uses its own.
     pub params: ParamSet,
-    /// The nominal model the law uses.
-    pub nominal: ArmParams,
-    /// The reference to track.
-    pub reference: Reference,
     /// Emulation of the state direction (inbound).
     pub inject_in: LinkSpec,
     /// Emulation of the command direction (outbound).
@@ -53,15 +47,14 @@ pub struct ControllerAgentConfig {
 }
 
 impl ControllerAgentConfig {
-    /// Defaults for `keys` and `law`: the law's own parameters, the paper's reference, no
-    /// injection.
+    /// Defaults for `keys` and `law`: the law's own parameters, no injection. (The nominal model,
+    /// the reference and the actuator limit are the plant's: the agent reads them from the
+    /// scenario of the plant's run description.)
     pub fn new(keys: Keys, law: Law) -> Self {
         Self {
             keys,
             law,
             params: ParamSet::defaults(),
-            nominal: ArmParams::PAPER_NOMINAL,
-            reference: Reference::Paper,
             inject_in: LinkSpec::default(),
             inject_out: LinkSpec::default(),
             seed: 0,

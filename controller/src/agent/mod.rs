@@ -1,7 +1,8 @@
 //! The controller agent: one control law behind a Zenoh session.
 //!
-//! It learns the scenario from the plant's run description (control period, actuator limit,
-//! loop mode), then answers every [`StateSample`] with a [`Command`] and publishes
+//! It learns the scenario from the plant's run description (the whole scenario file: nominal
+//! model, reference, control period, actuator limit; and the loop mode), builds its law for it
+//! or refuses it with the reason ([`serve`]), then answers every [`StateSample`] with a [`Command`] and publishes
 //! [`ControllerTelemetry`].
 //!
 //! Latency injection (see [`slidewire_protocol::inject`]):
@@ -55,7 +56,8 @@ pub use config::ControllerAgentConfig;
 pub use report::ControllerRunReport;
 
 use crate::params::{ParamError, ParamFileError};
-use crate::registry::LawSetup;
+use crate::reference::Reference;
+use crate::scenario::Scenario;
 use handshake::{wait_for_command_subscriber, wait_for_dashboard, wait_for_plant};
 use injection::pump_real_time;
 use respond::{Responder, ResponderCounts, Role};
@@ -81,6 +83,16 @@ pub enum ControllerAgentError {
     /// A zenoh declaration failed.
     #[error("zenoh: {0}")]
     Zenoh(String),
+    /// The plant's scenario cannot be served by this law.
+    #[error("law `{law}` cannot serve the scenario of robot `{robot}`'s plant: {reason}")]
+    Unservable {
+        /// Robot id.
+        robot: String,
+        /// The law.
+        law: String,
+        /// Why (the scenario's field, or what the law needs).
+        reason: String,
+    },
     /// A restarted plant runs in another loop mode than the injection was wired for.
     #[error(
         "the plant of robot `{robot}` restarted in {now:?} mode, but this controller's latency injection was set up for {was:?}: restart the controller"
@@ -112,12 +124,57 @@ pub enum ControllerAgentError {
 // A law may produce exactly as many signals as the wire carries.
 const _: () = assert!(crate::laws::MAX_SIGNALS == slidewire_protocol::plausible::MAX_SIGNALS);
 
-/// What the law is built for: the plant's actuator and period, the configured nominal model.
-pub(super) fn law_setup(config: &ControllerAgentConfig, scenario: &ScenarioInfo) -> LawSetup {
-    LawSetup {
-        nominal: config.nominal,
-        actuator_limit_nm: scenario.torque_limit_nm,
-        control_period_s: scenario.control_period_s,
+/// What the controller serves on one run of the plant: the law built for the plant's scenario,
+/// its checked signal names, and the reference it tracks.
+pub(super) struct Served {
+    pub(super) law: Box<dyn crate::Controller>,
+    pub(super) signal_names: Vec<String>,
+    pub(super) reference: Reference,
+}
+
+/// Reads the scenario of the plant's run description and builds the law for it; a scenario
+/// that contradicts the description's own fields, or that the law cannot serve (it needs a
+/// nominal model the scenario lacks, say), is refused with the reason.
+pub(super) fn serve(
+    config: &ControllerAgentConfig,
+    info: &ScenarioInfo,
+) -> Result<Served, ControllerAgentError> {
+    let refuse = |reason: String| ControllerAgentError::Unservable {
+        robot: config.keys.robot().to_owned(),
+        law: config.law.name().to_owned(),
+        reason,
+    };
+    let scenario = plant_scenario(info).map_err(refuse)?;
+    let setup = scenario.law_setup(info.torque_limit_nm);
+    let law = config.params.build(&config.law, &setup).map_err(|e| refuse(e.to_string()))?;
+    let signal_names = checked_signal_names(law.as_ref())?;
+    Ok(Served { law, signal_names, reference: scenario.reference })
+}
+
+/// The scenario a run description carries (an empty `scenario_toml`: the paper's, at the
+/// description's period and actuator), checked against the description's own fields.
+fn plant_scenario(info: &ScenarioInfo) -> Result<Scenario, String> {
+    if info.scenario_toml.is_empty() {
+        let mut s = Scenario::paper().with_saturation(info.torque_limit_nm);
+        s.plant.control_period_s = info.control_period_s;
+        s.plant.substeps = info.substeps;
+        s.plant.q0_rad = info.q0_rad;
+        s.plant.qdot0_rad_s = info.qdot0_rad_s;
+        return Ok(s);
+    }
+    let s = Scenario::from_toml_str(&info.scenario_toml).map_err(|e| e.to_string())?;
+    let p = &s.plant;
+    let agree = p.control_period_s == info.control_period_s
+        && p.substeps == info.substeps
+        && p.torque_limit_nm == info.torque_limit_nm
+        && p.q0_rad == info.q0_rad
+        && p.qdot0_rad_s == info.qdot0_rad_s;
+    if agree {
+        Ok(s)
+    } else {
+        Err("its scenario file contradicts the run description's period, sub-steps, actuator \
+             limit or initial state"
+            .into())
     }
 }
 
@@ -185,8 +242,7 @@ pub fn run_controller(
         });
     };
     let scenario = plant.scenario.clone();
-    let law = config.params.build(&config.law, &law_setup(config, &scenario))?;
-    let signal_names = checked_signal_names(law.as_ref())?;
+    let Served { law, signal_names, reference } = serve(config, &scenario)?;
     info!(
         robot = keys.robot(),
         controller = config.law.name(),
@@ -219,7 +275,7 @@ pub fn run_controller(
         controller_id,
         law,
         signal_names,
-        reference: config.reference,
+        reference,
         dt_s: scenario.control_period_s,
         telemetry: config.telemetry,
         cmd_pub,

@@ -355,14 +355,14 @@ impl Responder {
     pub(super) fn start_run(
         &mut self,
         run_id: u64,
-        law: Box<dyn Controller>,
-        signal_names: Vec<String>,
+        served: super::Served,
         dt_s: f64,
         lockstep_line: Option<LinkEmulator<StateSample>>,
     ) {
         self.run_id = run_id;
-        self.law = law;
-        self.signal_names = signal_names;
+        self.law = served.law;
+        self.signal_names = served.signal_names;
+        self.reference = served.reference;
         self.dt_s = dt_s;
         self.lockstep_line = lockstep_line;
         self.last_k = None;

@@ -170,8 +170,7 @@ impl<'a> Supervisor<'a> {
             });
         }
         let c = self.config;
-        let law = c.params.build(&c.law, &super::law_setup(c, &run.scenario))?;
-        let signal_names = super::checked_signal_names(law.as_ref())?;
+        let served = super::serve(c, &run.scenario)?;
         let line = lockstep_line(c, &run.scenario);
         info!(
             robot = c.keys.robot(),
@@ -181,7 +180,7 @@ impl<'a> Supervisor<'a> {
             "new run {}: scenario re-read, law reset to its initial state",
             id_hex(run.run_id)
         );
-        self.lock()?.start_run(run.run_id, law, signal_names, run.scenario.control_period_s, line);
+        self.lock()?.start_run(run.run_id, served, run.scenario.control_period_s, line);
         self.scenario = run.scenario;
         Ok(())
     }

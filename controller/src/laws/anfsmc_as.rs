@@ -136,7 +136,7 @@ mod tests {
         let mut plain = Anfsmc::new(AnfsmcParams::default(), nominal).unwrap();
         let mut with_as = AnfsmcAs::new(AnfsmcAsParams::default(), nominal, None).unwrap();
         let x = JointState { q: Vec2::new(1.0, 1.5), qdot: Vec2::new(0.1, -0.2) };
-        let r = crate::reference::Reference::Paper.sample(0.0);
+        let r = crate::reference::Reference::PAPER.sample(0.0);
         let a = plain.step(&x, &r, 1e-3);
         let b = with_as.step(&x, &r, 1e-3);
         assert_eq!(b.delta_u_nm, Some(Vec2::zeros()));

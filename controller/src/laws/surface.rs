@@ -164,7 +164,7 @@ mod tests {
                 surf.c1[1] * surf.f.value(e[1]) + surf.c2[1] * crate::shaping::sig(e[1], 1.9),
             )
         };
-        let r = Reference::Paper.sample(0.0);
+        let r = Reference::PAPER.sample(0.0);
         let h = 1e-6;
         for i in 1..200 {
             let t = i as f64 * 0.01;
@@ -178,7 +178,7 @@ mod tests {
     #[test]
     fn surface_vanishes_on_the_reference() {
         let surf = SlidingSurface::new(0.3, 1.9, [5.0, 5.0], [5.0, 5.0], BetaFactor::Included);
-        let r = Reference::Paper.sample(0.7);
+        let r = Reference::PAPER.sample(0.7);
         let sv = surf.evaluate(&JointState { q: r.q, qdot: r.qdot }, &r);
         assert_eq!(sv.s, Vec2::zeros());
         assert_eq!(sv.sdot_shape, Vec2::zeros());

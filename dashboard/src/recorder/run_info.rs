@@ -2,7 +2,8 @@
 //!
 //! Each agent describes its run once ([`RunInfo`]). The recorder writes it as the static
 //! properties `/__properties/<r>/<agent>` (`agent`, `protocol_version`, `software_version`;
-//! `controller` and `parameters_toml` from the controller; `scenario_json` from the plant), logs
+//! `controller` and `parameters_toml` from the controller; `scenario_json` and the whole
+//! `scenario_toml` from the plant), logs
 //! an event that the agent joined, and takes the link lengths for drawing the arm from the
 //! scenario's `details_json` (`{"arm": {"l1_m": …, "l2_m": …}}`), the actuator limit for the
 //! torque views from the scenario, and the sliding surface of the phase planes from the
@@ -118,6 +119,14 @@ impl Recorder {
         if let (Some(s), Some(details)) = (&info.scenario, &details) {
             let scenario = serde_json::to_string(&ScenarioJson::new(s, details)).map_err(rerr)?;
             values = values.with_component::<rerun::components::Text>("scenario_json", [scenario]);
+        }
+        if let Some(s) = info.scenario.as_ref().filter(|s| !s.scenario_toml.is_empty()) {
+            // The whole scenario file, as the controller read it (bounded by the plausibility
+            // check of run descriptions).
+            values = values.with_component::<rerun::components::Text>(
+                "scenario_toml",
+                [s.scenario_toml.clone()],
+            );
         }
         self.rec.send_property(format!("{robot}/{agent}"), &values).map_err(rerr)?;
         self.send_layout()?;

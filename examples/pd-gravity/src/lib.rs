@@ -79,7 +79,7 @@ pub fn registry() -> Registry {
     let mut laws = Registry::paper();
     laws.register(
         LawEntry::new("pd-gravity", "PD + gravity compensation on the nominal model", |p, s| {
-            Ok(PdGravity { gains: p, nominal: s.nominal })
+            Ok(PdGravity { gains: p, nominal: s.nominal()? })
         })
         .title("PD+G"),
     );

@@ -32,8 +32,8 @@ pub struct PlantAgentConfig {
     pub keys: Keys,
     /// The simulated arm (its actuator limit is the plant's: the controller learns it).
     pub plant: PlantConfig,
-    /// Nominal model, for the gravity-hold safe torque.
-    pub nominal: ArmParams,
+    /// Nominal model, for the gravity-hold safe torque (required by it).
+    pub nominal: Option<ArmParams>,
     /// Samples to run (`duration / period`).
     pub samples: u64,
     /// Loop pacing.
@@ -90,7 +90,7 @@ impl PlantAgentConfig {
         Self {
             keys,
             plant,
-            nominal: ArmParams::PAPER_NOMINAL,
+            nominal: Some(ArmParams::PAPER_NOMINAL),
             samples,
             mode: LoopMode::Lockstep,
             safe_torque: SafeTorque::Zero,
@@ -113,6 +113,12 @@ impl PlantAgentConfig {
             scenario_toml: String::new(),
             progress_every: Duration::from_secs(1),
         }
+    }
+
+    /// The safe torque at `q` (zero for gravity hold without a nominal model, which
+    /// `run_plant` refuses before the run).
+    pub(crate) fn safe_torque_at(&self, q: &crate::Vec2) -> crate::Vec2 {
+        self.nominal.map_or_else(crate::Vec2::zeros, |n| self.safe_torque.torque(&n, q))
     }
 
     pub(crate) fn period(&self) -> Duration {

@@ -324,7 +324,7 @@ impl LoopState {
                 Some((t, k)) if watchdog == WatchdogState::Ok => (t, Some(k)),
                 _ => {
                     self.net.safe_torque_periods += 1;
-                    (self.config.safe_torque.torque(&self.config.nominal, &s.q), None)
+                    (self.config.safe_torque_at(&s.q), None)
                 }
             };
         let tau_applied = saturate(&tau_cmd, self.config.plant.torque_limit_nm);

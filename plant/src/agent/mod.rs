@@ -54,7 +54,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use slidewire_protocol::session::{Inbox, WaitPolicy, now_unix_ns};
-use slidewire_protocol::{LoopMode, fresh_id, id_hex};
+use slidewire_protocol::{AgentKind, LoopMode, fresh_id, id_hex};
 use tracing::{info, warn};
 use zenoh::Wait as _;
 
@@ -107,10 +107,27 @@ pub enum PlantAgentError {
     /// A message could not be encoded.
     #[error(transparent)]
     Encode(#[from] slidewire_protocol::wire::EncodeError),
+    /// The configuration cannot be run or described on the wire.
+    #[error("the plant cannot run this scenario: {0}")]
+    Scenario(String),
 }
 
 pub(super) fn zerr(e: impl std::fmt::Display) -> PlantAgentError {
     PlantAgentError::Zenoh(e.to_string())
+}
+
+/// Refuses, before anything is declared, a configuration the loop cannot run or whose run
+/// description a controller would refuse as implausible (so the reason is told here, once).
+fn check_config(config: &PlantAgentConfig, run_id: u64) -> Result<(), PlantAgentError> {
+    config.plant.validate()?;
+    if config.safe_torque == crate::SafeTorque::GravityHold && config.nominal.is_none() {
+        return Err(PlantAgentError::Scenario(
+            "the gravity-hold safe torque needs a nominal model".into(),
+        ));
+    }
+    let info = handshake::run_info(config, run_id);
+    slidewire_protocol::plausible::check_run_info(&info, config.keys.robot(), AgentKind::Plant)
+        .map_err(|e| PlantAgentError::Scenario(format!("its run description: {e}")))
 }
 
 /// Capacity of the command hand-off queue; beyond it, samples are dropped (counted in the
@@ -137,6 +154,7 @@ pub fn run_plant_into(
 ) -> Result<PlantRunReport, PlantAgentError> {
     let keys = &config.keys;
     let run_id = fresh_id();
+    check_config(config, run_id)?;
     info!(robot = keys.robot(), "run {}", id_hex(run_id));
     let pubs = declare_publishers(session, keys)?;
     let received = Arc::new(AtomicU64::new(0));
