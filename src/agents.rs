@@ -215,6 +215,7 @@ pub async fn plant(
     for l in locators(&session).await {
         println!("plant {} listening on {l}", config.keys.robot());
     }
+    let plant_name = config.model.name().to_owned();
     // Metrics and trace are streamed: a run of any length keeps no per-sample records.
     let mut config = config;
     config.record = false;
@@ -250,8 +251,13 @@ pub async fn plant(
     if let (Some(path), Some(kind)) = (&json, controller_kind) {
         // The task only fails if it panicked: then the kind is as unknown as if nobody answered.
         let controller = kind.await.ok().flatten();
-        let run =
-            RunEntry::measured_at_plant(controller, laws, scenario.plant.torque_limit_nm, metrics);
+        let run = RunEntry::measured_at_plant(
+            &plant_name,
+            controller,
+            laws,
+            scenario.plant.torque_limit_nm,
+            metrics,
+        );
         let mut doc = Report::new(ReportCommand::Plant, scenario, None, vec![run]);
         doc.network = Some(report.network.clone());
         doc.interrupted = report.interrupted;

@@ -21,8 +21,8 @@ use crate::sweep::grid::{List, Loss, Misses, SpanList};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use slidewire_controller::agent::ControllerAgentConfig;
 use slidewire_controller::{ControllerKind, Law, Registry};
-use slidewire_plant::SafeTorque;
 use slidewire_plant::agent::Timing;
+use slidewire_plant::{PlantEntry, Plants, SafeTorque};
 use slidewire_protocol::inject::{LinkSpec, Span, parse_span};
 use slidewire_protocol::keys::{DEFAULT_PREFIX, DEFAULT_ROBOT};
 use slidewire_protocol::session::{LoopWait, Mode, SessionOptions};
@@ -149,6 +149,10 @@ enum Command {
         /// plant's run description. Default: the paper's Section 4.
         #[arg(long, value_name = "FILE")]
         scenario: Option<PathBuf>,
+        /// The plant this agent serves (`plants` lists them): `arm`, the paper's simulated arm,
+        /// or one of the program's own (a simulator, a robot's driver).
+        #[arg(long, value_name = "NAME", default_value = slidewire_plant::SIMULATED_ARM)]
+        plant: String,
         /// Symmetric actuator limit in N·m, over the scenario's (the plant owns it; the
         /// controller learns it).
         #[arg(long, value_name = "NM")]
@@ -275,6 +279,8 @@ enum Command {
     Link(crate::link::LinkArgs),
     /// List the registered laws: the paper's six and the program's own.
     Laws,
+    /// List the registered plants: the paper's simulated arm and the program's own.
+    Plants,
     /// Print a scenario as a TOML file: the paper's Section 4, or --scenario FILE checked field
     /// by field (a CSV reference inline): a starting point for your own arm and scenario.
     Scenario {
@@ -341,7 +347,7 @@ struct SweepArgs {
 }
 
 impl SweepArgs {
-    fn into_options(self, laws: &Registry) -> anyhow::Result<SweepOptions> {
+    fn into_options(self, laws: &Registry, plants: &Plants) -> anyhow::Result<SweepOptions> {
         let a = self;
         let controllers = if a.controllers == "all" {
             laws.laws().to_vec()
@@ -350,6 +356,7 @@ impl SweepArgs {
         };
         Ok(SweepOptions {
             controllers,
+            plant: plant(plants, &a.common.plant)?,
             scenario: a.common.scenario,
             laws: laws.clone(),
             delays: a.delays,
@@ -380,6 +387,10 @@ struct CommonArgs {
     /// Run length in seconds (default: the scenario's; the paper's is 10 s).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
+    /// The plant (`plants` lists them): `arm`, the paper's simulated arm, or one of the
+    /// program's own.
+    #[arg(long, value_name = "NAME", default_value = slidewire_plant::SIMULATED_ARM)]
+    plant: String,
     /// TOML file overriding controller parameters (see `slidewire params`).
     #[arg(long, value_name = "FILE")]
     params: Option<PathBuf>,
@@ -560,8 +571,10 @@ fn offline(
     plots: Option<PathBuf>,
     rrd: Option<PathBuf>,
     laws: &Registry,
-) -> OfflineOptions {
-    OfflineOptions {
+    plants: &Plants,
+) -> anyhow::Result<OfflineOptions> {
+    Ok(OfflineOptions {
+        plant: plant(plants, &common.plant)?,
         scenario: common.scenario,
         duration_s: common.duration,
         params: common.params,
@@ -569,7 +582,12 @@ fn offline(
         plots,
         rrd,
         laws: laws.clone(),
-    }
+    })
+}
+
+/// The plant `--plant` names.
+fn plant(plants: &Plants, name: &str) -> anyhow::Result<PlantEntry> {
+    plants.get(name).map_err(|e| anyhow::anyhow!("--plant: {e}"))
 }
 
 /// The law `-c` names.
@@ -577,7 +595,7 @@ fn law(laws: &Registry, name: &str) -> anyhow::Result<Law> {
     laws.get(name).map_err(|e| anyhow::anyhow!("--controller: {e}"))
 }
 
-async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
+async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
     match cli.command {
         Command::Simulate {
             controller,
@@ -592,12 +610,12 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
             saturation,
             delay_samples,
             delay_trace.as_deref(),
-            &offline(common, plots, rrd, laws),
+            &offline(common, plots, rrd, laws, plants)?,
         )
         .map(drop),
-        Command::Sweep(args) => crate::sweep::sweep(&args.into_options(laws)?).map(drop),
+        Command::Sweep(args) => crate::sweep::sweep(&args.into_options(laws, plants)?).map(drop),
         Command::Compare { common, plots, rrd } => {
-            commands::compare(&offline(common, plots, rrd, laws)).map(drop)
+            commands::compare(&offline(common, plots, rrd, laws, plants)?).map(drop)
         }
         Command::Dashboard { rrd, viewer, robots, prefix, flush_every, no_footer, zenoh } => {
             let session = zenoh.into();
@@ -611,6 +629,12 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
             crate::agents::router(zenoh_config, listen, connect).await
         }
         Command::Link(args) => crate::link::run(args).await,
+        Command::Plants => {
+            for p in plants.entries() {
+                println!("{:<12} {}", p.name(), p.summary());
+            }
+            Ok(())
+        }
         Command::Laws => {
             for l in laws.laws() {
                 println!("{:<12} {:<10} {}", l.name(), l.title(), l.summary());
@@ -657,6 +681,7 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
             };
             let opts = DemoOptions {
                 law,
+                plant: plant(plants, &common.plant)?,
                 scenario: common.scenario,
                 laws: laws.clone(),
                 saturation_nm: saturation,
@@ -677,6 +702,7 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
         }
         Command::Plant {
             scenario,
+            plant: plant_name,
             saturation,
             realtime,
             timing,
@@ -719,6 +745,7 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
                 Default::default(),
                 mode,
             );
+            config.model = plant(plants, &plant_name)?;
             config.timing = timing.into();
             config.spin_margin = spin_margin;
             config.lockstep_timeout = lockstep_timeout;
@@ -786,6 +813,13 @@ async fn run(cli: Cli, laws: &Registry) -> anyhow::Result<()> {
 /// `-c` from it, and `--params` tables are checked against it. A user's binary registers its
 /// own laws beside the paper's and calls this from its `main`.
 pub fn main(laws: Registry) -> ExitCode {
+    main_with(laws, Plants::paper())
+}
+
+/// [`main`] with the plants of `plants` too: `--plant NAME` on `simulate`, `compare`, `sweep`,
+/// `demo` and `plant` picks one (a user's simulator, or a robot's driver, beside the paper's
+/// simulated `arm`).
+pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
     // ANSI colours only on a terminal, and never when NO_COLOR is set to anything non-empty
     // (https://no-color.org): logs redirected to a file or a pipe stay plain text.
     let colour = std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
@@ -808,7 +842,7 @@ pub fn main(laws: Registry) -> ExitCode {
                 return ExitCode::FAILURE;
             }
         };
-    match runtime.block_on(run(cli, &laws)) {
+    match runtime.block_on(run(cli, &laws, &plants)) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

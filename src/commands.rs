@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use anyhow::Context as _;
 use slidewire_controller::{Law, ParamSet, Registry};
+use slidewire_plant::PlantEntry;
 
 use crate::offline::CommandPath;
 use crate::plots::write_figures;
@@ -31,6 +32,8 @@ pub struct OfflineOptions {
     pub rrd: Option<PathBuf>,
     /// The laws `-c` and the parameter file's tables may name.
     pub laws: Registry,
+    /// The plant the runs use (`--plant`; default: the paper's simulated arm).
+    pub plant: PlantEntry,
 }
 
 impl OfflineOptions {
@@ -80,7 +83,8 @@ pub fn simulate(
     let params = load_params(opts.params.as_ref(), &opts.laws)?;
     let scenario = scenario_for(opts)?;
     // --saturation over the scenario's actuator.
-    let spec = RunSpec::new(law, saturation_nm.or(scenario.plant.torque_limit_nm));
+    let spec =
+        RunSpec::new(law, saturation_nm.or(scenario.plant.torque_limit_nm)).on(opts.plant.clone());
     let path = match delay_trace {
         Some(file) => {
             anyhow::ensure!(delay_samples == 0, "--delay-trace replaces --delay-samples: give one");
@@ -130,7 +134,7 @@ pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
             slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM
         );
     }
-    let specs = paper_studies();
+    let specs: Vec<_> = paper_studies().into_iter().map(|s| s.on(opts.plant.clone())).collect();
     let started = Instant::now();
     let results = run_all(&specs, &scenario, &params, opts.keep_traces())?;
     let elapsed = started.elapsed();

@@ -37,6 +37,8 @@ pub struct DemoOptions {
     pub law: Law,
     /// A scenario file (default: the paper's scenario).
     pub scenario: Option<PathBuf>,
+    /// The plant the plant agent serves (default: the paper's simulated arm).
+    pub plant: slidewire_plant::PlantEntry,
     /// The laws the parameter file may name and the dashboard draws surfaces of.
     pub laws: Registry,
     /// Actuator limit, N·m.
@@ -342,6 +344,7 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     let mode = if opts.real_time { LoopMode::RealTime } else { LoopMode::Lockstep };
     let (mut plant, mut controller) =
         agent_configs(&scenario, &keys, opts.law.clone(), params.clone(), mode);
+    plant.model = opts.plant.clone();
     plant.inject_in = opts.inject;
     plant.seed = opts.seed;
     plant.timing = opts.timing;
@@ -423,7 +426,7 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
         None => None,
     };
     let outcome = outcome?;
-    let spec = RunSpec::new(opts.law.clone(), opts.saturation_nm);
+    let spec = RunSpec::new(opts.law.clone(), opts.saturation_nm).on(opts.plant.clone());
     let (metrics, digest) = {
         let mut s = sink.lock().map_err(|_| anyhow::anyhow!("the plant's sink was poisoned"))?;
         (s.finish()?.0, s.digest)

@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use slidewire_controller::{ControlOutput, Controller, ReferenceSample};
 use slidewire_plant::integrator::JointState;
-use slidewire_plant::{Plant, PlantError, Vec2, saturate};
+use slidewire_plant::{PlantEntry, PlantError, Vec2, saturate};
 use slidewire_protocol::inject::{
     DelayTrace, LinkEmulator, LinkSpec, MissPattern, Span, TraceReplay, stream_seed,
 };
@@ -187,7 +187,8 @@ pub fn run_closed_loop(
     delay_samples: usize,
     on_sample: &mut dyn FnMut(&LoopSample),
 ) -> Result<RunOutcome, RunError> {
-    run_closed_loop_with(scenario, controller, &CommandPath::delay(delay_samples), &mut |s| {
+    let (arm, path) = (PlantEntry::simulated_arm(), CommandPath::delay(delay_samples));
+    run_closed_loop_with(scenario, &arm, controller, &path, &mut |s| {
         on_sample(s);
         ControlFlow::Continue(())
     })
@@ -198,12 +199,13 @@ pub fn run_closed_loop(
 /// then cover the samples run).
 pub fn run_closed_loop_with(
     scenario: &Scenario,
+    plant: &PlantEntry,
     controller: &mut dyn Controller,
     path: &CommandPath,
     on_sample: &mut dyn FnMut(&LoopSample) -> ControlFlow<()>,
 ) -> Result<RunOutcome, RunError> {
     scenario.validate()?;
-    let mut plant = Plant::new(scenario.plant.clone())?;
+    let mut plant = plant.build(&scenario.plant)?;
     let dt = scenario.plant.control_period_s;
     let limit = scenario.plant.torque_limit_nm;
     let mut metrics = MetricsAccumulator::new(scenario.settling_tolerance_rad);
@@ -239,7 +241,7 @@ pub fn run_closed_loop_with(
         if flow.is_break() {
             break;
         }
-        plant.step(tau_cmd)?;
+        plant.step(tau_applied)?;
     }
     Ok(RunOutcome {
         metrics: metrics.finish(),

@@ -116,6 +116,8 @@ pub struct RunEntry {
     pub controller: Option<String>,
     /// Actuator limit, N·m, or `None` for an ideal actuator.
     pub saturation: Option<f64>,
+    /// The plant (`arm`: the paper's simulated arm; a user's, by its registered name).
+    pub plant: String,
     /// The metrics, computed by [`crate::metrics::MetricsAccumulator`] for every command.
     #[serde(flatten)]
     pub metrics: Metrics,
@@ -199,8 +201,10 @@ impl From<&RunReport> for RunEntry {
             fixed_time_bounds,
             // Not part of the report: what a recording of the run names its signals.
             signal_names: _,
+            plant,
         } = r.clone();
         Self {
+            plant,
             name,
             controller: Some(controller.name().to_owned()),
             saturation,
@@ -231,6 +235,7 @@ impl RunEntry {
     /// name), or [`UNKNOWN_RUN_NAME`]; parameters, bounds and the controller's final state are
     /// `None`.
     pub fn measured_at_plant(
+        plant: &str,
         controller: Option<String>,
         laws: &Registry,
         saturation_nm: Option<f64>,
@@ -246,6 +251,7 @@ impl RunEntry {
             name,
             controller,
             saturation: saturation_nm,
+            plant: plant.to_owned(),
             metrics,
             final_b_hat: None,
             final_zeta: None,
@@ -466,6 +472,7 @@ mod tests {
         ] {
             let controller = controller.map(str::to_owned);
             let entry = RunEntry::measured_at_plant(
+                slidewire_plant::SIMULATED_ARM,
                 controller.clone(),
                 &Registry::paper(),
                 Some(50.0),

@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use serde::Serialize;
 use slidewire_controller::bounds::FixedTimeBounds;
 use slidewire_controller::{Controller, ControllerKind, Law, ParamFileError, ParamSet};
+use slidewire_plant::PlantEntry;
 use slidewire_plant::plant::PAPER_TORQUE_LIMIT_NM;
 
 use crate::metrics::Metrics;
@@ -22,6 +23,8 @@ pub struct RunSpec {
     pub law: Law,
     /// Actuator limit, N·m (`None`: ideal actuator).
     pub saturation_nm: Option<f64>,
+    /// The plant it runs on (default: the paper's simulated arm).
+    pub plant: PlantEntry,
 }
 
 impl RunSpec {
@@ -35,7 +38,13 @@ impl RunSpec {
         } else {
             base
         };
-        Self { name, law, saturation_nm }
+        Self { name, law, saturation_nm, plant: PlantEntry::default() }
+    }
+
+    /// The same run on `plant`.
+    pub fn on(mut self, plant: PlantEntry) -> Self {
+        self.plant = plant;
+        self
     }
 
     /// A run of `law` with the actuator its entry asks for by default (ANFSMC-AS: the paper's
@@ -106,6 +115,8 @@ pub struct RunReport {
     /// The names of the law's own signals, for recordings of the run (not in the report).
     #[serde(skip)]
     pub signal_names: Vec<String>,
+    /// The plant it ran on (`arm`: the paper's simulated arm).
+    pub plant: String,
 }
 
 impl RunReport {
@@ -128,6 +139,7 @@ impl RunReport {
             max_abs_tau,
         } = outcome.metrics.clone();
         Self {
+            plant: spec.plant.name().to_owned(),
             name: spec.name.clone(),
             controller: spec.law.clone(),
             saturation: spec.saturation_nm,
@@ -207,8 +219,9 @@ pub fn run_offline_with(
 ) -> Result<RunReport, StudyError> {
     let mut controller = build_controller(spec, scenario, params)?;
     let run_scenario = scenario.clone().with_saturation(spec.saturation_nm);
-    let outcome = run_closed_loop_with(&run_scenario, controller.as_mut(), path, on_sample)
-        .map_err(|source| StudyError::Run { run: spec.name.clone(), source })?;
+    let outcome =
+        run_closed_loop_with(&run_scenario, &spec.plant, controller.as_mut(), path, on_sample)
+            .map_err(|source| StudyError::Run { run: spec.name.clone(), source })?;
     let delay_samples = path.delay_samples(scenario.plant.control_period_s);
     Ok(RunReport::new(spec, params, &outcome, delay_samples))
 }

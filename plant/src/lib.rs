@@ -9,7 +9,8 @@
 //! | [`integrator`] | classic RK4 | — |
 //! | [`saturation`] | actuator saturation `sat(τ)` | eq. (3) |
 //! | [`safe_torque`] | what the actuator applies when no valid command is known | — |
-//! | [`plant`] | the simulated arm: reset, step (zero-order hold, RK4 sub-steps), inspect | Section 4 |
+//! | [`core`] | the [`Plant`] trait any plant implements (state out; a torque in, held for one period; advance) and the [`Plants`] registry (`--plant NAME`) | — |
+//! | [`plant`] | the simulated arm [`SimulatedArm`]: reset, step (zero-order hold, RK4 sub-steps), inspect | Section 4 |
 //! | [`supervisor`] | command validation and the watchdog | — |
 //! | [`agent`] | the plant behind a Zenoh session (the only I/O) | — |
 //!
@@ -22,6 +23,7 @@
 
 #[cfg(feature = "agent")]
 pub mod agent;
+pub mod core;
 pub mod disturbance;
 pub mod integrator;
 mod math;
@@ -31,9 +33,10 @@ pub mod safe_torque;
 pub mod saturation;
 pub mod supervisor;
 
+pub use core::{Plant, PlantEntry, Plants, SIMULATED_ARM, UnknownPlant};
 pub use disturbance::Disturbance;
 pub use model::ArmParams;
-pub use plant::{Actuation, Plant, PlantConfig, PlantError, PlantState};
+pub use plant::{Actuation, PlantConfig, PlantError, PlantState, SimulatedArm};
 pub use safe_torque::SafeTorque;
 pub use saturation::saturate;
 

@@ -137,6 +137,9 @@ pub enum PlantError {
         /// The command.
         tau_nm: [f64; 2],
     },
+    /// A plant of a user's own failed (a driver fault, an emergency stop, a lost device).
+    #[error("the plant failed: {0}")]
+    Device(String),
     /// Integration produced a NaN or infinite state; the plant stops at the last finite state.
     #[error(
         "the simulated state became non-finite during sample {k} (t = {t_s} s); last finite q = {q:?}, q̇ = {qdot:?}"
@@ -153,16 +156,17 @@ pub enum PlantError {
     },
 }
 
-/// The simulated 2-link arm.
+/// The simulated 2-link arm of Section 4: the paper's implementation of the [`Plant`](crate::Plant)
+/// trait.
 #[derive(Clone, Debug)]
-pub struct Plant {
+pub struct SimulatedArm {
     config: PlantConfig,
     k: u64,
     x: JointState,
     failed: Option<PlantError>,
 }
 
-impl Plant {
+impl SimulatedArm {
     /// A plant at the configured initial state (`k = 0`).
     pub fn new(config: PlantConfig) -> Result<Self, PlantError> {
         config.validate()?;
@@ -244,7 +248,7 @@ mod tests {
     fn unforced_arm_conserves_energy() {
         // τ = 0, τ_d = 0: the arm swings under gravity for 10 s; RK4 at 0.1 ms keeps the
         // energy within a tight bound.
-        let mut plant = Plant::new(free_config()).unwrap();
+        let mut plant = SimulatedArm::new(free_config()).unwrap();
         let arm = plant.config().arm;
         let s0 = plant.state();
         let e0 = arm.energy(&s0.q, &s0.qdot);
@@ -262,9 +266,11 @@ mod tests {
 
     #[test]
     fn step_applies_saturation_and_reports_both_torques() {
-        let mut plant =
-            Plant::new(PlantConfig { torque_limit_nm: Some(50.0), ..PlantConfig::default() })
-                .unwrap();
+        let mut plant = SimulatedArm::new(PlantConfig {
+            torque_limit_nm: Some(50.0),
+            ..PlantConfig::default()
+        })
+        .unwrap();
         let act = plant.step(Vec2::new(1000.0, -20.0)).unwrap();
         assert_eq!(act.commanded, Vec2::new(1000.0, -20.0));
         assert_eq!(act.applied, Vec2::new(50.0, -20.0));
@@ -274,9 +280,9 @@ mod tests {
 
     #[test]
     fn reset_returns_to_the_initial_state_and_is_deterministic() {
-        let mut plant = Plant::new(PlantConfig::default()).unwrap();
+        let mut plant = SimulatedArm::new(PlantConfig::default()).unwrap();
         let s0 = plant.state();
-        let run = |p: &mut Plant| {
+        let run = |p: &mut SimulatedArm| {
             for k in 0..500 {
                 p.step(Vec2::new(crate::math::sin(k as f64), 3.0)).unwrap();
             }
@@ -290,7 +296,7 @@ mod tests {
 
     #[test]
     fn non_finite_command_is_refused_without_moving() {
-        let mut plant = Plant::new(PlantConfig::default()).unwrap();
+        let mut plant = SimulatedArm::new(PlantConfig::default()).unwrap();
         let before = plant.state();
         let err = plant.step(Vec2::new(f64::NAN, 0.0)).unwrap_err();
         assert!(matches!(err, PlantError::NonFiniteCommand { k: 0, .. }));
@@ -300,7 +306,7 @@ mod tests {
 
     #[test]
     fn non_finite_state_is_an_error_not_a_silent_nan() {
-        let mut plant = Plant::new(PlantConfig::default()).unwrap();
+        let mut plant = SimulatedArm::new(PlantConfig::default()).unwrap();
         // A finite but absurd torque makes the integration overflow.
         let err = plant.step(Vec2::new(1e307, -1e307)).unwrap_err();
         assert!(matches!(err, PlantError::NonFiniteState { k: 0, .. }), "{err}");
@@ -312,10 +318,14 @@ mod tests {
 
     #[test]
     fn invalid_configuration_is_rejected_with_the_field_name() {
-        let err = Plant::new(PlantConfig { substeps: 0, ..PlantConfig::default() }).unwrap_err();
+        let err =
+            SimulatedArm::new(PlantConfig { substeps: 0, ..PlantConfig::default() }).unwrap_err();
         assert!(err.to_string().contains("substeps"), "{err}");
-        let err = Plant::new(PlantConfig { torque_limit_nm: Some(-5.0), ..PlantConfig::default() })
-            .unwrap_err();
+        let err = SimulatedArm::new(PlantConfig {
+            torque_limit_nm: Some(-5.0),
+            ..PlantConfig::default()
+        })
+        .unwrap_err();
         assert!(err.to_string().contains("torque_limit_nm"), "{err}");
     }
 }

@@ -62,6 +62,8 @@ pub struct SweepOptions {
     pub controllers: Vec<Law>,
     /// A scenario file (default: the paper's scenario).
     pub scenario: Option<PathBuf>,
+    /// The plant of every cell (default: the paper's simulated arm).
+    pub plant: slidewire_plant::PlantEntry,
     /// The laws the parameter file's tables may name (default: the paper's six).
     pub laws: Registry,
     /// Constant delays.
@@ -102,6 +104,7 @@ impl Default for SweepOptions {
         Self {
             controllers: Registry::paper().laws().to_vec(),
             scenario: None,
+            plant: slidewire_plant::PlantEntry::default(),
             laws: Registry::paper(),
             delays: list("0,1,2,5,10,20ms"),
             jitters: list("0"),
@@ -203,6 +206,7 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
                 Some(limit) => RunSpec::new(law.clone(), Some(limit)),
                 None => sweep_spec(law.clone()),
             })
+            .map(|spec| spec.on(opts.plant.clone()))
             .collect(),
         delays: opts.delays.samples(period_s),
         jitters: opts.jitters.samples(period_s),

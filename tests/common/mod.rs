@@ -67,10 +67,11 @@ pub const SCENARIO_KEYS: [&str; 13] = [
 ];
 
 /// The keys of every entry of `runs`.
-pub const RUN_KEYS: [&str; 17] = [
+pub const RUN_KEYS: [&str; 18] = [
     "name",
     "controller",
     "saturation",
+    "plant",
     "samples",
     "iae",
     "eci",

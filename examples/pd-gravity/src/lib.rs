@@ -6,14 +6,17 @@
 //!
 //! [`registry`] is the paper's six laws plus this one, under the name `pd-gravity`; the binary
 //! of this crate hands it to slidewire's command line, so every command runs it with
-//! `-c pd-gravity` and reads its gains from the `[pd_gravity]` table of `--params`.
+//! `-c pd-gravity` and reads its gains from the `[pd_gravity]` table of `--params`. [`plants`]
+//! adds a plant of its own ([`payload`]: the arm picking up a payload), `--plant payload`.
+
+pub mod payload;
 
 use serde::{Deserialize, Serialize};
 use slidewire_controller::{
     ControlOutput, Controller, JointState, LawEntry, LawParams, ParamError, ReferenceSample,
     Registry,
 };
-use slidewire_plant::{ArmParams, Vec2};
+use slidewire_plant::{ArmParams, Plants, Vec2};
 
 /// The gains (the `[pd_gravity]` table of a `--params` file).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -72,6 +75,11 @@ impl Controller for PdGravity {
     fn signal_names(&self) -> Vec<String> {
         vec!["gravity_1".into(), "gravity_2".into()]
     }
+}
+
+/// The paper's simulated arm and [`payload`]'s arm picking up a payload (`--plant payload`).
+pub fn plants() -> Plants {
+    Plants::paper().register(payload::entry())
 }
 
 /// The paper's six laws and `pd-gravity`.

@@ -164,3 +164,91 @@ fn every_command_knows_the_law_and_its_parameter_table() {
     assert!(!out.status.success() && err.contains("pd-gravity"), "{err}");
     let _ = std::fs::remove_dir_all(dir);
 }
+
+/// The offline run of a paper law on `plant` for `samples` samples: its applied torques.
+fn offline_on(plant: &str, law: &str, samples: usize) -> Vec<[f64; 2]> {
+    let spec = RunSpec::new(pd_gravity::registry().get(law).unwrap(), None)
+        .on(pd_gravity::plants().get(plant).unwrap());
+    let scenario = Scenario::paper().with_duration(samples as f64 * 1e-3);
+    let mut torques = Vec::new();
+    run_offline(&spec, &scenario, &ParamSet::defaults(), 0, &mut |s| {
+        torques.push([s.tau_applied_nm[0], s.tau_applied_nm[1]]);
+    })
+    .unwrap();
+    torques
+}
+
+#[test]
+fn a_paper_law_serves_its_own_plant_across_processes_to_the_bit() {
+    // The payload arm behind the same plant agent (protocol, run identity, trace) as the
+    // paper's arm: two real processes in lockstep give the offline run on that plant.
+    let dir = temp_dir("pd-gravity-payload");
+    let robot = format!("pdp-{}", std::process::id());
+    let trace = dir.join("trace.csv");
+    let trace_s = trace.to_string_lossy().into_owned();
+    let mut plant = Agent::spawn_program(
+        BIN.as_ref(),
+        &[
+            "plant",
+            "--plant",
+            "payload",
+            "--robot",
+            &robot,
+            "--listen",
+            "tcp/127.0.0.1:0",
+            "--duration",
+            "4",
+            "--trace",
+            &trace_s,
+        ],
+        "warn",
+        None,
+    );
+    let endpoint = plant.endpoint();
+    let _controller = Agent::spawn_program(
+        BIN.as_ref(),
+        &["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint],
+        "warn",
+        None,
+    );
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
+    let on_payload = offline_on("payload", "anfsmc", 4000);
+    assert_bit_identical(&applied_torques(&trace), &on_payload, "anfsmc on the payload arm");
+    // The same arm until the pickup at 3 s, another one after it.
+    let on_arm = offline_on("arm", "anfsmc", 4000);
+    let pickup = (pd_gravity::payload::PICKUP_S * 1e3) as usize;
+    assert_eq!(on_payload[..=pickup], on_arm[..=pickup]);
+    assert_ne!(on_payload[pickup + 1..], on_arm[pickup + 1..]);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn its_plant_is_listed_and_named_in_reports() {
+    let out = pd_gravity(&["plants"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("arm") && text.contains("payload"), "{text}");
+    let dir = temp_dir("pd-gravity-plant-json");
+    let json = dir.join("run.json");
+    let out = pd_gravity(&[
+        "simulate",
+        "-c",
+        "anfsmc",
+        "--plant",
+        "payload",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["runs"][0]["plant"], "payload");
+    // ANFSMC adapts to the payload it does not know: still within 0.01 rad after 2 s.
+    for j in 0..2 {
+        let e = v["runs"][0]["max_abs_e_after_2s"][j].as_f64().unwrap();
+        assert!(e < 1e-2, "joint {j}: max |e| after 2 s = {e}");
+    }
+    let out = pd_gravity(&["simulate", "-c", "anfsmc", "--plant", "crane"]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--plant") && stderr.contains("payload"), "{stderr}");
+    let _ = std::fs::remove_dir_all(dir);
+}

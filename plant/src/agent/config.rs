@@ -9,7 +9,7 @@ use slidewire_protocol::inject::{DelayTrace, LinkSpec};
 use slidewire_protocol::session::LoopWait;
 use slidewire_protocol::{Keys, LoopMode};
 
-use crate::{ArmParams, PlantConfig, SafeTorque};
+use crate::{ArmParams, PlantConfig, PlantEntry, SafeTorque};
 
 /// How the real-time loop waits for each period's deadline.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
@@ -30,8 +30,12 @@ pub enum Timing {
 pub struct PlantAgentConfig {
     /// Keys of this robot.
     pub keys: Keys,
-    /// The simulated arm (its actuator limit is the plant's: the controller learns it).
+    /// The plant's configuration: the arm, period, sub-steps, actuator limit (the plant's: the
+    /// controller learns it), disturbance and initial state.
     pub plant: PlantConfig,
+    /// Which plant serves the run, built from `plant` (default: the paper's simulated arm; a
+    /// user's simulator or robot driver from a [`Plants`](crate::Plants) registry).
+    pub model: PlantEntry,
     /// Nominal model, for the gravity-hold safe torque (required by it).
     pub nominal: Option<ArmParams>,
     /// Samples to run (`duration / period`).
@@ -90,6 +94,7 @@ impl PlantAgentConfig {
         Self {
             keys,
             plant,
+            model: PlantEntry::default(),
             nominal: Some(ArmParams::PAPER_NOMINAL),
             samples,
             mode: LoopMode::Lockstep,

@@ -58,7 +58,7 @@ pub(super) struct LoopState {
     pub(super) controllers: ControllerTokens,
     /// The command queue's drop count, for the telemetry.
     pub(super) queue_drops: Arc<AtomicU64>,
-    pub(super) plant: Plant,
+    pub(super) plant: Box<dyn Plant>,
     pub(super) gate: CommandGate,
     pub(super) clock: ClockSync,
     pub(super) rtt: DelayHistogram,
@@ -113,7 +113,7 @@ impl LoopState {
         let capacity = if config.record { config.samples.min(PREALLOCATED_RECORDS) } else { 0 };
         let capacity = usize::try_from(capacity).unwrap_or(0);
         Ok(Self {
-            plant: Plant::new(config.plant.clone())?,
+            plant: config.model.build(&config.plant)?,
             gate: CommandGate::new(config.keys.robot(), run_id),
             clock: ClockSync::default(),
             rtt: DelayHistogram::default(),
@@ -343,7 +343,7 @@ impl LoopState {
         if self.config.record {
             self.records.push(record);
         }
-        self.plant.step(tau_cmd)?;
+        self.plant.step(tau_applied)?;
         if self.config.telemetry {
             let summary_due = (s.k + 1).is_multiple_of(1000);
             let x = self.last_exchange.take();
