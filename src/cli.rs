@@ -558,13 +558,7 @@ const SCENARIO_HEADER: &str = "\
 # control period). Two joints only. Units are in the names (s, rad, N·m, kg, m).
 ";
 
-fn parse_duration(text: &str) -> Result<Duration, String> {
-    match parse_span(text)? {
-        Span::Zero => Ok(Duration::ZERO),
-        Span::Time(d) => Ok(d),
-        Span::Samples(_) => Err(format!("`{text}`: give a time with a unit, e.g. 20ms")),
-    }
-}
+use slidewire_protocol::inject::parse_time as parse_duration;
 
 fn offline(
     common: CommonArgs,

@@ -151,6 +151,17 @@ pub fn parse_span(text: &str) -> Result<Span, String> {
     }
 }
 
+/// Parses a wall-clock time: what [`parse_span`] reads (`5ms`, `250us`, `1.5s`, `0`), without
+/// its sample counts. The one parser of every `--…` duration flag (timeouts, waits, flush
+/// periods, the link's delays).
+pub fn parse_time(text: &str) -> Result<Duration, String> {
+    match parse_span(text)? {
+        Span::Zero => Ok(Duration::ZERO),
+        Span::Time(d) => Ok(d),
+        Span::Samples(_) => Err(format!("`{text}`: give a time with a unit, e.g. 5ms or 20ms")),
+    }
+}
+
 /// SplitMix64 (Steele, Lea, Flood 2014): a tiny, fast, seedable generator. Deterministic across
 /// platforms and releases, which is all emulation needs.
 #[derive(Clone, Debug)]

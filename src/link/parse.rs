@@ -1,10 +1,6 @@
 //! Reading the link's command-line values: endpoints, times, rates and stalls. Every refusal is
 //! an error message that says what to write instead; nothing panics.
 
-use std::time::Duration;
-
-use slidewire_protocol::inject::{Span, parse_span};
-
 use super::{Rate, Stall};
 
 /// `tcp/HOST:PORT` → `HOST:PORT` (what the socket calls resolve). Zenoh's endpoint metadata
@@ -22,15 +18,8 @@ pub fn parse_endpoint(text: &str) -> Result<String, String> {
     if valid { Ok(addr.to_owned()) } else { Err(format!("`{text}`: expected tcp/HOST:PORT")) }
 }
 
-/// A wall-clock time: `5ms`, `250us`, `1.5s`, `0` (what [`parse_span`] reads, without its
-/// sample counts: the link has no control period).
-pub fn parse_time(text: &str) -> Result<Duration, String> {
-    match parse_span(text)? {
-        Span::Zero => Ok(Duration::ZERO),
-        Span::Time(d) => Ok(d),
-        Span::Samples(_) => Err(format!("`{text}`: give a time with a unit, e.g. 5ms")),
-    }
-}
+/// A wall-clock time (the link has no control period): the one duration parser of the CLI.
+pub use slidewire_protocol::inject::parse_time;
 
 /// A rate: `10mbit`, `1gbit`, `100kbit`, `64000bit` (bits per second) or `500kbyte`,
 /// `2mbyte`, `1000byte` (bytes per second); decimal prefixes (k = 1000), as `tc` reads them; an
@@ -94,6 +83,8 @@ pub fn parse_stall(text: &str) -> Result<Stall, String> {
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
+
+    use std::time::Duration;
 
     use super::*;
 
