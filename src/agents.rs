@@ -1,5 +1,5 @@
-//! The networked commands: `slidewire plant` and `slidewire controller` (each one agent with its
-//! own Zenoh session), and the helpers the demo shares with them.
+//! The networked commands: `slidewire plant`, `controller`, `router` and `dashboard` (each one
+//! agent with its own Zenoh session), their printed summaries and `--json` reports.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -8,197 +8,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context as _;
 use slidewire_controller::Registry;
 use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controller};
-use slidewire_plant::agent::{
-    NetworkReport, PlantAgentConfig, PlantRecord, PlantRunReport, RecordSink, run_plant_into,
+use slidewire_harness::session::{
+    learn_controller_name, locators, open_session, run_blocking_until_signal, shutdown_signal,
 };
+use slidewire_harness::sink::PlantSink;
+use slidewire_plant::agent::{PlantAgentConfig, PlantRunReport, RecordSink, run_plant_into};
 use slidewire_protocol::plausible::is_signal_name;
-use slidewire_protocol::session::{SessionOptions, fetch_run_info};
-use slidewire_protocol::{AgentKind, Keys};
-use tracing::{debug, info};
+use slidewire_protocol::session::SessionOptions;
+use slidewire_sim::scenario::Scenario;
+use tracing::info;
 
-use crate::metrics::{Metrics, MetricsAccumulator};
-use crate::report::{Report, ReportCommand, RunEntry};
-use crate::scenario::Scenario;
-
-/// How long one query for the controller's run description waits for answers.
-const CONTROLLER_INFO_TIMEOUT: std::time::Duration = std::time::Duration::from_millis(500);
-
-/// Pause between two queries for the controller's run description when nobody answered.
-const CONTROLLER_INFO_RETRY: std::time::Duration = std::time::Duration::from_millis(20);
-
-/// Opens a zenoh session for `opts`. A client waits for its router inside `zenoh::open` (up to
-/// its `connect/timeout_ms`): say so first, and say what to check when it fails.
-pub async fn open_session(opts: &SessionOptions) -> anyhow::Result<zenoh::Session> {
-    let config = opts.to_config().context("building the zenoh configuration")?;
-    let mode = config.get_json("mode").unwrap_or_default().trim_matches('"').to_owned();
-    let dialling = config.get_json("connect/endpoints").unwrap_or_default();
-    if mode == "client" {
-        info!("client session: connecting to a router at {dialling}");
-    }
-    let session = zenoh::open(config).await.map_err(|e| {
-        let hint = if mode == "client" {
-            format!(
-                "; a client needs a router listening at {dialling}: check that `slidewire router` \
-                 (or zenohd) runs there, that this host reaches that address and port, and, with \
-                 TLS or passwords, the certificates and credentials"
-            )
-        } else {
-            String::new()
-        };
-        anyhow::anyhow!("cannot open the zenoh session ({mode} mode): {e}{hint}")
-    })?;
-    debug!("{}", slidewire_protocol::session::Reach::of(&session));
-    Ok(session)
-}
-
-/// The endpoints a session listens on (`tcp/127.0.0.1:41235`, …).
-pub async fn locators(session: &zenoh::Session) -> Vec<String> {
-    session.info().locators().await.iter().map(ToString::to_string).collect()
-}
-
-/// Resolves when SIGINT or SIGTERM arrives.
-pub async fn shutdown_signal() {
-    let ctrl_c = tokio::signal::ctrl_c();
-    #[cfg(unix)]
-    {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut term) => {
-                tokio::select! {
-                    _ = ctrl_c => {}
-                    _ = term.recv() => {}
-                }
-            }
-            Err(_) => {
-                let _ = ctrl_c.await;
-            }
-        }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = ctrl_c.await;
-    }
-}
-
-/// Runs `work` on its own OS thread (agents' loops are blocking), setting its stop flag on
-/// SIGINT/SIGTERM, and returns its result.
-pub async fn run_blocking_until_signal<T, F>(
-    name: &str,
-    stop: Arc<AtomicBool>,
-    work: F,
-) -> anyhow::Result<T>
-where
-    T: Send + 'static,
-    F: FnOnce(&AtomicBool) -> T + Send + 'static,
-{
-    let (tx, rx) = tokio::sync::oneshot::channel();
-    let flag = stop.clone();
-    std::thread::Builder::new()
-        .name(name.to_owned())
-        .spawn(move || {
-            let _ = tx.send(work(&flag));
-        })
-        .context("spawning the agent thread")?;
-    tokio::pin!(rx);
-    tokio::select! {
-        result = &mut rx => result.context("the agent thread died"),
-        _ = shutdown_signal() => {
-            info!("signal received: stopping");
-            stop.store(true, Ordering::Relaxed);
-            rx.await.context("the agent thread died")
-        }
-    }
-}
-
-/// Metrics of a networked run, from the plant's records, with the same code as offline runs.
-pub fn metrics_of(records: &[PlantRecord], scenario: &Scenario) -> Metrics {
-    let mut acc = MetricsAccumulator::new(scenario.settling_tolerance_rad);
-    for r in records {
-        let e = r.q - scenario.reference.sample(r.t_s).q;
-        acc.push(r.t_s, &e, &r.tau_applied_nm);
-    }
-    acc.finish()
-}
-
-/// The network summary printed at the end of a run.
-pub fn network_table(n: &NetworkReport) -> String {
-    let row = |name: &str, d: &slidewire_protocol::DelaySummary| {
-        format!(
-            "{name:<22} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1}\n",
-            d.count, d.p50_us, d.p90_us, d.p99_us, d.max_us
-        )
-    };
-    let mut out = format!(
-        "{:<22} {:>8} {:>9} {:>9} {:>9} {:>9}\n",
-        "delay (µs)", "count", "p50", "p90", "p99", "max"
-    );
-    out += &row("round trip", &n.rtt_us);
-    out += &row("one way, state", &n.one_way_state_us);
-    out += &row("one way, command", &n.one_way_cmd_us);
-    if let Some(l) = &n.period_lateness_us {
-        out += &row("period lateness", l);
-    }
-    out += &format!(
-        "mode {}, run {}: {} states sent, {} commands received, {} missed, {} rejected ({}), {} dropped by injection, {} by the command queue\n",
-        n.mode,
-        n.run_id,
-        n.messages_sent,
-        n.messages_received,
-        n.commands_missed,
-        n.messages_rejected,
-        n.rejected,
-        n.injected_drops,
-        n.command_queue_drops
-    );
-    out += &format!(
-        "controllers bound {} time(s), unbound {} time(s), bound at the end: {}\n",
-        n.controller_bindings,
-        n.unbindings,
-        n.bound_controller.as_deref().unwrap_or("none")
-    );
-    out += &format!(
-        "deadline misses {}, late commands {}, lockstep timeouts {}, watchdog trips {}, safe-torque periods {}; {:.0} steps/s over {:.2} s\n",
-        n.deadline_misses,
-        n.late_commands,
-        n.timeouts,
-        n.watchdog_trips,
-        n.safe_torque_periods,
-        n.steps_per_s,
-        n.wall_time_s
-    );
-    out
-}
-
-/// Asks the controller of `keys`' robot which law it runs (its run description on
-/// `<prefix>/<robot>/info/controller`), again and again until it answers or `done` is set (one
-/// last try after that); `None` if no controller answered with a name that can be a law's
-/// (1 to 32 characters of `[A-Za-z0-9_-]`: it goes into reports and file names).
-fn learn_controller_name(
-    session: &zenoh::Session,
-    keys: &Keys,
-    done: &AtomicBool,
-) -> Option<String> {
-    let selector = keys.info(AgentKind::Controller);
-    loop {
-        let last_try = done.load(Ordering::Relaxed);
-        match fetch_run_info(session, &selector, CONTROLLER_INFO_TIMEOUT) {
-            Ok(replies) => {
-                let name = replies
-                    .into_iter()
-                    .find_map(|r| r.ok().and_then(|info| info.controller))
-                    .filter(|name| is_signal_name(name));
-                if name.is_some() {
-                    return name;
-                }
-            }
-            Err(e) => debug!(robot = keys.robot(), "asking the controller for its kind: {e}"),
-        }
-        if last_try {
-            return None;
-        }
-        // fetch_run_info returns at once when nobody answers: pace the retries.
-        std::thread::sleep(CONTROLLER_INFO_RETRY);
-    }
-}
+use crate::report::{Report, ReportCommand, RunEntry, metrics_lines, network_table};
 
 /// `slidewire plant`: runs the plant agent until the scenario ends or a signal arrives. The
 /// `--json` report has one run, measured from the plant's samples; the controller's kind is
@@ -219,7 +39,7 @@ pub async fn plant(
     // Metrics and trace are streamed: a run of any length keeps no per-sample records.
     let mut config = config;
     config.record = false;
-    let sink = Arc::new(std::sync::Mutex::new(crate::sink::PlantSink::new(
+    let sink = Arc::new(std::sync::Mutex::new(PlantSink::new(
         scenario.reference.clone(),
         scenario.settling_tolerance_rad,
         trace.as_deref(),
@@ -243,7 +63,7 @@ pub async fn plant(
         let (metrics, rows) = sink.finish()?;
         (metrics, rows, sink.trace_drops)
     };
-    print!("{}", crate::report::metrics_lines(&metrics, "plant"));
+    print!("{}", metrics_lines(&metrics, "plant"));
     print!("{}", network_table(&report.network));
     if let (Some(path), Some(rows)) = (&trace, rows) {
         println!("wrote {} ({rows} samples, {trace_drops} dropped by the writer)", path.display());

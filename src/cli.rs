@@ -14,10 +14,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use crate::commands::{self, OfflineOptions};
-use crate::demo::DemoOptions;
-use crate::sweep::SweepOptions;
-use crate::sweep::grid::{List, Loss, Misses, SpanList};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use slidewire_controller::agent::ControllerAgentConfig;
 use slidewire_controller::{ControllerKind, Law, Registry};
@@ -27,6 +23,12 @@ use slidewire_protocol::inject::{LinkSpec, Span, parse_span};
 use slidewire_protocol::keys::{DEFAULT_PREFIX, DEFAULT_ROBOT};
 use slidewire_protocol::session::{LoopWait, Mode, SessionOptions};
 use slidewire_protocol::{Keys, LoopMode};
+use slidewire_sim::load::{load_delay_trace, load_params, load_scenario};
+use slidewire_sweep::SweepOptions;
+use slidewire_sweep::grid::{List, Loss, Misses, SpanList};
+
+use crate::commands::{self, OfflineOptions};
+use crate::demo::DemoOptions;
 
 /// Run the controllers of Sai et al. (ANFSMC and friends) on a simulated 2-link arm: offline,
 /// or as plant and controller agents talking over Zenoh.
@@ -276,7 +278,7 @@ enum Command {
     },
     /// A link emulator: a TCP relay between Zenoh agents that delays, jitters, rate-limits and
     /// stalls their traffic (see the README's "Link emulator").
-    Link(crate::link::LinkArgs),
+    Link(slidewire_link::LinkArgs),
     /// List the registered laws: the paper's six and the program's own.
     Laws,
     /// List the registered plants: the paper's simulated arm and the program's own.
@@ -319,7 +321,7 @@ struct SweepArgs {
     #[arg(long, value_name = "LIST", default_value = "0", value_parser = List::<Misses>::parse)]
     misses: List<Misses>,
     /// Seeds per random cell (jitter or loss) and per jitter-margin probe: 0..N.
-    #[arg(long, value_name = "N", default_value_t = crate::sweep::DEFAULT_SEEDS, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    #[arg(long, value_name = "N", default_value_t = slidewire_sweep::DEFAULT_SEEDS, value_parser = clap::value_parser!(u64).range(1..=1000))]
     seeds: u64,
     /// The constant delay L of the jitter margin (delays in [L, L + J]).
     #[arg(long, value_name = "DELAY", default_value = "1ms", value_parser = parse_span)]
@@ -607,7 +609,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             &offline(common, plots, rrd, laws, plants)?,
         )
         .map(drop),
-        Command::Sweep(args) => crate::sweep::sweep(&args.into_options(laws, plants)?).map(drop),
+        Command::Sweep(args) => commands::sweep(&args.into_options(laws, plants)?).map(drop),
         Command::Compare { common, plots, rrd } => {
             commands::compare(&offline(common, plots, rrd, laws, plants)?).map(drop)
         }
@@ -622,7 +624,12 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
         Command::Router { zenoh_config, listen, connect } => {
             crate::agents::router(zenoh_config, listen, connect).await
         }
-        Command::Link(args) => crate::link::run(args).await,
+        Command::Link(args) => {
+            slidewire_link::run(args, slidewire_harness::session::shutdown_signal())
+                .await
+                .map(drop)?;
+            Ok(())
+        }
         Command::Plants => {
             for p in plants.entries() {
                 println!("{:<12} {}", p.name(), p.summary());
@@ -636,12 +643,13 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Scenario { scenario } => {
-            let s = commands::load_scenario(scenario.as_deref(), None)?;
+            let s = load_scenario(scenario.as_deref(), None)?;
             print!("{SCENARIO_HEADER}{}", s.to_toml_string());
             Ok(())
         }
-        Command::Params { params } => commands::load_params(params.as_ref(), laws)
-            .map(|p| print!("{}", p.to_toml_string(laws))),
+        Command::Params { params } => {
+            load_params(params.as_deref(), laws).map(|p| print!("{}", p.to_toml_string(laws)))
+        }
         Command::Demo {
             controller,
             saturation,
@@ -665,7 +673,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             let law = law(laws, &controller)?;
             // --saturation, else the scenario's actuator, else the law's default.
             let scenario_limit = match &common.scenario {
-                Some(file) => commands::load_scenario(Some(file), None)?.plant.torque_limit_nm,
+                Some(file) => load_scenario(Some(file), None)?.plant.torque_limit_nm,
                 None => None,
             };
             let saturation = match (saturation, no_saturation) {
@@ -719,7 +727,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             names,
         } => {
             inject.validate()?;
-            let mut scenario = commands::load_scenario(scenario.as_deref(), duration)?;
+            let mut scenario = load_scenario(scenario.as_deref(), duration)?;
             if saturation.is_some() {
                 scenario = scenario.with_saturation(saturation);
             }
@@ -732,7 +740,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             scenario.validate()?;
             let keys = Keys::new(&names.prefix, &names.robot)?;
             let mode = if realtime { LoopMode::RealTime } else { LoopMode::Lockstep };
-            let (mut config, _) = crate::demo::agent_configs(
+            let (mut config, _) = slidewire_harness::pair::agent_configs(
                 &scenario,
                 &keys,
                 ControllerKind::Anfsmc.law(),
@@ -757,7 +765,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
                     inject.inbound().is_ideal(),
                     "--delay-trace replaces --inject-in-*: give one"
                 );
-                let trace = crate::sweep::load_delay_trace(&file)?;
+                let trace = load_delay_trace(&file)?;
                 anyhow::ensure!(
                     trace.len() as u64 >= scenario.samples(),
                     "--delay-trace {} has {} periods, the run {}: shorten it with --duration",
@@ -787,7 +795,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             inject.validate()?;
             let keys = Keys::new(&names.prefix, &names.robot)?;
             let mut config = ControllerAgentConfig::new(keys, law(laws, &controller)?);
-            config.params = commands::load_params(params.as_ref(), laws)?;
+            config.params = load_params(params.as_deref(), laws)?;
             config.wait_for_plant = wait_for_plant;
             config.exit_when_plant_leaves = !stay;
             config.standby = standby;

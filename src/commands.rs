@@ -1,5 +1,5 @@
-//! The offline commands of the `slidewire` binary: `simulate` and `compare` (`sweep` is
-//! [`crate::sweep::sweep`]).
+//! The offline commands of the `slidewire` binary: `simulate`, `compare` and `sweep`: each runs
+//! its study, prints its tables and writes what was asked (`--json`, `--plots`, `--rrd`).
 
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
@@ -9,11 +9,17 @@ use anyhow::Context as _;
 use slidewire_controller::{Law, ParamSet, Registry};
 use slidewire_plant::PlantEntry;
 
-use crate::offline::CommandPath;
-use crate::plots::write_figures;
-use crate::report::{Report, ReportCommand, RunEntry, bounds_table, metrics_table};
-use crate::scenario::Scenario;
-use crate::studies::{RunResult, RunSpec, paper_studies, run_all, run_offline_with};
+use slidewire_harness::recording::write_offline_rrd;
+use slidewire_sim::load::{load_delay_trace, load_params, load_scenario};
+use slidewire_sim::offline::CommandPath;
+use slidewire_sim::plots::write_figures;
+use slidewire_sim::scenario::Scenario;
+use slidewire_sim::studies::{
+    RunReport, RunResult, RunSpec, paper_studies, run_all, run_offline_with,
+};
+use slidewire_sweep::{SweepOptions, figures, realtime, table};
+
+use crate::report::{CellEntry, Report, ReportCommand, RunEntry, bounds_table, metrics_table};
 
 /// Options shared by the offline commands.
 #[derive(Clone, Debug, Default)]
@@ -42,30 +48,6 @@ impl OfflineOptions {
     }
 }
 
-/// Loads the parameter file against the registered laws, or every law's own defaults.
-pub fn load_params(path: Option<&PathBuf>, laws: &Registry) -> anyhow::Result<ParamSet> {
-    match path {
-        None => Ok(ParamSet::defaults()),
-        Some(p) => ParamSet::from_toml_file(p, laws)
-            .with_context(|| format!("loading --params {}", p.display())),
-    }
-}
-
-/// The scenario of `--scenario FILE` (default: the paper's) with `--duration` over it, checked
-/// field by field.
-pub fn load_scenario(path: Option<&Path>, duration_s: Option<f64>) -> anyhow::Result<Scenario> {
-    let mut scenario = match path {
-        None => Scenario::paper(),
-        Some(p) => Scenario::from_toml_file(p)
-            .with_context(|| format!("loading --scenario {}", p.display()))?,
-    };
-    if let Some(d) = duration_s {
-        scenario = scenario.with_duration(d);
-        scenario.validate().context("check --duration")?;
-    }
-    Ok(scenario)
-}
-
 fn scenario_for(opts: &OfflineOptions) -> anyhow::Result<Scenario> {
     load_scenario(opts.scenario.as_deref(), opts.duration_s)
 }
@@ -80,7 +62,7 @@ pub fn simulate(
     delay_trace: Option<&Path>,
     opts: &OfflineOptions,
 ) -> anyhow::Result<Report> {
-    let params = load_params(opts.params.as_ref(), &opts.laws)?;
+    let params = load_params(opts.params.as_deref(), &opts.laws)?;
     let scenario = scenario_for(opts)?;
     // --saturation over the scenario's actuator.
     let spec =
@@ -88,7 +70,7 @@ pub fn simulate(
     let path = match delay_trace {
         Some(file) => {
             anyhow::ensure!(delay_samples == 0, "--delay-trace replaces --delay-samples: give one");
-            CommandPath::replay(crate::sweep::load_delay_trace(file)?)
+            CommandPath::replay(load_delay_trace(file)?)
         }
         None => CommandPath::delay(delay_samples),
     };
@@ -125,7 +107,7 @@ pub fn simulate(
 
 /// `slidewire compare`: the paper's studies in one go.
 pub fn compare(opts: &OfflineOptions) -> anyhow::Result<Report> {
-    let params = load_params(opts.params.as_ref(), &opts.laws)?;
+    let params = load_params(opts.params.as_deref(), &opts.laws)?;
     let scenario = scenario_for(opts)?;
     if let Some(limit) = scenario.plant.torque_limit_nm {
         tracing::warn!(
@@ -175,8 +157,62 @@ fn finish(
         println!("wrote {} figures to {}", files.len(), dir.display());
     }
     if let Some(path) = &opts.rrd {
-        crate::recording::write_offline_rrd(path, runs, scenario, params, &opts.laws)?;
+        write_offline_rrd(path, runs, scenario, params, &opts.laws)?;
         println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
     }
     Ok(())
+}
+
+/// `slidewire sweep`: runs, prints the tables, writes what was asked.
+pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
+    let params = load_params(opts.params.as_deref(), &opts.laws)?;
+    let (results, mut sweep, scenario) = slidewire_sweep::run_sweep(opts)?;
+    if opts.realtime {
+        sweep.realtime =
+            slidewire_sweep::realtime_run::run_realtime_cells(&results, &scenario, &params)?;
+    }
+    println!(
+        "{} cells and {} margin searches: {} runs of {} samples in {:.1} s\n",
+        results.len(),
+        sweep.margins.len() * 3,
+        sweep.runs,
+        scenario.samples(),
+        sweep.wall_time_s
+    );
+    print!("{}", table::cells_table(&results, scenario.plant.control_period_s));
+    if !sweep.margins.is_empty() {
+        println!();
+        print!("{}", table::margins_table(&sweep));
+    }
+    if !sweep.realtime.is_empty() {
+        println!();
+        print!("{}", realtime::realtime_table(&sweep.realtime, scenario.plant.control_period_s));
+    }
+    let runs = results
+        .iter()
+        .map(|r| RunEntry { cell: Some(CellEntry::of(r)), ..RunEntry::from(&r.report) })
+        .collect();
+    let mut out =
+        Report::new(ReportCommand::Sweep, &scenario, Some(params.effective_all(&opts.laws)), runs);
+    out.sweep = Some(sweep);
+    if let Some(path) = &opts.json {
+        out.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(dir) = &opts.plots {
+        let files = figures::write_sweep_figures(dir, &results, &scenario)?;
+        println!("wrote {} figures to {}", files.len(), dir.display());
+    }
+    if let Some(path) = &opts.rrd {
+        let runs: Vec<RunResult> = results
+            .iter()
+            .map(|r| RunResult {
+                report: RunReport { name: r.cell.entity_name(), ..r.report.clone() },
+                trace: r.trace.clone(),
+            })
+            .collect();
+        write_offline_rrd(path, &runs, &scenario, &params, &opts.laws)?;
+        println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
+    }
+    Ok(out)
 }

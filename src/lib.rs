@@ -1,34 +1,29 @@
-//! slidewire glue: scenarios, offline runs, metrics, reports and figures. The control math
-//! lives in `slidewire-plant` and `slidewire-controller`; this crate wires them together and
-//! implements the commands of the `slidewire` binary.
+//! The `slidewire` binary as a library: the command line ([`cli::main_with`] takes a user's own
+//! laws and plants) and the reports it prints and writes. Everything it runs lives in crates of
+//! one concern, re-exported here so a user's program needs one dependency:
+//!
+//! | crate (re-exported as) | what |
+//! |---|---|
+//! | [`sim`] (`slidewire-sim`) | scenarios, the offline loop, metrics (eqs. 89–91), studies, figures; no Zenoh |
+//! | [`sweep`] (`slidewire-sweep`) | the robustness study: grid, criterion, margins; real-time cells behind a feature |
+//! | [`link`] (`slidewire-link`) | the link emulator: a TCP relay with delay, jitter, rate and stalls |
+//! | [`harness`] (`slidewire-harness`) | sessions, the plant-controller pair on loopback, sinks, offline recordings |
 //!
 //! | module | what |
 //! |---|---|
-//! | [`scenario`] | what a run simulates (Section 4 by default) |
-//! | [`offline`] | the closed loop in-process |
-//! | [`metrics`] | IAE, ECI, AICE (eqs. 89–91), settling time, peaks |
-//! | [`studies`] | the paper's runs and their reports |
-//! | [`report`] | `--json` and the printed tables |
-//! | [`plots`] | `--plots` figures |
-//! | [`recording`] | `--rrd` recordings of offline runs (through the dashboard's recorder) |
-//! | [`commands`] | the `simulate` and `compare` commands |
-//! | [`sweep`] | the `sweep` command: robustness to delay, jitter, loss, misses; margins |
-//! | [`cli`] | the command line as a library function: [`cli::main`] takes the registry of laws |
-//! | [`agents`] | the `plant` and `controller` commands (one Zenoh agent each) |
+//! | [`cli`] | the command line as a library function |
+//! | [`commands`] | `simulate`, `compare`, `sweep`: run, print, write |
+//! | [`agents`] | `plant`, `controller`, `router`, `dashboard`: one Zenoh agent each |
 //! | [`demo`] | `demo`: both agents on loopback, metrics and delays |
-//! | [`link`] | `link`: a TCP relay that delays, jitters, rate-limits and stalls Zenoh's traffic |
+//! | [`report`] | `--json` (one schema for every command) and the printed tables |
 
 pub mod agents;
 pub mod cli;
 pub mod commands;
 pub mod demo;
-pub mod link;
-pub mod metrics;
-pub mod offline;
-pub mod plots;
-pub mod recording;
 pub mod report;
-pub mod scenario;
-pub mod sink;
-pub mod studies;
-pub mod sweep;
+
+pub use slidewire_harness as harness;
+pub use slidewire_link as link;
+pub use slidewire_sim as sim;
+pub use slidewire_sweep as sweep;

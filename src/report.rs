@@ -39,7 +39,7 @@
 //!
 //! - `runs`: one entry per run, all with the same keys ([`RunEntry`]). `simulate` and `demo`
 //!   write one, `compare` seven, `plant` one, computed from the samples the plant recorded with
-//!   the same metrics code as offline runs ([`crate::metrics`]).
+//!   the same metrics code as offline runs ([`slidewire_sim::metrics`]).
 //! - What the plant cannot know is `null`: it learns the controller's kind from the
 //!   controller's run description (`<prefix>/<robot>/info/controller`) while it runs, and
 //!   writes `"controller": null` and `"name": "unknown"` if no controller answered; the
@@ -64,9 +64,10 @@ use serde::Serialize;
 use slidewire_controller::bounds::FixedTimeBounds;
 use slidewire_controller::{Registry, registry::table_name};
 
-use crate::metrics::Metrics;
-use crate::scenario::Scenario;
-use crate::studies::{RunReport, RunSpec};
+use slidewire_harness::pair::RecordingReport;
+use slidewire_sim::metrics::Metrics;
+use slidewire_sim::scenario::Scenario;
+use slidewire_sim::studies::{RunReport, RunSpec};
 
 /// The value of every report's `schema` key; the suffix grows only when a key changes meaning or
 /// goes away (adding keys keeps it).
@@ -118,7 +119,7 @@ pub struct RunEntry {
     pub saturation: Option<f64>,
     /// The plant (`arm`: the paper's simulated arm; a user's, by its registered name).
     pub plant: String,
-    /// The metrics, computed by [`crate::metrics::MetricsAccumulator`] for every command.
+    /// The metrics, computed by [`MetricsAccumulator`] for every command.
     #[serde(flatten)]
     pub metrics: Metrics,
     /// `b̂` at the last sample (adaptive laws), else `None`.
@@ -140,7 +141,7 @@ pub struct CellEntry {
     /// `fntsmc d5 j2 s1`, as the tables print it.
     pub label: String,
     /// Where it ran.
-    pub backend: crate::sweep::cell::Backend,
+    pub backend: slidewire_sweep::cell::Backend,
     /// Constant delay, samples.
     pub delay_samples: u64,
     /// Jitter, samples (delays uniform in `[delay, delay + jitter]`).
@@ -157,12 +158,12 @@ pub struct CellEntry {
     pub bounded: bool,
     /// The verdict and its figures.
     #[serde(flatten)]
-    pub verdict: crate::sweep::criterion::Verdict,
+    pub verdict: slidewire_sweep::criterion::Verdict,
 }
 
 impl CellEntry {
     /// The entry of one sweep cell.
-    pub fn of(r: &crate::sweep::cell::CellResult) -> Self {
+    pub fn of(r: &slidewire_sweep::cell::CellResult) -> Self {
         let c = &r.cell;
         Self {
             label: c.label(),
@@ -278,24 +279,9 @@ pub struct Report<N: Serialize = ()> {
     /// The dashboard's recording, when one was made.
     pub recording: Option<RecordingReport>,
     /// The robustness sweep's criterion and margins (`sweep` only).
-    pub sweep: Option<crate::sweep::SweepReport>,
+    pub sweep: Option<slidewire_sweep::SweepReport>,
     /// Whether a signal stopped the run early.
     pub interrupted: bool,
-}
-
-/// What the dashboard recorded.
-#[derive(Clone, Debug, Serialize)]
-pub struct RecordingReport {
-    /// The `.rrd` file (or viewer URL).
-    pub output: String,
-    /// File size, bytes.
-    pub bytes: Option<u64>,
-    /// Samples, gaps and disorder per robot and stream.
-    pub accounting: std::collections::BTreeMap<String, slidewire_dashboard::RobotAccounting>,
-    /// Samples the dashboard dropped because it could not keep up.
-    pub queue_drops: u64,
-    /// Payloads it could not decode.
-    pub malformed: u64,
 }
 
 impl<N: Serialize> Report<N> {
@@ -412,7 +398,7 @@ pub fn bounds_table(runs: &[RunReport]) -> String {
 }
 
 /// A short human summary of one run's metrics.
-pub fn metrics_lines(m: &crate::metrics::Metrics, name: &str) -> String {
+pub fn metrics_lines(m: &Metrics, name: &str) -> String {
     format!(
         "{name}: {} samples; IAE {:.4e} / {:.4e} rad, ECI {:.3} / {:.3} N·m, AICE {:.4} / {:.4} N·m, settling {} / {} s, max |τ| {:.1} / {:.1} N·m\n",
         m.samples,
@@ -429,11 +415,60 @@ pub fn metrics_lines(m: &crate::metrics::Metrics, name: &str) -> String {
     )
 }
 
+/// The network summary printed at the end of a run.
+pub fn network_table(n: &slidewire_plant::agent::NetworkReport) -> String {
+    let row = |name: &str, d: &slidewire_protocol::DelaySummary| {
+        format!(
+            "{name:<22} {:>8} {:>9.1} {:>9.1} {:>9.1} {:>9.1}\n",
+            d.count, d.p50_us, d.p90_us, d.p99_us, d.max_us
+        )
+    };
+    let mut out = format!(
+        "{:<22} {:>8} {:>9} {:>9} {:>9} {:>9}\n",
+        "delay (µs)", "count", "p50", "p90", "p99", "max"
+    );
+    out += &row("round trip", &n.rtt_us);
+    out += &row("one way, state", &n.one_way_state_us);
+    out += &row("one way, command", &n.one_way_cmd_us);
+    if let Some(l) = &n.period_lateness_us {
+        out += &row("period lateness", l);
+    }
+    out += &format!(
+        "mode {}, run {}: {} states sent, {} commands received, {} missed, {} rejected ({}), {} dropped by injection, {} by the command queue\n",
+        n.mode,
+        n.run_id,
+        n.messages_sent,
+        n.messages_received,
+        n.commands_missed,
+        n.messages_rejected,
+        n.rejected,
+        n.injected_drops,
+        n.command_queue_drops
+    );
+    out += &format!(
+        "controllers bound {} time(s), unbound {} time(s), bound at the end: {}\n",
+        n.controller_bindings,
+        n.unbindings,
+        n.bound_controller.as_deref().unwrap_or("none")
+    );
+    out += &format!(
+        "deadline misses {}, late commands {}, lockstep timeouts {}, watchdog trips {}, safe-torque periods {}; {:.0} steps/s over {:.2} s\n",
+        n.deadline_misses,
+        n.late_commands,
+        n.timeouts,
+        n.watchdog_trips,
+        n.safe_torque_periods,
+        n.steps_per_s,
+        n.wall_time_s
+    );
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::studies::run_offline;
     use slidewire_controller::{ControllerKind, ParamSet};
+    use slidewire_sim::studies::run_offline;
 
     fn short_run(kind: ControllerKind, saturation_nm: Option<f64>) -> RunReport {
         let scenario = Scenario::paper().with_duration(0.05);

@@ -2,9 +2,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
 
-use slidewire::offline::LoopSample;
-use slidewire::scenario::Scenario;
-use slidewire::studies::{RunReport, RunResult, RunSpec, paper_studies, run_all, run_offline};
+use slidewire::sim::offline::LoopSample;
+use slidewire::sim::scenario::Scenario;
+use slidewire::sim::studies::{RunReport, RunResult, RunSpec, paper_studies, run_all, run_offline};
 use slidewire_controller::{ControllerKind, ParamSet};
 
 fn run(kind: ControllerKind, saturation: Option<f64>) -> (RunReport, Vec<LoopSample>) {

@@ -99,3 +99,34 @@ fn the_cores_depend_on_the_listed_crates_only() {
     assert_eq!(direct("slidewire-plant"), PLANT_DIRECT, "slidewire-plant");
     assert_eq!(direct("slidewire-controller"), CONTROLLER_DIRECT, "slidewire-controller");
 }
+
+/// The network crates: without them, a study or an embedded law runs no middleware at all.
+const NETWORK: [&str; 2] = ["zenoh", "rerun"];
+
+fn network_in(deps: &[String]) -> Vec<&String> {
+    deps.iter()
+        .filter(|d| NETWORK.iter().any(|m| d == m || d.starts_with(&format!("{m}-"))))
+        .collect()
+}
+
+#[test]
+fn the_offline_crates_build_without_zenoh_or_rerun() {
+    // The offline loop, metrics and studies (a Python extension of them, say) and the lockstep
+    // sweep bring no middleware; the link emulator is TCP and tokio only.
+    for package in ["slidewire-sim", "slidewire-sweep", "slidewire-link"] {
+        let deps = dependencies(package, &[]);
+        assert!(deps.iter().any(|d| d == "slidewire-protocol"), "{package}: read {deps:?}");
+        assert_eq!(network_in(&deps), Vec::<&String>::new(), "{package}");
+    }
+    // No async runtime in the offline crates: they run on rayon's threads.
+    for package in ["slidewire-sim", "slidewire-sweep"] {
+        let deps = dependencies(package, &[]);
+        assert!(!deps.iter().any(|d| d == "tokio"), "{package}: {deps:?}");
+    }
+}
+
+#[test]
+fn the_realtime_feature_is_what_brings_zenoh_into_the_sweep() {
+    let deps = dependencies("slidewire-sweep", &["realtime"]);
+    assert!(deps.iter().any(|d| d == "zenoh") && deps.iter().any(|d| d == "slidewire-link"));
+}

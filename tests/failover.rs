@@ -40,10 +40,11 @@ struct Observer {
 
 impl Observer {
     async fn connect(endpoint: &str, keys: &Keys) -> Self {
-        let session =
-            slidewire::agents::open_session(&SessionOptions::connecting([endpoint.to_owned()]))
-                .await
-                .unwrap();
+        let session = slidewire::harness::session::open_session(&SessionOptions::connecting([
+            endpoint.to_owned(),
+        ]))
+        .await
+        .unwrap();
         let telemetry = session.declare_subscriber(keys.plant_telemetry()).await.unwrap();
         Self { session, telemetry }
     }
@@ -466,7 +467,7 @@ async fn agents_in_client_mode_ride_out_a_router_restart() {
     let keys = Keys::new("slidewire", &robot).unwrap();
     let mut opts = SessionOptions::connecting([router_ep.clone()]);
     opts.mode = Some(slidewire_protocol::session::Mode::Client);
-    let session = slidewire::agents::open_session(&opts).await.unwrap();
+    let session = slidewire::harness::session::open_session(&opts).await.unwrap();
     let telemetry = session.declare_subscriber(keys.plant_telemetry()).await.unwrap();
     let obs = Observer { session, telemetry };
     let before = obs.wait_for("control through the router", &controlled);

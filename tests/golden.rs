@@ -27,9 +27,9 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use sha2::{Digest, Sha256};
-use slidewire::offline::LoopSample;
-use slidewire::scenario::Scenario;
-use slidewire::studies::{paper_studies, run_offline};
+use slidewire::sim::offline::LoopSample;
+use slidewire::sim::scenario::Scenario;
+use slidewire::sim::studies::{paper_studies, run_offline};
 use slidewire_controller::ParamSet;
 
 /// Set to regenerate the golden file instead of checking it.

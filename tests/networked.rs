@@ -10,9 +10,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use common::pair::{configs, pair};
-use slidewire::demo::{PairOutcome, start_pair};
-use slidewire::scenario::Scenario;
-use slidewire::studies::{RunSpec, run_offline};
+use slidewire::harness::pair::{PairOutcome, start_pair};
+use slidewire::sim::scenario::Scenario;
+use slidewire::sim::studies::{RunSpec, run_offline};
 use slidewire_controller::{ControllerKind, ParamSet};
 use slidewire_plant::Vec2;
 use slidewire_protocol::inject::{LinkSpec, Span};
@@ -65,7 +65,7 @@ async fn lockstep_over_zenoh_is_bit_identical_to_offline() {
         let offline = offline_torques(kind, &scenario, saturation, 0);
         assert_bit_identical(&networked_torques(&outcome), &offline, kind.as_str());
         // And so the metrics are exactly the offline ones.
-        let networked = slidewire::agents::metrics_of(&outcome.plant.records, &scenario);
+        let networked = slidewire::harness::sink::metrics_of(&outcome.plant.records, &scenario);
         let mut offline_report = None;
         let _ = run_offline(
             &RunSpec::new(kind.law(), saturation),
@@ -101,7 +101,7 @@ async fn lockstep_with_an_injected_delay_equals_the_offline_delayed_loop() {
         let outcome = pair(plant, controller).await;
         let offline = offline_torques(kind, &scenario, None, d as usize);
         assert_bit_identical(&networked_torques(&outcome), &offline, &format!("d = {d}"));
-        let metrics = slidewire::agents::metrics_of(&outcome.plant.records, &scenario);
+        let metrics = slidewire::harness::sink::metrics_of(&outcome.plant.records, &scenario);
         iae.push(metrics.iae[0] + metrics.iae[1]);
     }
     assert!(
@@ -193,7 +193,7 @@ async fn garbage_and_foreign_commands_are_rejected_counted_and_the_loop_goes_on(
     let handle = start_pair(plant_cfg, controller_cfg, stop.clone()).await.unwrap();
 
     // A saboteur with its own session, connected to the plant.
-    let saboteur = slidewire::agents::open_session(&SessionOptions::connecting(
+    let saboteur = slidewire::harness::session::open_session(&SessionOptions::connecting(
         handle.plant_endpoints.clone(),
     ))
     .await
@@ -276,14 +276,17 @@ async fn garbage_and_foreign_commands_are_rejected_counted_and_the_loop_goes_on(
 async fn an_agent_told_only_to_connect_listens_nowhere() {
     // A zenoh peer listens on every interface by default; an agent given only `--connect` must
     // not (nobody asked it to be reachable).
-    let listener = slidewire::agents::open_session(&SessionOptions::listening("tcp/127.0.0.1:0"))
-        .await
-        .unwrap();
-    let endpoints = slidewire::agents::locators(&listener).await;
+    let listener =
+        slidewire::harness::session::open_session(&SessionOptions::listening("tcp/127.0.0.1:0"))
+            .await
+            .unwrap();
+    let endpoints = slidewire::harness::session::locators(&listener).await;
     assert_eq!(endpoints.len(), 1, "{endpoints:?}");
     let connecting =
-        slidewire::agents::open_session(&SessionOptions::connecting(endpoints)).await.unwrap();
-    assert_eq!(slidewire::agents::locators(&connecting).await, Vec::<String>::new());
+        slidewire::harness::session::open_session(&SessionOptions::connecting(endpoints))
+            .await
+            .unwrap();
+    assert_eq!(slidewire::harness::session::locators(&connecting).await, Vec::<String>::new());
     let _ = connecting.close().await;
     let _ = listener.close().await;
 }
@@ -368,7 +371,7 @@ async fn a_scenario_the_law_cannot_serve_is_refused_with_the_reason() {
     plant.lockstep_give_up = Duration::from_secs(1);
     let err = tokio::time::timeout(
         Duration::from_secs(120),
-        slidewire::demo::run_pair(plant, controller, Arc::new(AtomicBool::new(false))),
+        slidewire::harness::pair::run_pair(plant, controller, Arc::new(AtomicBool::new(false))),
     )
     .await
     .expect("the refused run did not end")

@@ -148,9 +148,10 @@ async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control
         "tcp/127.0.0.1:0",
     ]);
     let endpoint = plant.endpoint();
-    let observer = slidewire::agents::open_session(&SessionOptions::connecting([endpoint.clone()]))
-        .await
-        .unwrap();
+    let observer =
+        slidewire::harness::session::open_session(&SessionOptions::connecting([endpoint.clone()]))
+            .await
+            .unwrap();
     let keys = Keys::new("slidewire", &robot).unwrap();
     let telemetry = observer.declare_subscriber(keys.plant_telemetry()).await.unwrap();
     let next = || {

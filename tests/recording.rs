@@ -12,8 +12,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use slidewire::demo::{agent_configs, start_dashboard, start_pair};
-use slidewire::scenario::Scenario;
+use slidewire::harness::pair::{agent_configs, start_dashboard, start_pair};
+use slidewire::sim::scenario::Scenario;
 use slidewire_controller::{ControllerKind, ParamSet, Registry};
 use slidewire_dashboard::Output;
 use slidewire_dashboard::agent::Expected;
@@ -313,7 +313,7 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
         // Each robot's phase planes carry its own controller's surface.
         assert_phase_planes(&seen, robot, 3000);
         // Each robot's recorded errors give that robot's own metrics.
-        let metrics = slidewire::agents::metrics_of(&outcome.plant.records, &scenario);
+        let metrics = slidewire::harness::sink::metrics_of(&outcome.plant.records, &scenario);
         let m = &seen["robots"][robot.as_str()]["metrics"];
         for j in 0..2 {
             assert!(close(m["iae"][j].as_f64().unwrap(), metrics.iae[j]), "{robot} iae[{j}]");
@@ -369,9 +369,10 @@ async fn a_dashboard_killed_mid_run_leaves_a_file_readable_up_to_its_last_flush(
         &controller_ep,
     ]);
     // Watch the plant's progress (readiness by message), kill the dashboard after 3.5 s of run.
-    let observer = slidewire::agents::open_session(&SessionOptions::connecting([plant_ep.clone()]))
-        .await
-        .unwrap();
+    let observer =
+        slidewire::harness::session::open_session(&SessionOptions::connecting([plant_ep.clone()]))
+            .await
+            .unwrap();
     let keys = Keys::new("slidewire", &robot).unwrap();
     let telemetry = observer.declare_subscriber(keys.plant_telemetry()).await.unwrap();
     let deadline = Instant::now() + Duration::from_secs(60);

@@ -12,11 +12,11 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use common::pair::{configs, pair};
-use slidewire::demo::PairOutcome;
-use slidewire::offline::{CommandPath, LoopSample};
-use slidewire::scenario::Scenario;
-use slidewire::sink::{TRACE_HEADER, trace_row};
-use slidewire::studies::{RunSpec, run_offline, run_offline_with};
+use slidewire::harness::pair::PairOutcome;
+use slidewire::harness::sink::{TRACE_HEADER, trace_row};
+use slidewire::sim::offline::{CommandPath, LoopSample};
+use slidewire::sim::scenario::Scenario;
+use slidewire::sim::studies::{RunSpec, run_offline, run_offline_with};
 use slidewire::sweep::cell::{Cell, run_cell};
 use slidewire::sweep::criterion::Stop;
 use slidewire::sweep::grid::sweep_spec;

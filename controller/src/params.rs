@@ -156,3 +156,18 @@ impl<'a> Check<'a> {
         }
     }
 }
+
+/// A law's parameter table: plain serde data whose `Default` is the law's own values.
+///
+/// Use `#[serde(default, deny_unknown_fields)]` so that a file states only what it changes and a
+/// misspelt key is an error that names it.
+pub trait LawParams:
+    Clone + Default + serde::Serialize + serde::de::DeserializeOwned + Send + Sync + 'static
+{
+    /// Checks every rule; `table` is the TOML path of this table (`pd_gravity`), to be put in
+    /// front of the field's name in the error (`pd_gravity.kp`).
+    fn validate(&self, table: &str) -> Result<(), ParamError> {
+        let _ = table;
+        Ok(())
+    }
+}

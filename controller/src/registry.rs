@@ -45,15 +45,16 @@ use std::path::Path;
 use std::sync::Arc;
 
 use serde::Serialize;
-use serde::de::DeserializeOwned;
 use slidewire_plant::ArmParams;
 
 use crate::bounds::{FixedTimeBounds, fixed_time_bounds};
+pub use crate::laws::UnknownController;
 use crate::laws::{
     AnfsmcAsParams, AnfsmcParams, AnftsmcParams, Controller, ControllerKind, FntsmcParams,
     NfsmcParams, SfsmcParams, anfsmc::Anfsmc, anfsmc_as::AnfsmcAs, anftsmc::Anftsmc,
     fntsmc::Fntsmc, nfsmc::Nfsmc, sfsmc::Sfsmc,
 };
+pub use crate::params::LawParams;
 use crate::params::{ParamError, ParamFileError};
 use crate::phase::SurfaceCurve;
 use crate::shaping::NonsingularF;
@@ -90,21 +91,6 @@ impl LawSetup {
                 "this law uses the nominal model (M0, C0, G0): give the scenario a [nominal] table",
             )
         })
-    }
-}
-
-/// A law's parameter table: plain serde data whose `Default` is the law's own values.
-///
-/// Use `#[serde(default, deny_unknown_fields)]` so that a file states only what it changes and a
-/// misspelt key is an error that names it.
-pub trait LawParams:
-    Clone + Default + Serialize + DeserializeOwned + Send + Sync + 'static
-{
-    /// Checks every rule; `table` is the TOML path of this table (`pd_gravity`), to be put in
-    /// front of the field's name in the error (`pd_gravity.kp`).
-    fn validate(&self, table: &str) -> Result<(), ParamError> {
-        let _ = table;
-        Ok(())
     }
 }
 
@@ -408,16 +394,6 @@ impl Registry {
     pub fn parse_list(&self, list: &str) -> Result<Vec<Law>, UnknownController> {
         list.split(',').map(str::trim).filter(|s| !s.is_empty()).map(|s| self.get(s)).collect()
     }
-}
-
-/// No registered law has this name.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown controller `{name}`: the registered laws are {known}")]
-pub struct UnknownController {
-    /// The name given.
-    pub name: String,
-    /// The registered names, comma-separated.
-    pub known: String,
 }
 
 /// The parameter tables of a `--params` file, each checked against its registered law. Tables

@@ -315,7 +315,7 @@ fn log_node(rec: &RecordingStream, node: &Node, key: &str) -> rerun::RecordingSt
 
 /// The blueprint's messages for `robots` (one tab each, in order).
 fn blueprint_messages(robots: &[(String, Framing)]) -> rerun::RecordingStreamResult<Vec<LogMsg>> {
-    let (rec, storage) = rerun::RecordingStreamBuilder::new(super::recorder::APPLICATION_ID)
+    let (rec, storage) = rerun::RecordingStreamBuilder::new(crate::APPLICATION_ID)
         .recording_id(RecordingId::random())
         .blueprint()
         .memory()?;

@@ -14,3 +14,6 @@ pub mod recorder;
 
 pub use agent::{DashboardConfig, DashboardControl, DashboardReport, run_dashboard};
 pub use recorder::{Output, Recorder, RobotAccounting};
+
+/// The Rerun application id of every slidewire recording (the recorder's and the blueprint's).
+pub const APPLICATION_ID: &str = "slidewire";

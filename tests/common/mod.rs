@@ -29,11 +29,11 @@ pub fn offline_torques(
     samples: usize,
 ) -> Vec<[f64; 2]> {
     let mut out = Vec::new();
-    let scenario = slidewire::scenario::Scenario::paper()
+    let scenario = slidewire::sim::scenario::Scenario::paper()
         .with_saturation(saturation)
         .with_duration(samples as f64 * 1e-3);
-    slidewire::studies::run_offline(
-        &slidewire::studies::RunSpec::new(kind.law(), saturation),
+    slidewire::sim::studies::run_offline(
+        &slidewire::sim::studies::RunSpec::new(kind.law(), saturation),
         &scenario,
         &slidewire_controller::ParamSet::defaults(),
         0,

@@ -5,8 +5,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
-use slidewire::demo::{PairOutcome, agent_configs, run_pair};
-use slidewire::scenario::Scenario;
+use slidewire::harness::pair::{PairOutcome, agent_configs, run_pair};
+use slidewire::sim::scenario::Scenario;
 use slidewire_controller::agent::ControllerAgentConfig;
 use slidewire_controller::{ControllerKind, ParamSet};
 use slidewire_plant::agent::PlantAgentConfig;

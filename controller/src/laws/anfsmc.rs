@@ -22,9 +22,9 @@ use slidewire_plant::{ArmParams, Vec2};
 
 use super::nfsm::{Nfsm, NfsmDesign, NfsmTerms};
 use super::{ControlOutput, Controller, ControllerKind};
+use crate::params::LawParams;
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
-use crate::registry::LawParams;
 
 /// Adaptation gains μ0 = μ1 = μ2, Table 1 ("adaptive constant λ = 0.67").
 pub const MU: [f64; 3] = [0.67, 0.67, 0.67];

@@ -21,9 +21,9 @@ use slidewire_plant::{ArmParams, saturate};
 use super::anfsmc::{Anfsmc, AnfsmcParams};
 use super::compensator::{Compensator, CompensatorParams};
 use super::{ControlOutput, Controller, ControllerKind};
+use crate::params::LawParams;
 use crate::params::ParamError;
 use crate::reference::ReferenceSample;
-use crate::registry::LawParams;
 
 /// The sign of `τ0` in eq. (74) (interpretation doc item 7).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -34,9 +34,9 @@ use slidewire_plant::integrator::JointState;
 use slidewire_plant::{ArmParams, Vec2};
 
 use super::{ControlOutput, Controller, ControllerKind};
+use crate::params::LawParams;
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
-use crate::registry::LawParams;
 use crate::shaping::{Power, sign};
 
 /// α: this project's nonsingular reading (Table 2 prints 0.2).

@@ -24,9 +24,9 @@ use slidewire_plant::integrator::JointState;
 use slidewire_plant::{ArmParams, Vec2};
 
 use super::{ControlOutput, Controller, ControllerKind};
+use crate::params::LawParams;
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
-use crate::registry::LawParams;
 use crate::shaping::{MatrixNorm, Power, sign};
 
 /// Diagonal of Γ1, Table 2.

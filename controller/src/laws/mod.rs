@@ -26,7 +26,6 @@ use slidewire_plant::Vec2;
 use slidewire_plant::integrator::JointState;
 
 use crate::reference::ReferenceSample;
-use crate::registry::UnknownController;
 
 pub mod anfsmc;
 pub mod anfsmc_as;
@@ -235,4 +234,14 @@ impl FromStr for ControllerKind {
                 known: "nfsmc, anfsmc, anfsmc-as, sfsmc, anftsmc, fntsmc".into(),
             })
     }
+}
+
+/// No registered law has this name.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown controller `{name}`: the registered laws are {known}")]
+pub struct UnknownController {
+    /// The name given.
+    pub name: String,
+    /// The registered names, comma-separated.
+    pub known: String,
 }

@@ -20,9 +20,9 @@ use slidewire_plant::integrator::JointState;
 
 use super::nfsm::{Nfsm, NfsmDesign};
 use super::{ControlOutput, Controller, ControllerKind};
+use crate::params::LawParams;
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
-use crate::registry::LawParams;
 
 /// Known bounds (b0, b1, b2) of eq. (32), Table 1.
 pub const B_KNOWN: [f64; 3] = [9.5, 2.2, 2.8];

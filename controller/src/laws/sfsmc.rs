@@ -30,9 +30,9 @@ use slidewire_plant::{ArmParams, Vec2};
 use super::nfsm::{self, validate_inverse_inertia_bounds, validate_surface_powers};
 use super::surface::{BetaFactor, ReachingLaw, SlidingSurface, equivalent_torque};
 use super::{ControlOutput, Controller, ControllerKind};
+use crate::params::LawParams;
 use crate::params::{Check, ParamError};
 use crate::reference::ReferenceSample;
-use crate::registry::LawParams;
 
 /// δ, Table 2.
 pub const DELTA: f64 = 0.3;

@@ -72,8 +72,7 @@ pub(crate) use run_info::agent_name;
 
 use crate::blueprint::{self, Framing};
 
-/// The Rerun application id of every slidewire recording.
-pub const APPLICATION_ID: &str = "slidewire";
+pub use crate::APPLICATION_ID;
 
 /// A recorder could not write.
 #[derive(Debug, thiserror::Error)]

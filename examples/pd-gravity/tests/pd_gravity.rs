@@ -13,8 +13,8 @@ use std::process::Command;
 use std::time::Duration;
 
 use process::{Agent, applied_torques, assert_bit_identical, temp_dir};
-use slidewire::scenario::Scenario;
-use slidewire::studies::{RunSpec, run_offline};
+use slidewire::sim::scenario::Scenario;
+use slidewire::sim::studies::{RunSpec, run_offline};
 use slidewire::sweep::{SweepOptions, grid::SpanList, run_sweep};
 use slidewire_controller::ParamSet;
 
@@ -25,7 +25,7 @@ fn pd_gravity(args: &[&str]) -> std::process::Output {
 }
 
 /// The offline run of `samples` samples: its applied torques and its report.
-fn offline(samples: usize) -> (Vec<[f64; 2]>, slidewire::studies::RunReport) {
+fn offline(samples: usize) -> (Vec<[f64; 2]>, slidewire::sim::studies::RunReport) {
     let laws = pd_gravity::registry();
     let spec = RunSpec::new(laws.get("pd-gravity").unwrap(), None);
     let scenario = Scenario::paper().with_duration(samples as f64 * 1e-3);

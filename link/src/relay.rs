@@ -14,12 +14,13 @@ use tokio::task::JoinSet;
 use tokio::time::Instant;
 use tracing::{debug, info, trace, warn};
 
-use super::schedule::Schedule;
-use super::{Counters, DirectionCounters, LinkConfig, READ_CHUNK_BYTES};
+use crate::config::{LinkConfig, READ_CHUNK_BYTES};
+use crate::schedule::Schedule;
+use crate::stats::{Counters, DirectionCounters};
 
 /// Accepts until `stop` fires (or is dropped), then closes every connection and returns. Each
 /// connection runs in the set, so aborting this task (dropping the set) also closes them all.
-pub(super) async fn accept_loop(
+pub(crate) async fn accept_loop(
     listener: TcpListener,
     config: Arc<LinkConfig>,
     counters: Arc<Counters>,

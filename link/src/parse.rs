@@ -1,7 +1,7 @@
 //! Reading the link's command-line values: endpoints, times, rates and stalls. Every refusal is
 //! an error message that says what to write instead; nothing panics.
 
-use super::{Rate, Stall};
+use crate::config::{Rate, Stall};
 
 /// `tcp/HOST:PORT` → `HOST:PORT` (what the socket calls resolve). Zenoh's endpoint metadata
 /// (`?…`, `#…`) is refused: the link relays bytes and has nothing to do with it.

@@ -2,10 +2,10 @@
 
 use std::fmt::Write as _;
 
-use super::SweepReport;
-use super::cell::CellResult;
-use super::criterion::Verdict;
-use super::margins::Margin;
+use crate::cell::CellResult;
+use crate::criterion::Verdict;
+use crate::margins::Margin;
+use crate::run::SweepReport;
 
 /// `samples` of `period_s` in ms, to the µs, without trailing zeros.
 fn ms(samples: u64, period_s: f64) -> String {

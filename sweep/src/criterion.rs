@@ -5,7 +5,7 @@ use std::ops::ControlFlow;
 
 use serde::Serialize;
 
-use crate::offline::LoopSample;
+use slidewire_sim::offline::LoopSample;
 
 /// The bound on the tracking error over the final window, rad: δ = 0.3 of eq. (17) (Table 1,
 /// `slidewire_controller::laws::nfsm::DELTA`). Eq. (35) bounds the time the proposed designs
@@ -115,7 +115,7 @@ impl Judge {
     }
 
     /// Takes one sample given as its time, ‖e‖ and whether its state and command are finite
-    /// (a real-time run's plant records: [`super::realtime`]); breaks when the run may end.
+    /// (a real-time run's plant records: [`crate::realtime`]); breaks when the run may end.
     pub fn observe(&mut self, t_s: f64, e: f64, finite: bool) -> ControlFlow<()> {
         self.last_t_s = t_s;
         if !(finite && e.is_finite()) || e > DIVERGED_RAD {

@@ -3,7 +3,7 @@
 //!
 //! Each real cell is a plant agent paced at 1 kHz on the wall clock and a controller agent,
 //! each with its own Zenoh session on loopback, the controller reaching the plant through
-//! [`crate::link`] (a TCP relay): the cell's delay `d` and jitter `J` become the link's delay
+//! [`slidewire_link`] (a TCP relay): the cell's delay `d` and jitter `J` become the link's delay
 //! and jitter on the command path (controller → plant), the state path is left ideal. What the
 //! loop then meets is measured, not assumed: the plant's records say which state each applied
 //! command was computed from, so the delay of period `k` is `k − from_k` samples. Beside the
@@ -16,25 +16,13 @@
 //!   differs from the real run is the law: in the replay it steps on every state, while the
 //!   real controller may have missed some (`states_missed` of its report).
 //!
-//! All three are judged by the same criterion ([`super::criterion`]).
+//! All three are judged by the same criterion ([`crate::criterion`]). This module holds what
+//! a real cell reports; the runner is [`crate::realtime_run`] (feature `realtime`).
 
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
-use std::time::Duration;
-
-use anyhow::Context as _;
 use serde::Serialize;
-use slidewire_controller::ParamSet;
-use slidewire_plant::agent::Timing;
-use slidewire_protocol::inject::DelayTrace;
-use slidewire_protocol::{Keys, LoopMode};
 
-use super::cell::{Cell, CellResult, run_cell};
-use super::criterion::{Judge, Stop, Verdict};
-use crate::demo::{agent_configs, start_pair_linked};
-use crate::link::{Direction, LinkConfig};
-use crate::metrics::MetricsAccumulator;
-use crate::scenario::Scenario;
+use crate::cell::CellResult;
+use crate::criterion::Verdict;
 
 /// One cell run for real, and its lockstep predictions.
 #[derive(Clone, Debug, Serialize)]
@@ -85,84 +73,33 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    fn of(r: &CellResult) -> Self {
+    /// The figures of a lockstep cell.
+    pub fn of(r: &CellResult) -> Self {
         Self { iae: r.report.iae, verdict: r.verdict.clone() }
     }
 }
 
-fn measured_delay(applied: &[Option<u64>]) -> MeasuredDelay {
-    let mut d: Vec<u64> = applied
-        .iter()
-        .enumerate()
-        .filter_map(|(k, f)| f.map(|f| (k as u64).saturating_sub(f)))
-        .collect();
-    d.sort_unstable();
-    let at = |q: f64| d.get(((d.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(0);
-    MeasuredDelay {
-        min: d.first().copied().unwrap_or(0),
-        p50: at(0.5),
-        p99: at(0.99),
-        max: d.last().copied().unwrap_or(0),
-        safe_torque_periods: applied.iter().filter(|f| f.is_none()).count() as u64,
-    }
-}
-
-/// Runs `cell` (its delay and jitter; no loss or misses) for real through the link, then its
-/// two lockstep predictions.
-pub async fn run_realtime_cell(
-    cell: &Cell,
-    scenario: &Scenario,
-    params: &ParamSet,
-    robot: &str,
-) -> anyhow::Result<RealtimeCell> {
-    let period_s = scenario.plant.control_period_s;
-    let span = |samples: u64| Duration::from_secs_f64(samples as f64 * period_s);
-    let keys = Keys::new("slidewire-sweep", robot)?;
-    let scenario = scenario.clone().with_saturation(cell.spec.saturation_nm);
-    let (mut plant, controller) =
-        agent_configs(&scenario, &keys, cell.spec.law.clone(), params.clone(), LoopMode::RealTime);
-    // Sleep, then spin the last 200 µs: leaves cores for the controller and the link.
-    plant.timing = Timing::Hybrid;
-    plant.record = true;
-    let mut link = LinkConfig::new(String::new(), String::new());
-    link.up = Direction { delay: span(cell.delay), jitter: span(cell.jitter), ..link.up };
-    link.seed = cell.seed.unwrap_or(0);
-    let handle =
-        start_pair_linked(plant, controller, Arc::new(AtomicBool::new(false)), None, Some(link))
-            .await?;
-    let outcome =
-        handle.join().await.with_context(|| format!("real-time cell {}", cell.label()))?;
-    let records = &outcome.plant.records;
-    let applied: Vec<Option<u64>> = records.iter().map(|r| r.command_from_k).collect();
-    let mut judge = Judge::new(scenario.duration_s, Stop::AtDivergence);
-    let mut metrics = MetricsAccumulator::new(scenario.settling_tolerance_rad);
-    for r in records {
-        let e = r.q - scenario.reference.sample(r.t_s).q;
-        let finite =
-            r.q.iter().chain(r.qdot.iter()).chain(r.tau_cmd_nm.iter()).all(|v| v.is_finite());
-        metrics.push(r.t_s, &e, &r.tau_applied_nm);
-        if judge.observe(r.t_s, e.norm(), finite).is_break() {
-            break;
+/// The delays of a real run from the plant's records (`command_from_k` per period, `None` on the
+/// safe torque); percentiles from an HDR histogram (exact below 2 048 samples).
+pub fn measured_delay(applied: &[Option<u64>]) -> MeasuredDelay {
+    let mut h = hdrhistogram::Histogram::<u64>::new(3).ok();
+    let (mut min, mut max) = (u64::MAX, 0);
+    for (k, from) in applied.iter().enumerate() {
+        let Some(from) = from else { continue };
+        let d = (k as u64).saturating_sub(*from);
+        (min, max) = (min.min(d), max.max(d));
+        if let Some(h) = h.as_mut() {
+            h.saturating_record(d);
         }
     }
-    let real = Outcome { iae: metrics.finish().iae, verdict: judge.verdict(None) };
-    let measured = measured_delay(&applied);
-    let at_median = Cell::delayed(cell.spec.clone(), measured.p50);
-    let lockstep_at_median = run_cell(&at_median, &scenario, params, Stop::AtDivergence, false)?;
-    let trace =
-        DelayTrace::new(applied).map_err(|e| anyhow::anyhow!("the real run's delays: {e}"))?;
-    let replayed = Cell { trace: Some(Arc::new(trace)), ..Cell::delayed(cell.spec.clone(), 0) };
-    let replay = run_cell(&replayed, &scenario, params, Stop::AtDivergence, false)?;
-    Ok(RealtimeCell {
-        name: cell.spec.name.clone(),
-        delay_samples: cell.delay,
-        jitter_samples: cell.jitter,
-        measured,
-        real,
-        lockstep_at_median: Outcome::of(&lockstep_at_median),
-        replay: Outcome::of(&replay),
-        controller_states_missed: outcome.controller.states_missed,
-    })
+    let at = |q: f64| h.as_ref().map_or(0, |h| h.value_at_quantile(q));
+    MeasuredDelay {
+        min: if min == u64::MAX { 0 } else { min },
+        p50: at(0.5),
+        p99: at(0.99),
+        max,
+        safe_torque_periods: applied.iter().filter(|f| f.is_none()).count() as u64,
+    }
 }
 
 /// The printed table of the real cells.

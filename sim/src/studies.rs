@@ -1,8 +1,6 @@
 //! The paper's simulation studies as runs: which controller, which actuator limit, which name.
 
 use std::ops::ControlFlow;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use serde::Serialize;
 use slidewire_controller::bounds::FixedTimeBounds;
@@ -252,37 +250,12 @@ pub fn run_all(
         })?;
         Ok(RunResult { report, trace })
     };
-    par_map(specs, run_one)
-        .into_iter()
-        .zip(specs)
-        .map(|(result, spec)| {
-            result.unwrap_or_else(|| {
-                Err(StudyError::Run { run: spec.name.clone(), source: RunError::Worker })
-            })
-        })
-        .collect()
+    par_map(specs, run_one).into_iter().collect()
 }
 
-/// Maps `f` over `items` on `available_parallelism` scoped threads, each taking the next item
-/// as it finishes one, keeping the item order (`None`: a slot never filled, which a panic in `f`
-/// would cause, though the scope re-raises the panic first).
-pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<Option<R>> {
-    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len());
-    let next = AtomicUsize::new(0);
-    let slots: Vec<Mutex<Option<R>>> = items.iter().map(|_| Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(item) = items.get(i) else { break };
-                    let result = f(item);
-                    if let Ok(mut slot) = slots[i].lock() {
-                        *slot = Some(result);
-                    }
-                }
-            });
-        }
-    });
-    slots.into_iter().map(|slot| slot.into_inner().ok().flatten()).collect()
+/// Maps `f` over `items` on rayon's thread pool (one worker per core), keeping the item order.
+/// A panic in `f` is raised again here, after the other items finished.
+pub fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync + Send) -> Vec<R> {
+    use rayon::prelude::*;
+    items.par_iter().map(f).collect()
 }

@@ -1,11 +1,13 @@
-//! `slidewire link`: the command-line shell around [`spawn`](super::spawn).
+//! `slidewire link`: the command-line shell around [`spawn`](crate::spawn).
 
 use std::time::Duration;
 
 use tracing::info;
 
-use super::parse::{parse_endpoint, parse_rate, parse_stall, parse_time};
-use super::{DEFAULT_BACKLOG_BYTES, Direction, LinkConfig, Rate, Stall};
+use crate::config::{DEFAULT_BACKLOG_BYTES, Direction, LinkConfig, LinkError, Rate, Stall};
+use crate::handle::spawn;
+use crate::parse::{parse_endpoint, parse_rate, parse_stall, parse_time};
+use crate::stats::LinkStats;
 
 /// `slidewire link`: a TCP relay that delays, jitters, rate-limits and stalls what Zenoh agents
 /// send each other. `--delay`, `--jitter`, `--rate` and `--stall` apply both ways; the `--up-*`
@@ -93,17 +95,20 @@ impl LinkArgs {
     }
 }
 
-/// Runs the link until SIGINT or SIGTERM; prints `link listening on tcp/ADDR` when ready and the
-/// counters when it stops.
-pub async fn run(args: LinkArgs) -> anyhow::Result<()> {
+/// Runs the link until `shutdown` resolves (the binary passes SIGINT or SIGTERM); prints `link
+/// listening on tcp/ADDR` when ready and the counters when it stops.
+pub async fn run(
+    args: LinkArgs,
+    shutdown: impl std::future::Future<Output = ()>,
+) -> Result<LinkStats, LinkError> {
     let config = args.config();
     info!("up (towards {}): {}", config.upstream, config.up);
     info!("down: {}", config.down);
     let upstream = config.upstream.clone();
-    let link = super::spawn(config).await?;
+    let link = spawn(config).await?;
     println!("link listening on tcp/{}", link.local_addr());
     info!("relaying to tcp/{upstream}; SIGINT or SIGTERM stops it");
-    let signal = crate::agents::shutdown_signal();
+    let signal = shutdown;
     tokio::pin!(signal);
     if args.stats_every.is_zero() {
         signal.await;
@@ -121,5 +126,5 @@ pub async fn run(args: LinkArgs) -> anyhow::Result<()> {
     info!("signal received: stopping");
     let stats = link.shutdown().await;
     println!("link stats: {stats}");
-    Ok(())
+    Ok(stats)
 }

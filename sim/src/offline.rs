@@ -72,9 +72,6 @@ pub enum RunError {
     /// than the run).
     #[error("command path: {0}")]
     Path(String),
-    /// The worker thread running it did not report (it panicked).
-    #[error("the worker running it did not report")]
-    Worker,
 }
 
 /// How commands travel from the controller to the actuator: an emulated link (delay, jitter,

@@ -7,10 +7,10 @@ use serde::Serialize;
 use slidewire_controller::ParamSet;
 use slidewire_protocol::inject::{DelayTrace, LinkSpec, MissPattern, Span};
 
-use super::criterion::{Judge, Stop, Verdict};
-use crate::offline::{CommandPath, LoopSample};
-use crate::scenario::Scenario;
-use crate::studies::{RunReport, RunSpec, StudyError, run_offline_with};
+use crate::criterion::{Judge, Stop, Verdict};
+use slidewire_sim::offline::{CommandPath, LoopSample};
+use slidewire_sim::scenario::Scenario;
+use slidewire_sim::studies::{RunReport, RunSpec, StudyError, run_offline_with};
 
 /// Where a cell runs. Only in-process lockstep for now; a `--realtime` sweep through
 /// `slidewire link` would add a variant here (and keep the cell's keys).
@@ -150,7 +150,7 @@ pub fn run_cell(
             (report, verdict)
         }
         // The plant refused a non-finite command or state: a verdict, not an error of the sweep.
-        Err(StudyError::Run { source: crate::offline::RunError::Plant(e), .. }) => {
+        Err(StudyError::Run { source: slidewire_sim::offline::RunError::Plant(e), .. }) => {
             let verdict = judge.verdict(Some(e.to_string()));
             // Metrics up to the failure are not returned by the loop; report the cell as run
             // for zero samples of metrics, with the verdict saying where it stopped.

@@ -1,56 +1,26 @@
-//! `slidewire sweep`: the robustness study. Every controller of the paper on the paper's
-//! scenario, in lockstep, with the command path perturbed (constant delay, jitter, loss,
-//! deadline misses, or a replayed delay trace), judged by one criterion, and the margins of
-//! each controller found by bisection.
-//!
-//! | file | what |
-//! |---|---|
-//! | [`criterion`] | *bounded tracking*: the bound, the window, divergence, the verdict |
-//! | [`cell`] | one run: a perturbation and a seed |
-//! | [`grid`] | the command line's lists and the cells they span |
-//! | [`bisect`] | the largest value at which a predicate holds, and its monotonicity check |
-//! | [`margins`] | delay margin, jitter margin, miss tolerance |
-//! | [`progress`] | progress on stderr |
-//! | [`table`] | the printed tables |
-//! | [`figures`] | `--plots` |
-//! | [`realtime`] | `--realtime`: cells run for real through `slidewire link`, beside lockstep |
-//!
-//! Cells run in parallel (`std::thread::scope` over `available_parallelism`), each exactly
-//! repeatable for its seed: the command path is the lockstep plant's own ([`CommandPath`]).
-//!
-//! [`CommandPath`]: crate::offline::CommandPath
-
-pub mod bisect;
-pub mod cell;
-pub mod criterion;
-pub mod figures;
-pub mod grid;
-pub mod margins;
-pub mod progress;
-pub mod realtime;
-pub mod table;
+//! The sweep itself: [`SweepOptions`] in, the grid's cells and the margins out ([`run_sweep`]),
+//! without printing or writing anything.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::Context as _;
 use serde::Serialize;
 use slidewire_controller::{Law, Registry};
-use slidewire_protocol::inject::{DelayTrace, MissPattern};
+use slidewire_protocol::inject::MissPattern;
 use tracing::info;
 
-use self::cell::{Backend, Cell, CellResult, run_cell};
-use self::criterion::{CriterionReport, Stop, WINDOW_S};
-use self::grid::{Grid, SpanList, sweep_spec};
-use self::margins::{
+use slidewire_sim::load::{load_delay_trace, load_params, load_scenario};
+use slidewire_sim::scenario::Scenario;
+use slidewire_sim::studies::{RunSpec, StudyError, par_map};
+
+use crate::cell::{Backend, Cell, CellResult, run_cell};
+use crate::criterion::{CriterionReport, Stop, WINDOW_S};
+use crate::grid::{Grid, SpanList, sweep_spec};
+use crate::margins::{
     ControllerMargins, DELAY_LIMIT, JITTER_LIMIT, MISS_LIMIT, MISS_WINDOW, MarginKind, MarginTask,
 };
-use self::progress::Progress;
-use crate::commands::{load_params, load_scenario};
-use crate::report::{CellEntry, Report, ReportCommand, RunEntry};
-use crate::scenario::Scenario;
-use crate::studies::{RunResult, RunSpec, StudyError, par_map};
+use crate::progress::Progress;
+use crate::realtime;
 
 /// Seeds of a random cell and of every jitter probe, by default.
 pub const DEFAULT_SEEDS: u64 = 4;
@@ -165,28 +135,13 @@ pub struct Limits {
     pub misses: u64,
 }
 
-/// Reads and checks a `--delay-trace` file.
-pub fn load_delay_trace(path: &std::path::Path) -> anyhow::Result<Arc<DelayTrace>> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading --delay-trace {}", path.display()))?;
-    let trace = DelayTrace::parse_csv(&text)
-        .map_err(|e| anyhow::anyhow!("--delay-trace {}: {e}", path.display()))?;
-    Ok(Arc::new(trace))
-}
-
-fn collect<T>(results: Vec<Option<Result<T, StudyError>>>) -> anyhow::Result<Vec<T>> {
-    results
-        .into_iter()
-        .map(|r| match r {
-            Some(r) => r.map_err(anyhow::Error::from),
-            None => Err(anyhow::anyhow!("a sweep worker did not report")),
-        })
-        .collect()
+fn collect<T>(results: Vec<Result<T, StudyError>>) -> anyhow::Result<Vec<T>> {
+    results.into_iter().map(|r| r.map_err(anyhow::Error::from)).collect()
 }
 
 /// The whole sweep, without printing or writing: grid cells, then margins.
 pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepReport, Scenario)> {
-    let params = load_params(opts.params.as_ref(), &opts.laws)?;
+    let params = load_params(opts.params.as_deref(), &opts.laws)?;
     let scenario = load_scenario(opts.scenario.as_deref(), opts.duration_s)?;
     anyhow::ensure!(
         scenario.duration_s > WINDOW_S,
@@ -285,107 +240,4 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
         realtime: Vec::new(),
     };
     Ok((results, report, scenario))
-}
-
-/// `slidewire sweep`: runs, prints the tables, writes what was asked.
-pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
-    let params = load_params(opts.params.as_ref(), &opts.laws)?;
-    let (results, mut sweep, scenario) = run_sweep(opts)?;
-    if opts.realtime {
-        sweep.realtime = run_realtime_cells(&results, &scenario, &params)?;
-    }
-    println!(
-        "{} cells and {} margin searches: {} runs of {} samples in {:.1} s\n",
-        results.len(),
-        sweep.margins.len() * 3,
-        sweep.runs,
-        scenario.samples(),
-        sweep.wall_time_s
-    );
-    print!("{}", table::cells_table(&results, scenario.plant.control_period_s));
-    if !sweep.margins.is_empty() {
-        println!();
-        print!("{}", table::margins_table(&sweep));
-    }
-    if !sweep.realtime.is_empty() {
-        println!();
-        print!("{}", realtime::realtime_table(&sweep.realtime, scenario.plant.control_period_s));
-    }
-    let runs = results
-        .iter()
-        .map(|r| RunEntry { cell: Some(CellEntry::of(r)), ..RunEntry::from(&r.report) })
-        .collect();
-    let mut out =
-        Report::new(ReportCommand::Sweep, &scenario, Some(params.effective_all(&opts.laws)), runs);
-    out.sweep = Some(sweep);
-    if let Some(path) = &opts.json {
-        out.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
-        println!("wrote {}", path.display());
-    }
-    if let Some(dir) = &opts.plots {
-        let files = figures::write_sweep_figures(dir, &results, &scenario)?;
-        println!("wrote {} figures to {}", files.len(), dir.display());
-    }
-    if let Some(path) = &opts.rrd {
-        let runs: Vec<RunResult> = results
-            .iter()
-            .map(|r| RunResult {
-                report: crate::studies::RunReport {
-                    name: r.cell.entity_name(),
-                    ..r.report.clone()
-                },
-                trace: r.trace.clone(),
-            })
-            .collect();
-        crate::recording::write_offline_rrd(path, &runs, &scenario, &params, &opts.laws)?;
-        println!("wrote {} (open it with `rerun {}`)", path.display(), path.display());
-    }
-    Ok(out)
-}
-
-/// The grid's delay × jitter cells (first seed, no loss or misses, no replay), each run for
-/// real after the other on a runtime of their own.
-fn run_realtime_cells(
-    results: &[CellResult],
-    scenario: &Scenario,
-    params: &slidewire_controller::ParamSet,
-) -> anyhow::Result<Vec<realtime::RealtimeCell>> {
-    let mut cells: Vec<Cell> = Vec::new();
-    for r in results {
-        let c = &r.cell;
-        let plain = c.loss == 0.0 && c.misses == MissPattern::none() && c.trace.is_none();
-        let seen =
-            cells.iter().any(|o| o.spec == c.spec && o.delay == c.delay && o.jitter == c.jitter);
-        if plain && !seen {
-            cells.push(c.clone());
-        }
-    }
-    anyhow::ensure!(!cells.is_empty(), "--realtime: the grid has no cell without loss or misses");
-    let scenario = scenario.clone();
-    let params = params.clone();
-    // A runtime of their own, made and dropped on a thread of their own (this function runs
-    // inside the command's runtime, where another cannot be dropped).
-    std::thread::scope(|scope| {
-        scope
-            .spawn(|| {
-                let runtime = tokio::runtime::Builder::new_multi_thread()
-                    .worker_threads(2)
-                    .enable_all()
-                    .build()
-                    .context("starting the runtime of the real-time cells")?;
-                runtime.block_on(async {
-                    let mut out = Vec::new();
-                    for (i, cell) in cells.iter().enumerate() {
-                        info!("real-time cell {}/{}: {}", i + 1, cells.len(), cell.label());
-                        let robot = format!("rt{}-{i}", std::process::id());
-                        out.push(
-                            realtime::run_realtime_cell(cell, &scenario, &params, &robot).await?,
-                        );
-                    }
-                    Ok(out)
-                })
-            })
-            .join()
-            .map_err(|_| anyhow::anyhow!("the real-time cells' thread panicked"))?
-    })
 }

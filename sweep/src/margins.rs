@@ -1,5 +1,5 @@
 //! The three margins of a controller, each the largest value of one perturbation at which the
-//! run stays bounded, found by bisection ([`super::bisect`]).
+//! run stays bounded, found by bisection ([`crate::bisect`]).
 //!
 //! - **Delay margin**: the largest constant command delay `d` (samples) that is bounded.
 //! - **Jitter margin** at a constant delay `L` (Cervin's jitter margin): the largest `J` such
@@ -14,11 +14,11 @@ use serde::Serialize;
 use slidewire_controller::ParamSet;
 use slidewire_protocol::inject::MissPattern;
 
-use super::bisect::{Search, largest_holding};
-use super::cell::{Cell, CellResult, run_cell};
-use super::criterion::Stop;
-use crate::scenario::Scenario;
-use crate::studies::{RunSpec, StudyError};
+use crate::bisect::{Search, largest_holding};
+use crate::cell::{Cell, CellResult, run_cell};
+use crate::criterion::Stop;
+use slidewire_sim::scenario::Scenario;
+use slidewire_sim::studies::{RunSpec, StudyError};
 
 /// Upper limit of the delay-margin search, samples (200 ms at 1 kHz, a fifth of the paper's
 /// sub-second settling times: a loop that slow is no longer the paper's design).

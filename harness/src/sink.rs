@@ -13,7 +13,7 @@ use slidewire_controller::Reference;
 use slidewire_plant::Vec2;
 use slidewire_plant::agent::{PlantRecord, RecordSink};
 
-use crate::metrics::{Metrics, MetricsAccumulator};
+use slidewire_sim::metrics::{Metrics, MetricsAccumulator};
 
 /// Samples waiting for the trace writer; beyond, samples are dropped from the trace (counted
 /// in [`PlantSink::trace_drops`]), never waited for. 2^16 samples: a minute at 1 kHz.
@@ -167,4 +167,16 @@ impl RecordSink for PlantSink {
             }
         }
     }
+}
+/// Metrics of a networked run, from the plant's records, with the same code as offline runs.
+pub fn metrics_of(
+    records: &[PlantRecord],
+    scenario: &slidewire_sim::scenario::Scenario,
+) -> Metrics {
+    let mut acc = MetricsAccumulator::new(scenario.settling_tolerance_rad);
+    for r in records {
+        let e = r.q - scenario.reference.sample(r.t_s).q;
+        acc.push(r.t_s, &e, &r.tau_applied_nm);
+    }
+    acc.finish()
 }

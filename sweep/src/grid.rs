@@ -7,8 +7,8 @@ use std::time::Duration;
 use slidewire_controller::Law;
 use slidewire_protocol::inject::{DelayTrace, MissPattern, Span, parse_span};
 
-use super::cell::{Backend, Cell};
-use crate::studies::RunSpec;
+use crate::cell::{Backend, Cell};
+use slidewire_sim::studies::RunSpec;
 
 /// The run of `law` in a sweep, with the actuator its entry asks for: ANFSMC-AS with the
 /// paper's ±50 N·m actuator (as `compare` runs it: its compensator exists for a saturated

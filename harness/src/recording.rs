@@ -13,9 +13,9 @@ use slidewire_protocol::{
     RunInfo, Signal, StateSample, WatchdogState,
 };
 
-use crate::offline::LoopSample;
-use crate::scenario::Scenario;
-use crate::studies::RunResult;
+use slidewire_sim::offline::LoopSample;
+use slidewire_sim::scenario::Scenario;
+use slidewire_sim::studies::RunResult;
 
 /// The run id and controller id of an offline run's messages (no plant or controller process
 /// drew one: any fixed non-zero value will do).

@@ -11,10 +11,13 @@ use plotters::style::FontStyle;
 use crate::offline::LoopSample;
 use crate::studies::RunResult;
 
-pub(crate) const WIDTH: u32 = 1200;
+/// Width of every figure, px (the sweep's figures share it).
+pub const WIDTH: u32 = 1200;
 const PANEL_HEIGHT: u32 = 380;
-pub(crate) const FONT: &str = "sans-serif";
-pub(crate) const PALETTE: [RGBColor; 6] = [
+/// The font family every figure draws with (the embedded DejaVu Sans, [`register_font`]).
+pub const FONT: &str = "sans-serif";
+/// Line colours, one per law in the paper's order.
+pub const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -33,7 +36,8 @@ pub struct PlotError {
     pub message: String,
 }
 
-pub(crate) fn register_font() {
+/// Registers the embedded font as [`FONT`] (once per process): figures need no system fonts.
+pub fn register_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // The embedded font is valid TrueType; if registration failed, text would be

@@ -5,9 +5,9 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::cell::CellResult;
-use crate::plots::{FONT, PALETTE, PlotError, WIDTH, register_font};
-use crate::scenario::Scenario;
+use crate::cell::CellResult;
+use slidewire_sim::plots::{FONT, PALETTE, PlotError, WIDTH, register_font};
+use slidewire_sim::scenario::Scenario;
 
 fn err(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> PlotError + '_ {
     move |e| PlotError { path: path.display().to_string(), message: e.to_string() }

@@ -17,7 +17,7 @@ use std::time::Duration;
 
 use slidewire_protocol::inject::SplitMix64;
 
-use super::{Direction, Rate};
+use crate::config::{Direction, Rate};
 
 /// The release times of one direction of one connection.
 #[derive(Clone, Debug)]
@@ -92,7 +92,7 @@ mod tests {
     #![allow(clippy::unwrap_used)]
 
     use super::*;
-    use crate::link::Stall;
+    use crate::config::Stall;
 
     const MS: Duration = Duration::from_millis(1);
 

@@ -1,0 +1,137 @@
+//! What a link does: where it listens and relays to, and each direction's delay, jitter, rate
+//! and stalls.
+
+use std::fmt;
+use std::time::Duration;
+
+/// The most one read takes from a socket (one chunk at most).
+pub const READ_CHUNK_BYTES: usize = 64 * 1024;
+
+/// Default [`LinkConfig::backlog_bytes`]: 4 MiB per direction.
+pub const DEFAULT_BACKLOG_BYTES: usize = 4 * 1024 * 1024;
+
+/// A rate limit.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Rate {
+    /// No limit.
+    #[default]
+    Unlimited,
+    /// Bits per second (≥ 1).
+    BitsPerSecond(u64),
+}
+
+impl Rate {
+    /// How long `bytes` take on the wire, `8·bytes / R`, rounded up to a nanosecond.
+    pub fn serialisation(&self, bytes: usize) -> Duration {
+        match *self {
+            Self::Unlimited | Self::BitsPerSecond(0) => Duration::ZERO,
+            Self::BitsPerSecond(bps) => {
+                let bits = 8 * bytes as u128;
+                let ns = (bits * 1_000_000_000).div_ceil(u128::from(bps));
+                Duration::from_nanos(u64::try_from(ns).unwrap_or(u64::MAX))
+            }
+        }
+    }
+}
+
+impl fmt::Display for Rate {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Unlimited => f.write_str("unlimited"),
+            Self::BitsPerSecond(b) => write!(f, "{} kbit/s", *b as f64 / 1e3),
+        }
+    }
+}
+
+/// Stalls: with `probability` per chunk, the direction holds for `duration`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stall {
+    /// Probability per chunk, in `[0, 1]`. Default 0.
+    pub probability: f64,
+    /// How long a stall holds. Default 0.
+    pub duration: Duration,
+}
+
+impl Stall {
+    /// No stalls.
+    pub const NONE: Self = Self { probability: 0.0, duration: Duration::ZERO };
+}
+
+/// What one direction of the link does to its bytes (the defaults: nothing).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Direction {
+    /// Fixed delay `d`.
+    pub delay: Duration,
+    /// Extra delay drawn from `U[0, J]` per chunk.
+    pub jitter: Duration,
+    /// Serialisation rate `R`.
+    pub rate: Rate,
+    /// Stalls `P:S`.
+    pub stall: Stall,
+}
+
+impl fmt::Display for Direction {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "delay {:?} + U[0, {:?}], rate {}, stall {}:{:?}",
+            self.delay, self.jitter, self.rate, self.stall.probability, self.stall.duration
+        )
+    }
+}
+
+/// A link: where it listens, where it relays to and what it does each way.
+#[derive(Clone, Debug)]
+pub struct LinkConfig {
+    /// Address to listen on, `HOST:PORT` (port 0: any free port; [`LinkHandle::local_addr`]
+    /// says which).
+    pub listen: String,
+    /// Address each accepted connection is relayed to, `HOST:PORT`.
+    pub upstream: String,
+    /// From the accepting side towards upstream.
+    pub up: Direction,
+    /// From upstream towards the accepting side.
+    pub down: Direction,
+    /// Seed of the jitter and stall draws.
+    pub seed: u64,
+    /// Most bytes one direction holds before it stops reading (at least
+    /// [`READ_CHUNK_BYTES`]). Default [`DEFAULT_BACKLOG_BYTES`].
+    pub backlog_bytes: usize,
+}
+
+impl LinkConfig {
+    /// An ideal link from `listen` to `upstream`.
+    pub fn new(listen: impl Into<String>, upstream: impl Into<String>) -> Self {
+        Self {
+            listen: listen.into(),
+            upstream: upstream.into(),
+            up: Direction::default(),
+            down: Direction::default(),
+            seed: 0,
+            backlog_bytes: DEFAULT_BACKLOG_BYTES,
+        }
+    }
+
+    /// The same [`Direction`] both ways.
+    pub fn both(mut self, direction: Direction) -> Self {
+        self.up = direction;
+        self.down = direction;
+        self
+    }
+}
+
+/// Why a link did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    /// The listening socket could not be bound.
+    #[error("cannot listen on {addr}: {source}")]
+    Bind {
+        /// The address asked for.
+        addr: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A value of the configuration is out of range.
+    #[error("{0}")]
+    Config(String),
+}

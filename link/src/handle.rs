@@ -1,0 +1,89 @@
+//! Starting a link ([`spawn`]) and the handle that reads its counters and stops it.
+
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+
+use crate::config::{LinkConfig, LinkError, READ_CHUNK_BYTES};
+use crate::relay;
+use crate::stats::{Counters, LinkStats};
+
+/// A running link; dropping it (or [`shutdown`](Self::shutdown)) closes the listener and every
+/// connection.
+#[derive(Debug)]
+pub struct LinkHandle {
+    local_addr: SocketAddr,
+    counters: Arc<Counters>,
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl LinkHandle {
+    /// The address the link listens on (the port chosen when asked for 0).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.local_addr
+    }
+
+    /// The counters now.
+    pub fn stats(&self) -> LinkStats {
+        let c = &self.counters;
+        LinkStats {
+            connections: c.connections.load(Ordering::Relaxed),
+            open: c.open.load(Ordering::Relaxed),
+            upstream_failures: c.upstream_failures.load(Ordering::Relaxed),
+            up: c.up.snapshot(),
+            down: c.down.snapshot(),
+        }
+    }
+
+    /// Closes the listener and every connection (and waits until they are closed); returns the
+    /// final counters.
+    pub async fn shutdown(mut self) -> LinkStats {
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+        let _ = (&mut self.task).await;
+        self.stats()
+    }
+}
+
+impl Drop for LinkHandle {
+    fn drop(&mut self) {
+        self.task.abort();
+    }
+}
+
+/// Binds `config.listen` and relays every connection it accepts to `config.upstream`, on the
+/// current tokio runtime, until the handle is shut down or dropped.
+pub async fn spawn(config: LinkConfig) -> Result<LinkHandle, LinkError> {
+    for (name, d) in [("up", &config.up), ("down", &config.down)] {
+        if !(0.0..=1.0).contains(&d.stall.probability) {
+            return Err(LinkError::Config(format!(
+                "{name}: stall probability {} is not in [0, 1]",
+                d.stall.probability
+            )));
+        }
+    }
+    if config.backlog_bytes < READ_CHUNK_BYTES || u32::try_from(config.backlog_bytes).is_err() {
+        return Err(LinkError::Config(format!(
+            "backlog of {} bytes: give between {READ_CHUNK_BYTES} and {} bytes",
+            config.backlog_bytes,
+            u32::MAX
+        )));
+    }
+    let listener = tokio::net::TcpListener::bind(&config.listen)
+        .await
+        .map_err(|source| LinkError::Bind { addr: config.listen.clone(), source })?;
+    let local_addr = listener
+        .local_addr()
+        .map_err(|source| LinkError::Bind { addr: config.listen.clone(), source })?;
+    let counters = Arc::new(Counters::default());
+    let (stop, stopped) = tokio::sync::oneshot::channel();
+    let task = tokio::spawn(relay::accept_loop(
+        listener,
+        Arc::new(config),
+        Arc::clone(&counters),
+        stopped,
+    ));
+    Ok(LinkHandle { local_addr, counters, stop: Some(stop), task })
+}
