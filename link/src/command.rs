@@ -9,6 +9,9 @@ use crate::handle::spawn;
 use crate::parse::{parse_endpoint, parse_rate, parse_stall, parse_time};
 use crate::stats::LinkStats;
 
+/// `--spin`'s default as written on the command line: [`DEFAULT_SPIN`] (a test checks).
+const SPIN_DEFAULT_TEXT: &str = "100us";
+
 /// `slidewire link`: a TCP relay that delays, jitters, rate-limits and stalls what Zenoh agents
 /// send each other. `--delay`, `--jitter`, `--rate` and `--stall` apply both ways; the `--up-*`
 /// (towards `--upstream`) and `--down-*` (back) forms override one direction.
@@ -67,6 +70,10 @@ pub struct LinkArgs {
     #[arg(long, value_name = "KIB", default_value_t = (DEFAULT_BACKLOG_BYTES / 1024) as u32,
           value_parser = clap::value_parser!(u32).range(64..=4_194_303))]
     backlog_kib: u32,
+    /// How long before each release the link spins instead of sleeping: precision for CPU (one
+    /// core busy for this long per chunk and direction); 0 sleeps only.
+    #[arg(long, value_name = "TIME", default_value = SPIN_DEFAULT_TEXT, value_parser = parse_time)]
+    spin: Duration,
     /// Log the counters this often (0: only at the end).
     #[arg(long, value_name = "TIME", default_value = "10s", value_parser = parse_time)]
     stats_every: Duration,
@@ -91,6 +98,7 @@ impl LinkArgs {
             down: direction(self.down_delay, self.down_jitter, self.down_rate, self.down_stall),
             seed: self.seed,
             backlog_bytes: self.backlog_kib as usize * 1024,
+            spin: self.spin,
         }
     }
 }
@@ -127,4 +135,15 @@ pub async fn run(
     let stats = link.shutdown().await;
     println!("link stats: {stats}");
     Ok(stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::DEFAULT_SPIN;
+
+    #[test]
+    fn the_spin_flag_defaults_to_the_library_default() {
+        assert_eq!(parse_time(SPIN_DEFAULT_TEXT), Ok(DEFAULT_SPIN));
+    }
 }

@@ -7,6 +7,14 @@ use std::time::Duration;
 /// The most one read takes from a socket (one chunk at most).
 pub const READ_CHUNK_BYTES: usize = 64 * 1024;
 
+/// Default [`LinkConfig::spin`]: how long before each release the release thread stops
+/// sleeping and spins. Measured on a 2-core VM (`link/benches/link.rs`, docs/performance.md):
+/// the release itself is within 2 µs of its time with or without the spin (timer slack 1 ns),
+/// but a core kept awake writes and wakes the receiver sooner: at 1 ms each way the round trip
+/// exceeded 2·D by 51–75 µs (p50) with this spin and by 119–150 µs with none, for 15–17 % of a
+/// core instead of 11 %.
+pub const DEFAULT_SPIN: Duration = Duration::from_micros(100);
+
 /// Default [`LinkConfig::backlog_bytes`]: 4 MiB per direction.
 pub const DEFAULT_BACKLOG_BYTES: usize = 4 * 1024 * 1024;
 
@@ -97,6 +105,9 @@ pub struct LinkConfig {
     /// Most bytes one direction holds before it stops reading (at least
     /// [`READ_CHUNK_BYTES`]). Default [`DEFAULT_BACKLOG_BYTES`].
     pub backlog_bytes: usize,
+    /// How long before each release its thread spins instead of sleeping (0: sleep only, the
+    /// kernel's timer then decides how late a chunk leaves). Default [`DEFAULT_SPIN`].
+    pub spin: Duration,
 }
 
 impl LinkConfig {
@@ -109,6 +120,7 @@ impl LinkConfig {
             down: Direction::default(),
             seed: 0,
             backlog_bytes: DEFAULT_BACKLOG_BYTES,
+            spin: DEFAULT_SPIN,
         }
     }
 

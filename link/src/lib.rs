@@ -37,9 +37,12 @@
 //!   jitter from `stream_seed(seed, "link/c/dir/jitter")` and their stalls from
 //!   `stream_seed(seed, "link/c/dir/stall")`: the same seed and the same chunks give the same
 //!   delays and stalls, and turning jitter on does not move the stalls.
-//! - **Timers**: the writer sleeps until `r_i` with tokio's timer, which never wakes early and
-//!   rounds up to its 1 ms tick: a chunk leaves at `r_i` plus up to about a millisecond (plus
-//!   scheduling on a loaded machine). The configured delay is a strict lower bound.
+//! - **Timers**: each delayed direction has a release thread that sleeps until `r_i` with the
+//!   kernel's high-resolution timer (Linux: timer slack 1 ns) and spins the last
+//!   [`LinkConfig::spin`] ([`DEFAULT_SPIN`]) before it, so a chunk leaves at `r_i` plus the
+//!   time of a write (plus scheduling on a loaded machine; `link/benches/link.rs` measures it).
+//!   A release is never early: the configured delay is a strict lower bound. An ideal direction
+//!   has no release thread: its reader writes each chunk as it reads it.
 //! - **Backlog**: a direction holds at most [`LinkConfig::backlog_bytes`] bytes read and not yet
 //!   written ([`DEFAULT_BACKLOG_BYTES`], 4 MiB, by default); when it is full the link stops
 //!   reading that socket, the kernel's buffers fill and TCP's flow control slows the sender.
@@ -52,7 +55,7 @@
 //! |---|---|
 //! | `config.rs` | [`LinkConfig`]: what each direction does ([`Direction`], [`Rate`], [`Stall`]) |
 //! | `schedule.rs` | the release times (pure: no clock, no I/O) |
-//! | `relay.rs` | accepting, connecting upstream, the two directions of a connection |
+//! | `relay.rs` | accepting, connecting upstream, the reader and release threads of each direction |
 //! | `handle.rs` | [`spawn`] a link, its [`LinkHandle`] |
 //! | `stats.rs` | [`LinkStats`]: the counters |
 //! | `parse.rs` | endpoints, times, rates and stalls from the command line |
@@ -68,8 +71,9 @@ mod stats;
 
 pub use command::{LinkArgs, run};
 pub use config::{
-    DEFAULT_BACKLOG_BYTES, Direction, LinkConfig, LinkError, READ_CHUNK_BYTES, Rate, Stall,
+    DEFAULT_BACKLOG_BYTES, DEFAULT_SPIN, Direction, LinkConfig, LinkError, READ_CHUNK_BYTES, Rate,
+    Stall,
 };
 pub use handle::{LinkHandle, spawn};
 pub use parse::{parse_endpoint, parse_rate, parse_stall, parse_time};
-pub use stats::{DirectionStats, LinkStats};
+pub use stats::{DirectionStats, Lateness, LinkStats};

@@ -1,65 +1,144 @@
-//! The I/O of the link: accepting, connecting upstream, and one task pair (reader, writer) per
-//! direction of each connection. The release times come from [`Schedule`].
+//! The I/O of the link. Accepting runs on the caller's tokio runtime; each accepted connection
+//! is relayed by OS threads on blocking sockets: per direction a **reader** that stamps each
+//! chunk as it arrives and schedules it ([`Schedule`]), and a **release thread** that sleeps
+//! until the chunk is due and writes it ([`wait_until`]). An ideal direction (no delay, jitter,
+//! rate or stall) has no release thread: its reader writes each chunk as it reads it.
+//!
+//! Why threads, not tokio's timer: tokio's timer wheel has a 1 ms tick and rounds every deadline
+//! up to it, so every chunk left up to a millisecond late (measured: +1.1 ms per direction,
+//! docs/performance.md). A release thread sleeps with the kernel's high-resolution timer, its
+//! timer slack set to 1 ns, and spins the last [`LinkConfig::spin`] before each deadline.
 
-use std::io;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::io::{self, Read as _, Write as _};
+use std::net::{Shutdown, SocketAddr, TcpStream, ToSocketAddrs as _};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use slidewire_protocol::inject::stream_seed;
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tokio::net::tcp::{OwnedReadHalf, OwnedWriteHalf};
-use tokio::net::{TcpListener, TcpStream};
-use tokio::sync::{Semaphore, mpsc};
-use tokio::task::JoinSet;
-use tokio::time::Instant;
+use tokio::net::TcpListener;
 use tracing::{debug, info, trace, warn};
 
 use crate::config::{LinkConfig, READ_CHUNK_BYTES};
 use crate::schedule::Schedule;
 use crate::stats::{Counters, DirectionCounters};
 
-/// Accepts until `stop` fires (or is dropped), then closes every connection and returns. Each
-/// connection runs in the set, so aborting this task (dropping the set) also closes them all.
+/// How long connecting upstream may take before the accepted connection is given up.
+const CONNECT_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// The sockets of every open connection, so that stopping the link (or dropping its accept
+/// task) closes them all and their threads end.
+#[derive(Default)]
+struct Open {
+    /// Set when the link stops: release threads stop waiting for their chunks' due times.
+    closing: AtomicBool,
+    sockets: Mutex<Vec<(u64, TcpStream)>>,
+    threads: Mutex<Vec<JoinHandle<()>>>,
+}
+
+impl Open {
+    fn shutdown_all(&self) {
+        self.closing.store(true, Ordering::Relaxed);
+        if let Ok(sockets) = self.sockets.lock() {
+            for (_, s) in sockets.iter() {
+                let _ = s.shutdown(Shutdown::Both);
+            }
+        }
+    }
+
+    fn forget(&self, index: u64) {
+        if let Ok(mut sockets) = self.sockets.lock() {
+            sockets.retain(|(i, _)| *i != index);
+        }
+    }
+
+    fn take_threads(&self) -> Vec<JoinHandle<()>> {
+        self.threads.lock().map(|mut t| std::mem::take(&mut *t)).unwrap_or_default()
+    }
+}
+
+/// Closes every connection when the accept task ends, however it ends (stopped or aborted).
+struct CloseOnDrop(Arc<Open>);
+
+impl Drop for CloseOnDrop {
+    fn drop(&mut self) {
+        self.0.shutdown_all();
+    }
+}
+
+/// Accepts until `stop` fires (or is dropped), then closes every connection, waits for their
+/// threads and returns.
 pub(crate) async fn accept_loop(
     listener: TcpListener,
     config: Arc<LinkConfig>,
     counters: Arc<Counters>,
     mut stop: tokio::sync::oneshot::Receiver<()>,
 ) {
-    let mut connections = JoinSet::new();
+    let open = Arc::new(Open::default());
+    let guard = CloseOnDrop(Arc::clone(&open));
     let mut index: u64 = 0;
     loop {
         tokio::select! {
-            _ = &mut stop => {
-                connections.shutdown().await;
-                return;
-            }
+            _ = &mut stop => break,
             accepted = listener.accept() => match accepted {
                 Ok((socket, peer)) => {
                     counters.connections.fetch_add(1, Ordering::Relaxed);
-                    let config = Arc::clone(&config);
-                    let counters = Arc::clone(&counters);
-                    connections.spawn(connection(socket, peer, index, config, counters));
+                    let socket = match socket.into_std().and_then(|s| {
+                        s.set_nonblocking(false)?;
+                        Ok(s)
+                    }) {
+                        Ok(s) => s,
+                        Err(e) => {
+                            warn!("connection {index} from {peer}: {e}");
+                            continue;
+                        }
+                    };
+                    let (config, counters, open2) =
+                        (Arc::clone(&config), Arc::clone(&counters), Arc::clone(&open));
+                    let spawned = std::thread::Builder::new()
+                        .name(format!("link-{index}"))
+                        .spawn(move || connection(socket, peer, index, &config, &counters, &open2));
+                    match spawned {
+                        Ok(handle) => {
+                            if let Ok(mut threads) = open.threads.lock() {
+                                threads.retain(|t| !t.is_finished());
+                                threads.push(handle);
+                            }
+                        }
+                        Err(e) => warn!("connection {index}: cannot start its thread: {e}"),
+                    }
                     index += 1;
                 }
                 // A failed accept (e.g. out of file descriptors) concerns that one client.
                 Err(e) => warn!("accepting a connection failed: {e}"),
             },
-            Some(_) = connections.join_next(), if !connections.is_empty() => {}
         }
     }
+    drop(listener);
+    open.shutdown_all();
+    let threads = open.take_threads();
+    let _ = tokio::task::spawn_blocking(move || {
+        for t in threads {
+            let _ = t.join();
+        }
+    })
+    .await;
+    drop(guard);
 }
 
 /// One accepted connection: connect upstream, relay both directions until both have ended or
 /// either fails.
-async fn connection(
+fn connection(
     downstream: TcpStream,
-    peer: std::net::SocketAddr,
+    peer: SocketAddr,
     index: u64,
-    config: Arc<LinkConfig>,
-    counters: Arc<Counters>,
+    config: &LinkConfig,
+    counters: &Counters,
+    open: &Open,
 ) {
-    let upstream = match TcpStream::connect(&config.upstream).await {
+    let upstream = match connect(&config.upstream) {
         Ok(s) => s,
         Err(e) => {
             counters.upstream_failures.fetch_add(1, Ordering::Relaxed);
@@ -73,59 +152,100 @@ async fn connection(
             debug!("connection {index}: cannot set TCP_NODELAY: {e}");
         }
     }
+    let clones = (|| {
+        let mut sockets = open.sockets.lock().map_err(|_| io::Error::other("poisoned"))?;
+        sockets.push((index, downstream.try_clone()?));
+        sockets.push((index, upstream.try_clone()?));
+        Ok::<_, io::Error>((downstream.try_clone()?, upstream.try_clone()?))
+    })();
+    let (down_write, up_write) = match clones {
+        Ok(c) => c,
+        Err(e) => {
+            warn!("connection {index}: cannot share its sockets between threads: {e}");
+            open.forget(index);
+            return;
+        }
+    };
     info!("connection {index} from {peer} relayed to {}", config.upstream);
-    let _open = Open::count(&counters);
-    let (down_read, down_write) = downstream.into_split();
-    let (up_read, up_write) = upstream.into_split();
+    counters.open.fetch_add(1, Ordering::Relaxed);
     let origin = Instant::now();
-    let up = pipe(
-        down_read,
-        up_write,
-        Schedule::new(
-            &config.up,
-            seed(&config, index, "up/jitter"),
-            seed(&config, index, "up/stall"),
-        ),
-        config.backlog_bytes,
-        origin,
-        &counters.up,
-    );
-    let down = pipe(
-        up_read,
-        down_write,
-        Schedule::new(
-            &config.down,
-            seed(&config, index, "down/jitter"),
-            seed(&config, index, "down/stall"),
-        ),
-        config.backlog_bytes,
-        origin,
-        &counters.down,
-    );
-    match tokio::try_join!(up, down) {
-        Ok(_) => info!("connection {index} closed"),
-        Err(e) => info!("connection {index} closed: {e}"),
+    let failed = AtomicBool::new(false);
+    let stop = Stop { link: &open.closing, connection: &failed };
+    let close_all = || {
+        failed.store(true, Ordering::Relaxed);
+        let _ = downstream.shutdown(Shutdown::Both);
+        let _ = upstream.shutdown(Shutdown::Both);
+    };
+    let results = std::thread::scope(|scope| {
+        let mut handles = Vec::new();
+        for (name, from, to, dir, c) in [
+            ("up", &downstream, up_write, &config.up, &counters.up),
+            ("down", &upstream, down_write, &config.down, &counters.down),
+        ] {
+            let schedule = Schedule::new(
+                dir,
+                seed(config, index, &format!("{name}/jitter")),
+                seed(config, index, &format!("{name}/stall")),
+            );
+            let close_all = &close_all;
+            let spawned = std::thread::Builder::new()
+                .name(format!("link-{index}-{name}"))
+                .spawn_scoped(scope, move || {
+                    let release = format!("link-{index}-{name}-release");
+                    let r = pipe(from, to, schedule, config, origin, c, release, stop);
+                    if r.is_err() {
+                        close_all();
+                    }
+                    r
+                });
+            handles.push(spawned);
+        }
+        handles
+            .into_iter()
+            .map(|h| match h {
+                Ok(h) => h.join().unwrap_or_else(|_| Err(io::Error::other("its thread panicked"))),
+                Err(e) => {
+                    close_all();
+                    Err(e)
+                }
+            })
+            .collect::<Vec<_>>()
+    });
+    counters.open.fetch_sub(1, Ordering::Relaxed);
+    open.forget(index);
+    match results.into_iter().find_map(Result::err) {
+        None => info!("connection {index} closed"),
+        Some(e) => info!("connection {index} closed: {e}"),
     }
 }
 
-/// Counts a connection as open while it lives (also when its task is aborted).
-struct Open<'a>(&'a Counters);
-
-impl<'a> Open<'a> {
-    fn count(counters: &'a Counters) -> Self {
-        counters.open.fetch_add(1, Ordering::Relaxed);
-        Self(counters)
+/// Connects to `HOST:PORT`, trying each address it resolves to.
+fn connect(addr: &str) -> io::Result<TcpStream> {
+    let mut last = io::Error::new(io::ErrorKind::NotFound, "the address resolves to nothing");
+    for a in addr.to_socket_addrs()? {
+        match TcpStream::connect_timeout(&a, CONNECT_TIMEOUT) {
+            Ok(s) => return Ok(s),
+            Err(e) => last = e,
+        }
     }
-}
-
-impl Drop for Open<'_> {
-    fn drop(&mut self) {
-        self.0.open.fetch_sub(1, Ordering::Relaxed);
-    }
+    Err(last)
 }
 
 fn seed(config: &LinkConfig, index: u64, stream: &str) -> u64 {
     stream_seed(config.seed, &format!("link/{index}/{stream}"))
+}
+
+/// Whether the link is stopping or the connection has failed: chunks still waiting are dropped.
+#[derive(Clone, Copy)]
+struct Stop<'a> {
+    link: &'a AtomicBool,
+    connection: &'a AtomicBool,
+}
+
+impl Stop<'_> {
+    fn is_set(&self) -> bool {
+        self.link.load(Ordering::Relaxed) || self.connection.load(Ordering::Relaxed)
+    }
 }
 
 /// A chunk on its way: its bytes and when it leaves.
@@ -134,64 +254,216 @@ struct Chunk {
     due: Instant,
 }
 
-/// One direction: `reader` stamps and schedules chunks, `writer` releases them when due. At most
-/// `backlog` bytes are between the two (a semaphore of bytes: the reader takes a read's worth
-/// before reading, gives back what it did not read, the writer gives back what it wrote).
-async fn pipe(
-    mut from: OwnedReadHalf,
-    mut to: OwnedWriteHalf,
+/// Bytes read and not yet written, with room for one more read at most `limit` (a semaphore of
+/// bytes: the reader reserves a read's worth before reading and gives back what it did not
+/// read; the release thread gives back what it wrote).
+struct Backlog {
+    reserved: Mutex<(usize, bool)>,
+    room: Condvar,
+    limit: usize,
+}
+
+impl Backlog {
+    /// Waits for room for a read; `false` once the release side has closed.
+    fn reserve(&self) -> bool {
+        let Ok(mut state) = self.reserved.lock() else { return false };
+        while !state.1 && state.0 + READ_CHUNK_BYTES > self.limit {
+            state = match self.room.wait(state) {
+                Ok(s) => s,
+                Err(_) => return false,
+            };
+        }
+        if state.1 {
+            return false;
+        }
+        state.0 += READ_CHUNK_BYTES;
+        true
+    }
+
+    fn give_back(&self, bytes: usize) {
+        if let Ok(mut state) = self.reserved.lock() {
+            state.0 = state.0.saturating_sub(bytes);
+        }
+        self.room.notify_one();
+    }
+
+    fn close(&self) {
+        if let Ok(mut state) = self.reserved.lock() {
+            state.1 = true;
+        }
+        self.room.notify_all();
+    }
+}
+
+/// One direction: read, stamp, schedule; an ideal direction writes each chunk at once, any
+/// other hands it to its release thread. End of stream is passed on (a half close) after every
+/// chunk before it has been released.
+#[allow(clippy::too_many_arguments)]
+fn pipe(
+    mut from: &TcpStream,
+    to: TcpStream,
     mut schedule: Schedule,
-    backlog: usize,
+    config: &LinkConfig,
     origin: Instant,
     counters: &DirectionCounters,
+    release_name: String,
+    stop: Stop<'_>,
 ) -> io::Result<()> {
-    // `spawn` checked that the backlog fits a u32 and holds one read.
-    let room = Semaphore::new(backlog);
-    let read_permits = u32::try_from(READ_CHUNK_BYTES).unwrap_or(u32::MAX);
-    let (tx, mut rx) = mpsc::unbounded_channel::<Option<Chunk>>();
-    let held = AtomicU64::new(0);
-    let reader = async {
-        let mut buf = vec![0u8; READ_CHUNK_BYTES];
+    let mut buf = vec![0u8; READ_CHUNK_BYTES];
+    if schedule.is_ideal() {
+        let mut to = to;
         loop {
-            let Ok(permit) = room.acquire_many(read_permits).await else {
-                return Ok::<(), io::Error>(());
-            };
-            permit.forget();
-            let n = from.read(&mut buf).await?;
-            room.add_permits(READ_CHUNK_BYTES - n);
+            let n = from.read(&mut buf)?;
             if n == 0 {
-                let _ = tx.send(None);
-                return Ok(());
+                return to.shutdown(Shutdown::Write);
             }
-            let now = Instant::now();
-            let release = schedule.release(now.duration_since(origin), n);
-            if release.stalled {
-                counters.stalls.fetch_add(1, Ordering::Relaxed);
-            }
-            let backlog = held.fetch_add(n as u64, Ordering::Relaxed) + n as u64;
-            counters.max_backlog_bytes.fetch_max(backlog, Ordering::Relaxed);
-            trace!(bytes = n, stalled = release.stalled, "chunk in");
-            let chunk = Chunk { bytes: buf[..n].to_vec(), due: origin + release.at };
-            if tx.send(Some(chunk)).is_err() {
-                return Ok(());
-            }
-        }
-    };
-    // `None` on the channel: end of stream, passed on after every chunk before it.
-    let writer = async {
-        while let Some(Some(chunk)) = rx.recv().await {
-            // tokio's timer never wakes early; the loop guards the lower bound anyway.
-            while Instant::now() < chunk.due {
-                tokio::time::sleep_until(chunk.due).await;
-            }
-            to.write_all(&chunk.bytes).await?;
-            let n = chunk.bytes.len();
-            held.fetch_sub(n as u64, Ordering::Relaxed);
-            room.add_permits(n);
+            counters.max_backlog_bytes.fetch_max(n as u64, Ordering::Relaxed);
+            to.write_all(&buf[..n])?;
             counters.bytes.fetch_add(n as u64, Ordering::Relaxed);
             counters.chunks.fetch_add(1, Ordering::Relaxed);
         }
-        to.shutdown().await
+    }
+    let backlog = Backlog {
+        reserved: Mutex::new((0, false)),
+        room: Condvar::new(),
+        limit: config.backlog_bytes,
     };
-    tokio::try_join!(reader, writer).map(drop)
+    let held = AtomicU64::new(0);
+    let spin = config.spin;
+    std::thread::scope(|scope| {
+        let (tx, rx) = channel::<Option<Chunk>>();
+        let (backlog, held) = (&backlog, &held);
+        let release =
+            std::thread::Builder::new().name(release_name).spawn_scoped(scope, move || {
+                let r = release_loop(rx, to, spin, stop, backlog, held, counters);
+                backlog.close();
+                r
+            })?;
+        let read =
+            read_loop(&mut from, &mut buf, &tx, &mut schedule, origin, backlog, held, counters);
+        // The release thread ends at `None` (end of stream) or when the channel closes.
+        drop(tx);
+        let released =
+            release.join().unwrap_or_else(|_| Err(io::Error::other("release thread panicked")));
+        read.and(released)
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn read_loop(
+    from: &mut &TcpStream,
+    buf: &mut [u8],
+    tx: &Sender<Option<Chunk>>,
+    schedule: &mut Schedule,
+    origin: Instant,
+    backlog: &Backlog,
+    held: &AtomicU64,
+    counters: &DirectionCounters,
+) -> io::Result<()> {
+    loop {
+        if !backlog.reserve() {
+            // The release side closed (its socket failed): nothing more can be delivered.
+            return Ok(());
+        }
+        let n = match from.read(buf) {
+            Ok(n) => n,
+            Err(e) => {
+                backlog.give_back(READ_CHUNK_BYTES);
+                return Err(e);
+            }
+        };
+        let now = Instant::now();
+        backlog.give_back(READ_CHUNK_BYTES - n);
+        if n == 0 {
+            let _ = tx.send(None);
+            return Ok(());
+        }
+        let release = schedule.release(now.duration_since(origin), n);
+        if release.stalled {
+            counters.stalls.fetch_add(1, Ordering::Relaxed);
+        }
+        let in_flight = held.fetch_add(n as u64, Ordering::Relaxed) + n as u64;
+        counters.max_backlog_bytes.fetch_max(in_flight, Ordering::Relaxed);
+        trace!(bytes = n, stalled = release.stalled, "chunk in");
+        let chunk = Chunk { bytes: buf[..n].to_vec(), due: origin + release.at };
+        if tx.send(Some(chunk)).is_err() {
+            return Ok(());
+        }
+    }
+}
+
+fn release_loop(
+    rx: Receiver<Option<Chunk>>,
+    mut to: TcpStream,
+    spin: Duration,
+    stop: Stop<'_>,
+    backlog: &Backlog,
+    held: &AtomicU64,
+    counters: &DirectionCounters,
+) -> io::Result<()> {
+    precise_sleeps();
+    while let Ok(Some(chunk)) = rx.recv() {
+        if !wait_until(chunk.due, spin, &|| stop.is_set()) {
+            return Err(io::Error::new(io::ErrorKind::Interrupted, "the link is closing"));
+        }
+        counters.released_late(Instant::now().saturating_duration_since(chunk.due));
+        to.write_all(&chunk.bytes)?;
+        let n = chunk.bytes.len();
+        held.fetch_sub(n as u64, Ordering::Relaxed);
+        backlog.give_back(n);
+        counters.bytes.fetch_add(n as u64, Ordering::Relaxed);
+        counters.chunks.fetch_add(1, Ordering::Relaxed);
+    }
+    to.shutdown(Shutdown::Write)
+}
+
+/// The longest single sleep of a release thread: how soon it sees that the link is stopping.
+const STOP_POLL: Duration = Duration::from_millis(20);
+
+/// Returns `true` at `due` or just after, never before: sleeps (the kernel's high-resolution
+/// timer) until `spin` before it, then spins. Returns `false` as soon as `stopped()` is seen
+/// (checked at least every [`STOP_POLL`]).
+pub(crate) fn wait_until(due: Instant, spin: Duration, stopped: &dyn Fn() -> bool) -> bool {
+    loop {
+        let now = Instant::now();
+        let Some(left) = due.checked_duration_since(now).filter(|l| !l.is_zero()) else {
+            return true;
+        };
+        if left > spin {
+            if stopped() {
+                return false;
+            }
+            std::thread::sleep((left - spin).min(STOP_POLL));
+        } else {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// Linux: a sleeping thread wakes up to its timer slack (50 µs by default) after its deadline;
+/// this thread's is set to 1 ns. Elsewhere the spin covers what the sleep overshoots.
+fn precise_sleeps() {
+    #[cfg(target_os = "linux")]
+    if let Err(e) = rustix::thread::set_current_timer_slack(std::num::NonZeroU64::new(1)) {
+        debug!("cannot set the release thread's timer slack: {e}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_release_is_never_early_and_a_stop_ends_the_wait() {
+        for spin in [Duration::ZERO, Duration::from_micros(100)] {
+            for ahead_us in [0, 30, 300, 3_000] {
+                let due = Instant::now() + Duration::from_micros(ahead_us);
+                assert!(wait_until(due, spin, &|| false));
+                assert!(Instant::now() >= due, "spin {spin:?}, {ahead_us} µs ahead");
+            }
+        }
+        let t = Instant::now();
+        assert!(!wait_until(t + Duration::from_secs(3600), Duration::ZERO, &|| true));
+        assert!(t.elapsed() < Duration::from_secs(60), "a stop is seen at once");
+    }
 }

@@ -180,16 +180,42 @@ async fn delay_is_a_strict_lower_bound_and_the_median_is_near_delay_plus_half_th
         );
         // Never early: every message waited at least the configured delay.
         assert!(min >= dir.delay, "{name}: a message arrived after {min:?} < {:?}", dir.delay);
-        // Sparse traffic: delay + U[0, J], median delay + J/2; 1 ms of timer tick and 4 ms of
-        // scheduling on a loaded machine.
-        let bound = dir.delay + dir.jitter / 2 + 5 * MS;
+        // Sparse traffic: delay + U[0, J], median delay + J/2; 4 ms of scheduling on a loaded
+        // machine.
+        let bound = dir.delay + dir.jitter / 2 + 4 * MS;
         assert!(med <= bound, "{name}: median {med:?} > {bound:?}");
         // The jitter is there: 60 uniform draws on [0, J] span more than J/2 (seeded: they do),
-        // and the timer tick can only shrink that by 1 ms.
+        // and a late release can only shrink that by its lateness.
         assert!(max - min >= dir.jitter / 2 - MS, "{name}: spread {:?}", max - min);
     }
     let s = link.shutdown().await;
     assert_eq!((s.up.chunks, s.down.chunks), (60, 60), "one chunk per message: {s}");
+}
+
+/// The delay as configured, not rounded up to a timer tick: a fixed delay each way (no jitter),
+/// sparse traffic, and the median one-way delay within 400 µs of it. tokio's 1 ms timer, which
+/// the link used before, made it 1.1 ms late per direction at the median.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_fixed_delay_is_held_to_well_under_a_timer_tick() {
+    let (listener, up_addr) = upstream().await;
+    let up = Direction { delay: Duration::from_micros(300), ..Direction::default() };
+    let down = Direction { delay: 2 * MS, ..Direction::default() };
+    let mut config = LinkConfig::new("127.0.0.1:0", up_addr);
+    (config.up, config.down) = (up, down);
+    let link = link(config).await;
+    let delays = ping_pong(&link, listener, 200).await;
+    for (name, dir, d) in [
+        ("up", up, delays.iter().map(|x| x.0).collect::<Vec<_>>()),
+        ("down", down, delays.iter().map(|x| x.1).collect::<Vec<_>>()),
+    ] {
+        let min = *d.iter().min().unwrap();
+        let med = median(d.clone());
+        println!("{name}: delay {:?}: min {min:?}, median {med:?}", dir.delay);
+        assert!(min >= dir.delay, "{name}: a message arrived after {min:?} < {:?}", dir.delay);
+        let late = med - dir.delay;
+        assert!(late <= Duration::from_micros(400), "{name}: median {late:?} late");
+    }
+    link.shutdown().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
