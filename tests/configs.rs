@@ -53,3 +53,94 @@ fn every_shipped_configuration_loads_and_is_run_by_a_test() {
         assert!(used, "config/{rel} is not run by tests/netns.rs or tests/secure.rs");
     }
 }
+
+/// Whether `tests/secure.rs` (its text) starts an agent with `config/secure/<name>.json5`: a
+/// `secure_config(…, "<name>", …)` call, or `<name>` in its `AGENTS` array, which the test walks
+/// with `secure_config(…, agent, …)`. A `"<name>"` literal anywhere else does not count.
+fn secure_file_is_run(secure_rs: &str, name: &str) -> bool {
+    let literal_call = secure_rs.match_indices("secure_config(").any(|(i, _)| {
+        let args = &secure_rs[i..];
+        let args = &args[..args.find(')').unwrap_or(args.len())];
+        args.split(',').nth(1).is_some_and(|a| a.trim() == format!("\"{name}\""))
+    });
+    let walked = secure_rs.contains("secure_config(&s.dir, agent,")
+        && secure_rs.lines().any(|l| {
+            l.trim_start().starts_with("const AGENTS")
+                && l.split_once('=').is_some_and(|(_, v)| v.contains(&format!("\"{name}\"")))
+        });
+    literal_call || walked
+}
+
+#[test]
+fn every_secure_file_is_started_by_tests_secure() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let secure_rs = std::fs::read_to_string(root.join("tests/secure.rs")).unwrap();
+    let mut files = Vec::new();
+    json5_files(&root.join("config/secure"), &mut files);
+    assert!(files.len() >= 4, "config/secure holds {files:?}");
+    for f in &files {
+        let name = f.file_stem().unwrap().to_string_lossy();
+        assert!(
+            secure_file_is_run(&secure_rs, &name),
+            "config/secure/{name}.json5 is run by no test"
+        );
+    }
+    // The check can fail: a name that only appears as a literal elsewhere is not run.
+    let fake = "fn f() { let role = \"observer\"; secure_config(&dir, \"router\", None, true); }";
+    assert!(secure_file_is_run(fake, "router"));
+    assert!(!secure_file_is_run(fake, "observer"));
+    assert!(!secure_file_is_run("const AGENTS: [&str; 1] = [\"plant\"];", "plant"));
+}
+
+/// zenoh-link-tls is patched (`[patch.crates-io]` in Cargo.toml, why: third_party/README.md):
+/// the lock file must resolve it to the path copy, at zenoh's version. A zenoh bump without a
+/// matching patch would otherwise build the racy published crate without a word.
+#[test]
+fn the_patched_zenoh_link_tls_is_the_one_in_the_dependency_graph() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let lock = std::fs::read_to_string(root.join("Cargo.lock")).unwrap();
+    let packages: Vec<&str> = lock.split("[[package]]").collect();
+    let find = |name: &str| -> Vec<&str> {
+        packages.iter().copied().filter(|p| p.contains(&format!("name = \"{name}\"\n"))).collect()
+    };
+    let version = |p: &str| {
+        p.lines().find_map(|l| l.strip_prefix("version = ")).map(|v| v.trim_matches('"').to_owned())
+    };
+    let tls = find("zenoh-link-tls");
+    assert_eq!(tls.len(), 1, "one zenoh-link-tls in Cargo.lock: {tls:?}");
+    // A path dependency has no `source` in the lock file; the published crate has a registry one.
+    assert!(!tls[0].contains("source = "), "zenoh-link-tls comes from a registry: {}", tls[0]);
+    let zenoh = find("zenoh");
+    assert_eq!(zenoh.len(), 1, "{zenoh:?}");
+    assert_eq!(version(tls[0]), version(zenoh[0]), "the patch is zenoh's version");
+    let manifest =
+        std::fs::read_to_string(root.join("third_party/zenoh-link-tls/Cargo.toml")).unwrap();
+    assert!(manifest.contains(&format!("version = \"{}\"", version(zenoh[0]).unwrap())));
+}
+
+/// `SLIDEWIRE_REQUIRE` names pieces by id; `all` requires every one; a missing piece that is
+/// required fails its test instead of skipping it.
+#[test]
+fn a_required_piece_fails_instead_of_skipping() {
+    use common::needs::{Piece, required_by};
+    assert!(required_by("vulkan,root", Piece::Root) && required_by(" all ", Piece::Zenohd));
+    assert!(!required_by("vulkan,root", Piece::Zenohd) && !required_by("", Piece::Vulkan));
+    // Present: runs, whatever is required.
+    assert!(common::needs::needs("a test", Piece::Vulkan, true));
+    // Missing and required (CI): a failure that names the piece and how to get it. The panic is
+    // caught here; the variable is read by `needs` itself, so it is set for this check only when
+    // the suite does not set it already.
+    let required = std::env::var(common::needs::REQUIRE).unwrap_or_default();
+    if required_by(&required, Piece::Vulkan) {
+        let failed =
+            std::panic::catch_unwind(|| common::needs::needs("a test", Piece::Vulkan, false));
+        let message = failed.expect_err("a required piece that is missing fails");
+        let text = message.downcast_ref::<String>().cloned().unwrap_or_default();
+        assert!(text.contains("needs vulkan") && text.contains("mesa-vulkan-drivers"), "{text}");
+    } else {
+        assert!(
+            !common::needs::needs("a test", Piece::Vulkan, false),
+            "missing, not required: skipped"
+        );
+    }
+}

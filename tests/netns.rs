@@ -5,8 +5,9 @@
 //! in its host's namespace, talking TCP across the bridge, with the shipped `config/` files
 //! unchanged (their addresses are these hosts').
 //!
-//! Needs root (CI runs as root). Without it the tests fail and say how to skip them on purpose:
-//! `SLIDEWIRE_SKIP_NETNS=1`. Namespaces and processes are removed when a test ends, passed or
+//! Needs root and iproute2: without them each test prints `SKIPPED … needs root` and passes,
+//! except in CI, where `.ci/run` sets `SLIDEWIRE_REQUIRE` and a skip fails
+//! (`tests/common/needs.rs`). Namespaces and processes are removed when a test ends, passed or
 //! failed (a guard's `Drop` runs during the panic's unwinding).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
@@ -24,9 +25,6 @@ use slidewire_controller::ControllerKind;
 /// The hosts and their addresses (those of `config/two-hosts/` and `config/router/`).
 const HOSTS: [(&str, &str); 3] =
     [("robot", "10.77.0.1"), ("compute", "10.77.0.2"), ("ops", "10.77.0.3")];
-
-/// The explicit way to skip these tests on a machine that cannot make namespaces.
-const SKIP_VAR: &str = "SLIDEWIRE_SKIP_NETNS";
 
 /// Three namespaced hosts on a bridge; removed (with every process in them) when dropped.
 struct Hosts {
@@ -46,11 +44,11 @@ fn ip(args: &[&str]) -> Result<(), String> {
 }
 
 impl Hosts {
-    /// Builds the three hosts, or returns `None` when the skip variable is set. Panics (the
-    /// test fails) when namespaces cannot be made.
+    /// Builds the three hosts, or returns `None` (the test is skipped, visibly) when this
+    /// process is not root or has no `ip`. Panics (the test fails) when root cannot make them.
     fn build(test: &str) -> Option<Self> {
-        if std::env::var(SKIP_VAR).is_ok_and(|v| v == "1") {
-            eprintln!("SKIPPED: {SKIP_VAR}=1");
+        let can = common::needs::is_root() && common::needs::on_path("ip").is_some();
+        if !common::needs::needs(&format!("netns test `{test}`"), common::needs::Piece::Root, can) {
             return None;
         }
         // Short names: interface names are at most 15 bytes.
@@ -58,8 +56,8 @@ impl Hosts {
         let mut hosts = Self { tag, made: Vec::new() };
         if let Err(e) = hosts.make() {
             panic!(
-                "cannot build the network-namespace hosts: {e}. This test needs root and \
-                 iproute2 (`ip netns`, veth, bridge). Set {SKIP_VAR}=1 to skip it explicitly."
+                "cannot build the network-namespace hosts as root: {e}. This test needs \
+                 iproute2 (`ip netns`, veth, bridge) and a kernel with network namespaces."
             );
         }
         Some(hosts)

@@ -421,9 +421,6 @@ async fn a_dashboard_killed_mid_run_leaves_a_file_readable_up_to_its_last_flush(
     let _ = std::fs::remove_dir_all(dir);
 }
 
-/// Skips [`the_demo_recording_renders_framed_in_the_rerun_viewer`] when set to `1`.
-const SKIP_VIEWER: &str = "SLIDEWIRE_SKIP_VIEWER";
-
 /// The software Vulkan driver the headless viewer renders with (Debian: `mesa-vulkan-drivers`,
 /// lavapipe).
 fn has_software_vulkan() -> bool {
@@ -438,16 +435,13 @@ fn has_software_vulkan() -> bool {
 /// samples' spike (not flattened by it).
 #[test]
 fn the_demo_recording_renders_framed_in_the_rerun_viewer() {
-    if std::env::var(SKIP_VIEWER).is_ok_and(|v| v == "1") {
-        eprintln!("{SKIP_VIEWER}=1: the viewer screenshot test is skipped");
+    if !common::needs::needs(
+        "the viewer screenshot test",
+        common::needs::Piece::Vulkan,
+        has_software_vulkan(),
+    ) {
         return;
     }
-    assert!(
-        has_software_vulkan(),
-        "the viewer screenshot test renders with software Vulkan: install it (Debian: \
-         `apt-get install mesa-vulkan-drivers`, as .ci/run does), or set {SKIP_VIEWER}=1 to skip \
-         this test"
-    );
     let dir = temp_dir("rec-viewer");
     let rrd = dir.join("demo.rrd");
     let png = dir.join("demo.png");

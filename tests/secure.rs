@@ -42,12 +42,6 @@ enum Router<'a> {
     Zenohd(&'a Path),
 }
 
-/// `zenohd` on PATH, if any.
-fn zenohd_on_path() -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path).map(|d| d.join("zenohd")).find(|p| p.is_file())
-}
-
 /// A free TCP port on loopback (bound and released: the router takes it right after).
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
@@ -305,9 +299,11 @@ async fn mutual_tls_refuses_a_client_without_a_certificate() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn zenohd_works_in_place_of_slidewire_router() {
-    let Some(zenohd) = zenohd_on_path() else {
-        println!(
-            "SKIPPED: zenohd is not on PATH (install it with `cargo install zenohd --version 1.10.2 --locked`)"
+    let Some(zenohd) = common::needs::on_path("zenohd") else {
+        common::needs::needs(
+            "zenohd_works_in_place_of_slidewire_router",
+            common::needs::Piece::Zenohd,
+            false,
         );
         return;
     };

@@ -1,8 +1,9 @@
-//! Helpers shared by the integration tests: `slidewire` child processes and scratch
-//! directories.
+//! Helpers shared by the integration tests: `slidewire` child processes, scratch directories,
+//! and the pieces of the machine some tests need ([`needs`]).
 
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)] // not every test uses every helper
 
+pub mod needs;
 pub mod pair;
 pub mod process;
 pub mod rerun_sdk;

@@ -1,0 +1,79 @@
+//! Tests that need a piece of the machine a newcomer may lack (software Vulkan, root for
+//! network namespaces, `zenohd`) run where it is present and print a `SKIPPED` line where it is
+//! not, naming the piece and how to get it, so `cargo test --release --workspace` passes on a
+//! fresh machine. `.ci/run` installs the pieces and sets [`REQUIRE`]: there a missing piece
+//! fails its test, so CI never passes vacuously.
+
+/// Comma-separated pieces that must be present (`vulkan`, `root`, `zenohd`, or `all`); set by
+/// `.ci/run`.
+pub const REQUIRE: &str = "SLIDEWIRE_REQUIRE";
+
+/// A piece of the machine some tests need.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Piece {
+    /// Software Vulkan (Mesa's lavapipe): the headless Rerun viewer renders with it.
+    Vulkan,
+    /// Root with iproute2: network namespaces and veth pairs.
+    Root,
+    /// The `zenohd` 1.10.2 router on `PATH`.
+    Zenohd,
+}
+
+impl Piece {
+    /// The name [`REQUIRE`] lists it by.
+    pub fn id(self) -> &'static str {
+        match self {
+            Self::Vulkan => "vulkan",
+            Self::Root => "root",
+            Self::Zenohd => "zenohd",
+        }
+    }
+
+    /// How to get it.
+    pub fn how(self) -> &'static str {
+        match self {
+            Self::Vulkan => "Debian: `apt-get install mesa-vulkan-drivers`, as .ci/run does",
+            Self::Root => "run the tests as root with iproute2 (`ip netns`), as CI does",
+            Self::Zenohd => "`cargo install zenohd --version 1.10.2 --locked`",
+        }
+    }
+}
+
+/// Whether `list` (the value of [`REQUIRE`]) requires `piece`.
+pub fn required_by(list: &str, piece: Piece) -> bool {
+    list.split(',').map(str::trim).any(|p| p == "all" || p == piece.id())
+}
+
+/// `true` if `test` may run (`present`); otherwise prints why it is skipped and returns
+/// `false`, or panics when [`REQUIRE`] requires the piece.
+pub fn needs(test: &str, piece: Piece, present: bool) -> bool {
+    if present {
+        return true;
+    }
+    let required = std::env::var(REQUIRE).is_ok_and(|list| required_by(&list, piece));
+    assert!(
+        !required,
+        "{test}: needs {} ({}), and {REQUIRE} requires it here",
+        piece.id(),
+        piece.how()
+    );
+    eprintln!("SKIPPED {test}: needs {} ({})", piece.id(), piece.how());
+    println!("SKIPPED {test}: needs {}", piece.id());
+    false
+}
+
+/// Whether this process runs as root (Linux: the effective uid of `/proc/self/status`).
+pub fn is_root() -> bool {
+    std::fs::read_to_string("/proc/self/status").is_ok_and(|s| {
+        s.lines()
+            .find_map(|l| l.strip_prefix("Uid:"))
+            .and_then(|ids| ids.split_whitespace().nth(1))
+            .is_some_and(|euid| euid == "0")
+    })
+}
+
+/// Whether `program` is an executable file on `PATH`.
+pub fn on_path(program: &str) -> Option<std::path::PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path).map(|d| d.join(program)).find(|p| p.is_file())
+}
