@@ -41,3 +41,19 @@ fn absurd_values_are_refused_with_an_error_not_a_panic() {
         assert!(stderr.lines().count() <= 6, "{args:?}: one clear message, not a dump: {stderr}");
     }
 }
+
+/// A command delay as long as the run or longer is refused: no command would reach the plant,
+/// which would spend the run on the safe torque while an adaptive law winds up. One sample
+/// shorter runs.
+#[test]
+fn a_delay_longer_than_the_run_is_refused() {
+    for delay in ["99999999999999", "200"] {
+        let (code, stderr) =
+            run(&["simulate", "-c", "anfsmc", "--duration", "0.2", "--delay-samples", delay]);
+        assert!(code.is_some_and(|c| c != 0), "--delay-samples {delay}: {code:?} {stderr}");
+        assert!(stderr.contains("not shorter than the run (200 samples)"), "{stderr}");
+    }
+    let (code, stderr) =
+        run(&["simulate", "-c", "anfsmc", "--duration", "0.2", "--delay-samples", "199"]);
+    assert_eq!(code, Some(0), "{stderr}");
+}

@@ -141,6 +141,14 @@ impl PathState {
             return Ok(Self::Replay(TraceReplay::new(trace.clone())));
         }
         path.link.validate().map_err(RunError::Path)?;
+        let delay = path.delay_samples(period_s) as u64;
+        if delay >= samples {
+            return Err(RunError::Path(format!(
+                "a command delay of {delay} samples is not shorter than the run ({samples} \
+                 samples): no command would ever reach the plant; give a delay below {samples} \
+                 samples or a longer --duration"
+            )));
+        }
         let period = Duration::from_secs_f64(period_s);
         Ok(Self::Link {
             link: LinkEmulator::in_samples(&path.link, period, stream_seed(path.seed, "plant/in")),
