@@ -57,8 +57,10 @@ pub fn needs(test: &str, piece: Piece, present: bool) -> bool {
         piece.id(),
         piece.how()
     );
-    eprintln!("SKIPPED {test}: needs {} ({})", piece.id(), piece.how());
-    println!("SKIPPED {test}: needs {}", piece.id());
+    // Straight to the process's stderr: the test harness captures `eprintln!` of a passing
+    // test, and a skip must show in `cargo test`'s output.
+    let line = format!("SKIPPED {test}: needs {} ({})\n", piece.id(), piece.how());
+    let _ = std::io::Write::write_all(&mut std::io::stderr(), line.as_bytes());
     false
 }
 
