@@ -11,7 +11,7 @@
 
 use std::io::{self, Read as _, Write as _};
 use std::net::{Shutdown, SocketAddr, TcpStream, ToSocketAddrs as _};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
@@ -256,7 +256,8 @@ struct Chunk {
 
 /// Bytes read and not yet written, with room for one more read at most `limit` (a semaphore of
 /// bytes: the reader reserves a read's worth before reading and gives back what it did not
-/// read; the release thread gives back what it wrote).
+/// read; the release thread gives back what it wrote). Between two reads what is reserved is
+/// exactly what is held.
 struct Backlog {
     reserved: Mutex<(usize, bool)>,
     room: Condvar,
@@ -280,11 +281,14 @@ impl Backlog {
         true
     }
 
-    fn give_back(&self, bytes: usize) {
-        if let Ok(mut state) = self.reserved.lock() {
+    /// Gives back `bytes`; returns what stays reserved.
+    fn give_back(&self, bytes: usize) -> usize {
+        let left = self.reserved.lock().map_or(0, |mut state| {
             state.0 = state.0.saturating_sub(bytes);
-        }
+            state.0
+        });
         self.room.notify_one();
+        left
     }
 
     fn close(&self) {
@@ -328,19 +332,17 @@ fn pipe(
         room: Condvar::new(),
         limit: config.backlog_bytes,
     };
-    let held = AtomicU64::new(0);
     let spin = config.spin;
     std::thread::scope(|scope| {
         let (tx, rx) = channel::<Option<Chunk>>();
-        let (backlog, held) = (&backlog, &held);
+        let backlog = &backlog;
         let release =
             std::thread::Builder::new().name(release_name).spawn_scoped(scope, move || {
-                let r = release_loop(rx, to, spin, stop, backlog, held, counters);
+                let r = release_loop(rx, to, spin, stop, backlog, counters);
                 backlog.close();
                 r
             })?;
-        let read =
-            read_loop(&mut from, &mut buf, &tx, &mut schedule, origin, backlog, held, counters);
+        let read = read_loop(&mut from, &mut buf, &tx, &mut schedule, origin, backlog, counters);
         // The release thread ends at `None` (end of stream) or when the channel closes.
         drop(tx);
         let released =
@@ -349,7 +351,6 @@ fn pipe(
     })
 }
 
-#[allow(clippy::too_many_arguments)]
 fn read_loop(
     from: &mut &TcpStream,
     buf: &mut [u8],
@@ -357,7 +358,6 @@ fn read_loop(
     schedule: &mut Schedule,
     origin: Instant,
     backlog: &Backlog,
-    held: &AtomicU64,
     counters: &DirectionCounters,
 ) -> io::Result<()> {
     loop {
@@ -373,7 +373,8 @@ fn read_loop(
             }
         };
         let now = Instant::now();
-        backlog.give_back(READ_CHUNK_BYTES - n);
+        // The reader is between reads: what stays reserved is what is held, this chunk included.
+        let in_flight = backlog.give_back(READ_CHUNK_BYTES - n);
         if n == 0 {
             let _ = tx.send(None);
             return Ok(());
@@ -382,8 +383,7 @@ fn read_loop(
         if release.stalled {
             counters.stalls.fetch_add(1, Ordering::Relaxed);
         }
-        let in_flight = held.fetch_add(n as u64, Ordering::Relaxed) + n as u64;
-        counters.max_backlog_bytes.fetch_max(in_flight, Ordering::Relaxed);
+        counters.max_backlog_bytes.fetch_max(in_flight as u64, Ordering::Relaxed);
         trace!(bytes = n, stalled = release.stalled, "chunk in");
         let chunk = Chunk { bytes: buf[..n].to_vec(), due: origin + release.at };
         if tx.send(Some(chunk)).is_err() {
@@ -398,7 +398,6 @@ fn release_loop(
     spin: Duration,
     stop: Stop<'_>,
     backlog: &Backlog,
-    held: &AtomicU64,
     counters: &DirectionCounters,
 ) -> io::Result<()> {
     precise_sleeps();
@@ -409,7 +408,6 @@ fn release_loop(
         counters.released_late(Instant::now().saturating_duration_since(chunk.due));
         to.write_all(&chunk.bytes)?;
         let n = chunk.bytes.len();
-        held.fetch_sub(n as u64, Ordering::Relaxed);
         backlog.give_back(n);
         counters.bytes.fetch_add(n as u64, Ordering::Relaxed);
         counters.chunks.fetch_add(1, Ordering::Relaxed);
