@@ -9,7 +9,7 @@
 
 use std::time::Instant;
 
-use slidewire::sweep::{SweepOptions, run_sweep};
+use slidewire::sweep::{SweepOptions, SweepRun, run_sweep};
 
 /// User + system CPU time of this process, s (Linux `/proc/self/stat`, clock ticks of 10 ms).
 fn cpu_time_s() -> Option<f64> {
@@ -33,7 +33,7 @@ fn main() {
     println!("load average before: {}", load_average());
     let cpu0 = cpu_time_s();
     let started = Instant::now();
-    let (cells, report, scenario) = run_sweep(&opts).unwrap();
+    let SweepRun { cells, report, scenario, .. } = run_sweep(&opts).unwrap();
     let wall = started.elapsed().as_secs_f64();
     let cpu = cpu_time_s().zip(cpu0).map(|(b, a)| b - a);
     let runs = report.runs as f64;

@@ -165,8 +165,8 @@ fn finish(
 
 /// `slidewire sweep`: runs, prints the tables, writes what was asked.
 pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
-    let params = load_params(opts.params.as_deref(), &opts.laws)?;
-    let (results, mut sweep, scenario) = slidewire_sweep::run_sweep(opts)?;
+    let slidewire_sweep::SweepRun { cells: results, report: mut sweep, scenario, params } =
+        slidewire_sweep::run_sweep(opts)?;
     if opts.realtime {
         sweep.realtime =
             slidewire_sweep::realtime_run::run_realtime_cells(&results, &scenario, &params)?;

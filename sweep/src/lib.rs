@@ -37,4 +37,4 @@ pub mod realtime_run;
 pub mod run;
 pub mod table;
 
-pub use run::{DEFAULT_SEEDS, Limits, SweepOptions, SweepReport, run_sweep};
+pub use run::{DEFAULT_SEEDS, Limits, SweepOptions, SweepReport, SweepRun, run_sweep};

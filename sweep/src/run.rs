@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use serde::Serialize;
-use slidewire_controller::{Law, Registry};
+use slidewire_controller::{Law, ParamSet, Registry};
 use slidewire_protocol::inject::MissPattern;
 use tracing::info;
 
@@ -139,8 +139,22 @@ fn collect<T>(results: Vec<Result<T, StudyError>>) -> anyhow::Result<Vec<T>> {
     results.into_iter().map(|r| r.map_err(anyhow::Error::from)).collect()
 }
 
+/// What [`run_sweep`] ran and found, with the scenario and parameters it loaded (so a caller
+/// that prints, writes or runs more cells reads the files once).
+#[derive(Clone, Debug)]
+pub struct SweepRun {
+    /// Every grid cell, in grid order.
+    pub cells: Vec<CellResult>,
+    /// The criterion, the margins and the run counts.
+    pub report: SweepReport,
+    /// The scenario every cell ran.
+    pub scenario: Scenario,
+    /// The laws' parameters every cell ran with.
+    pub params: ParamSet,
+}
+
 /// The whole sweep, without printing or writing: grid cells, then margins.
-pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepReport, Scenario)> {
+pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<SweepRun> {
     let params = load_params(opts.params.as_deref(), &opts.laws)?;
     let scenario = load_scenario(opts.scenario.as_deref(), opts.duration_s)?;
     anyhow::ensure!(
@@ -239,5 +253,5 @@ pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<(Vec<CellResult>, SweepR
         wall_time_s: started.elapsed().as_secs_f64(),
         realtime: Vec::new(),
     };
-    Ok((results, report, scenario))
+    Ok(SweepRun { cells: results, report, scenario, params })
 }

@@ -15,7 +15,7 @@ use std::time::Duration;
 use process::{Agent, applied_torques, assert_bit_identical, temp_dir};
 use slidewire::sim::scenario::Scenario;
 use slidewire::sim::studies::{RunSpec, run_offline};
-use slidewire::sweep::{SweepOptions, grid::SpanList, run_sweep};
+use slidewire::sweep::{SweepOptions, SweepRun, grid::SpanList, run_sweep};
 use slidewire_controller::ParamSet;
 
 const BIN: &str = env!("CARGO_BIN_EXE_pd-gravity");
@@ -99,7 +99,7 @@ fn a_sweep_finds_its_delay_margin_beside_anfsmcs() {
         duration_s: Some(4.0),
         ..SweepOptions::default()
     };
-    let (cells, report, _) = run_sweep(&opts).unwrap();
+    let SweepRun { cells, report, .. } = run_sweep(&opts).unwrap();
     assert_eq!(cells.len(), 6);
     let names: Vec<&str> = report.margins.iter().map(|m| m.controller.name()).collect();
     assert_eq!(names, ["pd-gravity", "anfsmc"]);
