@@ -12,7 +12,9 @@ use slidewire_harness::session::{
     learn_controller_name, locators, open_session, run_blocking_until_signal, shutdown_signal,
 };
 use slidewire_harness::sink::PlantSink;
-use slidewire_plant::agent::{PlantAgentConfig, PlantRunReport, RecordSink, run_plant_into};
+use slidewire_plant::agent::{
+    PlantAgentConfig, PlantRunFailed, PlantRunReport, RecordSink, run_plant_into,
+};
 use slidewire_protocol::plausible::is_signal_name;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_sim::scenario::Scenario;
@@ -57,35 +59,58 @@ pub async fn plant(
     })
     .await;
     plant_done.store(true, Ordering::Relaxed);
-    let report = result??;
-    let (metrics, rows, trace_drops) = {
-        let mut sink = sink.lock().map_err(|_| anyhow::anyhow!("the plant's sink was poisoned"))?;
-        let (metrics, rows) = sink.finish()?;
-        (metrics, rows, sink.trace_drops)
+    // However the run ended (done, a signal, the controller gone, a zenoh error, a panic), its
+    // record is kept: the trace is closed with every row, the summary printed, the report
+    // written with the error in it; the error then makes the exit status non-zero.
+    let (report, error) = match result {
+        Ok(Ok(report)) => (Some(report), None),
+        Ok(Err(PlantRunFailed { error, report })) => {
+            (report.map(|r| *r), Some(anyhow::Error::new(error)))
+        }
+        Err(died) => (None, Some(died)),
     };
-    print!("{}", metrics_lines(&metrics, "plant"));
-    print!("{}", network_table(&report.network));
+    let (metrics, rows, trace_drops, ran) = {
+        // Poisoned only by a panic in the sink itself: what it holds is still the run's.
+        let mut sink = sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let (metrics, rows) = sink.finish()?;
+        (metrics, rows, sink.trace_drops, sink.last_k.is_some())
+    };
+    if ran {
+        print!("{}", metrics_lines(&metrics, "plant"));
+    }
+    if let Some(report) = &report {
+        print!("{}", network_table(&report.network));
+    }
     if let (Some(path), Some(rows)) = (&trace, rows) {
         println!("wrote {} ({rows} samples, {trace_drops} dropped by the writer)", path.display());
     }
     if let (Some(path), Some(kind)) = (&json, controller_kind) {
         // The task only fails if it panicked: then the kind is as unknown as if nobody answered.
         let controller = kind.await.ok().flatten();
-        let run = RunEntry::measured_at_plant(
-            &plant_name,
-            controller,
-            laws,
-            scenario.plant.torque_limit_nm,
-            metrics,
-        );
-        let mut doc = Report::new(ReportCommand::Plant, scenario, None, vec![run]);
-        doc.network = Some(report.network.clone());
-        doc.interrupted = report.interrupted;
+        let runs = if ran {
+            vec![RunEntry::measured_at_plant(
+                &plant_name,
+                controller,
+                laws,
+                scenario.plant.torque_limit_nm,
+                metrics,
+            )]
+        } else {
+            Vec::new()
+        };
+        let mut doc = Report::new(ReportCommand::Plant, scenario, None, runs);
+        doc.network = report.as_ref().map(|r| r.network.clone());
+        doc.interrupted = report.as_ref().is_some_and(|r| r.interrupted);
+        doc.error = error.as_ref().map(|e| format!("{e:#}"));
         doc.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
         println!("wrote {}", path.display());
     }
     let _ = session.close().await;
-    Ok(report)
+    match (report, error) {
+        (Some(report), None) => Ok(report),
+        (_, Some(error)) => Err(error),
+        (None, None) => anyhow::bail!("the plant's run left no report"),
+    }
 }
 
 /// `slidewire router`: a router-mode session until SIGINT/SIGTERM. Without a configuration

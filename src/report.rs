@@ -34,7 +34,8 @@
 //!                         "delay" | "jitter" | "misses": {"kind", "value": n | null, "limit",
 //!                             "at_limit", "probes", "violations", "checked", "runs",
 //!                             "note"}}]} | null,
-//!  "interrupted": false}
+//!  "interrupted": false,
+//!  "error": null | "why the run failed"}
 //! ```
 //!
 //! - `runs`: one entry per run, all with the same keys ([`RunEntry`]). `simulate` and `demo`
@@ -56,6 +57,10 @@
 //!   still bounded at `limit`, the margin is `≥ limit`); `null` for every other command.
 //! - `interrupted`: the run was stopped early by SIGINT/SIGTERM (networked runs); `false`
 //!   offline.
+//! - `error`: `null`, or why the run failed: a `plant` whose run fails (its controller gone,
+//!   no command applied in a real-time run, a zenoh error, a panic) still writes its report,
+//!   every figure up to its last sample (`runs` is empty if no sample ran, `network` `null` if
+//!   the loop never started), with the error the command then exits non-zero with.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -282,6 +287,8 @@ pub struct Report<N: Serialize = ()> {
     pub sweep: Option<slidewire_sweep::SweepReport>,
     /// Whether a signal stopped the run early.
     pub interrupted: bool,
+    /// Why the run failed (the error the command exits non-zero with), `None` if it did not.
+    pub error: Option<String>,
 }
 
 impl<N: Serialize> Report<N> {
@@ -305,6 +312,7 @@ impl<N: Serialize> Report<N> {
             recording: None,
             sweep: None,
             interrupted: false,
+            error: None,
         }
     }
 
@@ -529,6 +537,7 @@ mod tests {
             keys,
             [
                 "command",
+                "error",
                 "interrupted",
                 "network",
                 "recording",

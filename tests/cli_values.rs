@@ -57,3 +57,21 @@ fn a_delay_longer_than_the_run_is_refused() {
         run(&["simulate", "-c", "anfsmc", "--duration", "0.2", "--delay-samples", "199"]);
     assert_eq!(code, Some(0), "{stderr}");
 }
+
+/// The plant refuses injected delays (both directions together) of the whole run or more, in
+/// either mode, before its loop starts: it opened its session, but declared nothing.
+#[test]
+fn a_plant_delay_longer_than_the_run_is_refused() {
+    let cases: [&[&str]; 3] = [
+        &["--inject-delay", "200"],
+        &["--inject-delay", "100", "--inject-in-delay", "150ms"],
+        &["--realtime", "--inject-in-delay", "10s"],
+    ];
+    for inject in cases {
+        let mut args = vec!["plant", "--duration", "0.2", "--listen", "tcp/127.0.0.1:0"];
+        args.extend_from_slice(inject);
+        let (code, stderr) = run(&args);
+        assert!(code.is_some_and(|c| c != 0), "{inject:?}: {code:?} {stderr}");
+        assert!(stderr.contains("not shorter than the run (200 samples)"), "{inject:?}: {stderr}");
+    }
+}

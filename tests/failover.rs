@@ -393,6 +393,8 @@ async fn a_lockstep_plant_whose_controller_is_gone_gives_up_with_a_clear_message
     let dir = temp_dir("giveup");
     let robot = robot("giveup");
     let log = dir.join("plant.log");
+    let (json, trace) = (dir.join("plant.json"), dir.join("trace.csv"));
+    let (json_s, trace_s) = (json.to_string_lossy(), trace.to_string_lossy());
     // A long run: without giving up, it would wait one timeout per sample for 10 minutes.
     let mut plant = Agent::spawn_logging(
         &[
@@ -407,6 +409,10 @@ async fn a_lockstep_plant_whose_controller_is_gone_gives_up_with_a_clear_message
             "1s",
             "--listen",
             "tcp/127.0.0.1:0",
+            "--json",
+            &json_s,
+            "--trace",
+            &trace_s,
         ],
         "warn",
         Some(&log),
@@ -423,6 +429,18 @@ async fn a_lockstep_plant_whose_controller_is_gone_gives_up_with_a_clear_message
     let text = std::fs::read_to_string(&log).unwrap();
     assert!(text.contains("the controller is gone, giving up"), "{text}");
     assert!(text.contains("lockstep timeouts"), "{text}");
+    // The failed run keeps its record: the report with the error, the trace to its last sample.
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let error = v["error"].as_str().unwrap_or_default();
+    assert!(error.contains("the controller is gone, giving up"), "{v}");
+    let n = &v["network"];
+    let ran = n["samples_run"].as_u64().unwrap();
+    assert!(ran > t.k + 200, "{n}");
+    assert!(n["timeouts"].as_u64().unwrap() >= 9, "{n}");
+    assert_eq!(v["runs"][0]["samples"].as_u64(), Some(ran), "{v}");
+    let rows = read_trace(&trace);
+    assert_eq!(rows.len() as u64, ran, "the trace has every sample run");
+    assert!(rows.iter().enumerate().all(|(i, r)| r.k == i as u64));
     let _ = obs.session.close().await;
     let _ = std::fs::remove_dir_all(dir);
 }

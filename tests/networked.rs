@@ -380,3 +380,43 @@ async fn a_scenario_the_law_cannot_serve_is_refused_with_the_reason() {
     let text = format!("{err:#}");
     assert!(text.contains("cannot serve") && text.contains("[nominal]"), "{text}");
 }
+
+/// A panic in the plant's loop (here in the record sink a user handed it) does not take the
+/// run's figures with it: the run fails with the panic's message and the report of every sample
+/// before it, whichever thread ran the loop (the plant's own, or zenoh's callback).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_panic_in_the_plant_loop_keeps_the_run_s_record() {
+    use slidewire_plant::agent::{PlantAgentError, PlantRecord, PlantRunFailed, RecordSink};
+    struct PanicAt(u64);
+    impl RecordSink for PanicAt {
+        fn record(&mut self, r: &PlantRecord) {
+            assert!(r.k < self.0, "the sink failed at k = {}", r.k);
+        }
+    }
+    let scenario = Scenario::paper().with_duration(1.0);
+    for wait in [LoopWait::Adaptive, LoopWait::Callback] {
+        let (mut plant, controller) =
+            configs("panic", ControllerKind::Anfsmc, &scenario, LoopMode::Lockstep);
+        plant.lockstep_wait = wait;
+        let stop = Arc::new(AtomicBool::new(false));
+        let sink: Box<dyn RecordSink> = Box::new(PanicAt(300));
+        let handle = slidewire::harness::pair::start_pair_into(plant, controller, stop, Some(sink))
+            .await
+            .unwrap();
+        let err = tokio::time::timeout(Duration::from_secs(120), handle.join())
+            .await
+            .expect("the failed run did not end")
+            .err()
+            .expect("a run whose sink panicked succeeded");
+        let failed = err.downcast_ref::<PlantRunFailed>().unwrap_or_else(|| panic!("{err:#}"));
+        assert!(matches!(&failed.error, PlantAgentError::Panicked(_)), "{wait:?}: {err:#}");
+        if wait == LoopWait::Adaptive {
+            assert!(err.to_string().contains("the sink failed at k = 300"), "{err:#}");
+        }
+        let report = failed.report.as_deref().expect("no report of the failed run");
+        assert_eq!(report.network.samples_run, 300, "{wait:?}");
+        assert_eq!(report.records.len(), 300, "{wait:?}");
+        assert_eq!(report.network.safe_torque_periods, 0, "{wait:?}");
+        assert!(report.records.iter().all(|r| r.command_from_k == Some(r.k)), "{wait:?}");
+    }
+}

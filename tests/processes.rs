@@ -127,6 +127,48 @@ fn two_processes_in_real_time_track_and_measure_the_delay() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// A real-time plant that ran its whole scenario without ever applying a command did not run
+/// the experiment it was asked for: it exits non-zero, and still writes its report (every period
+/// counted as safe torque) and its trace.
+#[test]
+fn a_real_time_plant_that_never_applied_a_command_fails_with_its_record() {
+    let dir = temp_dir("proc-nocommand");
+    let (json, trace) = (dir.join("plant.json"), dir.join("trace.csv"));
+    let (json_s, trace_s) = (json.to_string_lossy(), trace.to_string_lossy());
+    let robot = robot("nocmd");
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--realtime",
+        "--duration",
+        "0.3",
+        "--wait-for-controller",
+        "10ms",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--json",
+        &json_s,
+        "--trace",
+        &trace_s,
+    ]);
+    assert!(!plant.wait(Duration::from_secs(60)), "a run without any command exited 0");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    check_report_shape(&v);
+    let error = v["error"].as_str().unwrap_or_default();
+    assert!(error.contains("no controller's command was applied in any of the 300 periods"), "{v}");
+    let n = &v["network"];
+    assert_eq!(
+        (n["samples_run"].as_u64(), n["safe_torque_periods"].as_u64()),
+        (Some(300), Some(300))
+    );
+    assert_eq!(v["runs"][0]["samples"], 300);
+    let rows = common::read_trace(&trace);
+    assert_eq!(rows.len(), 300);
+    assert!(rows.iter().all(|r| r.from_k.is_none()));
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control() {
     let robot = robot("watchdog");

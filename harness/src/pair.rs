@@ -53,7 +53,7 @@ pub struct PairHandle {
     stop: Arc<AtomicBool>,
     controller_stop: Arc<AtomicBool>,
     plant_rx: tokio::sync::oneshot::Receiver<
-        Result<PlantRunReport, slidewire_plant::agent::PlantAgentError>,
+        Result<PlantRunReport, slidewire_plant::agent::PlantRunFailed>,
     >,
     controller_rx: tokio::sync::oneshot::Receiver<
         Result<ControllerRunReport, slidewire_controller::agent::ControllerAgentError>,

@@ -47,8 +47,17 @@ pub fn offline_torques(
 // The shape of every `--json` report (README, "JSON reports"), shared by the tests that check it.
 
 /// The top-level keys of every report.
-pub const REPORT_KEYS: [&str; 8] =
-    ["schema", "command", "scenario", "runs", "network", "recording", "sweep", "interrupted"];
+pub const REPORT_KEYS: [&str; 9] = [
+    "schema",
+    "command",
+    "scenario",
+    "runs",
+    "network",
+    "recording",
+    "sweep",
+    "interrupted",
+    "error",
+];
 
 /// The keys of `scenario`.
 pub const SCENARIO_KEYS: [&str; 13] = [

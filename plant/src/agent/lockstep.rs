@@ -23,11 +23,14 @@ use super::{PlantAgentConfig, PlantAgentError};
 use crate::Vec2;
 use crate::supervisor::ValidCommand;
 
+/// Takes the loop state back for the report, also from a driver a panic poisoned (what the
+/// loop had counted until then is still there).
 pub(super) fn take_state(driver: &Mutex<Lockstep>) -> Result<LoopState, PlantAgentError> {
     driver
         .lock()
-        .ok()
-        .and_then(|mut d| d.state.take())
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .state
+        .take()
         .ok_or_else(|| PlantAgentError::Zenoh("the lockstep state was lost".into()))
 }
 
@@ -183,8 +186,13 @@ pub(super) fn run_lockstep(
     mut inbox: Option<&mut Inbox<Arrival>>,
     stop: &AtomicBool,
 ) -> Result<bool, PlantAgentError> {
+    // Poisoned: zenoh's callback (`LoopWait::Callback`) panicked while running the loop.
     let lock = || {
-        driver.lock().map_err(|_| PlantAgentError::Zenoh("the lockstep state was poisoned".into()))
+        driver.lock().map_err(|_| {
+            PlantAgentError::Panicked(
+                "in zenoh's receive callback (its message is in the log above)".into(),
+            )
+        })
     };
     {
         let mut d = lock()?;

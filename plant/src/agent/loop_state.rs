@@ -420,6 +420,7 @@ impl LoopState {
         self.net.bound_controller = self.gate.bound().map(id_hex);
         self.net.messages_rejected = self.net.rejected.total();
         self.net.injected_drops = self.out_link.dropped() + self.in_link.dropped();
+        self.net.samples_run = steps;
         self.net.wall_time_s = wall;
         self.net.steps_per_s = if wall > 0.0 { steps as f64 / wall } else { 0.0 };
         PlantRunReport { records: self.records, network: self.net, interrupted }

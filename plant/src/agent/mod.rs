@@ -110,6 +110,50 @@ pub enum PlantAgentError {
     /// The configuration cannot be run or described on the wire.
     #[error("the plant cannot run this scenario: {0}")]
     Scenario(String),
+    /// Real time: the run ended without a single period run on a controller's command.
+    #[error(
+        "no controller's command was applied in any of the {periods} periods of robot `{robot}`'s run (all ran on the safe torque). This plant: {reach}. Start `slidewire controller --robot {robot}` before the run ends, or check that it connects to this plant"
+    )]
+    NoCommandApplied {
+        /// Robot id.
+        robot: String,
+        /// Periods run.
+        periods: u64,
+        /// What the plant's session reached.
+        reach: String,
+    },
+    /// A thread of the loop panicked (a user's plant model or record sink, or a bug).
+    #[error("the plant's loop panicked: {0}")]
+    Panicked(String),
+}
+
+/// A plant run that failed, with what it had done until then.
+///
+/// `report` holds every figure of the samples run before the failure (`None` only when the run
+/// failed before its loop started: a refused configuration, no controller in time), so a failed
+/// run keeps its record: the CLI writes it to `--json` with the error beside it.
+#[derive(Debug, thiserror::Error)]
+#[error("{error}")]
+pub struct PlantRunFailed {
+    /// Why the run failed.
+    pub error: PlantAgentError,
+    /// The run up to the failure.
+    pub report: Option<Box<PlantRunReport>>,
+}
+
+impl From<PlantAgentError> for PlantRunFailed {
+    fn from(error: PlantAgentError) -> Self {
+        Self { error, report: None }
+    }
+}
+
+/// The text of a caught panic's payload.
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(a panic without a message)".to_owned())
 }
 
 pub(super) fn zerr(e: impl std::fmt::Display) -> PlantAgentError {
@@ -120,6 +164,20 @@ pub(super) fn zerr(e: impl std::fmt::Display) -> PlantAgentError {
 /// description a controller would refuse as implausible (so the reason is told here, once).
 fn check_config(config: &PlantAgentConfig, run_id: u64) -> Result<(), PlantAgentError> {
     config.plant.validate()?;
+    // A fixed injected delay (both directions) of the whole run or more: no command could ever
+    // answer a state, and the run would be the safe torque throughout.
+    let period = config.period();
+    let (out, inn) =
+        (config.inject_out.delay.samples(period), config.inject_in.delay.samples(period));
+    let round_trip = out.saturating_add(inn);
+    if round_trip >= config.samples && config.inject_in_trace.is_none() {
+        return Err(PlantAgentError::Scenario(format!(
+            "an injected delay of {round_trip} samples (states {}, commands {}) is not shorter \
+             than the run ({} samples): no command could ever reach the plant; give delays \
+             below {} samples in all or a longer --duration",
+            config.inject_out.delay, config.inject_in.delay, config.samples, config.samples
+        )));
+    }
     if config.safe_torque == crate::SafeTorque::GravityHold && config.nominal.is_none() {
         return Err(PlantAgentError::Scenario(
             "the gravity-hold safe torque needs a nominal model".into(),
@@ -141,17 +199,22 @@ pub fn run_plant(
     session: &zenoh::Session,
     config: &PlantAgentConfig,
     stop: &AtomicBool,
-) -> Result<PlantRunReport, PlantAgentError> {
+) -> Result<PlantRunReport, PlantRunFailed> {
     run_plant_into(session, config, stop, None)
 }
 
 /// [`run_plant`], handing every sample to `sink` as it happens.
+///
+/// However the loop ends, its figures are kept: a failure in it (the controller gone, a zenoh
+/// error, a panic of the plant model or the sink, a real-time run in which no command was ever
+/// applied) returns [`PlantRunFailed`] with the report up to its last sample, and `sink` has
+/// seen every sample run.
 pub fn run_plant_into(
     session: &zenoh::Session,
     config: &PlantAgentConfig,
     stop: &AtomicBool,
     sink: Option<Box<dyn RecordSink>>,
-) -> Result<PlantRunReport, PlantAgentError> {
+) -> Result<PlantRunReport, PlantRunFailed> {
     let keys = &config.keys;
     let run_id = fresh_id();
     check_config(config, run_id)?;
@@ -207,11 +270,11 @@ pub fn run_plant_into(
         if stop.load(Ordering::Relaxed) {
             return Ok(take_state(&driver)?.finish(true, inbox.dropped()));
         }
-        return Err(PlantAgentError::NoController {
+        return Err(PlantRunFailed::from(PlantAgentError::NoController {
             robot: keys.robot().to_owned(),
             waited: config.wait_for_controller,
             reach: slidewire_protocol::session::StartupWait::diagnosis(session),
-        });
+        }));
     }
     if !found && !stop.load(Ordering::Relaxed) {
         warn!(robot = keys.robot(), "no controller yet; starting with the safe torque");
@@ -223,22 +286,43 @@ pub fn run_plant_into(
         lockstep_wait = config.lockstep_wait.as_str(),
         "plant running"
     );
-    let interrupted = match config.mode {
+    // A panic in the loop (a user's plant model or sink) must not take the run's figures with
+    // it: the state is taken back from the (then poisoned) driver below.
+    let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match config.mode {
         LoopMode::Lockstep => {
             let inbox = policy.is_some().then_some(&mut inbox);
-            run_lockstep(&driver, config, inbox, stop)?
+            run_lockstep(&driver, config, inbox, stop)
         }
         LoopMode::RealTime => {
-            let mut guard = driver
-                .lock()
-                .map_err(|_| PlantAgentError::Zenoh("the plant state was poisoned".into()))?;
+            let mut guard = driver.lock().map_err(|_| {
+                PlantAgentError::Panicked("the plant state was poisoned before the loop".into())
+            })?;
             let state = guard
                 .state
                 .as_mut()
                 .ok_or_else(|| PlantAgentError::Zenoh("the plant state was lost".into()))?;
-            stop.load(Ordering::Relaxed) || run_real_time(state, &inbox, stop)?
+            Ok(stop.load(Ordering::Relaxed) || run_real_time(state, &inbox, stop)?)
+        }
+    }))
+    .unwrap_or_else(|payload| Err(PlantAgentError::Panicked(panic_message(&*payload))));
+    drop(sub);
+    let report = take_state(&driver)?.finish(*ended.as_ref().unwrap_or(&false), inbox.dropped());
+    let error = match ended {
+        Err(error) => Some(error),
+        Ok(interrupted) => {
+            let periods = report.network.samples_run;
+            let applied = periods - report.network.safe_torque_periods.min(periods);
+            (config.mode == LoopMode::RealTime && !interrupted && periods > 0 && applied == 0).then(
+                || PlantAgentError::NoCommandApplied {
+                    robot: keys.robot().to_owned(),
+                    periods,
+                    reach: slidewire_protocol::session::StartupWait::diagnosis(session),
+                },
+            )
         }
     };
-    drop(sub);
-    Ok(take_state(&driver)?.finish(interrupted, inbox.dropped()))
+    match error {
+        None => Ok(report),
+        Some(error) => Err(PlantRunFailed { error, report: Some(Box::new(report)) }),
+    }
 }

@@ -93,6 +93,9 @@ pub struct NetworkReport {
     pub watchdog_trips: u64,
     /// Periods run with the safe torque.
     pub safe_torque_periods: u64,
+    /// Samples run (periods integrated), whether with a command or the safe torque; short of
+    /// the scenario's samples when the run ended early.
+    pub samples_run: u64,
     /// Wall time of the loop, s.
     pub wall_time_s: f64,
     /// Samples per second of wall time.
