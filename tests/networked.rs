@@ -420,3 +420,118 @@ async fn a_panic_in_the_plant_loop_keeps_the_run_s_record() {
         assert!(report.records.iter().all(|r| r.command_from_k == Some(r.k)), "{wait:?}");
     }
 }
+
+/// The plant's own injected loss of states is counted once, as `injected_drops`: not also as
+/// missed commands (no command was due for a state never sent); the controller, which cannot
+/// tell, counts each as a missed state. Lockstep: every sent state gets its command, so the
+/// books are exact.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_state_the_plant_dropped_itself_is_not_also_a_missed_command() {
+    let scenario = Scenario::paper().with_duration(2.0);
+    let (mut plant, controller) =
+        configs("ownloss", ControllerKind::Anfsmc, &scenario, LoopMode::Lockstep);
+    plant.inject_out = LinkSpec { loss: 0.1, ..LinkSpec::default() };
+    let outcome = pair(plant, controller).await;
+    let n = &outcome.plant.network;
+    assert!(n.injected_drops > 100, "{n:?}");
+    assert_eq!(n.commands_missed, 0, "{n:?}");
+    assert_eq!(n.messages_sent + n.injected_drops, 2000, "{n:?}");
+    // The controller missed exactly the dropped states (but a dropped last state, which it
+    // cannot know was due).
+    let missed = outcome.controller.states_missed;
+    assert!(missed <= n.injected_drops && missed + 2 >= n.injected_drops, "{missed} vs {n:?}");
+}
+
+/// In real time the plant's `commands_missed` is a running total: an independent reader of
+/// its telemetry never sees it go down (it was a gauge of "commands in flight" before), and a
+/// command that came late is not counted missed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn commands_missed_never_goes_down_in_real_time() {
+    let scenario = Scenario::paper().with_duration(3.0);
+    let (plant_cfg, controller_cfg) =
+        configs("gauge", ControllerKind::Anfsmc, &scenario, LoopMode::RealTime);
+    let keys = plant_cfg.keys.clone();
+    let handle =
+        start_pair(plant_cfg, controller_cfg, Arc::new(AtomicBool::new(false))).await.unwrap();
+    let reader = slidewire::harness::session::open_session(&SessionOptions::connecting(
+        handle.plant_endpoints.clone(),
+    ))
+    .await
+    .unwrap();
+    let telemetry = reader.declare_subscriber(keys.plant_telemetry()).await.unwrap();
+    let (mut last, mut seen, mut late) = (0u64, 0u64, 0u64);
+    loop {
+        let t = next(&telemetry).await;
+        assert!(t.commands_missed >= last, "commands_missed went down at k = {}", t.k);
+        last = t.commands_missed;
+        late = late.max(t.late_commands);
+        seen += 1;
+        if t.k + 1 >= 3000 {
+            break;
+        }
+    }
+    let outcome = tokio::time::timeout(Duration::from_secs(60), handle.join())
+        .await
+        .expect("the run did not end")
+        .unwrap();
+    assert!(seen > 2000, "{seen} telemetry messages");
+    let n = &outcome.plant.network;
+    // On loopback every command arrives; only the last state's may come after the run ended.
+    assert!(n.commands_missed <= 1, "{n:?} (late commands {late})");
+    let _ = reader.close().await;
+}
+
+/// A "controller" that answers every state without a torque ("no command yet", forever) binds
+/// nothing, feeds no clock and is never applied: the lockstep plant runs the safe torque, and
+/// gives up after `lockstep_give_up` as if nobody answered (before, it bound the plant and held
+/// the arm on the safe torque for the whole run, and a standby could never take over).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_controller_that_only_answers_without_a_torque_binds_nothing_and_the_plant_gives_up() {
+    use slidewire::harness::session::{locators, open_session};
+    use slidewire_plant::agent::{PlantAgentError, run_plant};
+    use slidewire_protocol::StateSample;
+    use zenoh::Wait as _;
+    let scenario = Scenario::paper().with_duration(600.0);
+    let (mut plant, _) = configs("notorque", ControllerKind::Anfsmc, &scenario, LoopMode::Lockstep);
+    plant.lockstep_timeout = Duration::from_millis(100);
+    plant.lockstep_give_up = Duration::from_secs(1);
+    plant.record = false;
+    let keys = plant.keys.clone();
+    let session = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await.unwrap();
+    let forger = open_session(&SessionOptions::connecting(locators(&session).await)).await.unwrap();
+    let publisher = forger.declare_publisher(keys.command()).await.unwrap();
+    let _alive = forger.liveliness().declare_token(keys.alive_controller(0x5eed)).await.unwrap();
+    let _states = forger
+        .declare_subscriber(keys.state())
+        .callback(move |s| {
+            let Ok(state) = decode::<StateSample>(&s.payload().to_bytes()) else { return };
+            let answer = Command {
+                robot: state.robot,
+                run_id: state.run_id,
+                controller_id: 0x5eed,
+                k: state.k,
+                computed_from_k: state.k,
+                torque_nm: None,
+                state_send_time_ns: state.send_time_ns,
+                recv_time_ns: 1,
+                send_time_ns: 2,
+            };
+            let _ = publisher.put(encode(&answer).unwrap()).wait();
+        })
+        .await
+        .unwrap();
+    let s = session.clone();
+    let run = tokio::task::spawn_blocking(move || run_plant(&s, &plant, &AtomicBool::new(false)));
+    let failed = tokio::time::timeout(Duration::from_secs(120), run)
+        .await
+        .expect("the plant went on with a controller that never commands")
+        .unwrap()
+        .expect_err("a run without a single torque succeeded");
+    assert!(matches!(failed.error, PlantAgentError::ControllerGone { .. }), "{failed}");
+    let n = &failed.report.as_deref().expect("the failed run's report").network;
+    assert_eq!((n.controller_bindings, n.bound_controller.as_deref()), (0, None), "{n:?}");
+    assert!(n.samples_run > 10, "{n:?}");
+    assert_eq!(n.safe_torque_periods, n.samples_run, "{n:?}");
+    let _ = forger.close().await;
+    let _ = session.close().await;
+}

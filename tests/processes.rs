@@ -169,6 +169,54 @@ fn a_real_time_plant_that_never_applied_a_command_fails_with_its_record() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// A controller that joins a real-time run at k ≈ 500 has missed nothing before it: its
+/// `states_missed` counts the states of the run it should have had since its first one (it
+/// reported the whole head as missed before).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_controller_that_joins_late_has_not_missed_the_states_before_it() {
+    let robot = robot("latejoin");
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--realtime",
+        "--duration",
+        "2",
+        "--wait-for-controller",
+        "10ms",
+        "--listen",
+        "tcp/127.0.0.1:0",
+    ]);
+    let endpoint = plant.endpoint();
+    let observer =
+        slidewire::harness::session::open_session(&SessionOptions::connecting([endpoint.clone()]))
+            .await
+            .unwrap();
+    let keys = Keys::new("slidewire", &robot).unwrap();
+    let telemetry = observer.declare_subscriber(keys.plant_telemetry()).await.unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let s = telemetry.recv_timeout(Duration::from_secs(30)).unwrap().expect("no telemetry");
+        if decode::<PlantTelemetry>(&s.payload().to_bytes()).unwrap().k >= 500 {
+            break;
+        }
+        assert!(Instant::now() < deadline, "the plant did not reach k = 500");
+    }
+    let controller =
+        Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
+    assert!(plant.wait(Duration::from_secs(60)), "the plant failed");
+    let summary = controller.line_with("states received", Duration::from_secs(60));
+    // "controller <id>: N states received, R rejected, M missed, …"
+    let count = |what: &str| -> u64 {
+        let at = summary.find(what).unwrap_or_else(|| panic!("no `{what}` in {summary}"));
+        summary[..at].trim_end().rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    let (received, missed) = (count(" states received"), count(" missed"));
+    assert!(received > 0 && received < 1600, "{summary}");
+    assert!(missed < 20, "a late join counted as missed states: {summary}");
+    let _ = observer.close().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control() {
     let robot = robot("watchdog");

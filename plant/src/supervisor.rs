@@ -2,12 +2,14 @@
 //! valid command for it, which controller it obeys, and when the watchdog trips. The agent
 //! feeds it bytes and times.
 //!
-//! Binding: the gate obeys one controller per run, the first whose valid command it accepts.
+//! Binding: the gate obeys one controller per run, the first whose valid command with a torque
+//! it accepts (a command without one, "no command yet", binds nobody).
 //! Every other controller's commands are refused (`foreign_controller`) until the agent
 //! [unbinds](CommandGate::unbind) it: when its liveliness token vanished, or the watchdog
 //! tripped (real time), or a lockstep wait timed out. Never two are bound at once.
 
 use slidewire_protocol::plausible::MAX_ABS_TORQUE_NM;
+use slidewire_protocol::sequence::{Sequence, SequenceCounts};
 use slidewire_protocol::wire::DecodeError;
 use slidewire_protocol::{Command, RejectCounts, WatchdogState, decode, id_hex};
 
@@ -98,6 +100,14 @@ impl std::fmt::Display for Rejection {
 
 /// Decides whether command bytes are valid for this plant and run, which controller it
 /// obeys, and counts refusals and losses.
+///
+/// Losses: the commands of the states the plant sent are a numbered stream
+/// ([`Sequence`] from `k = 0`): a state whose command never arrived, neither accepted nor as a
+/// stale one after a newer, is a missed command, counted once the plant has sent
+/// [`WINDOW`](slidewire_protocol::sequence::WINDOW) states more (or at the end of the run), so
+/// [`commands_missed`](Self::commands_missed) is a running total. States the plant never sent
+/// (its own injected loss, states still in its emulated link at the end) are
+/// [excused](Self::not_sent).
 #[derive(Clone, Debug)]
 pub struct CommandGate {
     robot: String,
@@ -107,7 +117,7 @@ pub struct CommandGate {
     newest_accepted_k: Option<u64>,
     rejected: RejectCounts,
     accepted: u64,
-    missed: u64,
+    commands: Sequence,
 }
 
 impl CommandGate {
@@ -121,7 +131,7 @@ impl CommandGate {
             newest_accepted_k: None,
             rejected: RejectCounts::default(),
             accepted: 0,
-            missed: 0,
+            commands: Sequence::starting_at(0),
         }
     }
 
@@ -141,15 +151,25 @@ impl CommandGate {
         self.bound.take()
     }
 
-    /// Published states (up to `last_published_k`) whose command never arrived: gaps in the
-    /// `k` of accepted commands, and the states after the newest one.
-    pub fn commands_missed(&self, last_published_k: Option<u64>) -> u64 {
-        let tail = match (last_published_k, self.newest_accepted_k) {
-            (Some(p), Some(n)) => p.saturating_sub(n),
-            (Some(p), None) => p + 1,
-            (None, _) => 0,
-        };
-        self.missed + tail
+    /// The plant sent state `k` (its command is now expected).
+    pub fn sent(&mut self, k: u64) {
+        self.commands.expect_through(k);
+    }
+
+    /// The plant never sent state `k` (its own injected loss): no command is expected for it.
+    pub fn not_sent(&mut self, k: u64) {
+        self.commands.excuse(k);
+    }
+
+    /// Sent states whose command never arrived, so far (a running total: see the type's docs).
+    pub fn commands_missed(&self) -> u64 {
+        self.commands.counts().lost
+    }
+
+    /// The run is over: every sent state still without a command is missed. Returns the
+    /// command stream's final counts (`lost`: commands missed).
+    pub fn close(&mut self) -> SequenceCounts {
+        self.commands.close(None)
     }
 
     /// Checks `bytes` received after the plant published state `last_published_k`.
@@ -162,13 +182,12 @@ impl CommandGate {
         match &verdict {
             Ok(cmd) => {
                 self.accepted += 1;
-                self.missed += match self.newest_accepted_k {
-                    Some(n) => cmd.k.saturating_sub(n).saturating_sub(1),
-                    None => cmd.k,
-                };
+                self.commands.see(cmd.k);
                 self.newest_accepted_k =
                     Some(self.newest_accepted_k.map_or(cmd.k, |n| n.max(cmd.k)));
-                if self.bound.is_none() {
+                // Only a command with a torque binds: "no command yet" proves a controller is
+                // alive, not that it controls the arm.
+                if self.bound.is_none() && cmd.torque_nm.is_some() {
                     self.bound = Some(cmd.controller_id);
                     self.bindings += 1;
                 }
@@ -180,7 +199,11 @@ impl CommandGate {
             Err(Rejection::Implausible(_)) => self.rejected.implausible += 1,
             Err(Rejection::WrongRun(_)) => self.rejected.wrong_run += 1,
             Err(Rejection::Foreign { .. }) => self.rejected.foreign_controller += 1,
-            Err(Rejection::Stale { .. }) => self.rejected.stale += 1,
+            Err(Rejection::Stale { k, .. }) => {
+                // It came, late: its state is not also a missed command.
+                self.commands.see(*k);
+                self.rejected.stale += 1;
+            }
             Err(Rejection::Future { .. }) => self.rejected.future += 1,
         }
         verdict
@@ -417,17 +440,69 @@ mod tests {
     }
 
     #[test]
-    fn commands_that_never_arrived_are_counted_as_gaps_in_k() {
+    fn a_command_that_never_arrived_is_missed_once_and_for_good() {
+        use slidewire_protocol::sequence::WINDOW;
         let mut gate = CommandGate::new("arm1", RUN);
-        // States 0 and 1 unanswered, 2 answered, 3..=5 unanswered, 6 answered twice.
-        assert!(gate.check(&cmd("arm1", 2, None), Some(2)).is_ok());
-        assert!(gate.check(&cmd("arm1", 6, None), Some(6)).is_ok());
-        assert!(gate.check(&cmd("arm1", 6, None), Some(6)).is_ok());
-        assert_eq!(gate.commands_missed(Some(6)), 5);
-        // States 7 and 8 published, not answered yet (or ever).
-        assert_eq!(gate.commands_missed(Some(8)), 7);
-        assert_eq!(CommandGate::new("arm1", RUN).commands_missed(Some(9)), 10);
-        assert_eq!(CommandGate::new("arm1", RUN).commands_missed(None), 0);
+        // States 0..=9 sent; 0 and 1 unanswered, 2 answered, 3..=5 unanswered, 6 answered
+        // twice, 7 answered after 8 (stale, but it came), 9 unanswered.
+        for k in 0..=9 {
+            gate.sent(k);
+        }
+        for k in [2, 6, 6, 8] {
+            assert!(gate.check(&cmd("arm1", k, None), Some(9)).is_ok());
+        }
+        assert!(matches!(gate.check(&cmd("arm1", 7, None), Some(9)), Err(Rejection::Stale { .. })));
+        // Not decided yet: a late command may still come within the window.
+        assert_eq!(gate.commands_missed(), 0);
+        let mut last = 0;
+        for k in 10..3 * WINDOW {
+            gate.sent(k);
+            assert!(gate.check(&cmd("arm1", k, None), Some(k)).is_ok());
+            assert!(gate.commands_missed() >= last, "went down at k = {k}");
+            last = gate.commands_missed();
+        }
+        assert_eq!(gate.commands_missed(), 6);
+        assert_eq!(gate.close().lost, 6);
+        assert_eq!(gate.rejected().stale, 1);
+    }
+
+    #[test]
+    fn states_the_plant_never_sent_are_not_missed_commands() {
+        let mut gate = CommandGate::new("arm1", RUN);
+        for k in 0..100 {
+            if k % 4 == 0 {
+                gate.not_sent(k);
+            } else {
+                gate.sent(k);
+                if k % 4 != 3 {
+                    assert!(gate.check(&cmd("arm1", k, None), Some(k)).is_ok());
+                }
+            }
+        }
+        let c = gate.close();
+        assert_eq!((c.received, c.lost), (50, 25));
+        // The tail: sent, never answered.
+        let mut gate = CommandGate::new("arm1", RUN);
+        for k in 0..10 {
+            gate.sent(k);
+        }
+        assert_eq!(gate.commands_missed(), 0);
+        assert_eq!(gate.close().lost, 10);
+        assert_eq!(CommandGate::new("arm1", RUN).close().lost, 0);
+    }
+
+    #[test]
+    fn a_command_without_a_torque_binds_nobody() {
+        let mut gate = CommandGate::new("arm1", RUN);
+        assert!(gate.check(&cmd_from(1, RUN, "arm1", 0, None), Some(0)).is_ok());
+        assert_eq!((gate.bound(), gate.bindings()), (None, 0));
+        // Another controller's torque binds it; the first one's later answers are refused.
+        assert!(gate.check(&cmd_from(2, RUN, "arm1", 1, Some([0.0; 2])), Some(1)).is_ok());
+        assert_eq!(gate.bound(), Some(2));
+        assert!(matches!(
+            gate.check(&cmd_from(1, RUN, "arm1", 2, None), Some(2)),
+            Err(Rejection::Foreign { controller_id: 1, bound: 2 })
+        ));
     }
 
     #[test]

@@ -66,14 +66,14 @@ proptest! {
         published in 0..200u64,
     ) {
         let mut gate = CommandGate::new("arm1", RUN);
-        // Bind the controller first, as a run does.
+        // Bind the controller first, as a run does (with a torque: nothing else binds).
         let first = Command {
             robot: "arm1".into(),
             run_id: RUN,
             controller_id: BOUND,
             k: 0,
             computed_from_k: 0,
-            torque_nm: None,
+            torque_nm: Some([0.0, 0.0]),
             state_send_time_ns: 0,
             recv_time_ns: 0,
             send_time_ns: 0,

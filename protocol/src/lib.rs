@@ -8,6 +8,7 @@
 //! | [`keys`] | every Zenoh key expression, built from a prefix and a robot id |
 //! | [`inject`] | deterministic link emulation (delay, jitter, loss) for robustness tests |
 //! | [`plausible`] | what a decoded message must also be: bounded, consistent with its key and time |
+//! | [`sequence`] | counting a numbered stream: received, late, duplicate, lost (every loss counter) |
 //! | `session` | (feature `zenoh`) connection options → zenoh configuration |
 //!
 //! This crate has no I/O and depends on nothing else of slidewire; zenoh is only used by the
@@ -17,6 +18,7 @@ pub mod inject;
 pub mod keys;
 pub mod messages;
 pub mod plausible;
+pub mod sequence;
 #[cfg(feature = "zenoh")]
 pub mod session;
 pub mod wire;

@@ -294,6 +294,7 @@ pub fn run_controller(
         unbound_streak: 0,
         followed: 0,
         queue_drops: inbox.drop_counter(),
+        states: slidewire_protocol::sequence::Sequence::from_first(),
         counts: ResponderCounts { runs: 1, ..ResponderCounts::default() },
     }));
     let received = Arc::new(AtomicU64::new(0));
@@ -395,12 +396,15 @@ pub fn run_controller(
         core.lock().map_err(|_| ControllerAgentError::Zenoh("controller state poisoned".into()))?;
     drops += core.lockstep_line.as_ref().map_or(0, LinkEmulator::dropped);
     let telemetry = core.telemetry_pub.finish();
+    // The run is over: its states still missing are missed.
+    core.states.close(None);
+    let states_missed = core.states_missed();
     let n = core.counts;
     Ok(ControllerRunReport {
         controller_id: id_hex(controller_id),
         steps: n.steps,
         shadow_steps: n.shadow_steps,
-        states_missed: n.missed,
+        states_missed,
         states_repeated: n.repeats,
         takeovers: n.takeovers,
         stand_downs: n.stand_downs,

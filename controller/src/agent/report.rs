@@ -14,7 +14,9 @@ pub struct ControllerRunReport {
     pub steps: u64,
     /// States a standby stepped its law with without publishing (shadow commands).
     pub shadow_steps: u64,
-    /// States of a run never received: gaps in `k`.
+    /// States never received, over every run served: indices of a run's states, from the first
+    /// one this controller received, that never came (a reordered state came: it is refused,
+    /// not missed). PROTOCOL.md has the definition.
     pub states_missed: u64,
     /// A state `k` received again (the plant republished it): answered again, not re-stepped.
     pub states_repeated: u64,

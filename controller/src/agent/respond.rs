@@ -4,8 +4,9 @@
 //! another run than the confirmed one waits, bounded, until the main thread has confirmed the
 //! new run with the plant's run description, see [`Responder::start_run`]); plausibility
 //! ([`check_state`]); and order (`k` after the last one answered in this run: a repeated `k`
-//! gets the same command again without stepping the law, an older one is refused, a gap is
-//! counted in `states_missed`).
+//! gets the same command again without stepping the law, an older one is refused; a state that
+//! never came is counted in `states_missed`, once the run has moved a window past it or ended:
+//! [`Sequence`]).
 //!
 //! Roles: the active controller publishes commands and telemetry; a standby steps its law
 //! with every state (its memory, b̂ and ζ, stays warm) and publishes nothing. Each state says
@@ -27,6 +28,7 @@ use std::time::Instant;
 use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::plausible::check_state;
+use slidewire_protocol::sequence::Sequence;
 use slidewire_protocol::session::{TelemetryQueue, now_unix_ns};
 use slidewire_protocol::{
     Command, ControllerTelemetry, Signal, StateSample, decode, encode, encode_into, id_hex,
@@ -84,6 +86,9 @@ pub(super) struct Responder {
     /// The controller the plant was last seen bound to (not us).
     pub(super) followed: u64,
     pub(super) queue_drops: Arc<AtomicU64>,
+    /// This run's states as a numbered stream, from the first one received (a controller
+    /// that joins late has missed nothing before it).
+    pub(super) states: Sequence,
     pub(super) counts: ResponderCounts,
 }
 
@@ -92,7 +97,8 @@ pub(super) struct Responder {
 pub(super) struct ResponderCounts {
     pub(super) steps: u64,
     pub(super) rejected: u64,
-    pub(super) missed: u64,
+    /// States missed in earlier runs (this run's are in [`Responder::states`]).
+    pub(super) missed_before: u64,
     pub(super) sent: u64,
     pub(super) repeats: u64,
     pub(super) shadow_steps: u64,
@@ -110,6 +116,12 @@ pub(super) struct Outgoing {
 }
 
 impl Responder {
+    /// States of every run so far that never arrived (a running total: a missing state counts
+    /// once the run's states have moved a window past it, or when the run ends).
+    pub(super) fn states_missed(&self) -> u64 {
+        self.counts.missed_before + self.states.counts().lost
+    }
+
     /// Steps the law with `state`, returning the command (answering `answers`) and telemetry.
     pub(super) fn compute(
         &mut self,
@@ -142,7 +154,7 @@ impl Responder {
             delta_u_nm: out.delta_u_nm.map(Into::into),
             tau_cmd_nm: out.tau_nm.into(),
             compute_time_ns: compute_ns,
-            states_missed: self.counts.missed,
+            states_missed: self.states_missed(),
             states_rejected: self.counts.rejected,
             state_queue_drops: self.queue_drops.load(Ordering::Relaxed),
             signals: self
@@ -260,6 +272,8 @@ impl Responder {
             self.refuse(format_args!("k = {}: {e}", state.k));
             return None;
         }
+        // It came: whatever the order check below says, it is not a missed state.
+        self.states.see(state.k);
         match self.last_k {
             Some(last) if state.k < last => {
                 self.refuse(format_args!("k = {} after k = {last}", state.k));
@@ -273,8 +287,7 @@ impl Responder {
                 self.resend_last(recv_ns);
                 return None;
             }
-            Some(last) => self.counts.missed += state.k - last - 1,
-            None => self.counts.missed += state.k,
+            _ => {}
         }
         self.last_k = Some(state.k);
         self.decide_role(&state);
@@ -360,6 +373,8 @@ impl Responder {
         lockstep_line: Option<LinkEmulator<StateSample>>,
     ) {
         self.run_id = run_id;
+        self.counts.missed_before += self.states.close(None).lost;
+        self.states = Sequence::from_first();
         self.law = served.law;
         self.signal_names = served.signal_names;
         self.reference = served.reference;

@@ -200,6 +200,7 @@ pub fn run_dashboard(
                         slidewire_protocol::id_hex(run_id)
                     );
                     let name = format!("{} (run {recordings})", config.recording_name);
+                    recorder.run_cut_short(&robot);
                     let old = std::mem::replace(
                         &mut recorder,
                         Recorder::create(&next, &name, true)?.with_laws(config.laws.clone()),

@@ -1,46 +1,91 @@
-//! How samples, gaps and disorder are counted, per robot and stream.
+//! How samples, losses and disorder are counted, per robot and stream.
 //!
-//! Every sampled message carries its sample index `k`. A stream counts what it received, the
-//! indices it skipped (`k` jumped by more than one: a gap of `k − last − 1` samples) and the
-//! messages that came out of order (`k` not above the highest one seen). The text of
-//! [`accounting_text`] is what the dashboard prints at the end and logs on
-//! `dashboard/accounting`.
+//! Every sampled message carries its sample index `k`, and each stream is a numbered
+//! [`Sequence`]: a sample is received (in order, or late: after a higher one), or missing from
+//! the recording (`gaps`: decided a [`WINDOW`](slidewire_protocol::sequence::WINDOW) of samples
+//! later, or at the end), and copies of a sample already recorded are `duplicates` (a lockstep
+//! plant republishing a state for a controller taking over), never disorder.
+//!
+//! The plant's streams (`state`, `telemetry/plant`) start at `k = 0`, so a dashboard that joined
+//! late counts the head it missed; when the plant's run description gave the run's length, the
+//! recording's end counts the tail it missed too (unless a new run of the robot cut this one
+//! short). The controller's streams (`cmd`, `telemetry/controller`) start at the first sample
+//! received (a controller may join at any `k`). The text of [`accounting_text`] is what the
+//! dashboard prints at the end and logs on `dashboard/accounting`.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-/// Samples, gaps and disorder of one stream.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+use slidewire_protocol::sequence::{Sequence, SequenceCounts};
+
+/// Samples, losses and disorder of one stream.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct StreamCount {
-    /// Messages recorded.
+    /// Distinct samples recorded.
     pub received: u64,
-    /// Sample indices skipped (`k` jumped by more than one).
+    /// Samples of the stream missing from the recording (head, middle and tail; PROTOCOL.md).
     pub gaps: u64,
-    /// Messages whose `k` was not above the previous one.
+    /// Samples recorded after a higher one (reordered; not gaps).
     pub out_of_order: u64,
+    /// Copies of a sample already recorded.
+    pub duplicates: u64,
+    /// Samples that arrived after they had been counted as gaps (more than a window late).
+    pub expired: u64,
+    #[serde(skip)]
+    seq: Sequence,
+    #[serde(skip)]
     last_k: Option<u64>,
 }
 
 impl StreamCount {
-    /// The highest sample index seen.
+    /// A stream whose samples start at `k = 0`.
+    pub fn from_zero() -> Self {
+        Self::with(Sequence::starting_at(0))
+    }
+
+    /// A stream counted from its first sample received.
+    pub fn from_first() -> Self {
+        Self::with(Sequence::from_first())
+    }
+
+    fn with(seq: Sequence) -> Self {
+        Self { received: 0, gaps: 0, out_of_order: 0, duplicates: 0, expired: 0, seq, last_k: None }
+    }
+
+    /// The highest sample index recorded.
     pub fn last_k(&self) -> Option<u64> {
         self.last_k
     }
 
+    fn update(&mut self, c: SequenceCounts) {
+        (self.received, self.gaps, self.out_of_order, self.duplicates, self.expired) =
+            (c.received, c.lost, c.late, c.duplicates, c.expired);
+    }
+
     /// Counts a message of sample index `k`.
     pub(super) fn see(&mut self, k: u64) {
-        self.received += 1;
-        match self.last_k {
-            Some(last) if k > last => self.gaps += k - last - 1,
-            Some(_) => self.out_of_order += 1,
-            None => {}
-        }
+        self.seq.see(k);
         self.last_k = Some(self.last_k.map_or(k, |l| l.max(k)));
+        let c = self.seq.counts();
+        self.update(c);
+    }
+
+    /// The recording ends: every sample not recorded up to `last` (the run's last sample, when
+    /// known; else the highest recorded) is a gap.
+    pub(super) fn close(&mut self, last: Option<u64>) {
+        let c = self.seq.close(last);
+        self.update(c);
+    }
+}
+
+impl Default for StreamCount {
+    fn default() -> Self {
+        Self::from_first()
     }
 }
 
 /// Per-robot accounting of the four sampled streams.
-#[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct RobotAccounting {
     /// `…/state`.
     pub state: StreamCount,
@@ -53,6 +98,21 @@ pub struct RobotAccounting {
     /// Controller telemetry whose law signals were refused (bad names, too many, non-finite):
     /// the message was recorded without them.
     pub refused_signals: u64,
+    /// The run's samples, from the plant's run description (`None`: not described).
+    pub run_samples: Option<u64>,
+}
+
+impl Default for RobotAccounting {
+    fn default() -> Self {
+        Self {
+            state: StreamCount::from_zero(),
+            command: StreamCount::from_first(),
+            controller_telemetry: StreamCount::from_first(),
+            plant_telemetry: StreamCount::from_zero(),
+            refused_signals: 0,
+            run_samples: None,
+        }
+    }
 }
 
 impl RobotAccounting {
@@ -63,6 +123,16 @@ impl RobotAccounting {
             + self.controller_telemetry.gaps
             + self.plant_telemetry.gaps
     }
+
+    /// The recording ends; `run_complete`: the run was not cut short by a new one, so the
+    /// plant's streams are expected to their last sample.
+    pub(super) fn close(&mut self, run_complete: bool) {
+        let last = self.run_samples.filter(|_| run_complete).and_then(|n| n.checked_sub(1));
+        self.state.close(last);
+        self.plant_telemetry.close(last);
+        self.command.close(None);
+        self.controller_telemetry.close(None);
+    }
 }
 
 /// The accounting as printed at the end of a run: one line per robot and stream, then `extra`.
@@ -70,16 +140,23 @@ pub fn accounting_text(accounting: &BTreeMap<String, RobotAccounting>, extra: &s
     let mut out = String::new();
     for (robot, a) in accounting {
         for (name, s) in [
-            ("state", a.state),
-            ("cmd", a.command),
-            ("telemetry/controller", a.controller_telemetry),
-            ("telemetry/plant", a.plant_telemetry),
+            ("state", &a.state),
+            ("cmd", &a.command),
+            ("telemetry/controller", &a.controller_telemetry),
+            ("telemetry/plant", &a.plant_telemetry),
         ] {
-            let _ = writeln!(
+            let _ = write!(
                 out,
                 "{robot}/{name}: {} samples, {} gaps, {} out of order",
                 s.received, s.gaps, s.out_of_order
             );
+            if s.duplicates > 0 {
+                let _ = write!(out, ", {} duplicates", s.duplicates);
+            }
+            if s.expired > 0 {
+                let _ = write!(out, ", {} after their gap was counted", s.expired);
+            }
+            out.push('\n');
         }
         if a.refused_signals > 0 {
             let _ = writeln!(
@@ -98,13 +175,33 @@ mod tests {
     use super::*;
 
     #[test]
-    fn stream_counts_gaps_and_disorder() {
-        let mut s = StreamCount::default();
+    fn a_reordered_sample_is_out_of_order_not_a_gap_and_a_copy_is_a_duplicate() {
+        let mut s = StreamCount::from_zero();
         for k in [0, 1, 2, 5, 6, 6, 4, 7] {
             s.see(k);
         }
-        assert_eq!((s.received, s.gaps, s.out_of_order), (8, 2, 2));
+        s.close(Some(7));
+        assert_eq!((s.received, s.gaps, s.out_of_order, s.duplicates), (7, 1, 1, 1));
         assert_eq!(s.last_k(), Some(7));
+    }
+
+    #[test]
+    fn the_head_and_tail_of_a_described_run_missing_from_the_recording_are_gaps() {
+        let mut a = RobotAccounting { run_samples: Some(100), ..RobotAccounting::default() };
+        for k in 10..90 {
+            a.state.see(k);
+            a.plant_telemetry.see(k);
+            a.command.see(k);
+        }
+        let mut cut = a.clone();
+        a.close(true);
+        assert_eq!((a.state.received, a.state.gaps), (80, 20));
+        assert_eq!(a.plant_telemetry.gaps, 20);
+        // A controller stream has no known head or tail.
+        assert_eq!(a.command.gaps, 0);
+        // A run cut short by a new one: its unrun tail is not a gap, its missed head is.
+        cut.close(false);
+        assert_eq!(cut.state.gaps, 10);
     }
 
     #[test]
@@ -112,10 +209,12 @@ mod tests {
         let mut a = RobotAccounting::default();
         a.state.see(0);
         a.state.see(3);
+        a.state.see(3);
+        a.close(false);
         let text = accounting_text(&BTreeMap::from([("arm1".to_owned(), a.clone())]), "end\n");
         assert_eq!(
             text,
-            "arm1/state: 2 samples, 2 gaps, 0 out of order\n\
+            "arm1/state: 2 samples, 2 gaps, 0 out of order, 1 duplicates\n\
              arm1/cmd: 0 samples, 0 gaps, 0 out of order\n\
              arm1/telemetry/controller: 0 samples, 0 gaps, 0 out of order\n\
              arm1/telemetry/plant: 0 samples, 0 gaps, 0 out of order\n\

@@ -110,6 +110,8 @@ struct RobotLog {
     /// `phase/joint<i>/…`.
     phase: phase::PhasePlanes,
     accounting: RobotAccounting,
+    /// A new run of the robot ended this one early.
+    cut_short: bool,
     status: events::StatusWatch,
 }
 
@@ -123,6 +125,7 @@ impl RobotLog {
             torque_limit_nm: None,
             phase: phase::PhasePlanes::default(),
             accounting: RobotAccounting::default(),
+            cut_short: false,
             status: events::StatusWatch::default(),
         }
     }
@@ -211,9 +214,23 @@ impl Recorder {
         self.robots.iter().map(|(r, l)| (r.clone(), l.accounting.clone())).collect()
     }
 
+    /// A new run of `robot` started: this recording's run of it ended early, so its streams
+    /// are not expected up to the described run's last sample.
+    pub fn run_cut_short(&mut self, robot: &str) {
+        if let Some(log) = self.robots.get_mut(robot) {
+            log.cut_short = true;
+        }
+    }
+
     /// Flushes, logs the accounting into the recording, and closes it (the file gets its footer).
+    /// The accounting is closed first: every sample of a stream missing from the recording is a
+    /// gap, up to the run's last sample when the plant described the run (and no new run cut it
+    /// short).
     pub fn finish(mut self, extra: &str) -> Result<BTreeMap<String, RobotAccounting>, RecordError> {
         self.flush()?;
+        for log in self.robots.values_mut() {
+            log.accounting.close(!log.cut_short);
+        }
         let accounting = self.accounting();
         let text = accounting_text(&accounting, extra);
         if self.wall_timeline {

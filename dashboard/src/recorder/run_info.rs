@@ -86,6 +86,12 @@ impl Recorder {
         }
         if let Some(s) = &info.scenario {
             log.torque_limit_nm = s.torque_limit_nm.filter(|l| l.is_finite() && *l > 0.0);
+            // The run's length (what the recording's accounting expects of the plant's
+            // streams); only the plant's description says what it runs.
+            if info.agent == slidewire_protocol::AgentKind::Plant && s.control_period_s > 0.0 {
+                let n = (s.duration_s / s.control_period_s).round();
+                log.accounting.run_samples = (n.is_finite() && n >= 1.0).then_some(n as u64);
+            }
         }
         let surface = law.map(|l| log.phase.set_controller(l, &info.parameters_toml));
         let mut values = rerun::AnyValues::default()

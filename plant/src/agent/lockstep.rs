@@ -1,9 +1,16 @@
 //! The lockstep loop: publish state `k`, wait (bounded by `lockstep_timeout`) for the command
 //! that answers it, apply it over `[t_k, t_{k+1})`, advance. With no injected delay this is the
 //! offline loop to the bit; a timeout applies the safe torque for that sample and unbinds the
-//! controller. When no command at all has come for `lockstep_give_up`, the controller is gone:
-//! the run ends with [`PlantAgentError::ControllerGone`] instead of waiting one timeout per
-//! sample for the rest of it.
+//! controller. When no command with a torque has answered a sample for `lockstep_give_up`, the
+//! controller is gone: the run ends with [`PlantAgentError::ControllerGone`] instead of waiting
+//! one timeout per sample for the rest of it.
+//!
+//! A command without a torque answering the awaited sample ("nothing reached me yet": a
+//! controller's emulated delay line filling) closes it on the safe torque, as the offline loop
+//! runs the samples before the first delayed command, but it binds nobody and feeds neither
+//! clock: a bound controller that answers only that for `lockstep_timeout` is unbound as if it
+//! were silent (a hot standby takes over), and after `lockstep_give_up` the run gives up. Only
+//! the answer to the awaited sample counts: a duplicate answer to an earlier one feeds nothing.
 //!
 //! When the bound controller's liveliness token vanishes while the plant waits for its
 //! command, the plant publishes the awaited state again (now saying nobody is bound), so that
@@ -46,8 +53,9 @@ pub(super) struct Lockstep {
     pub(super) tau_prev: Vec2,
     pub(super) done: bool,
     pub(super) error: Option<PlantAgentError>,
-    /// Since when (and from which sample) no command has come, if the last wait timed out.
-    silent_since: Option<(Instant, u64)>,
+    /// When a command with a torque last answered the awaited sample (or the loop started),
+    /// and the first sample after it.
+    pub(super) torque_at: (Instant, u64),
 }
 
 impl Lockstep {
@@ -59,7 +67,7 @@ impl Lockstep {
             tau_prev: Vec2::zeros(),
             done: false,
             error: None,
-            silent_since: None,
+            torque_at: (Instant::now(), 0),
         }
     }
 
@@ -131,32 +139,56 @@ impl Lockstep {
         }
         let Some(st) = self.state.as_mut() else { return };
         let Some(cmd) = st.admit(bytes) else { return };
-        self.silent_since = None;
         if Some(cmd.k) != self.awaiting {
             return;
+        }
+        let now = Instant::now();
+        let torque = cmd.torque_nm.is_some();
+        if torque {
+            self.torque_at = (now, cmd.k + 1);
         }
         self.awaiting = None;
         if let Err(e) = self.close_tick(Some((cmd, arrival)), false).and_then(|()| self.open_tick())
         {
             self.fail(e);
+            return;
         }
+        if !torque {
+            self.check_silence(now, false);
+        }
+    }
+
+    /// How long no command with a torque answered the awaited sample, at `now` (plus the wait
+    /// that just timed out, if `timed_out`): unbinds the controller past the lockstep timeout,
+    /// gives up past the give-up time. Returns whether the run gave up.
+    fn check_silence(&mut self, now: Instant, timed_out: bool) -> bool {
+        let Some(st) = self.state.as_mut() else { return false };
+        let (since, from_k) = self.torque_at;
+        let wait = if timed_out { st.config.lockstep_timeout } else { Duration::ZERO };
+        let silent = now.duration_since(since).max(wait);
+        if silent >= st.config.lockstep_give_up {
+            let e = PlantAgentError::ControllerGone {
+                robot: st.config.keys.robot().to_owned(),
+                silent,
+                since_k: from_k,
+                timeouts: st.net.timeouts,
+            };
+            self.fail(e);
+            return true;
+        }
+        if !timed_out && silent >= st.config.lockstep_timeout && st.gate.bound().is_some() {
+            st.unbind("it answered without a torque for the lockstep timeout");
+        }
+        false
     }
 
     pub(super) fn on_timeout(&mut self) {
         let Some(st) = self.state.as_mut() else { return };
         st.net.timeouts += 1;
-        let now = Instant::now();
-        let (since, from_k) = *self.silent_since.get_or_insert((now, self.tick));
-        if now.duration_since(since) + st.config.lockstep_timeout >= st.config.lockstep_give_up {
-            let e = PlantAgentError::ControllerGone {
-                robot: st.config.keys.robot().to_owned(),
-                silent: now.duration_since(since) + st.config.lockstep_timeout,
-                since_k: from_k,
-                timeouts: st.net.timeouts,
-            };
-            self.fail(e);
+        if self.check_silence(Instant::now(), true) {
             return;
         }
+        let Some(st) = self.state.as_mut() else { return };
         warn!(
             robot = st.config.keys.robot(),
             k = self.tick,
@@ -199,6 +231,8 @@ pub(super) fn run_lockstep(
         if let Some(st) = d.state.as_mut() {
             st.start_clock();
         }
+        // The silence clock starts with the loop, not with the wait for a controller.
+        d.torque_at = (Instant::now(), d.tick);
         if let Err(e) = d.open_tick() {
             d.fail(e);
         }

@@ -152,7 +152,7 @@ impl LoopState {
         let was_bound = self.gate.bound();
         match self.gate.check(bytes, self.last_published_k) {
             Ok(cmd) => {
-                if was_bound.is_none() {
+                if was_bound.is_none() && self.gate.bound().is_some() {
                     info!(
                         robot = self.config.keys.robot(),
                         k = cmd.k,
@@ -286,7 +286,10 @@ impl LoopState {
             self.send_state(msg)?;
             Some(k)
         } else {
-            let _ = self.out_link.push(now, msg);
+            let k = msg.k;
+            if self.out_link.push(now, msg) == slidewire_protocol::inject::Admission::Dropped {
+                self.gate.not_sent(k);
+            }
             self.release_states(now)?
         };
         Ok(sent)
@@ -305,8 +308,13 @@ impl LoopState {
     pub(super) fn send_state(&mut self, msg: StateSample) -> Result<(), PlantAgentError> {
         encode_into(&msg, &mut self.pubs.buf)?;
         self.pubs.state.put(self.pubs.buf.as_slice()).wait().map_err(zerr)?;
+        match self.last_published_k {
+            // A state sent again (lockstep, for a controller taking over): not a new state.
+            Some(p) if p == msg.k => self.net.states_republished += 1,
+            _ => self.net.messages_sent += 1,
+        }
         self.last_published_k = Some(self.last_published_k.map_or(msg.k, |p| p.max(msg.k)));
-        self.net.messages_sent += 1;
+        self.gate.sent(msg.k);
         Ok(())
     }
 
@@ -367,7 +375,7 @@ impl LoopState {
                 watchdog_trips: self.net.watchdog_trips,
                 rejected: self.gate.rejected(),
                 bound_controller: self.gate.bound().unwrap_or(0),
-                commands_missed: self.gate.commands_missed(self.last_published_k),
+                commands_missed: self.gate.commands_missed(),
                 command_queue_drops: self.queue_drops.load(Ordering::Relaxed),
                 rtt_summary: summary_due.then(|| self.rtt.summary()),
             };
@@ -415,7 +423,11 @@ impl LoopState {
         self.net.rejected = self.gate.rejected();
         self.net.run_id = id_hex(self.run_id);
         self.net.last_state_k = self.last_published_k;
-        self.net.commands_missed = self.gate.commands_missed(self.last_published_k);
+        // States still in the emulated link were never sent: no command was due for them.
+        while let Some(m) = self.out_link.pop_due(u64::MAX) {
+            self.gate.not_sent(m.k);
+        }
+        self.net.commands_missed = self.gate.close().lost;
         self.net.controller_bindings = self.gate.bindings();
         self.net.bound_controller = self.gate.bound().map(id_hex);
         self.net.messages_rejected = self.net.rejected.total();

@@ -90,9 +90,9 @@ pub enum PlantAgentError {
         /// What the plant's session reached, and which side to check.
         reach: String,
     },
-    /// Lockstep: no command from any controller for the give-up time.
+    /// Lockstep: no command with a torque from any controller for the give-up time.
     #[error(
-        "no command from any controller of robot `{robot}` for {silent:?} ({timeouts} lockstep timeouts, the first at k = {since_k}): the controller is gone, giving up. Start a controller (`slidewire controller --robot {robot}`) and then the plant again, or raise --give-up"
+        "no command with a torque from any controller of robot `{robot}` for {silent:?} (since k = {since_k}; {timeouts} lockstep timeouts): the controller is gone, giving up. Start a controller (`slidewire controller --robot {robot}`) and then the plant again, or raise --give-up"
     )]
     ControllerGone {
         /// Robot id.

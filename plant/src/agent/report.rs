@@ -65,8 +65,10 @@ pub struct NetworkReport {
     pub one_way_cmd_us: DelaySummary,
     /// Real time: how late each period started, µs.
     pub period_lateness_us: Option<DelaySummary>,
-    /// States published.
+    /// States published (each `k` once).
     pub messages_sent: u64,
+    /// States published again (lockstep: the awaited state, for a controller taking over).
+    pub states_republished: u64,
     /// Samples received on the command key (valid or not).
     pub messages_received: u64,
     /// Commands refused, all reasons.
@@ -75,7 +77,8 @@ pub struct NetworkReport {
     pub rejected: RejectCounts,
     /// `k` of the last state published.
     pub last_state_k: Option<u64>,
-    /// Published states whose command never arrived (gaps in `k`).
+    /// Sent states whose command never arrived (neither accepted nor refused as stale): a
+    /// running total, decided a window of states later or at the end (PROTOCOL.md).
     pub commands_missed: u64,
     /// Messages the injector dropped (both directions at the plant).
     pub injected_drops: u64,
