@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use slidewire_protocol::StateSample;
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
-use slidewire_protocol::session::{Inbox, now_unix_ns};
+use slidewire_protocol::session::{Inbox, Recv, now_unix_ns};
 
 use super::Arrival;
 use super::respond::{Outgoing, Responder};
@@ -36,13 +36,16 @@ pub(super) fn pump_real_time(
         let next = [states.next_due(), commands.next_due()].into_iter().flatten().min();
         let wait =
             next.map_or(Duration::from_millis(20), |d| Duration::from_nanos(d.saturating_sub(now)));
-        if let Some((sample, arrival)) =
-            arrivals.recv_until(Instant::now() + wait.min(Duration::from_millis(20)))
-        {
-            let Ok(mut c) = core.lock() else { break };
-            if let Some(s) = c.admit(&sample.payload().to_bytes(), arrival) {
-                let _ = states.push(now_ns(), s);
+        match arrivals.recv_until(Instant::now() + wait.min(Duration::from_millis(20))) {
+            Recv::Message((sample, arrival)) => {
+                let Ok(mut c) = core.lock() else { break };
+                if let Some(s) = c.admit(&sample.payload().to_bytes(), arrival) {
+                    let _ = states.push(now_ns(), s);
+                }
             }
+            Recv::Timeout => {}
+            // The state subscription closed: no state will come again.
+            Recv::Disconnected => break,
         }
         let now = now_ns();
         let Ok(mut c) = core.lock() else { break };

@@ -42,7 +42,7 @@ use std::time::{Duration, Instant};
 use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::keys::controller_id_of;
 use slidewire_protocol::session::{
-    Inbox, TelemetryQueue, WaitPolicy, declare_info_queryable, declare_loop_publisher,
+    Inbox, Recv, TelemetryQueue, WaitPolicy, declare_info_queryable, declare_loop_publisher,
     declare_telemetry_publisher, now_unix_ns,
 };
 use slidewire_protocol::{
@@ -374,11 +374,16 @@ pub fn run_controller(
             core.lock().map_err(|_| ControllerAgentError::Zenoh("controller state poisoned".into()))
         };
         while !stop.load(Ordering::Relaxed) {
-            if let Some((sample, recv_ns)) = inbox.recv_until(next_check) {
-                lock()?.on_state(&sample.payload().to_bytes(), recv_ns);
-                if Instant::now() < next_check {
-                    continue;
+            match inbox.recv_until(next_check) {
+                Recv::Message((sample, recv_ns)) => {
+                    lock()?.on_state(&sample.payload().to_bytes(), recv_ns);
+                    if Instant::now() < next_check {
+                        continue;
+                    }
                 }
+                Recv::Timeout => {}
+                // The state subscription closed: no state will come again.
+                Recv::Disconnected => break,
             }
             next_check = Instant::now() + LIVELINESS_POLL;
             if watch.check(None)? {

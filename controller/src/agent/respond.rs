@@ -222,12 +222,18 @@ impl Responder {
         }
     }
 
-    /// Sends the command of the last state again (stamped now), if active.
-    fn resend_last(&mut self, recv_ns: u64) {
+    /// Sends the command of the last state again, if active. `again`: the plant published that
+    /// state again (its new send time, and when we received it), so the round trip measured is
+    /// this exchange's; without it (a takeover on a liveliness change), the command keeps the
+    /// state's original times and the wait counts as time held here, not as network delay.
+    fn resend_last(&mut self, again: Option<(&StateSample, u64)>) {
         if self.role == Role::Active
             && let Some(mut cmd) = self.last_cmd.clone()
         {
-            cmd.recv_time_ns = recv_ns;
+            if let Some((state, recv_ns)) = again {
+                cmd.state_send_time_ns = state.send_time_ns;
+                cmd.recv_time_ns = recv_ns;
+            }
             cmd.send_time_ns = now_unix_ns();
             self.publish(&cmd);
             self.last_cmd = Some(cmd);
@@ -284,7 +290,7 @@ impl Responder {
                 // the same command again, the law is not stepped twice.
                 self.counts.repeats += 1;
                 self.decide_role(&state);
-                self.resend_last(recv_ns);
+                self.resend_last(Some((&state, recv_ns)));
                 return None;
             }
             _ => {}
@@ -344,7 +350,7 @@ impl Responder {
             self.followed = 0;
             let k = self.last_k.unwrap_or(0);
             self.take_over(k, &format!("controller {} left", id_hex(id)));
-            self.resend_last(now_unix_ns());
+            self.resend_last(None);
         }
     }
 

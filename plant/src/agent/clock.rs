@@ -29,9 +29,12 @@ impl ClockSync {
     /// Adds the exchange `t1` (state sent, plant), `t2` (received, controller), `t3` (command
     /// sent, controller), `t4` (received, plant).
     pub fn exchange(&mut self, t1: u64, t2: u64, t3: u64, t4: u64) -> Exchange {
-        let (t1, t2, t3, t4) = (t1 as f64, t2 as f64, t3 as f64, t4 as f64);
-        let rtt = (t4 - t1) - (t3 - t2);
-        let offset = ((t2 - t1) + (t3 - t4)) / 2.0;
+        // Differences first, in integers: Unix nanoseconds (~1.8·10¹⁸) as f64 are quantised to
+        // 256 ns, the differences (µs to ms) are exact.
+        let d = |a: u64, b: u64| (i128::from(a) - i128::from(b)) as f64;
+        let (up, down, held) = (d(t2, t1), d(t4, t3), d(t3, t2));
+        let rtt = d(t4, t1) - held;
+        let offset = (up - down) / 2.0;
         if self.window.len() < Self::WINDOW {
             self.window.push((rtt, offset));
         } else {
@@ -47,8 +50,8 @@ impl ClockSync {
         Exchange {
             rtt_ns: rtt,
             offset_ns: best,
-            one_way_state_ns: t2 - t1 - best,
-            one_way_cmd_ns: t4 - t3 + best,
+            one_way_state_ns: up - best,
+            one_way_cmd_ns: down + best,
         }
     }
 }
@@ -76,5 +79,17 @@ mod tests {
         assert!((x.rtt_ns - 80_000.0).abs() < 1.0);
         assert!((x.one_way_state_ns - 40_000.0).abs() < 1.0);
         assert!((x.one_way_cmd_ns - 40_000.0).abs() < 1.0);
+    }
+
+    #[test]
+    fn unix_timestamps_give_delays_to_the_nanosecond() {
+        // Today's Unix time in ns: as f64 its spacing is 256 ns, the delays must not be.
+        let t1 = 1_797_500_000_123_456_789u64;
+        let (t2, t3) = (t1 + 40_001, t1 + 40_001 + 9_999);
+        let t4 = t3 + 39_997;
+        let x = ClockSync::default().exchange(t1, t2, t3, t4);
+        assert_eq!(x.rtt_ns, 79_998.0);
+        assert_eq!(x.offset_ns, 2.0);
+        assert_eq!((x.one_way_state_ns, x.one_way_cmd_ns), (39_999.0, 39_999.0));
     }
 }

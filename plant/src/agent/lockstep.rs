@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use slidewire_protocol::WatchdogState;
-use slidewire_protocol::session::Inbox;
+use slidewire_protocol::session::{Inbox, Recv};
 use tracing::warn;
 use zenoh::Wait as _;
 
@@ -247,13 +247,21 @@ pub(super) fn run_lockstep(
         match inbox.as_deref_mut() {
             None => std::thread::sleep(check),
             Some(inbox) => {
-                if let Some((sample, arrival)) = inbox.recv_until(next_check) {
-                    let mut d = lock()?;
-                    d.on_command(&sample.payload().to_bytes(), arrival);
-                    // Between checks, keep answering (a flood of refused commands still
-                    // reaches the checks below, and so the timeout, once per `check`).
-                    if !d.done && Instant::now() < next_check {
-                        continue;
+                match inbox.recv_until(next_check) {
+                    Recv::Message((sample, arrival)) => {
+                        let mut d = lock()?;
+                        d.on_command(&sample.payload().to_bytes(), arrival);
+                        // Between checks, keep answering (a flood of refused commands still
+                        // reaches the checks below, and so the timeout, once per `check`).
+                        if !d.done && Instant::now() < next_check {
+                            continue;
+                        }
+                    }
+                    Recv::Timeout => {}
+                    Recv::Disconnected => {
+                        return Err(PlantAgentError::Zenoh(
+                            "the command subscription closed under the running loop".into(),
+                        ));
                     }
                 }
                 next_check = Instant::now() + check;

@@ -193,9 +193,10 @@ impl<T> Inbox<T> {
         self.rx.try_recv().ok()
     }
 
-    /// The next message, waiting until `deadline` at most; `None` on timeout or when every
-    /// sender is gone.
-    pub fn recv_until(&mut self, deadline: Instant) -> Option<T> {
+    /// The next message, waiting until `deadline` at most: [`Recv::Timeout`] at the deadline,
+    /// [`Recv::Disconnected`] at once when every sender is gone (the subscription closed: no
+    /// message will ever come, and a loop that took it for a timeout would spin).
+    pub fn recv_until(&mut self, deadline: Instant) -> Recv<T> {
         let start = Instant::now();
         let spin_until = match self.policy {
             WaitPolicy::Adaptive => start + self.spin.budget(),
@@ -204,13 +205,13 @@ impl<T> Inbox<T> {
         };
         let got = loop {
             match self.rx.try_recv() {
-                Ok(msg) => break Some(msg),
-                Err(TryRecvError::Disconnected) => return None,
+                Ok(msg) => break msg,
+                Err(TryRecvError::Disconnected) => return Recv::Disconnected,
                 Err(TryRecvError::Empty) => {}
             }
             let now = Instant::now();
             if now >= deadline {
-                return None;
+                return Recv::Timeout;
             }
             if now < spin_until {
                 // Give the core to a runnable thread (zenoh's receive thread, say), if any.
@@ -218,15 +219,27 @@ impl<T> Inbox<T> {
                 continue;
             }
             match self.rx.recv_timeout(deadline - now) {
-                Ok(msg) => break Some(msg),
-                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => return None,
+                Ok(msg) => break msg,
+                Err(RecvTimeoutError::Timeout) => return Recv::Timeout,
+                Err(RecvTimeoutError::Disconnected) => return Recv::Disconnected,
             }
         };
         if self.policy == WaitPolicy::Adaptive {
             self.spin.observe(start.elapsed());
         }
-        got
+        Recv::Message(got)
     }
+}
+
+/// What [`Inbox::recv_until`] got.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Recv<T> {
+    /// The next message.
+    Message(T),
+    /// Nothing came before the deadline.
+    Timeout,
+    /// Every sender is gone: nothing will ever come.
+    Disconnected,
 }
 
 #[cfg(test)]
@@ -275,10 +288,10 @@ mod tests {
             assert!(!tx.offer(3), "a full queue drops");
             assert_eq!(inbox.dropped(), 1);
             let far = Instant::now() + Duration::from_secs(5);
-            assert_eq!(inbox.recv_until(far), Some(1));
-            assert_eq!(inbox.recv_until(far), Some(2));
+            assert_eq!(inbox.recv_until(far), Recv::Message(1));
+            assert_eq!(inbox.recv_until(far), Recv::Message(2));
             let deadline = Instant::now() + Duration::from_millis(5);
-            assert_eq!(inbox.recv_until(deadline), None);
+            assert_eq!(inbox.recv_until(deadline), Recv::Timeout);
             assert!(Instant::now() >= deadline, "{policy:?} returned before its deadline");
         }
     }
@@ -289,9 +302,11 @@ mod tests {
         let sender = std::thread::spawn(move || {
             assert!(tx.offer(7u32));
         });
-        assert_eq!(inbox.recv_until(Instant::now() + Duration::from_secs(30)), Some(7));
+        assert_eq!(inbox.recv_until(Instant::now() + Duration::from_secs(30)), Recv::Message(7));
         sender.join().unwrap();
-        // Every sender gone: no wait at all.
-        assert_eq!(inbox.recv_until(Instant::now() + Duration::from_secs(30)), None);
+        // Every sender gone: no wait at all, and not a timeout.
+        let asked = Instant::now();
+        assert_eq!(inbox.recv_until(asked + Duration::from_secs(30)), Recv::Disconnected);
+        assert!(asked.elapsed() < Duration::from_secs(5));
     }
 }
