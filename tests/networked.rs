@@ -535,3 +535,53 @@ async fn a_controller_that_only_answers_without_a_torque_binds_nothing_and_the_p
     let _ = forger.close().await;
     let _ = session.close().await;
 }
+
+/// A state is evidence, not an order: one forged state far ahead of the run (a copy of a live
+/// state with `k + 10⁸`, as a forger on the bus would send) is refused, counted and warned
+/// about, and the controller goes on answering the real states: the lockstep run stays the
+/// offline loop to the bit (before, the controller refused every real state after it).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_forged_state_far_ahead_is_refused_and_the_real_ones_are_still_answered() {
+    use slidewire_protocol::StateSample;
+    let scenario = Scenario::paper().with_duration(2.0);
+    let kind = ControllerKind::Anfsmc;
+    let (plant_cfg, controller_cfg) = configs("jump", kind, &scenario, LoopMode::Lockstep);
+    let keys = plant_cfg.keys.clone();
+    let handle =
+        start_pair(plant_cfg, controller_cfg, Arc::new(AtomicBool::new(false))).await.unwrap();
+    let forger = slidewire::harness::session::open_session(&SessionOptions::connecting(
+        handle.plant_endpoints.clone(),
+    ))
+    .await
+    .unwrap();
+    let states = forger.declare_subscriber(keys.state()).await.unwrap();
+    let publisher = forger.declare_publisher(keys.state()).await.unwrap();
+    let live = loop {
+        let s = tokio::time::timeout(Duration::from_secs(30), states.recv_async())
+            .await
+            .expect("no state")
+            .unwrap();
+        let s: StateSample = decode(&s.payload().to_bytes()).unwrap();
+        if s.k >= 200 {
+            break s;
+        }
+    };
+    // Read no more: a full subscriber queue would hold zenoh's delivery to the forger back.
+    drop(states);
+    for jump in [100_000_000u64, 1_500] {
+        let k = live.k + jump;
+        let forged = StateSample { k, t_s: k as f64 * 1e-3, ..live.clone() };
+        assert!(k < 2_000 || jump > 1_000_000);
+        publisher.put(encode(&forged).unwrap()).await.unwrap();
+    }
+    let outcome = tokio::time::timeout(Duration::from_secs(120), handle.join())
+        .await
+        .expect("the run did not end")
+        .unwrap();
+    assert_eq!(outcome.controller.steps, 2_000, "every real state answered");
+    assert!(outcome.controller.states_rejected >= 2, "{}", outcome.controller.states_rejected);
+    assert_eq!(outcome.plant.network.timeouts, 0);
+    let offline = offline_torques(kind, &scenario, None, 0);
+    assert_bit_identical(&networked_torques(&outcome), &offline, "with a forged state");
+    let _ = forger.close().await;
+}

@@ -31,7 +31,8 @@ use slidewire_protocol::plausible::check_state;
 use slidewire_protocol::sequence::Sequence;
 use slidewire_protocol::session::{TelemetryQueue, now_unix_ns};
 use slidewire_protocol::{
-    Command, ControllerTelemetry, Signal, StateSample, decode, encode, encode_into, id_hex,
+    Command, ControllerTelemetry, ScenarioInfo, Signal, StateSample, decode, encode, encode_into,
+    id_hex,
 };
 use tracing::{debug, info, warn};
 use zenoh::Wait as _;
@@ -41,6 +42,12 @@ use crate::reference::Reference;
 
 /// States of an unconfirmed run kept while the main thread asks the plant about it.
 pub(super) const PENDING_STATES: usize = 256;
+
+/// The samples of the run `scenario` describes (`duration_s / control_period_s`, rounded).
+pub(super) fn run_samples(scenario: &ScenarioInfo) -> u64 {
+    let n = (scenario.duration_s / scenario.control_period_s).round();
+    if n.is_finite() && n >= 0.0 { n as u64 } else { u64::MAX }
+}
 
 /// Whether this controller's commands are published.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -60,6 +67,12 @@ pub(super) struct Responder {
     pub(super) signal_names: Vec<String>,
     pub(super) reference: Reference,
     pub(super) dt_s: f64,
+    /// The run's samples (from the plant's run description): no state has a `k` beyond.
+    pub(super) run_samples: u64,
+    /// When the state `last_k` arrived.
+    pub(super) last_at: Option<Instant>,
+    /// States refused for jumping ahead; the count when one was last logged.
+    pub(super) jumps: (u64, u64),
     pub(super) telemetry: bool,
     pub(super) cmd_pub: zenoh::pubsub::Publisher<'static>,
     pub(super) telemetry_pub: TelemetryQueue,
@@ -278,6 +291,22 @@ impl Responder {
             self.refuse(format_args!("k = {}: {e}", state.k));
             return None;
         }
+        if let Err(why) = self.plausible_jump(&state) {
+            // A state is evidence, not an order: one forged far-ahead `k` must not make every
+            // real state after it look old. Refused, loudly (not once per sample).
+            self.refuse(format_args!("k = {}: {why}", state.k));
+            self.jumps.0 += 1;
+            if self.jumps.0 == 1 || self.jumps.0 >= self.jumps.1 + 1000 {
+                self.jumps.1 = self.jumps.0;
+                warn!(
+                    robot = %self.robot,
+                    "refused {} state(s) so far that jump ahead of the run: k = {}: {why} (a forged state, or a second plant for this robot)",
+                    self.jumps.0,
+                    state.k
+                );
+            }
+            return None;
+        }
         // It came: whatever the order check below says, it is not a missed state.
         self.states.see(state.k);
         match self.last_k {
@@ -296,8 +325,33 @@ impl Responder {
             _ => {}
         }
         self.last_k = Some(state.k);
+        self.last_at = Some(Instant::now());
         self.decide_role(&state);
         Some(state)
+    }
+
+    /// Whether `state`'s `k` can be a state of this run after the last one: below the run's
+    /// length, and at most as far ahead as the time since the last state and a window of lost
+    /// states explain (`WINDOW` + twice the periods elapsed: lockstep runs faster than real
+    /// time only by answered states, so a gap there is lost states alone).
+    fn plausible_jump(&self, state: &StateSample) -> Result<(), String> {
+        if state.k >= self.run_samples {
+            return Err(format!("beyond the run's {} samples", self.run_samples));
+        }
+        if let (Some(last), Some(at)) = (self.last_k, self.last_at)
+            && state.k > last
+        {
+            let periods = at.elapsed().as_secs_f64() / self.dt_s;
+            let explained = slidewire_protocol::sequence::WINDOW as f64 + 2.0 * periods;
+            let jump = state.k - last;
+            if jump as f64 > explained {
+                return Err(format!(
+                    "{jump} samples after k = {last}, {:.1} ms later (loss explains {explained:.0} at most)",
+                    at.elapsed().as_secs_f64() * 1e3
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// Updates the role from who the plant says is bound.
@@ -375,9 +429,12 @@ impl Responder {
         &mut self,
         run_id: u64,
         served: super::Served,
-        dt_s: f64,
+        scenario: &ScenarioInfo,
         lockstep_line: Option<LinkEmulator<StateSample>>,
     ) {
+        let dt_s = scenario.control_period_s;
+        self.run_samples = run_samples(scenario);
+        self.last_at = None;
         self.run_id = run_id;
         self.counts.missed_before += self.states.close(None).lost;
         self.states = Sequence::from_first();

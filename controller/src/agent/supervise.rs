@@ -180,7 +180,7 @@ impl<'a> Supervisor<'a> {
             "new run {}: scenario re-read, law reset to its initial state",
             id_hex(run.run_id)
         );
-        self.lock()?.start_run(run.run_id, served, run.scenario.control_period_s, line);
+        self.lock()?.start_run(run.run_id, served, &run.scenario, line);
         self.scenario = run.scenario;
         Ok(())
     }
