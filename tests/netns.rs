@@ -511,9 +511,11 @@ fn the_link_emulator_adds_its_delay_across_hosts() {
     println!(
         "round-trip median across hosts: {direct:.0} µs direct, {through:.0} µs through a 5 ms link (+{rise_ms:.2} ms)"
     );
-    // Twice the delay, never less; tokio's timer rounds each release up to its 1 ms tick (the
-    // link's README section), hence the slack above.
-    assert!((10.0..=18.0).contains(&rise_ms), "rise {rise_ms:.2} ms for 2 × 5 ms");
+    // Twice the delay: the link releases to the microsecond (docs/performance.md, "The link"),
+    // but these are the medians of two separate runs across hosts, each with its own spread, so
+    // the rise is held to 1 ms either side (it read 9.91 ms in a CI run; the old link's release
+    // on a 1 ms timer tick gave 2·D + 2.2 ms, outside).
+    assert!((9.0..=11.0).contains(&rise_ms), "rise {rise_ms:.2} ms for 2 × 5 ms");
     link.interrupt();
     let stats = link.line_with("link stats:", Duration::from_secs(30));
     assert!(stats.contains("connections"), "{stats}");
