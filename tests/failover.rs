@@ -14,10 +14,11 @@ use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use common::observer::Observer;
 use common::{Agent, Row, assert_bit_identical, offline_torques, read_trace, temp_dir};
 use slidewire_controller::ControllerKind;
 use slidewire_protocol::session::SessionOptions;
-use slidewire_protocol::{Keys, PlantTelemetry, WatchdogState, decode};
+use slidewire_protocol::{Keys, PlantTelemetry, WatchdogState};
 
 static NEXT: AtomicU64 = AtomicU64::new(0);
 
@@ -27,52 +28,6 @@ fn robot(tag: &str) -> String {
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
-
-/// Plant telemetry as an observer sees it.
-type Samples =
-    zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
-
-struct Observer {
-    session: zenoh::Session,
-    telemetry: Samples,
-}
-
-impl Observer {
-    async fn connect(endpoint: &str, keys: &Keys) -> Self {
-        let session = slidewire::harness::session::open_session(&SessionOptions::connecting([
-            endpoint.to_owned(),
-        ]))
-        .await
-        .unwrap();
-        let telemetry = session.declare_subscriber(keys.plant_telemetry()).await.unwrap();
-        Self { session, telemetry }
-    }
-
-    fn next(&self) -> PlantTelemetry {
-        let s = self
-            .telemetry
-            .recv_timeout(Duration::from_secs(30))
-            .unwrap()
-            .expect("no plant telemetry for 30 s");
-        decode::<PlantTelemetry>(&s.payload().to_bytes()).unwrap()
-    }
-
-    /// The first telemetry message (within 60 s) for which `f` holds.
-    fn wait_for(&self, what: &str, f: &dyn Fn(&PlantTelemetry) -> bool) -> PlantTelemetry {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            let t = self.next();
-            if f(&t) {
-                return t;
-            }
-            assert!(Instant::now() < deadline, "timed out waiting for {what}");
-        }
-    }
-
-    fn drain(&self) {
-        while let Ok(Some(_)) = self.telemetry.try_recv() {}
-    }
 }
 
 /// A controller's id, from its log's "controller running … id=…" line (waits for it).
@@ -384,6 +339,63 @@ fn a_restarted_plant_is_a_new_run_the_controller_starts_afresh_and_the_dashboard
     assert!(last.contains("2000 samples, 0 gaps, 0 out of order"), "{last}");
     assert!(dashboard.wait(Duration::from_secs(30)));
     assert!(rrd.exists() && second.exists(), "{} and {}", rrd.display(), second.display());
+    drop(controller);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A `--standby` controller that took over is the robot's controller from then on: the next run
+/// (a restarted plant) finds it active at once, and runs as the offline loop to the bit, instead
+/// of standing by again and leaving the new run on the safe torque until it takes over anew.
+#[test]
+fn a_standby_that_took_over_starts_the_next_run_active() {
+    let dir = temp_dir("standby-next-run");
+    let robot = robot("standby-next");
+    let controller = Agent::spawn(&[
+        "controller",
+        "--robot",
+        &robot,
+        "-c",
+        "anfsmc",
+        "--standby",
+        "--stay",
+        "--listen",
+        "tcp/127.0.0.1:0",
+    ]);
+    let controller_ep = controller.endpoint();
+    let mut reports = Vec::new();
+    for run in 0..2 {
+        let (trace, report) =
+            (dir.join(format!("run{run}.csv")), dir.join(format!("run{run}.json")));
+        let mut plant = Agent::spawn(&[
+            "plant",
+            "--robot",
+            &robot,
+            "--duration",
+            "1",
+            "--lockstep-timeout",
+            "100ms",
+            "--connect",
+            &controller_ep,
+            "--trace",
+            trace.to_str().unwrap(),
+            "--json",
+            report.to_str().unwrap(),
+        ]);
+        assert!(plant.wait(Duration::from_secs(120)), "plant run {run} failed");
+        reports.push((json(&report)["network"].clone(), read_trace(&trace)));
+    }
+    // Run 1: alone, the standby waited for nobody to be bound, then took over.
+    let (first, _) = &reports[0];
+    assert!(first["timeouts"].as_u64().unwrap() >= 1, "{first}");
+    // Run 2: active from its first state.
+    let (second, rows) = &reports[1];
+    assert_eq!(
+        (second["timeouts"].as_u64(), second["safe_torque_periods"].as_u64()),
+        (Some(0), Some(0)),
+        "{second}"
+    );
+    let applied: Vec<[f64; 2]> = rows.iter().map(|r| r.tau_applied).collect();
+    assert_bit_identical(&applied, &offline_torques(ControllerKind::Anfsmc, None, 1000), "run 2");
     drop(controller);
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -9,11 +9,11 @@ use std::collections::BTreeSet;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use common::observer::Observer;
 use common::{Agent, applied_torques, assert_bit_identical, offline_torques, temp_dir};
 
 use slidewire_controller::ControllerKind;
-use slidewire_protocol::session::SessionOptions;
-use slidewire_protocol::{Keys, PlantTelemetry, WatchdogState, decode};
+use slidewire_protocol::{Keys, PlantTelemetry, WatchdogState};
 
 static NEXT: AtomicU64 = AtomicU64::new(0);
 
@@ -188,20 +188,8 @@ async fn a_controller_that_joins_late_has_not_missed_the_states_before_it() {
         "tcp/127.0.0.1:0",
     ]);
     let endpoint = plant.endpoint();
-    let observer =
-        slidewire::harness::session::open_session(&SessionOptions::connecting([endpoint.clone()]))
-            .await
-            .unwrap();
-    let keys = Keys::new("slidewire", &robot).unwrap();
-    let telemetry = observer.declare_subscriber(keys.plant_telemetry()).await.unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let s = telemetry.recv_timeout(Duration::from_secs(30)).unwrap().expect("no telemetry");
-        if decode::<PlantTelemetry>(&s.payload().to_bytes()).unwrap().k >= 500 {
-            break;
-        }
-        assert!(Instant::now() < deadline, "the plant did not reach k = 500");
-    }
+    let observer = Observer::connect(&endpoint, &Keys::new("slidewire", &robot).unwrap()).await;
+    observer.wait_for("k = 500", &|t| t.k >= 500);
     let controller =
         Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
     assert!(plant.wait(Duration::from_secs(60)), "the plant failed");
@@ -214,7 +202,7 @@ async fn a_controller_that_joins_late_has_not_missed_the_states_before_it() {
     let (received, missed) = (count(" states received"), count(" missed"));
     assert!(received > 0 && received < 1600, "{summary}");
     assert!(missed < 20, "a late join counted as missed states: {summary}");
-    let _ = observer.close().await;
+    let _ = observer.session.close().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -238,27 +226,9 @@ async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control
         "tcp/127.0.0.1:0",
     ]);
     let endpoint = plant.endpoint();
-    let observer =
-        slidewire::harness::session::open_session(&SessionOptions::connecting([endpoint.clone()]))
-            .await
-            .unwrap();
-    let keys = Keys::new("slidewire", &robot).unwrap();
-    let telemetry = observer.declare_subscriber(keys.plant_telemetry()).await.unwrap();
-    let next = || {
-        let s =
-            telemetry.recv_timeout(Duration::from_secs(30)).unwrap().expect("no plant telemetry");
-        decode::<PlantTelemetry>(&s.payload().to_bytes()).unwrap()
-    };
-    let wait_for = |what: &str, f: &dyn Fn(&PlantTelemetry) -> bool| {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            let t = next();
-            if f(&t) {
-                return t;
-            }
-            assert!(Instant::now() < deadline, "timed out waiting for {what}");
-        }
-    };
+    let obs = Observer::connect(&endpoint, &Keys::new("slidewire", &robot).unwrap()).await;
+    let next = || obs.next();
+    let wait_for = |what: &str, f: &dyn Fn(&PlantTelemetry) -> bool| obs.wait_for(what, f);
     let mut controller =
         Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
     let controlled =
@@ -266,7 +236,7 @@ async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control
     let first = wait_for("control", &controlled);
     // Under control for a while.
     wait_for("steady control", &|t| t.k > first.k + 500 && controlled(t));
-    while let Ok(Some(_)) = telemetry.try_recv() {}
+    obs.drain();
     controller.kill();
     let killed_at = next();
     let tripped = wait_for("the watchdog", &|t| t.watchdog == WatchdogState::Tripped);
@@ -290,7 +260,7 @@ async fn killing_the_controller_trips_the_watchdog_and_a_new_one_resumes_control
     wait_for("steady control again", &|t| t.k > resumed.k + 200 && controlled(t));
     plant.interrupt();
     assert!(plant.wait(Duration::from_secs(30)), "the plant did not stop cleanly on SIGINT");
-    let _ = observer.close().await;
+    let _ = obs.session.close().await;
 }
 
 /// The plant's peak resident memory (VmHWM, kB) while `slidewire plant` runs `duration_s` of

@@ -4,6 +4,7 @@
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)] // not every test uses every helper
 
 pub mod needs;
+pub mod observer;
 pub mod pair;
 pub mod process;
 pub mod rerun_sdk;

@@ -446,7 +446,12 @@ impl Responder {
         self.last_k = None;
         self.last_cmd = None;
         self.last_output = None;
-        self.role = if self.standby { Role::Standby } else { Role::Active };
+        // A standby that took over is the robot's controller now: it starts the next run
+        // active (standing by again would cost the restarted run its takeover wait on the safe
+        // torque). One that is still standing by stays so; a primary starts active, and if
+        // another controller is active too, the plant binds one and the other stands down.
+        self.role =
+            if self.standby && self.role == Role::Standby { Role::Standby } else { Role::Active };
         self.unbound_streak = 0;
         self.followed = 0;
         self.counts.runs += 1;
