@@ -511,11 +511,12 @@ fn the_link_emulator_adds_its_delay_across_hosts() {
     println!(
         "round-trip median across hosts: {direct:.0} µs direct, {through:.0} µs through a 5 ms link (+{rise_ms:.2} ms)"
     );
-    // Twice the delay: the link releases to the microsecond (docs/performance.md, "The link"),
-    // but these are the medians of two separate runs across hosts, each with its own spread, so
-    // the rise is held to 1 ms either side (it read 9.91 ms in a CI run; the old link's release
-    // on a 1 ms timer tick gave 2·D + 2.2 ms, outside).
-    assert!((9.0..=11.0).contains(&rise_ms), "rise {rise_ms:.2} ms for 2 × 5 ms");
+    // Twice the delay. These are the medians of two separate loop runs across hosts, beside the
+    // other tests of this binary on two cores: the agents' own wake-ups after each 5 ms idle
+    // add to it (CI read 9.91 and 11.57 ms), so only "about 2·D, and not short of it by more
+    // than a millisecond" is asserted here; the link's release precision is asserted side by
+    // side in `link/tests/relay.rs` (within well under a timer tick).
+    assert!((9.0..=18.0).contains(&rise_ms), "rise {rise_ms:.2} ms for 2 × 5 ms");
     link.interrupt();
     let stats = link.line_with("link stats:", Duration::from_secs(30));
     assert!(stats.contains("connections"), "{stats}");
