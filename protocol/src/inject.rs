@@ -5,7 +5,11 @@
 //! [`LinkEmulator`] is clock-agnostic: its time unit is whatever the caller counts in. The
 //! lockstep loop counts control samples (a delay of `d` means the plant applies the command
 //! computed from state `k − d`), the real-time loop counts nanoseconds of wall clock. Randomness
-//! comes from a seeded SplitMix64, so a run is reproducible for a seed.
+//! comes from seeded SplitMix64 generators, so a run is reproducible for a seed: one generator
+//! per effect, and every message offered draws once from each effect that is on (a dropped
+//! message too). Message `i` therefore gets the same jitter with or without loss, and the same
+//! loss draw with or without jitter: sweep cells that differ in one effect are common-random-number
+//! comparisons, as `slidewire link`'s stall and jitter streams are.
 //!
 //! Two more ways to perturb the command path, used by the offline robustness sweep (and the
 //! trace replay by the lockstep plant too): [`MissPattern`] (periodic bursts of missed
@@ -219,20 +223,25 @@ pub struct LinkEmulator<T> {
     delay: u64,
     jitter: u64,
     loss: f64,
-    rng: SplitMix64,
+    /// Jitter draws: the run's seed itself (so jitter-only results of earlier releases stand).
+    jitter_rng: SplitMix64,
+    /// Loss draws: `stream_seed(seed, "loss")`.
+    loss_rng: SplitMix64,
     seq: u64,
     queue: VecDeque<(u64, u64, T)>,
     dropped: u64,
 }
 
 impl<T> LinkEmulator<T> {
-    /// An emulator with `delay` and `jitter` in the caller's time unit.
+    /// An emulator with `delay` and `jitter` in the caller's time unit; its jitter draws from
+    /// `seed`'s generator, its loss draws from `stream_seed(seed, "loss")`'s.
     pub fn new(delay: u64, jitter: u64, loss: f64, seed: u64) -> Self {
         Self {
             delay,
             jitter,
             loss,
-            rng: SplitMix64::new(seed),
+            jitter_rng: SplitMix64::new(seed),
+            loss_rng: SplitMix64::new(stream_seed(seed, "loss")),
             seq: 0,
             queue: VecDeque::new(),
             dropped: 0,
@@ -266,13 +275,15 @@ impl<T> LinkEmulator<T> {
         self.delay == 0 && self.jitter == 0 && self.loss == 0.0
     }
 
-    /// Offers `msg` at time `now`.
+    /// Offers `msg` at time `now`. Draws once from each effect that is on, whatever the outcome.
     pub fn push(&mut self, now: u64, msg: T) -> Admission {
-        if self.loss > 0.0 && self.rng.next_f64() < self.loss {
+        let lost = self.loss > 0.0 && self.loss_rng.next_f64() < self.loss;
+        let jitter = self.jitter_rng.up_to(self.jitter);
+        if lost {
             self.dropped += 1;
             return Admission::Dropped;
         }
-        let due = now.saturating_add(self.delay).saturating_add(self.rng.up_to(self.jitter));
+        let due = now.saturating_add(self.delay).saturating_add(jitter);
         let seq = self.seq;
         self.seq += 1;
         let at =
@@ -344,6 +355,39 @@ mod tests {
         assert!((850..1150).contains(&dropped), "dropped {dropped} of 10000 at p = 0.1");
         // Jitter larger than the send interval reorders some messages.
         assert!(a.windows(2).any(|w| w[1] < w[0]));
+    }
+
+    /// The due times a link gives messages `0..n` sent one per 100 time units (`None`: lost).
+    fn dues(delay: u64, jitter: u64, loss: f64, seed: u64, n: u64) -> Vec<Option<u64>> {
+        let mut link = LinkEmulator::new(delay, jitter, loss, seed);
+        (0..n)
+            .map(|i| match link.push(i * 100, i) {
+                Admission::Due(at) => Some(at - i * 100),
+                Admission::Dropped => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn each_effect_draws_from_its_own_stream_for_common_random_numbers() {
+        let n = 5_000;
+        let jitter_only = dues(1_000, 500, 0.0, 11, n);
+        let loss_only = dues(1_000, 0, 0.2, 11, n);
+        let both = dues(1_000, 500, 0.2, 11, n);
+        let lost = both.iter().filter(|d| d.is_none()).count();
+        assert!((800..1200).contains(&lost), "lost {lost} of {n} at p = 0.2");
+        for i in 0..n as usize {
+            // Adding loss drops messages but moves no survivor's jitter ...
+            if both[i].is_some() {
+                assert_eq!(both[i], jitter_only[i], "message {i}: jitter changed by loss");
+            }
+            // ... and adding jitter loses exactly the same messages.
+            assert_eq!(both[i].is_none(), loss_only[i].is_none(), "message {i}: loss moved");
+        }
+        // The jitter stream is the seed's own generator: jitter-only runs are as they were.
+        let mut rng = SplitMix64::new(11);
+        let expected: Vec<_> = (0..n).map(|_| Some(1_000 + rng.up_to(500))).collect();
+        assert_eq!(jitter_only, expected);
     }
 
     #[test]
