@@ -82,6 +82,9 @@ impl std::fmt::Display for Rejection {
                 write!(f, "torque {t:e} N·m beyond the plausible ±{MAX_ABS_TORQUE_NM:e}")
             }
             Self::WrongRun(r) => write!(f, "command of run {}", id_hex(*r)),
+            Self::Foreign { controller_id: 0, .. } => {
+                f.write_str("command from controller id 0, which is nobody's")
+            }
             Self::Foreign { controller_id, bound } => write!(
                 f,
                 "command from controller {} while bound to {}",
@@ -239,6 +242,10 @@ impl CommandGate {
         if last_published_k.is_none_or(|p| cmd.k > p) || cmd.computed_from_k > cmd.k {
             return Err(Rejection::Future { k: cmd.k, published: last_published_k });
         }
+        // Id 0 is nobody's (states say `bound_controller` 0 when nobody is bound): never bound.
+        if cmd.controller_id == 0 {
+            return Err(Rejection::Foreign { controller_id: 0, bound: self.bound.unwrap_or(0) });
+        }
         if let Some(bound) = self.bound
             && cmd.controller_id != bound
         {
@@ -271,12 +278,15 @@ impl CommandGate {
     }
 }
 
-/// The plant's watchdog: no valid command for `timeout_ns` → tripped (safe torque); the next
-/// valid command resets it.
+/// The plant's watchdog: no fresh command for `timeout_ns` → tripped (safe torque); the next
+/// fresh one resets it. Fresh: a valid command with a torque answering a newer state than the
+/// last one that fed it; a duplicate or resend of the newest answer proves nothing new (a
+/// controller stuck replaying its last command trips it).
 #[derive(Clone, Debug)]
 pub struct Watchdog {
     timeout_ns: u64,
     last_valid_ns: u64,
+    last_fed_k: Option<u64>,
     state: WatchdogState,
     trips: u64,
 }
@@ -293,11 +303,22 @@ pub enum WatchdogEvent {
 impl Watchdog {
     /// A watchdog armed at `now_ns` (as if a command had just arrived).
     pub fn new(timeout_ns: u64, now_ns: u64) -> Self {
-        Self { timeout_ns, last_valid_ns: now_ns, state: WatchdogState::Ok, trips: 0 }
+        Self {
+            timeout_ns,
+            last_valid_ns: now_ns,
+            last_fed_k: None,
+            state: WatchdogState::Ok,
+            trips: 0,
+        }
     }
 
-    /// Records a valid command at `now_ns`.
-    pub fn feed(&mut self, now_ns: u64) -> Option<WatchdogEvent> {
+    /// Records, at `now_ns`, a valid command with a torque answering state `k`; ignored unless
+    /// `k` is newer than the last answer that fed it.
+    pub fn feed(&mut self, k: u64, now_ns: u64) -> Option<WatchdogEvent> {
+        if self.last_fed_k.is_some_and(|last| k <= last) {
+            return None;
+        }
+        self.last_fed_k = Some(k);
         self.last_valid_ns = now_ns;
         if self.state == WatchdogState::Tripped {
             self.state = WatchdogState::Ok;
@@ -512,10 +533,39 @@ mod tests {
         assert_eq!(w.check(21), Some(WatchdogEvent::Tripped));
         assert_eq!(w.state(), WatchdogState::Tripped);
         assert_eq!(w.check(100), None, "trips once");
-        assert_eq!(w.feed(101), Some(WatchdogEvent::Recovered));
+        assert_eq!(w.feed(5, 101), Some(WatchdogEvent::Recovered));
         assert_eq!(w.state(), WatchdogState::Ok);
         assert_eq!(w.check(121), None);
         assert_eq!(w.check(122), Some(WatchdogEvent::Tripped));
         assert_eq!(w.trips(), 2);
+    }
+
+    #[test]
+    fn a_replayed_answer_does_not_feed_the_watchdog() {
+        let mut w = Watchdog::new(20, 0);
+        assert_eq!(w.feed(7, 10), None);
+        // The same answer again, and an older one, keep nothing alive.
+        for now in [15, 25, 29] {
+            assert_eq!(w.feed(7, now), None);
+            assert_eq!(w.feed(6, now), None);
+        }
+        assert_eq!(w.check(31), Some(WatchdogEvent::Tripped), "20 ns after the fresh answer");
+        assert_eq!(w.feed(7, 32), None, "a replay does not recover it either");
+        assert_eq!(w.feed(8, 33), Some(WatchdogEvent::Recovered));
+    }
+
+    #[test]
+    fn controller_id_zero_is_nobody_and_is_never_bound() {
+        let mut gate = CommandGate::new("arm1", RUN);
+        assert!(matches!(
+            gate.check(&cmd_from(0, RUN, "arm1", 0, Some([1.0; 2])), Some(0)),
+            Err(Rejection::Foreign { controller_id: 0, bound: 0 })
+        ));
+        assert_eq!((gate.bound(), gate.rejected().foreign_controller), (None, 1));
+        // A run id of 0 is no run's.
+        assert!(matches!(
+            gate.check(&cmd_from(CTRL, 0, "arm1", 0, Some([1.0; 2])), Some(0)),
+            Err(Rejection::WrongRun(0))
+        ));
     }
 }

@@ -1,9 +1,14 @@
-"""A dependency-free decoder of the slidewire wire protocol, version 3 (see ../PROTOCOL.md).
+"""A dependency-free codec of the slidewire wire protocol, version 3 (see ../PROTOCOL.md).
+
+Written from PROTOCOL.md: every message is a table of fields (``SCHEMAS`` below, the same tables
+as the spec's), and one generic reader and one generic writer walk them. The suite checks both
+against the test vectors of ``../vectors/v3.json``, which the Rust codec checks too.
 
 Usage as a library:
 
-    from slidewire_wire import decode
-    kind, message = decode(payload_bytes)   # message is a dict
+    from slidewire_wire import decode, encode
+    kind, message = decode(payload_bytes)       # message is a dict
+    payload = encode("Command", message)        # the one canonical encoding
 
 Usage as a tool: ``python3 slidewire_wire.py FILE...`` prints each file's message as JSON.
 """
@@ -14,169 +19,283 @@ import sys
 
 MAGIC = b"SW"
 PROTOCOL_VERSION = 3
+HEADER_LEN = 4
+# Longest payload a receiver decodes, envelope included (PROTOCOL.md, "Limits").
+MAX_LOOP_MESSAGE_LEN = 1024
+MAX_RUN_INFO_LEN = (16 << 20) + (1 << 20)
+
+# Field types, as PROTOCOL.md's "Body encoding" table names them.
+U8, U32, U64, F64, BOOL, STRING = "u8", "u32", "u64", "f64", "bool", "String"
+
+
+def array(item, n):
+    return ("array", item, n)
+
+
+def option(item):
+    return ("option", item)
+
+
+def enum(*names):
+    return ("enum", names)
+
+
+def struct_of(*fields):
+    return ("struct", fields)
+
+
+def vec(item):
+    return ("vec", item)
+
+
+WATCHDOG = enum("Ok", "Tripped")
+REJECT_COUNTS = struct_of(*[(n, U64) for n in (
+    "malformed", "wrong_version", "wrong_robot", "non_finite", "implausible", "stale",
+    "future", "foreign_controller", "wrong_run")])
+DELAY_SUMMARY = struct_of(
+    ("count", U64), ("p50_us", F64), ("p90_us", F64), ("p99_us", F64), ("max_us", F64))
+SCENARIO_INFO = struct_of(
+    ("duration_s", F64), ("control_period_s", F64), ("substeps", U32),
+    ("torque_limit_nm", option(F64)), ("q0_rad", array(F64, 2)), ("qdot0_rad_s", array(F64, 2)),
+    ("mode", enum("Lockstep", "RealTime")), ("details_json", STRING), ("scenario_toml", STRING))
+
+# kind byte -> (name, fields), in wire order.
+SCHEMAS = {
+    1: ("StateSample", struct_of(
+        ("robot", STRING), ("run_id", U64), ("k", U64), ("t_s", F64), ("q_rad", array(F64, 2)),
+        ("qdot_rad_s", array(F64, 2)), ("tau_applied_prev_nm", array(F64, 2)),
+        ("bound_controller", U64), ("send_time_ns", U64))),
+    2: ("Command", struct_of(
+        ("robot", STRING), ("run_id", U64), ("controller_id", U64), ("k", U64),
+        ("computed_from_k", U64), ("torque_nm", option(array(F64, 2))),
+        ("state_send_time_ns", U64), ("recv_time_ns", U64), ("send_time_ns", U64))),
+    3: ("ControllerTelemetry", struct_of(
+        ("robot", STRING), ("run_id", U64), ("controller_id", U64), ("k", U64), ("t_s", F64),
+        ("q_ref_rad", array(F64, 2)), ("qdot_ref_rad_s", array(F64, 2)), ("e_rad", array(F64, 2)),
+        ("edot_rad_s", array(F64, 2)), ("s", array(F64, 2)), ("eta", F64),
+        ("b_hat", option(array(F64, 3))), ("zeta", option(array(F64, 2))),
+        ("tau_sa_nm", array(F64, 2)), ("delta_u_nm", option(array(F64, 2))),
+        ("tau_cmd_nm", array(F64, 2)), ("compute_time_ns", U64), ("states_missed", U64),
+        ("states_rejected", U64), ("state_queue_drops", U64),
+        ("signals", vec(struct_of(("name", STRING), ("value", F64)))))),
+    4: ("PlantTelemetry", struct_of(
+        ("robot", STRING), ("run_id", U64), ("k", U64), ("t_s", F64),
+        ("tau_cmd_nm", array(F64, 2)), ("tau_applied_nm", array(F64, 2)),
+        ("command_from_k", option(U64)), ("watchdog", WATCHDOG), ("rtt_us", option(F64)),
+        ("one_way_state_us", option(F64)), ("one_way_cmd_us", option(F64)),
+        ("clock_offset_us", option(F64)), ("period_lateness_us", option(F64)),
+        ("deadline_misses", U64), ("late_commands", U64), ("timeouts", U64),
+        ("watchdog_trips", U64), ("rejected", REJECT_COUNTS), ("bound_controller", U64),
+        ("commands_missed", U64), ("command_queue_drops", U64),
+        ("rtt_summary", option(DELAY_SUMMARY)))),
+    5: ("RunInfo", struct_of(
+        ("protocol_version", U8), ("robot", STRING),
+        ("agent", enum("Plant", "Controller", "Dashboard")), ("run_id", U64),
+        ("instance_id", U64), ("scenario", option(SCENARIO_INFO)), ("controller", option(STRING)),
+        ("parameters_toml", STRING), ("started_time_ns", U64), ("software_version", STRING))),
+}
+KIND_BYTES = {name: byte for byte, (name, _) in SCHEMAS.items()}
+# Bits of each integer width; varints of a width take at most ceil(bits / 7) bytes.
+WIDTH = {U32: 32, U64: 64}
+# Lengths of strings and sequences are u64 varints (Rust's usize on 64-bit hosts).
+LENGTH = U64
 
 
 class DecodeError(ValueError):
-    pass
+    """Bytes that are not a valid message. ``reason`` names the refusal as the test vectors do:
+    too_short, bad_magic, version_mismatch, unknown_kind, wrong_kind, too_long, malformed,
+    trailing_bytes, non_canonical."""
+
+    def __init__(self, reason, detail):
+        super().__init__("%s: %s" % (reason, detail))
+        self.reason = reason
 
 
 class Reader:
     def __init__(self, data):
         self.data = data
         self.pos = 0
+        self.overlong = False
 
     def take(self, n):
-        if self.pos + n > len(self.data):
-            raise DecodeError("truncated message")
+        if n > len(self.data) - self.pos:
+            raise DecodeError("malformed", "truncated at byte %d" % self.pos)
         chunk = self.data[self.pos:self.pos + n]
         self.pos += n
         return chunk
 
-    def u8(self):
-        return self.take(1)[0]
-
-    def varint(self):
-        shift, value = 0, 0
-        while True:
-            b = self.u8()
-            value |= (b & 0x7F) << shift
+    def varint(self, width):
+        """Unsigned LEB128 of at most ceil(width / 7) bytes; the last byte may only carry the
+        bits the width has left (a u64's tenth byte is 0 or 1). An overlong form (a last byte 0
+        after others) decodes but is not canonical."""
+        bits = WIDTH[width]
+        most = -(-bits // 7)
+        value = 0
+        for i in range(most):
+            b = self.take(1)[0]
+            value |= (b & 0x7F) << (7 * i)
             if not b & 0x80:
+                if i == most - 1 and b >> (bits - 7 * i):
+                    raise DecodeError("malformed", "varint overflows a %s" % width)
+                if i > 0 and b == 0:
+                    self.overlong = True
                 return value
-            shift += 7
-            if shift > 63:
-                raise DecodeError("varint too long")
+        raise DecodeError("malformed", "varint longer than a %s" % width)
 
-    def f64(self):
-        return struct.unpack("<d", self.take(8))[0]
-
-    def string(self):
-        return self.take(self.varint()).decode("utf-8")
-
-    def f64s(self, n):
-        return [self.f64() for _ in range(n)]
-
-    def option(self, read):
-        tag = self.u8()
-        if tag == 0:
-            return None
-        if tag == 1:
-            return read()
-        raise DecodeError("bad option tag %d" % tag)
-
-    def enum(self, names):
-        index = self.varint()
-        if index >= len(names):
-            raise DecodeError("bad enum index %d" % index)
-        return names[index]
-
-
-def state_sample(r):
-    return {
-        "robot": r.string(), "run_id": r.varint(), "k": r.varint(), "t_s": r.f64(),
-        "q_rad": r.f64s(2), "qdot_rad_s": r.f64s(2), "tau_applied_prev_nm": r.f64s(2),
-        "bound_controller": r.varint(), "send_time_ns": r.varint(),
-    }
-
-
-def command(r):
-    return {
-        "robot": r.string(), "run_id": r.varint(), "controller_id": r.varint(),
-        "k": r.varint(), "computed_from_k": r.varint(),
-        "torque_nm": r.option(lambda: r.f64s(2)), "state_send_time_ns": r.varint(),
-        "recv_time_ns": r.varint(), "send_time_ns": r.varint(),
-    }
+    def read(self, t):
+        if t == U8:
+            return self.take(1)[0]
+        if t in WIDTH:
+            return self.varint(t)
+        if t == F64:
+            return struct.unpack("<d", self.take(8))[0]
+        if t == BOOL:
+            b = self.take(1)[0]
+            if b > 1:
+                raise DecodeError("malformed", "bool byte %d" % b)
+            return b == 1
+        if t == STRING:
+            raw = self.take(self.varint(LENGTH))
+            try:
+                return raw.decode("utf-8")
+            except UnicodeDecodeError as e:
+                raise DecodeError("malformed", "string not UTF-8 (%s)" % e) from None
+        tag = t[0]
+        if tag == "array":
+            return [self.read(t[1]) for _ in range(t[2])]
+        if tag == "option":
+            b = self.take(1)[0]
+            if b == 0:
+                return None
+            if b == 1:
+                return self.read(t[1])
+            raise DecodeError("malformed", "option tag %d" % b)
+        if tag == "enum":
+            index = self.varint(U32)
+            if index >= len(t[1]):
+                raise DecodeError("malformed", "enum index %d of %d" % (index, len(t[1])))
+            return t[1][index]
+        if tag == "struct":
+            return {name: self.read(ft) for name, ft in t[1]}
+        if tag == "vec":
+            return [self.read(t[1]) for _ in range(self.varint(LENGTH))]
+        raise AssertionError("unknown type %r" % (t,))
 
 
-def controller_telemetry(r):
-    return {
-        "robot": r.string(), "run_id": r.varint(), "controller_id": r.varint(),
-        "k": r.varint(), "t_s": r.f64(), "q_ref_rad": r.f64s(2),
-        "qdot_ref_rad_s": r.f64s(2), "e_rad": r.f64s(2), "edot_rad_s": r.f64s(2), "s": r.f64s(2),
-        "eta": r.f64(), "b_hat": r.option(lambda: r.f64s(3)), "zeta": r.option(lambda: r.f64s(2)),
-        "tau_sa_nm": r.f64s(2), "delta_u_nm": r.option(lambda: r.f64s(2)), "tau_cmd_nm": r.f64s(2),
-        "compute_time_ns": r.varint(), "states_missed": r.varint(),
-        "states_rejected": r.varint(), "state_queue_drops": r.varint(),
-        "signals": [{"name": r.string(), "value": r.f64()} for _ in range(r.varint())],
-    }
+class Writer:
+    def __init__(self):
+        self.out = bytearray()
+
+    def varint(self, value, width):
+        if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value < 1 << WIDTH[width]:
+            raise ValueError("%r is not a %s" % (value, width))
+        while True:
+            b = value & 0x7F
+            value >>= 7
+            if value:
+                self.out.append(b | 0x80)
+            else:
+                self.out.append(b)
+                return
+
+    def write(self, t, v):
+        if t == U8:
+            if not isinstance(v, int) or not 0 <= v <= 255:
+                raise ValueError("%r is not a u8" % (v,))
+            self.out.append(v)
+        elif t in WIDTH:
+            self.varint(v, t)
+        elif t == F64:
+            self.out += struct.pack("<d", float(v))
+        elif t == BOOL:
+            self.out.append(1 if v else 0)
+        elif t == STRING:
+            raw = v.encode("utf-8")
+            self.varint(len(raw), LENGTH)
+            self.out += raw
+        elif t[0] == "array":
+            if len(v) != t[2]:
+                raise ValueError("%d values for an array of %d" % (len(v), t[2]))
+            for x in v:
+                self.write(t[1], x)
+        elif t[0] == "option":
+            if v is None:
+                self.out.append(0)
+            else:
+                self.out.append(1)
+                self.write(t[1], v)
+        elif t[0] == "enum":
+            self.varint(t[1].index(v), U32)
+        elif t[0] == "struct":
+            missing = [name for name, _ in t[1] if name not in v]
+            if missing:
+                raise ValueError("missing fields %s" % ", ".join(missing))
+            for name, ft in t[1]:
+                self.write(ft, v[name])
+        elif t[0] == "vec":
+            self.varint(len(v), LENGTH)
+            for x in v:
+                self.write(t[1], x)
+        else:
+            raise AssertionError("unknown type %r" % (t,))
 
 
-def plant_telemetry(r):
-    msg = {
-        "robot": r.string(), "run_id": r.varint(), "k": r.varint(), "t_s": r.f64(),
-        "tau_cmd_nm": r.f64s(2),
-        "tau_applied_nm": r.f64s(2), "command_from_k": r.option(r.varint),
-        "watchdog": r.enum(["Ok", "Tripped"]), "rtt_us": r.option(r.f64),
-        "one_way_state_us": r.option(r.f64), "one_way_cmd_us": r.option(r.f64),
-        "clock_offset_us": r.option(r.f64), "period_lateness_us": r.option(r.f64),
-        "deadline_misses": r.varint(), "late_commands": r.varint(), "timeouts": r.varint(),
-        "watchdog_trips": r.varint(),
-    }
-    names = ["malformed", "wrong_version", "wrong_robot", "non_finite", "implausible", "stale",
-             "future", "foreign_controller", "wrong_run"]
-    msg["rejected"] = {name: r.varint() for name in names}
-    msg["bound_controller"] = r.varint()
-    msg["commands_missed"] = r.varint()
-    msg["command_queue_drops"] = r.varint()
-    msg["rtt_summary"] = r.option(lambda: {
-        "count": r.varint(), "p50_us": r.f64(), "p90_us": r.f64(), "p99_us": r.f64(), "max_us": r.f64(),
-    })
-    return msg
+def max_len(kind_byte):
+    return MAX_RUN_INFO_LEN if kind_byte == KIND_BYTES["RunInfo"] else MAX_LOOP_MESSAGE_LEN
 
 
-def scenario_info(r):
-    return {
-        "duration_s": r.f64(), "control_period_s": r.f64(), "substeps": r.varint(),
-        "torque_limit_nm": r.option(r.f64), "q0_rad": r.f64s(2), "qdot0_rad_s": r.f64s(2),
-        "mode": r.enum(["Lockstep", "RealTime"]), "details_json": r.string(),
-        "scenario_toml": r.string(),
-    }
-
-
-def run_info(r):
-    return {
-        "protocol_version": r.u8(), "robot": r.string(),
-        "agent": r.enum(["Plant", "Controller", "Dashboard"]), "run_id": r.varint(),
-        "instance_id": r.varint(),
-        "scenario": r.option(lambda: scenario_info(r)), "controller": r.option(r.string),
-        "parameters_toml": r.string(), "started_time_ns": r.varint(), "software_version": r.string(),
-    }
-
-
-KINDS = {
-    1: ("StateSample", state_sample),
-    2: ("Command", command),
-    3: ("ControllerTelemetry", controller_telemetry),
-    4: ("PlantTelemetry", plant_telemetry),
-    5: ("RunInfo", run_info),
-}
-
-
-def decode(payload):
-    """Returns (kind name, message dict); raises DecodeError on anything invalid."""
-    if len(payload) < 4:
-        raise DecodeError("shorter than the envelope")
+def decode(payload, expected=None):
+    """Returns (kind name, message dict); raises DecodeError on anything a slidewire agent
+    refuses, in the order PROTOCOL.md gives. ``expected``: the kind the key carries."""
+    payload = bytes(payload)
+    if len(payload) < HEADER_LEN:
+        raise DecodeError("too_short", "%d bytes, the envelope alone is %d" % (len(payload), HEADER_LEN))
     if payload[:2] != MAGIC:
-        raise DecodeError("bad magic")
+        raise DecodeError("bad_magic", payload[:2].hex())
     if payload[2] != PROTOCOL_VERSION:
-        raise DecodeError("protocol version %d, expected %d" % (payload[2], PROTOCOL_VERSION))
-    if payload[3] not in KINDS:
-        raise DecodeError("unknown kind %d" % payload[3])
-    name, read = KINDS[payload[3]]
-    r = Reader(payload[4:])
-    msg = read(r)
+        raise DecodeError("version_mismatch",
+                          "protocol version %d, expected %d" % (payload[2], PROTOCOL_VERSION))
+    if payload[3] not in SCHEMAS:
+        raise DecodeError("unknown_kind", "kind %d" % payload[3])
+    name, schema = SCHEMAS[payload[3]]
+    if expected is not None and name != expected:
+        raise DecodeError("wrong_kind", "expected %s, got %s" % (expected, name))
+    if len(payload) > max_len(payload[3]):
+        raise DecodeError("too_long", "%d bytes, at most %d" % (len(payload), max_len(payload[3])))
+    r = Reader(payload[HEADER_LEN:])
+    msg = r.read(schema)
     if r.pos != len(r.data):
-        raise DecodeError("%d trailing bytes" % (len(r.data) - r.pos))
+        raise DecodeError("trailing_bytes", "%d bytes after the body" % (len(r.data) - r.pos))
+    if r.overlong:
+        raise DecodeError("non_canonical", "an overlong varint")
     return name, msg
 
 
-if __name__ == "__main__":
+def encode(kind, message):
+    """The one canonical encoding of ``message`` (a dict shaped as ``decode`` returns) as a
+    message of ``kind`` (its name, e.g. "Command"), envelope included."""
+    byte = KIND_BYTES[kind]
+    w = Writer()
+    w.out += MAGIC + bytes([PROTOCOL_VERSION, byte])
+    w.write(SCHEMAS[byte][1], message)
+    if len(w.out) > max_len(byte):
+        raise ValueError("%d bytes, longer than the %d a receiver decodes" % (len(w.out), max_len(byte)))
+    return bytes(w.out)
+
+
+def main(paths):
+    """The tool: each file's message (or why it is refused), as a JSON list."""
     out = []
-    for path in sys.argv[1:]:
+    for path in paths:
         with open(path, "rb") as f:
             data = f.read()
         try:
             kind, msg = decode(data)
             out.append({"kind": kind, "message": msg})
         except DecodeError as e:
-            out.append({"error": str(e)})
-    print(json.dumps(out))
+            out.append({"error": str(e), "reason": e.reason})
+    return out
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(sys.argv[1:])))

@@ -33,7 +33,7 @@ pub enum KeyError {
     Prefix(String),
     /// The robot id is not a single valid chunk.
     #[error(
-        "invalid robot id `{0}`: use letters, digits, `_`, `-`, `.` (not starting with `_`), e.g. `arm1`"
+        "invalid robot id `{0}`: use up to 64 letters, digits, `_`, `-`, `.` (not starting with `_`), e.g. `arm1`"
     )]
     Robot(String),
 }
@@ -51,9 +51,12 @@ pub fn validate_prefix(prefix: &str) -> Result<(), KeyError> {
     }
 }
 
+/// Longest robot id, bytes (it is a key chunk, a recording path and a field of every message).
+pub const MAX_ROBOT_ID_LEN: usize = 64;
+
 /// Checks a robot id.
 pub fn validate_robot(robot: &str) -> Result<(), KeyError> {
-    if valid_chunk(robot) && !robot.starts_with('_') {
+    if valid_chunk(robot) && !robot.starts_with('_') && robot.len() <= MAX_ROBOT_ID_LEN {
         Ok(())
     } else {
         Err(KeyError::Robot(robot.to_owned()))

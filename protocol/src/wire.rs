@@ -46,7 +46,22 @@ pub enum MessageKind {
     RunInfo = 5,
 }
 
+/// Longest loop message (kinds 1–4), bytes with the envelope. The largest a valid one can be is
+/// a `ControllerTelemetry` with a 64-byte robot id and eight 32-byte signals, about 650 bytes.
+pub const MAX_LOOP_MESSAGE_LEN: usize = 1024;
+/// Longest `RunInfo`, bytes with the envelope: a scenario of
+/// [`MAX_SCENARIO_TOML`](crate::plausible::MAX_SCENARIO_TOML) and 1 MiB for the rest.
+pub const MAX_RUN_INFO_LEN: usize = crate::plausible::MAX_SCENARIO_TOML + (1 << 20);
+
 impl MessageKind {
+    /// The longest payload of this kind a receiver decodes (longer ones are refused unread).
+    pub const fn max_len(self) -> usize {
+        match self {
+            Self::RunInfo => MAX_RUN_INFO_LEN,
+            _ => MAX_LOOP_MESSAGE_LEN,
+        }
+    }
+
     fn from_byte(b: u8) -> Option<Self> {
         Some(match b {
             1 => Self::State,
@@ -125,6 +140,16 @@ pub enum DecodeError {
         /// postcard's reason.
         reason: String,
     },
+    /// Longer than any valid message of its kind ([`MessageKind::max_len`]).
+    #[error("{kind:?} message of {len} bytes, longer than the {max} any valid one can be")]
+    TooLong {
+        /// Declared kind.
+        kind: MessageKind,
+        /// Length received.
+        len: usize,
+        /// [`MessageKind::max_len`].
+        max: usize,
+    },
     /// The body decoded, but not from its one canonical encoding (an overlong varint, say).
     #[error("non-canonical {kind:?} encoding (an overlong varint or similar); re-encode it")]
     NonCanonical {
@@ -159,6 +184,14 @@ pub fn encode_into<M: WireMessage>(msg: &M, buf: &mut Vec<u8>) -> Result<(), Enc
     buf.push(M::KIND as u8);
     let taken = std::mem::take(buf);
     match postcard::to_extend(msg, taken) {
+        Ok(full) if full.len() > M::KIND.max_len() => Err(EncodeError {
+            kind: M::KIND,
+            reason: format!(
+                "{} bytes, longer than the {} a receiver decodes (a robot id or a scenario too long?)",
+                full.len(),
+                M::KIND.max_len()
+            ),
+        }),
         Ok(full) => {
             *buf = full;
             Ok(())
@@ -193,6 +226,9 @@ pub fn decode<M: WireMessage>(bytes: &[u8]) -> Result<M, DecodeError> {
     let kind = peek_kind(bytes)?;
     if kind != M::KIND {
         return Err(DecodeError::WrongKind { expected: M::KIND, found: kind });
+    }
+    if bytes.len() > kind.max_len() {
+        return Err(DecodeError::TooLong { kind, len: bytes.len(), max: kind.max_len() });
     }
     let body = &bytes[HEADER_LEN..];
     let msg = match postcard::take_from_bytes::<M>(body) {

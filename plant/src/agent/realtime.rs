@@ -87,9 +87,11 @@ pub(super) fn run_real_time(
             let Some(cmd) = state.admit(&sample.payload().to_bytes()) else { continue };
             if state.in_link.is_ideal() {
                 state.account(&cmd, arrival);
-                // Only a command with a torque feeds the watchdog: "no command yet" answers
-                // prove a controller is alive, not that the arm is controlled.
-                if cmd.torque_nm.is_some() && watchdog.feed(now) == Some(WatchdogEvent::Recovered) {
+                // Only a fresh command with a torque feeds the watchdog: "no command yet"
+                // answers prove a controller is alive, not that the arm is controlled.
+                if cmd.torque_nm.is_some()
+                    && watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
+                {
                     info!(robot = config.keys.robot(), k, "commands are back: watchdog recovered");
                 }
                 if cmd.torque_nm.is_some() {
@@ -102,7 +104,9 @@ pub(super) fn run_real_time(
         let released_ns = now_unix_ns();
         while let Some(cmd) = state.in_link.pop_due(now) {
             state.account(&cmd, released_ns);
-            if cmd.torque_nm.is_some() && watchdog.feed(now) == Some(WatchdogEvent::Recovered) {
+            if cmd.torque_nm.is_some()
+                && watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
+            {
                 info!(robot = config.keys.robot(), k, "commands are back: watchdog recovered");
             }
             if cmd.torque_nm.is_some()

@@ -1,0 +1,79 @@
+"""The Python codec against the protocol's test vectors (../vectors/v3.json), which the Rust
+codec is checked against too (protocol/tests/vectors.rs runs this file).
+
+Standard library only: ``python3 test_slidewire_wire.py`` or ``python3 -m pytest`` here.
+"""
+
+import json
+import math
+import os
+import tempfile
+import unittest
+
+import slidewire_wire as wire
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+with open(os.path.join(HERE, "..", "vectors", "v3.json")) as f:
+    VECTORS = json.load(f)
+
+
+def same(a, b):
+    """Equal as decoded values: floats by their bits (0.0 and -0.0 differ, NaN equals NaN)."""
+    if isinstance(a, float) or isinstance(b, float):
+        return isinstance(a, (int, float)) and isinstance(b, (int, float)) and (
+            math.copysign(1.0, a) == math.copysign(1.0, b) and (a == b or a != a and b != b))
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(map(same, a, b))
+    return a == b
+
+
+class Vectors(unittest.TestCase):
+    def test_the_file_is_this_version(self):
+        self.assertEqual(VECTORS["protocol_version"], wire.PROTOCOL_VERSION)
+        kinds = {v["kind"] for v in VECTORS["valid"]}
+        self.assertEqual(kinds, {name for name, _ in wire.SCHEMAS.values()})
+
+    def test_every_valid_vector_decodes_to_its_message(self):
+        for v in VECTORS["valid"]:
+            with self.subTest(v["name"]):
+                kind, msg = wire.decode(bytes.fromhex(v["hex"]), expected=v["kind"])
+                self.assertEqual(kind, v["kind"])
+                self.assertTrue(same(msg, v["message"]), "%r\n!=\n%r" % (msg, v["message"]))
+
+    def test_every_valid_message_encodes_to_its_vector(self):
+        for v in VECTORS["valid"]:
+            with self.subTest(v["name"]):
+                self.assertEqual(wire.encode(v["kind"], v["message"]).hex(), v["hex"])
+
+    def test_every_invalid_vector_is_refused_for_its_reason(self):
+        for v in VECTORS["invalid"]:
+            with self.subTest(v["name"]):
+                with self.assertRaises(wire.DecodeError) as caught:
+                    wire.decode(bytes.fromhex(v["hex"]), expected=v["expected"])
+                self.assertEqual(caught.exception.reason, v["error"], str(caught.exception))
+
+    def test_the_encoder_refuses_what_no_receiver_decodes(self):
+        msg = dict(VECTORS["valid"][0]["message"], robot="a" * 2000)
+        with self.assertRaises(ValueError):
+            wire.encode("StateSample", msg)
+        with self.assertRaises(ValueError):
+            wire.encode("StateSample", dict(VECTORS["valid"][0]["message"], k=1 << 64))
+        with self.assertRaises(ValueError):
+            wire.encode("StateSample", dict(VECTORS["valid"][0]["message"], k=-1))
+
+    def test_the_tool_prints_messages_and_refusals(self):
+        with tempfile.TemporaryDirectory() as d:
+            paths = []
+            for v in (VECTORS["valid"][0], VECTORS["invalid"][0]):
+                paths.append(os.path.join(d, v["name"]))
+                with open(paths[-1], "wb") as f:
+                    f.write(bytes.fromhex(v["hex"]))
+            out = wire.main(paths)
+        self.assertEqual(out[0]["kind"], VECTORS["valid"][0]["kind"])
+        self.assertEqual(out[1]["reason"], VECTORS["invalid"][0]["error"])
+
+
+if __name__ == "__main__":
+    unittest.main()
