@@ -278,6 +278,12 @@ pub async fn dashboard(
     if report.late_run_messages > 0 {
         println!("{} late messages of an ended run were dropped", report.late_run_messages);
     }
+    if report.unconfirmed_run_messages > 0 {
+        println!(
+            "{} messages of runs the plant did not confirm were refused (see the recording's events)",
+            report.unconfirmed_run_messages
+        );
+    }
     if output.path().is_some() {
         let p = &report.output;
         println!("wrote {p} (open it with `rerun {p}`)");

@@ -325,6 +325,95 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// A run id in a message is a claim: states of made-up runs, forged into the bus while a real
+/// run is recorded, start no new recording. The dashboard holds them, asks the plant, refuses
+/// them when the plant's run description names its own run, counts them and notes each in the
+/// recording's events; the real run is recorded whole into the one file.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
+    use slidewire_protocol::{StateSample, encode, fresh_id};
+    let dir = temp_dir("rec-forged-run");
+    let rrd = dir.join("forged.rrd");
+    let scenario = Scenario::paper().with_duration(2.0);
+    let robot = format!("forged-run-{}", NEXT.fetch_add(1, Ordering::Relaxed));
+    let prefix = format!("slidewire-forged-{}", std::process::id());
+    let keys = Keys::new(&prefix, &robot).unwrap();
+    let (mut plant, mut controller) = agent_configs(
+        &scenario,
+        &keys,
+        ControllerKind::Anfsmc.law(),
+        ParamSet::defaults(),
+        LoopMode::Lockstep,
+    );
+    plant.wait_for_dashboard = true;
+    controller.wait_for_dashboard = true;
+    let handle = start_pair(plant, controller, Arc::new(AtomicBool::new(false))).await.unwrap();
+    // The forger reads the live states through the plant and is connected to by the dashboard.
+    let forger = slidewire::harness::session::open_session(&SessionOptions {
+        listen: vec!["tcp/127.0.0.1:0".into()],
+        connect: handle.plant_endpoints.clone(),
+        ..SessionOptions::default()
+    })
+    .await
+    .unwrap();
+    let mut endpoints = handle.plant_endpoints.clone();
+    endpoints.extend(handle.controller_endpoints.iter().cloned());
+    endpoints.extend(slidewire::harness::session::locators(&forger).await);
+    let states = forger.declare_subscriber(keys.state()).await.unwrap();
+    let publisher = forger.declare_publisher(keys.state()).await.unwrap();
+    let dashboard = start_dashboard(
+        endpoints,
+        &prefix,
+        Output::File(rrd.clone()),
+        "forged",
+        &Registry::paper(),
+    )
+    .await
+    .unwrap();
+    let live = loop {
+        let s = tokio::time::timeout(Duration::from_secs(60), states.recv_async())
+            .await
+            .expect("no state")
+            .unwrap();
+        let s: StateSample = decode(&s.payload().to_bytes()).unwrap();
+        if s.k >= 200 {
+            break s;
+        }
+    };
+    drop(states);
+    const FORGED: u64 = 5;
+    for _ in 0..FORGED {
+        let forged = StateSample { run_id: fresh_id(), ..live.clone() };
+        publisher.put(encode(&forged).unwrap()).await.unwrap();
+    }
+    let outcome =
+        tokio::time::timeout(Duration::from_secs(120), handle.join()).await.unwrap().unwrap();
+    assert_eq!(outcome.controller.steps, 2_000);
+    let (recording, report) = dashboard
+        .finish(vec![Expected {
+            robot: robot.clone(),
+            state: Some(1999),
+            command: Some(1999),
+            controller_telemetry: Some(1999),
+            plant_telemetry: Some(1999),
+        }])
+        .await
+        .unwrap();
+    assert!(report.earlier_recordings.is_empty(), "a forged run id started a new recording");
+    assert_eq!(report.unconfirmed_run_messages, FORGED, "every forged state refused and counted");
+    let acc = &recording.accounting[robot.as_str()];
+    assert_eq!((acc.state.received, acc.gaps()), (2000, 0));
+    assert!(rerun_cli(&["rrd", "verify", rrd.to_str().unwrap()]).status.success());
+    let seen = inspect(&rrd, &[&robot]);
+    assert_eq!(seen["entities"][format!("/{robot}/joints/q")]["rows"], 2000);
+    let events = seen["robots"][robot.as_str()]["events"].as_array().unwrap();
+    let refusals =
+        events.iter().filter(|e| e.as_str().unwrap().contains("refused 1 message")).count();
+    assert_eq!(refusals as u64, FORGED, "each forged run noted in the recording: {events:?}");
+    let _ = forger.close().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 static NEXT: AtomicU64 = AtomicU64::new(0);
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -4,7 +4,7 @@
 
 For each robot: rows, first/last and distinct sample indices per entity, the metrics the
 recorded signals imply (IAE from joints/e, ECI and AICE from joints/tau_applied, per joint,
-ordered by sample), and the recording properties of its agents. Uses `RrdReader.stream()`, which also reads
+ordered by sample), the recording properties of its agents and the texts of its events. Uses `RrdReader.stream()`, which also reads
 files cut short by a kill (no footer). Also: the points of every static `…/surface` line strip
 (the phase planes' s = 0), and for each blueprint in the file its views with their name,
 class, origin and properties (`bounds` of a 2D view, `y_range` of a time series, `history`: a visible time
@@ -64,6 +64,7 @@ def main():
     rows = collections.Counter()
     samples = collections.defaultdict(list)
     values = collections.defaultdict(list)
+    texts = collections.defaultdict(list)
     static_entities = set()
     for chunk in store.stream():
         entity = chunk.entity_path
@@ -75,6 +76,9 @@ def main():
         names = batch.schema.names
         if "sample" in names:
             samples[entity].extend(batch.column("sample").to_pylist())
+        for n in names:
+            if n.endswith("TextLog:text"):
+                texts[entity].extend(first(t) for t in batch.column(n).to_pylist() if t is not None)
         scalar_cols = [n for n in names if n.endswith("Scalars:scalars")]
         if scalar_cols and "sample" in names:
             for k, v in zip(batch.column("sample").to_pylist(), batch.column(scalar_cols[0]).to_pylist()):
@@ -132,7 +136,7 @@ def main():
                 props[agent] = {c.split(":")[-1]: first(df[c].iloc[0]) for c in df.columns if c.startswith("property:")}
             except Exception as exc:  # the entity is missing
                 props[agent] = {"error": str(exc)}
-        out["robots"][robot] = {"metrics": metrics, "properties": props}
+        out["robots"][robot] = {"metrics": metrics, "properties": props, "events": texts.get(f"/{robot}/events", [])}
     print(json.dumps(out))
 
 

@@ -2,21 +2,26 @@
 //! to the [`Recorder`]; undecodable payloads are counted (and logged as rate-limited events), and
 //! the run descriptions of a robot are asked for when it first appears or an agent comes alive.
 //!
-//! Runs: every sampled message names its run. The first message of a new run of a robot already
-//! recorded (a restarted plant) is handed back as [`Handled::NewRun`]: the agent then starts a
-//! new recording and dispatches it again. Late messages of a run that ended are dropped and
-//! counted, never recorded as out of order into the new one.
+//! Runs: every sampled message names its run, but a run id in a message is a claim, not proof.
+//! Messages of a new run of a robot already recorded (a restarted plant, or a forger) are held,
+//! and the plant's run description is asked for; when it confirms the run, the held messages are
+//! handed back as [`Handled::NewRun`] (the agent starts a new recording and dispatches them
+//! again); when it describes another run, they are refused, counted
+//! ([`Dispatch::unconfirmed`]) and noted in the recording, and so is every later message of that
+//! run. Held messages the plant never confirms within [`PENDING_TIMEOUT`] are dropped and
+//! counted the same way (a later message of that run asks again). Late messages of a run that
+//! ended are dropped and counted, never recorded as out of order into the new one.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use slidewire_protocol::keys::{self, Topic};
 use slidewire_protocol::plausible::check_run_info;
 use slidewire_protocol::session::fetch_run_info;
 use slidewire_protocol::{
-    Command, ControllerTelemetry, PlantTelemetry, StateSample, decode, id_hex,
+    AgentKind, Command, ControllerTelemetry, PlantTelemetry, RunInfo, StateSample, decode, id_hex,
 };
-use tracing::{debug, warn};
+use tracing::{debug, info, warn};
 
 use super::DashboardConfig;
 use super::queue::{Event, QueueTx};
@@ -31,6 +36,26 @@ const MALFORMED_EVENTS_FIRST: u64 = 10;
 /// After the first few, one malformed payload in this many is logged as an event.
 const MALFORMED_EVENT_EVERY: u64 = 1000;
 
+/// How long messages of an unconfirmed new run are held for the plant's run description.
+pub(super) const PENDING_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// Most messages of unconfirmed runs held per robot (1.6 s of the four streams of a lockstep
+/// loop at 10 000 steps/s; the plant's answer takes milliseconds); more are refused.
+const PENDING_MESSAGES: usize = 1 << 16;
+
+/// Most refused run ids remembered (a forger drawing ids at random cannot grow it without
+/// bound; one forgotten is asked about again).
+const REFUSED_RUNS: usize = 1024;
+
+/// Messages of new runs of one robot, held until the plant confirms one of them.
+struct Pending {
+    /// Per run: when its first message came, and its messages in arrival order.
+    runs: BTreeMap<u64, (Instant, Vec<Event>)>,
+    /// Messages held, over all runs.
+    held: usize,
+    /// When the run description was last asked for.
+    asked_at: Instant,
+}
 /// Hands queued events to the recorder.
 pub(super) struct Dispatch<'a> {
     config: &'a DashboardConfig,
@@ -47,21 +72,27 @@ pub(super) struct Dispatch<'a> {
     ended: BTreeSet<u64>,
     /// Messages of ended runs that arrived late, dropped.
     late: u64,
+    /// Messages of new runs waiting for the plant's confirmation, per robot.
+    pending: BTreeMap<String, Pending>,
+    /// Runs the plant did not confirm (oldest first): their messages are refused.
+    refused: std::collections::VecDeque<u64>,
+    /// Messages of runs the plant did not confirm, refused.
+    unconfirmed: u64,
 }
 
 /// What became of one event.
 pub(super) enum Handled {
     /// Recorded (or refused and counted).
     Done,
-    /// The first message of a new run of a robot already recorded: start a new recording, then
-    /// dispatch the event again.
+    /// The plant confirmed a new run of a robot already recorded: start a new recording, then
+    /// dispatch these events again (its run description, then the messages held for it).
     NewRun {
         /// Robot id.
         robot: String,
         /// The new run.
         run_id: u64,
-        /// The event, to dispatch again.
-        event: Event,
+        /// The events, to dispatch again in order.
+        events: Vec<Event>,
     },
 }
 
@@ -108,6 +139,134 @@ impl<'a> Dispatch<'a> {
             runs: BTreeMap::new(),
             ended: BTreeSet::new(),
             late: 0,
+            pending: BTreeMap::new(),
+            refused: std::collections::VecDeque::new(),
+            unconfirmed: 0,
+        }
+    }
+
+    /// Messages of runs the plant did not confirm, refused so far.
+    pub(super) fn unconfirmed(&self) -> u64 {
+        self.unconfirmed
+    }
+
+    /// Holds `event` (a message of the unconfirmed run `run_id` of `robot`) until the plant's run
+    /// description says whether that run is its own; asks for it with the first one held.
+    fn hold(&mut self, robot: &str, run_id: u64, event: Event) {
+        let now = Instant::now();
+        if !self.pending.contains_key(robot) {
+            info!(robot, "messages of a new run {}: asking the plant", id_hex(run_id));
+            self.pending.insert(
+                robot.to_owned(),
+                Pending { runs: BTreeMap::new(), held: 0, asked_at: now },
+            );
+            self.ask_info(robot, true);
+        }
+        let Some(p) = self.pending.get_mut(robot) else { return };
+        if p.held >= PENDING_MESSAGES {
+            self.unconfirmed += 1;
+            return;
+        }
+        p.held += 1;
+        p.runs.entry(run_id).or_insert_with(|| (now, Vec::new())).1.push(event);
+    }
+
+    /// Refuses the held messages of `runs` of `robot` (`why`), noting it in the recording.
+    fn refuse_runs(
+        &mut self,
+        recorder: &mut Recorder,
+        robot: &str,
+        runs: BTreeMap<u64, (Instant, Vec<Event>)>,
+        why: &str,
+        remember: bool,
+    ) {
+        for (run_id, (_, events)) in runs {
+            self.unconfirmed += events.len() as u64;
+            if remember {
+                if self.refused.len() >= REFUSED_RUNS {
+                    self.refused.pop_front();
+                }
+                self.refused.push_back(run_id);
+            }
+            let text = format!(
+                "refused {} message(s) of run {}: {why} (a forged run id, or a second plant for this robot)",
+                events.len(),
+                id_hex(run_id)
+            );
+            warn!(robot, "{text}");
+            if let Err(e) = recorder.event(robot, None, "WARN", &text) {
+                warn!("recording failed: {e}");
+            }
+        }
+    }
+
+    /// The plant of `robot` described its run `info` (answering a query sent at `asked_at`):
+    /// the held run it names is confirmed, the others held since before the query are refused.
+    fn resolve(
+        &mut self,
+        recorder: &mut Recorder,
+        info: Box<RunInfo>,
+        asked_at: Instant,
+    ) -> Option<Handled> {
+        let (robot, run_id) = (info.robot.clone(), info.run_id);
+        let p = self.pending.get_mut(&robot)?;
+        if let Some((_, events)) = p.runs.remove(&run_id) {
+            // Every other run held is not the plant's.
+            let rest = std::mem::take(&mut p.runs);
+            self.pending.remove(&robot);
+            let why = format!("the plant's run is {}", id_hex(run_id));
+            self.refuse_runs(recorder, &robot, rest, &why, true);
+            let mut replay = vec![Event::Info { info, asked_at }];
+            replay.extend(events);
+            return Some(Handled::NewRun { robot, run_id, events: replay });
+        }
+        // The plant runs another run: refuse what was held since before it was asked.
+        let (answered, later): (BTreeMap<_, _>, BTreeMap<_, _>) =
+            std::mem::take(&mut p.runs).into_iter().partition(|(_, (first, _))| *first <= asked_at);
+        p.held = later.values().map(|(_, e)| e.len()).sum();
+        p.runs = later;
+        let again = !p.runs.is_empty();
+        if again {
+            p.asked_at = Instant::now();
+        } else {
+            self.pending.remove(&robot);
+        }
+        let why = format!("the plant's run is {}", id_hex(info.run_id));
+        self.refuse_runs(recorder, &robot, answered, &why, true);
+        if again {
+            self.ask_info(&robot, true);
+        }
+        // The description itself is recorded as usual (the caller).
+        None
+    }
+
+    /// Drops what was held longer than [`PENDING_TIMEOUT`] without the plant's word (counted;
+    /// a later message of such a run asks again).
+    pub(super) fn expire(&mut self, recorder: &mut Recorder, now: Instant) {
+        let stale: Vec<String> = self
+            .pending
+            .iter()
+            .filter(|(_, p)| now.saturating_duration_since(p.asked_at) > PENDING_TIMEOUT)
+            .map(|(r, _)| r.clone())
+            .collect();
+        for robot in stale {
+            if let Some(p) = self.pending.remove(&robot) {
+                let why = format!("its plant did not confirm it within {PENDING_TIMEOUT:?}");
+                self.refuse_runs(recorder, &robot, p.runs, &why, false);
+            }
+        }
+    }
+
+    /// The recording ends: what is still held was never confirmed.
+    pub(super) fn abandon_pending(&mut self, recorder: &mut Recorder) {
+        for (robot, p) in std::mem::take(&mut self.pending) {
+            self.refuse_runs(
+                recorder,
+                &robot,
+                p.runs,
+                "the recording ended before the plant confirmed it",
+                false,
+            );
         }
     }
 
@@ -144,6 +303,7 @@ impl<'a> Dispatch<'a> {
         let (session, queue) = (self.session.clone(), self.queue.clone());
         let selector = format!("{}/{robot}/info/*", self.config.prefix);
         let robot = robot.to_owned();
+        let asked_at = Instant::now();
         let _ = std::thread::Builder::new().name("dashboard-info".into()).spawn(move || {
             match fetch_run_info(&session, &selector, INFO_QUERY_TIMEOUT) {
                 Ok(replies) => {
@@ -151,7 +311,9 @@ impl<'a> Dispatch<'a> {
                         // Only a plausible description of this robot, from the agent it claims
                         // to be (its lengths, limits and period are drawn and recorded).
                         match r.map(|info| (check_run_info(&info, &robot, info.agent), info)) {
-                            Ok((Ok(()), info)) => queue.push(Event::Info(Box::new(info))),
+                            Ok((Ok(()), info)) => {
+                                queue.push(Event::Info { info: Box::new(info), asked_at })
+                            }
                             Ok((Err(e), _)) => {
                                 warn!("ignoring an implausible run description on {selector}: {e}")
                             }
@@ -214,10 +376,14 @@ impl<'a> Dispatch<'a> {
                         self.late += 1;
                         return Handled::Done;
                     }
+                    if self.refused.contains(&run_id) {
+                        self.unconfirmed += 1;
+                        return Handled::Done;
+                    }
                     match self.runs.get(&robot) {
                         Some(&current) if current != run_id => {
-                            let event = Event::Sample { key, bytes, arrival_ns };
-                            return Handled::NewRun { robot, run_id, event };
+                            self.hold(&robot, run_id, Event::Sample { key, bytes, arrival_ns });
+                            return Handled::Done;
                         }
                         Some(_) => {}
                         None => {
@@ -271,8 +437,18 @@ impl<'a> Dispatch<'a> {
                 recorder.event(&robot, None, if alive { "INFO" } else { "WARN" }, &text)
             }
             // A late description of a run that ended does not describe the new one.
-            Event::Info(info) if self.ended.contains(&info.run_id) => Ok(()),
-            Event::Info(info) => recorder.run_info(&info),
+            Event::Info { info, .. } if self.ended.contains(&info.run_id) => Ok(()),
+            // The plant's word on runs held for its confirmation.
+            Event::Info { info, asked_at }
+                if info.agent == AgentKind::Plant && self.pending.contains_key(&info.robot) =>
+            {
+                let recorded = (*info).clone();
+                if let Some(new_run) = self.resolve(recorder, info, asked_at) {
+                    return new_run;
+                }
+                recorder.run_info(&recorded)
+            }
+            Event::Info { info, .. } => recorder.run_info(&info),
         };
         if let Err(err) = result {
             warn!("recording failed: {err}");

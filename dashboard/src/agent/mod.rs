@@ -188,7 +188,7 @@ pub fn run_dashboard(
         match rx.recv_timeout(wait) {
             Ok(e) => {
                 handled += 1;
-                if let Handled::NewRun { robot, run_id, event } = dispatch.handle(&mut recorder, e)
+                if let Handled::NewRun { robot, run_id, events } = dispatch.handle(&mut recorder, e)
                 {
                     let closing = run_output(&config.output, recordings).describe();
                     recordings += 1;
@@ -209,12 +209,15 @@ pub fn run_dashboard(
                         format!("{robot}: run ended, a new one continues in {}\n", next.describe());
                     closed.push((closing, old.finish(&line)?));
                     dispatch.start_recording(&robot, run_id);
-                    let _ = dispatch.handle(&mut recorder, event);
+                    for event in events {
+                        let _ = dispatch.handle(&mut recorder, event);
+                    }
                 }
             }
             Err(RecvTimeoutError::Timeout) => {}
             Err(RecvTimeoutError::Disconnected) => break,
         }
+        dispatch.expire(&mut recorder, Instant::now());
         if Instant::now() >= next_flush {
             // How far behind the recorder is (messages queued, not yet logged).
             max_depth = max_depth.max(queue.queued().saturating_sub(handled));
@@ -231,6 +234,7 @@ pub fn run_dashboard(
         // A new run this late is not worth a new file: its first messages are left out.
         let _ = dispatch.handle(&mut recorder, e);
     }
+    dispatch.abandon_pending(&mut recorder);
     let queue_drops = queue.dropped();
     let malformed = dispatch.malformed();
     let line = report::dashboard_line(queue_drops, malformed, max_depth, None);
@@ -241,6 +245,7 @@ pub fn run_dashboard(
         output: output.describe(),
         earlier_recordings: closed,
         late_run_messages: dispatch.late(),
+        unconfirmed_run_messages: dispatch.unconfirmed(),
         accounting,
         queue_drops,
         malformed,

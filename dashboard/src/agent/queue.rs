@@ -7,6 +7,7 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
+use std::time::Instant;
 
 use slidewire_protocol::RunInfo;
 
@@ -17,8 +18,13 @@ pub(super) enum Event {
     Sample { key: String, bytes: Vec<u8>, arrival_ns: u64 },
     /// An agent's liveliness token appeared (`alive`) or went away.
     Alive { key: String, alive: bool },
-    /// A run description answered to the agent's query.
-    Info(Box<RunInfo>),
+    /// A run description answered to the agent's query sent at `asked_at`.
+    Info {
+        /// The description.
+        info: Box<RunInfo>,
+        /// When the query was sent: the answer says nothing of runs first seen after it.
+        asked_at: Instant,
+    },
 }
 
 /// Events that went through the queue, and those dropped because it was full.

@@ -13,6 +13,9 @@ pub struct DashboardReport {
     pub earlier_recordings: Vec<(String, BTreeMap<String, RobotAccounting>)>,
     /// Messages of a run that had ended, arrived after the new one started: dropped.
     pub late_run_messages: u64,
+    /// Messages of a run the plant did not confirm (a forged run id, a second plant, or a new
+    /// run whose description never came): refused, each noted in the recording's events.
+    pub unconfirmed_run_messages: u64,
     /// Samples, gaps and disorder per robot and stream (of the last recording).
     pub accounting: BTreeMap<String, RobotAccounting>,
     /// Samples dropped because the queue was full (the recorder could not keep up).
