@@ -237,6 +237,11 @@ enum Command {
         /// Keep running when the plant leaves (serve its next run: the law starts afresh).
         #[arg(long)]
         stay: bool,
+        /// Without --stay: how long a plant that left mid-run (a router restart, a network cut)
+        /// may take to come back before the controller ends (one that finished its run ends it
+        /// at once).
+        #[arg(long, value_name = "DURATION", default_value = "30s", value_parser = parse_duration)]
+        plant_grace: Duration,
         /// Hot standby: follow the states and keep the law warm (shadow commands), publish
         /// nothing until the active controller is gone, then take over.
         #[arg(long)]
@@ -784,6 +789,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             params,
             wait_for_plant,
             stay,
+            plant_grace,
             standby,
             takeover_after,
             wait_for_dashboard,
@@ -798,6 +804,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             config.params = load_params(params.as_deref(), laws)?;
             config.wait_for_plant = wait_for_plant;
             config.exit_when_plant_leaves = !stay;
+            config.plant_grace = plant_grace;
             config.standby = standby;
             config.takeover_after = takeover_after;
             config.wait_for_dashboard = wait_for_dashboard;

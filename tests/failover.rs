@@ -462,6 +462,10 @@ fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
+/// Agents behind a router ride out its restart, the controller without `--stay`: the plant's
+/// token vanishes with the route, and the controller waits `--plant-grace` for it to come back
+/// instead of ending (it used to exit unless told to stay). A plant that then leaves mid-run
+/// for good ends the controller once the grace has passed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn agents_in_client_mode_ride_out_a_router_restart() {
     let dir = temp_dir("router-restart");
@@ -491,9 +495,11 @@ async fn agents_in_client_mode_ride_out_a_router_restart() {
     ];
     plant_args.extend(client);
     let mut plant = Agent::spawn(&plant_args);
-    let mut controller_args = vec!["controller", "--robot", &robot, "-c", "anfsmc", "--stay"];
+    let mut controller_args =
+        vec!["controller", "--robot", &robot, "-c", "anfsmc", "--plant-grace", "15s"];
     controller_args.extend(client);
-    let _controller = Agent::spawn(&controller_args);
+    let controller_log = dir.join("controller.log");
+    let mut controller = Agent::spawn_logging(&controller_args, "info", Some(&controller_log));
     let keys = Keys::new("slidewire", &robot).unwrap();
     let mut opts = SessionOptions::connecting([router_ep.clone()]);
     opts.mode = Some(slidewire_protocol::session::Mode::Client);
@@ -510,8 +516,14 @@ async fn agents_in_client_mode_ride_out_a_router_restart() {
         controlled(t) && t.k > before.k + 500 && t.watchdog_trips >= 1
     });
     obs.wait_for("steady control again", &|t| t.k > back.k + 500 && controlled(t));
+    let log = || std::fs::read_to_string(&controller_log).unwrap_or_default();
+    assert!(log().contains("the plant left mid-run"), "{}", log());
+    assert!(log().contains("the plant is back"), "{}", log());
     plant.interrupt();
     assert!(plant.wait(Duration::from_secs(60)), "the plant did not stop cleanly");
+    // Gone mid-run for good: the controller ends after its grace, by itself.
+    assert!(controller.wait(Duration::from_secs(90)), "the controller failed: {}", log());
+    assert!(log().contains("the plant did not come back within 15s"), "{}", log());
     let n = &json(&report)["network"];
     // The gap ran on the safe torque and was counted.
     assert!(n["watchdog_trips"].as_u64().unwrap() >= 1, "{n}");

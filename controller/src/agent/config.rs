@@ -27,8 +27,13 @@ pub struct ControllerAgentConfig {
     pub telemetry: bool,
     /// How long to wait for the plant's run description before giving up.
     pub wait_for_plant: Duration,
-    /// Stop when the plant's liveliness token goes away (after it was seen).
+    /// Stop when the plant's liveliness token goes away (after it was seen): at once when the
+    /// plant's run was complete, after [`plant_grace`](Self::plant_grace) when it left mid-run.
     pub exit_when_plant_leaves: bool,
+    /// How long a plant that left mid-run (a router restart, a network cut: its token vanishes
+    /// with the route) may take to come back before the controller ends. A plant back within
+    /// it is served, its run continued or a new one.
+    pub plant_grace: Duration,
     /// Who answers the states: zenoh's receive callback ([`LoopWait::Callback`], the default:
     /// the fastest answer in every benchmark run of `README.md`, Speed, once the plant no longer
     /// waits in its own callback), or a thread of the controller's own waiting as the policy
@@ -61,6 +66,7 @@ impl ControllerAgentConfig {
             telemetry: true,
             wait_for_plant: Duration::from_secs(30),
             exit_when_plant_leaves: true,
+            plant_grace: Duration::from_secs(30),
             wait_for_dashboard: false,
             wait: LoopWait::Callback,
             standby: false,

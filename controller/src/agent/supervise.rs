@@ -47,6 +47,9 @@ pub(super) struct Supervisor<'a> {
     pub(super) scenario: ScenarioInfo,
     plant_seen: bool,
     refused: Option<(u64, Instant)>,
+    /// When the plant left mid-run (it has [`plant_grace`](ControllerAgentConfig::plant_grace)
+    /// to come back).
+    left_at: Option<Instant>,
 }
 
 impl<'a> Supervisor<'a> {
@@ -66,6 +69,7 @@ impl<'a> Supervisor<'a> {
             scenario,
             plant_seen: false,
             refused: None,
+            left_at: None,
         }
     }
 
@@ -99,17 +103,39 @@ impl<'a> Supervisor<'a> {
         match event {
             Ok(Some(s)) if s.kind() == SampleKind::Put => {
                 self.plant_seen = true;
-                // A plant (re)started: learn its run before its first state arrives.
+                if self.left_at.take().is_some() {
+                    info!(robot = self.config.keys.robot(), "the plant is back");
+                }
+                // A plant (re)started, or came back: learn its run before its first state.
                 self.follow_plant(None)?;
             }
             Ok(Some(_)) => {
-                info!(robot = self.config.keys.robot(), "the plant left");
-                if self.config.exit_when_plant_leaves && self.plant_seen {
+                let robot = self.config.keys.robot();
+                if !(self.config.exit_when_plant_leaves && self.plant_seen) {
+                    info!(robot, "the plant left");
+                } else if self.lock()?.run_complete() {
+                    info!(robot, "the plant left at the end of its run");
                     return Ok(true);
+                } else {
+                    warn!(
+                        robot,
+                        "the plant left mid-run: waiting up to {:?} for it to come back (--plant-grace)",
+                        self.config.plant_grace
+                    );
+                    self.left_at = Some(Instant::now());
                 }
             }
             Ok(None) => {}
             Err(_) => return Ok(true),
+        }
+        if let Some(at) = self.left_at
+            && at.elapsed() >= self.config.plant_grace
+        {
+            warn!(
+                robot = self.config.keys.robot(),
+                "the plant did not come back within {:?}: ending", self.config.plant_grace
+            );
+            return Ok(true);
         }
         let pending = self.lock()?.pending_run();
         if let Some(run) = pending {
