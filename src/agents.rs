@@ -157,7 +157,7 @@ pub async fn controller(
     })
     .await??;
     println!(
-        "controller {}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} runs",
+        "controller {}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} memory adoptions, {} runs",
         report.controller_id,
         report.states_received,
         report.states_rejected,
@@ -167,6 +167,7 @@ pub async fn controller(
         report.commands_sent,
         report.injected_drops,
         report.takeovers,
+        report.memory_adoptions,
         report.runs
     );
     let _ = session.close().await;

@@ -15,7 +15,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use common::observer::Observer;
-use common::{Agent, Row, assert_bit_identical, offline_torques, read_trace, temp_dir};
+use common::{
+    Agent, Row, applied_torques, assert_bit_identical, offline_torques, read_trace, temp_dir,
+};
 use slidewire_controller::ControllerKind;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{Keys, PlantTelemetry, WatchdogState};
@@ -535,5 +537,70 @@ async fn agents_in_client_mode_ride_out_a_router_restart() {
     );
     let _ = obs.session.close().await;
     drop(router);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A hot standby that joins a lockstep run mid-way takes over from a killed primary with the
+/// primary's own memory: it adopted b̂ and ζ from the primary's telemetry (they had drifted:
+/// its own started from b̂(0), ζ(0) at its later start), so the run with the takeover is the
+/// offline run to the bit: every command the plant applied, the standby's after the kill
+/// included, is the one the primary would have sent. Lockstep failover (republish, takeover,
+/// resend) end to end, with real processes.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_standby_that_joined_mid_run_takes_over_a_lockstep_run_bit_for_bit() {
+    let dir = temp_dir("lockstep-failover");
+    let robot = robot("lsfail");
+    let trace = dir.join("plant.csv");
+    let report = dir.join("plant.json");
+    const SAMPLES: usize = 30_000;
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--saturation",
+        "50",
+        "--duration",
+        "30",
+        "--lockstep-timeout",
+        "30s",
+        "--give-up",
+        "60s",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+        report.to_str().unwrap(),
+    ]);
+    let endpoint = plant.endpoint();
+    let keys = Keys::new("slidewire", &robot).unwrap();
+    let obs = Observer::connect(&endpoint, &keys).await;
+    let args = ["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &endpoint];
+    let (primary_log, standby_log) = (dir.join("primary.log"), dir.join("standby.log"));
+    // The standby hears the primary's telemetry over a link of its own (the plant, a peer,
+    // does not route between its peers).
+    let mut primary_args = args.to_vec();
+    primary_args.extend(["--listen", "tcp/127.0.0.1:0"]);
+    let log_filter = "warn,slidewire_controller=info";
+    let mut primary = Agent::spawn_logging(&primary_args, log_filter, Some(&primary_log));
+    let primary_ep = primary.endpoint();
+    obs.wait_for("k = 1000", &|t| t.k >= 1000);
+    let mut standby_args = args.to_vec();
+    standby_args.extend(["--standby", "--connect", &primary_ep]);
+    let _standby = Agent::spawn_logging(&standby_args, log_filter, Some(&standby_log));
+    // It follows the states and has taken the primary's memory over: then the primary dies.
+    wait_for_line(&standby_log, "took over the active controller's memory");
+    obs.drain();
+    let before = obs.next();
+    assert!(before.k + 1000 < SAMPLES as u64, "the run ended before the kill: {}", before.k);
+    primary.kill();
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
+    let n = &json(&report)["network"];
+    assert_eq!(n["unbindings"].as_u64(), Some(1), "one takeover: {n}");
+    assert_eq!(n["controller_bindings"].as_u64(), Some(2), "{n}");
+    assert_eq!(n["safe_torque_periods"].as_u64(), Some(0), "{n}");
+    let offline = offline_torques(ControllerKind::AnfsmcAs, Some(50.0), SAMPLES);
+    assert_bit_identical(&applied_torques(&trace), &offline, "a lockstep takeover");
+    let _ = obs.session.close().await;
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -545,7 +545,10 @@ async fn a_forged_state_far_ahead_is_refused_and_the_real_ones_are_still_answere
     use slidewire_protocol::StateSample;
     let scenario = Scenario::paper().with_duration(2.0);
     let kind = ControllerKind::Anfsmc;
-    let (plant_cfg, controller_cfg) = configs("jump", kind, &scenario, LoopMode::Lockstep);
+    let (mut plant_cfg, controller_cfg) = configs("jump", kind, &scenario, LoopMode::Lockstep);
+    // The run starts once the forger listens (it poses as a dashboard): a 2 s lockstep run is
+    // over in well under a second, before a late subscriber would see a state.
+    plant_cfg.wait_for_dashboard = true;
     let keys = plant_cfg.keys.clone();
     let handle =
         start_pair(plant_cfg, controller_cfg, Arc::new(AtomicBool::new(false))).await.unwrap();
@@ -556,6 +559,11 @@ async fn a_forged_state_far_ahead_is_refused_and_the_real_ones_are_still_answere
     .unwrap();
     let states = forger.declare_subscriber(keys.state()).await.unwrap();
     let publisher = forger.declare_publisher(keys.state()).await.unwrap();
+    let _listening = forger
+        .liveliness()
+        .declare_token(slidewire_protocol::keys::dashboard_alive(keys.prefix(), "forger"))
+        .await
+        .unwrap();
     let live = loop {
         let s = tokio::time::timeout(Duration::from_secs(30), states.recv_async())
             .await

@@ -41,12 +41,14 @@ use std::time::{Duration, Instant};
 
 use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::keys::controller_id_of;
+use slidewire_protocol::plausible::check_signals;
 use slidewire_protocol::session::{
     Inbox, Recv, TelemetryQueue, WaitPolicy, declare_info_queryable, declare_loop_publisher,
     declare_telemetry_publisher, now_unix_ns,
 };
 use slidewire_protocol::{
-    AgentKind, LoopMode, PROTOCOL_VERSION, RunInfo, ScenarioInfo, fresh_id, id_hex,
+    AgentKind, ControllerTelemetry, LoopMode, PROTOCOL_VERSION, RunInfo, ScenarioInfo, decode,
+    fresh_id, id_hex,
 };
 use tracing::info;
 use zenoh::Wait as _;
@@ -270,6 +272,7 @@ pub fn run_controller(
     // zenoh's callback.
     let policy = if real_time_injection { Some(WaitPolicy::Park) } else { wait.policy() };
     let (tx, mut inbox) = Inbox::<Arrival>::bounded(STATE_QUEUE, policy.unwrap_or_default());
+    let standing_by = Arc::new(AtomicBool::new(config.standby));
     let core = Arc::new(Mutex::new(Responder {
         robot: keys.robot().to_owned(),
         controller_id,
@@ -292,6 +295,10 @@ pub fn run_controller(
         pending: VecDeque::new(),
         pending_run: None,
         role: if config.standby { Role::Standby } else { Role::Active },
+        standing_by: standing_by.clone(),
+        history: VecDeque::new(),
+        cannot_adopt: false,
+        heard_active: false,
         standby: config.standby,
         takeover_after: config.takeover_after.max(1),
         unbound_streak: 0,
@@ -313,6 +320,30 @@ pub fn run_controller(
                     tx.offer((sample, recv_ns));
                 } else if let Ok(mut core) = core.lock() {
                     core.on_state(&sample.payload().to_bytes(), recv_ns);
+                }
+            })
+            .wait()
+            .map_err(zerr)?
+    };
+    // A standby keeps the active controller's memory from its telemetry (decoded here, outside
+    // the lock, and only while standing by: an active controller's own echo costs a load).
+    let _peers = {
+        let core = core.clone();
+        let robot = keys.robot().to_owned();
+        session
+            .declare_subscriber(keys.controller_telemetry())
+            .callback(move |sample| {
+                if !standing_by.load(Ordering::Relaxed) {
+                    return;
+                }
+                let Ok(t) = decode::<ControllerTelemetry>(&sample.payload().to_bytes()) else {
+                    return;
+                };
+                if t.robot == robot
+                    && check_signals(&t.signals).is_ok()
+                    && let Ok(mut c) = core.lock()
+                {
+                    c.on_peer_telemetry(&t);
                 }
             })
             .wait()
@@ -416,6 +447,7 @@ pub fn run_controller(
         states_repeated: n.repeats,
         takeovers: n.takeovers,
         stand_downs: n.stand_downs,
+        memory_adoptions: n.adoptions,
         runs: n.runs,
         last_command_k: n.last_command_k,
         last_telemetry_k: n.last_telemetry_k,

@@ -24,6 +24,9 @@ pub struct ControllerRunReport {
     pub takeovers: u64,
     /// Times it stood by because the plant was bound to another controller.
     pub stand_downs: u64,
+    /// Times, standing by, it took over the active controller's memory (b̂, ζ) from its
+    /// telemetry because its own had drifted from it (once, for a standby that joined mid-run).
+    pub memory_adoptions: u64,
     /// Runs served (a restarted plant starts a new one).
     pub runs: u64,
     /// `k` of the last command published (what a recording of the run should end with).

@@ -14,6 +14,14 @@
 //! - bound to us: active;
 //! - bound to another: standby (a second controller for one robot, or a returning primary,
 //!   stands by instead of fighting);
+//!
+//! A standby's memory (b̂, ζ) is the active controller's: it keeps the states it stepped for
+//! the last [`HISTORY`] samples, and when the active controller's telemetry for one of them
+//! reports estimates other than those it used there, it [adopts](Controller::adopt) them and
+//! steps the states since again ([`Responder::on_peer_telemetry`]). Its shadow command, the one
+//! it sends at a takeover, is then the active controller's own to the bit (a standby that
+//! joined mid-run would otherwise integrate its estimates from its own later start).
+//!
 //! - bound to nobody: an active controller answers. A standby takes over at once when the
 //!   plant released the controller it followed (a state says nobody is bound after one said
 //!   that controller was), or when that controller's liveliness token vanished
@@ -22,7 +30,7 @@
 
 use std::collections::VecDeque;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 use slidewire_plant::integrator::JointState;
@@ -37,11 +45,19 @@ use slidewire_protocol::{
 use tracing::{debug, info, warn};
 use zenoh::Wait as _;
 
-use crate::laws::{ControlOutput, Controller};
+use crate::laws::{ControlOutput, Controller, Signals};
 use crate::reference::Reference;
 
 /// States of an unconfirmed run kept while the main thread asks the plant about it.
 pub(super) const PENDING_STATES: usize = 256;
+
+/// States a standby keeps to adopt the active controller's memory from its telemetry (its
+/// telemetry trails the states by a few samples).
+pub(super) const HISTORY: usize = 256;
+
+/// Shadow steps after which a standby that heard no telemetry of the controller it follows
+/// says so.
+const SILENT_ACTIVE_STEPS: u64 = 1000;
 
 /// The samples of the run `scenario` describes (`duration_s / control_period_s`, rounded).
 pub(super) fn run_samples(scenario: &ScenarioInfo) -> u64 {
@@ -91,6 +107,16 @@ pub(super) struct Responder {
     /// The run those states belong to.
     pub(super) pending_run: Option<u64>,
     pub(super) role: Role,
+    /// Whether the role is [`Role::Standby`] (read by the telemetry callback without the lock).
+    pub(super) standing_by: Arc<AtomicBool>,
+    /// A standby's last stepped states (with their arrival times and what the law used there),
+    /// oldest first: what it steps again after adopting the active controller's memory.
+    pub(super) history: VecDeque<(StateSample, u64, ControlOutput)>,
+    /// The law cannot adopt another instance's memory ([`Controller::adopt`] said no).
+    pub(super) cannot_adopt: bool,
+    /// Telemetry of the followed controller reached this standby (else it warns once: its
+    /// session does not hear that controller, so it keeps its own memory).
+    pub(super) heard_active: bool,
     /// Started with `--standby`.
     pub(super) standby: bool,
     /// A standby takes over after this many states in a row say nobody is bound.
@@ -117,6 +143,8 @@ pub(super) struct ResponderCounts {
     pub(super) shadow_steps: u64,
     pub(super) takeovers: u64,
     pub(super) stand_downs: u64,
+    /// Times a standby took over the active controller's memory (its estimates had drifted).
+    pub(super) adoptions: u64,
     pub(super) runs: u64,
     pub(super) last_command_k: Option<u64>,
     pub(super) last_telemetry_k: Option<u64>,
@@ -154,6 +182,14 @@ impl Responder {
         let compute_ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
         self.counts.steps += 1;
         self.last_output = Some(out);
+        if self.role == Role::Standby && self.lockstep_line.is_none() {
+            if self.history.len() >= HISTORY {
+                self.history.pop_front();
+            }
+            self.history.push_back((state.clone(), recv_ns, out));
+        } else if !self.history.is_empty() {
+            self.history.clear();
+        }
         let telemetry = self.telemetry.then(|| ControllerTelemetry {
             robot: self.robot.clone(),
             run_id: state.run_id,
@@ -214,6 +250,17 @@ impl Responder {
         if self.role == Role::Standby {
             self.counts.shadow_steps += 1;
             self.last_cmd = Some(out.cmd);
+            if self.counts.shadow_steps == SILENT_ACTIVE_STEPS
+                && !self.heard_active
+                && self.followed != 0
+                && self.telemetry
+            {
+                warn!(
+                    robot = %self.robot,
+                    "no telemetry of the active controller {} reached this standby in {SILENT_ACTIVE_STEPS} states: it keeps its own memory (b̂, ζ) and a takeover will not be bumpless; connect it to the active controller too (or run both through a router)",
+                    id_hex(self.followed)
+                );
+            }
             return;
         }
         if out.cmd.send_time_ns == 0 {
@@ -359,17 +406,100 @@ impl Responder {
         Ok(())
     }
 
+    fn set_role(&mut self, role: Role) {
+        self.role = role;
+        self.standing_by.store(role == Role::Standby, Ordering::Relaxed);
+    }
+
+    /// A standby adopts the memory of the controller it follows from that controller's
+    /// telemetry `t` (see the module docs): if the estimates `t` reports for sample `k` are not
+    /// those this law used at `k`, it takes them over and steps the states from `k` on again,
+    /// so its shadow command (sent at a takeover) is the active controller's own. Telemetry
+    /// from anyone but the followed controller of this run, for a state not in the history,
+    /// or that the law cannot adopt, changes nothing.
+    pub(super) fn on_peer_telemetry(&mut self, t: &ControllerTelemetry) {
+        if t.controller_id == self.followed && t.controller_id != 0 {
+            self.heard_active = true;
+        }
+        if self.role != Role::Standby
+            || self.cannot_adopt
+            || t.controller_id == self.controller_id
+            || t.controller_id != self.followed
+            || t.run_id != self.run_id
+            || t.robot != self.robot
+        {
+            return;
+        }
+        let Some(at) = self.history.iter().position(|(s, _, _)| s.k == t.k) else { return };
+        let used = &self.history[at].2;
+        let signals: Vec<f64> = t.signals.iter().map(|s| s.value).collect();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let same = used.b_hat.map(|b| bits(&b)) == t.b_hat.map(|b| bits(&b))
+            && used.zeta.map(|z| bits(z.as_slice())) == t.zeta.map(|z| bits(&z))
+            && bits(used.signals.as_slice()) == bits(&signals);
+        if same {
+            // In step: nothing to take over; what is older is no longer needed.
+            self.history.drain(..at);
+            return;
+        }
+        let reported = ControlOutput {
+            tau_nm: t.tau_cmd_nm.into(),
+            e: t.e_rad.into(),
+            edot: t.edot_rad_s.into(),
+            s: t.s.into(),
+            eta: t.eta,
+            tau_sa_nm: t.tau_sa_nm.into(),
+            b_hat: t.b_hat,
+            zeta: t.zeta.map(Into::into),
+            delta_u_nm: t.delta_u_nm.map(Into::into),
+            signals: Signals::from_slice(&signals),
+        };
+        if !self.law.adopt(&reported) {
+            self.cannot_adopt = true;
+            info!(
+                robot = %self.robot,
+                "the law `{}` cannot take over the active controller's memory: this standby keeps its own",
+                self.law.name()
+            );
+            return;
+        }
+        self.counts.adoptions += 1;
+        if self.counts.adoptions == 1 {
+            info!(
+                robot = %self.robot,
+                k = t.k,
+                "took over the active controller's memory (b̂, ζ) at k = {}: its shadow commands are that controller's own",
+                t.k
+            );
+        } else {
+            debug!(robot = %self.robot, k = t.k, "took over the active controller's memory again");
+        }
+        self.history.drain(..at);
+        let mut last = None;
+        for (state, recv_ns, used) in self.history.iter_mut() {
+            let x = JointState { q: state.q_rad.into(), qdot: state.qdot_rad_s.into() };
+            let r = self.reference.sample(state.t_s);
+            *used = self.law.step(&x, &r, self.dt_s);
+            last = Some((state.clone(), *recv_ns, *used));
+        }
+        if let Some((state, recv_ns, out)) = last {
+            self.last_output = Some(out);
+            self.last_cmd =
+                Some(self.answer(&state, Some(state.k), Some(out.tau_nm.into()), recv_ns));
+        }
+    }
+
     /// Updates the role from who the plant says is bound.
     fn decide_role(&mut self, state: &StateSample) {
         let bound = state.bound_controller;
         if bound == self.controller_id {
             self.unbound_streak = 0;
-            self.role = Role::Active;
+            self.set_role(Role::Active);
         } else if bound != 0 {
             self.unbound_streak = 0;
             self.followed = bound;
             if self.role == Role::Active {
-                self.role = Role::Standby;
+                self.set_role(Role::Standby);
                 self.counts.stand_downs += 1;
                 warn!(
                     robot = %self.robot,
@@ -397,7 +527,8 @@ impl Responder {
     }
 
     fn take_over(&mut self, k: u64, why: &str) {
-        self.role = Role::Active;
+        self.set_role(Role::Active);
+        self.history.clear();
         self.counts.takeovers += 1;
         warn!(robot = %self.robot, k, "taking over ({why}): publishing commands");
     }
@@ -455,8 +586,13 @@ impl Responder {
         // active (standing by again would cost the restarted run its takeover wait on the safe
         // torque). One that is still standing by stays so; a primary starts active, and if
         // another controller is active too, the plant binds one and the other stands down.
-        self.role =
-            if self.standby && self.role == Role::Standby { Role::Standby } else { Role::Active };
+        self.set_role(if self.standby && self.role == Role::Standby {
+            Role::Standby
+        } else {
+            Role::Active
+        });
+        self.history.clear();
+        self.cannot_adopt = false;
         self.unbound_streak = 0;
         self.followed = 0;
         self.counts.runs += 1;

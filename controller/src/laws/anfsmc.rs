@@ -126,6 +126,17 @@ impl Anfsmc {
     pub(crate) fn reset_estimates(&mut self) {
         self.b_hat = self.b_hat_init;
     }
+
+    /// Takes over estimates `b̂(k)` another instance used (finite ones only).
+    pub(crate) fn adopt_estimates(&mut self, b_hat: Option<[f64; 3]>) -> bool {
+        match b_hat {
+            Some(b) if b.iter().all(|v| v.is_finite()) => {
+                self.b_hat = b;
+                true
+            }
+            _ => false,
+        }
+    }
 }
 
 impl Controller for Anfsmc {
@@ -146,5 +157,10 @@ impl Controller for Anfsmc {
 
     fn reset(&mut self) {
         self.reset_estimates();
+    }
+
+    /// The memory is `b̂` (eq. 61).
+    fn adopt(&mut self, reported: &ControlOutput) -> bool {
+        self.adopt_estimates(reported.b_hat)
     }
 }

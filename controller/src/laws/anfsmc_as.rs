@@ -123,12 +123,59 @@ impl Controller for AnfsmcAs {
         self.anfsmc.reset_estimates();
         self.compensator.reset();
     }
+
+    /// The memory is `b̂` (eq. 61) and `ζ` (eq. 71); both or neither are taken over.
+    fn adopt(&mut self, reported: &ControlOutput) -> bool {
+        match reported.zeta {
+            Some(z) if z.iter().all(|v| v.is_finite()) && reported.b_hat.is_some() => {
+                self.anfsmc.adopt_estimates(reported.b_hat) && {
+                    self.compensator.adopt(z);
+                    true
+                }
+            }
+            _ => false,
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use slidewire_plant::Vec2;
+
+    #[test]
+    fn a_law_that_adopts_another_s_memory_continues_it_to_the_bit() {
+        let nominal = ArmParams::PAPER_NOMINAL;
+        let mut active = AnfsmcAs::new(AnfsmcAsParams::default(), nominal, Some(50.0)).unwrap();
+        let mut late = AnfsmcAs::new(AnfsmcAsParams::default(), nominal, Some(50.0)).unwrap();
+        let reference = crate::reference::Reference::PAPER;
+        let state = |k: u32| {
+            let t = f64::from(k) * 1e-3;
+            JointState {
+                q: Vec2::new(1.0 - 0.3 * t.sin(), 1.5 + 0.2 * t),
+                qdot: Vec2::new(-0.3 * t.cos(), 0.2),
+            }
+        };
+        // The active law runs from k = 0; the late one joins at k = 500 (its b̂, ζ from 0).
+        let mut outputs = Vec::new();
+        for k in 0..1000 {
+            let r = reference.sample(f64::from(k) * 1e-3);
+            outputs.push(active.step(&state(k), &r, 1e-3));
+            if k >= 500 {
+                late.step(&state(k), &r, 1e-3);
+            }
+        }
+        let at = 900;
+        assert_ne!(late.anfsmc.b_hat(), outputs[at].b_hat.unwrap(), "the memories drifted");
+        assert!(late.adopt(&outputs[at]));
+        let mut again = AnfsmcAs::new(AnfsmcAsParams::default(), nominal, Some(50.0)).unwrap();
+        assert!(!again.adopt(&ControlOutput { zeta: None, ..outputs[at] }), "b̂ without ζ");
+        for k in at..1000 {
+            let r = reference.sample(k as f64 * 1e-3);
+            let out = late.step(&state(k as u32), &r, 1e-3);
+            assert_eq!(out.tau_nm.map(f64::to_bits), outputs[k].tau_nm.map(f64::to_bits), "k {k}");
+        }
+    }
 
     #[test]
     fn without_saturation_error_it_is_anfsmc_plus_the_compensation_torque() {

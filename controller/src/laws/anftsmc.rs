@@ -207,4 +207,15 @@ impl Controller for Anftsmc {
     fn reset(&mut self) {
         self.b_hat = self.p.b_hat_init;
     }
+
+    /// The memory is `b̂`, eq. (87)'s adaptive gains.
+    fn adopt(&mut self, reported: &ControlOutput) -> bool {
+        match reported.b_hat {
+            Some(b) if b.iter().all(|v| v.is_finite()) => {
+                self.b_hat = b;
+                true
+            }
+            _ => false,
+        }
+    }
 }

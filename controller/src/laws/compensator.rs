@@ -184,6 +184,11 @@ impl Compensator {
         -self.kd_m0_inv.component_mul(&self.zeta)
     }
 
+    /// Takes over `ζ(k)` another instance used.
+    pub fn adopt(&mut self, zeta: Vec2) {
+        self.zeta = zeta;
+    }
+
     /// Back to `ζ(0)`.
     pub fn reset(&mut self) {
         self.zeta = self.zeta_init;

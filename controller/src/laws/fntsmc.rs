@@ -156,4 +156,9 @@ impl Controller for Fntsmc {
     }
 
     fn reset(&mut self) {}
+
+    /// No memory: nothing to take over.
+    fn adopt(&mut self, _reported: &ControlOutput) -> bool {
+        true
+    }
 }

@@ -153,6 +153,22 @@ pub trait Controller: Send {
     /// Back to the initial memory (`b̂(0)`, `ζ(0)`).
     fn reset(&mut self);
 
+    /// Takes over the memory of another instance of this law: `reported` is what that
+    /// instance's `step` at some sample `k` returned (as its telemetry carries it), so its
+    /// `b_hat` and `zeta` are the estimates `b̂(k)`, `ζ(k)` it used there. After `adopt`, this
+    /// law's memory is the other's at `k`: stepping the states from `k` on gives the other's
+    /// torques to the bit. A hot standby uses it to continue exactly where the active
+    /// controller is, instead of from its own later start (a bumpless takeover).
+    ///
+    /// Returns whether the memory was taken over. The default returns `false` (the standby
+    /// then keeps its own memory): a law with memory implements it, from the fields of
+    /// [`ControlOutput`] or its own [`signals`](ControlOutput::signals); a law without memory
+    /// returns `true`.
+    fn adopt(&mut self, reported: &ControlOutput) -> bool {
+        let _ = reported;
+        false
+    }
+
     /// The names of the signals of its own the law records (the values are
     /// [`ControlOutput::signals`], in this order; at most [`MAX_SIGNALS`]). Called once when a
     /// run starts, never per sample. Each name is one key chunk: letters, digits, `_`, `-`.

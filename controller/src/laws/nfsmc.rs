@@ -80,4 +80,9 @@ impl Controller for Nfsmc {
     }
 
     fn reset(&mut self) {}
+
+    /// No memory: nothing to take over.
+    fn adopt(&mut self, _reported: &ControlOutput) -> bool {
+        true
+    }
 }

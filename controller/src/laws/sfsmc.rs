@@ -163,4 +163,9 @@ impl Controller for Sfsmc {
     }
 
     fn reset(&mut self) {}
+
+    /// No memory: nothing to take over.
+    fn adopt(&mut self, _reported: &ControlOutput) -> bool {
+        true
+    }
 }

@@ -72,6 +72,11 @@ impl Controller for PdGravity {
 
     fn reset(&mut self) {}
 
+    /// No memory: a hot standby running it needs nothing from the active one.
+    fn adopt(&mut self, _reported: &ControlOutput) -> bool {
+        true
+    }
+
     fn signal_names(&self) -> Vec<String> {
         vec!["gravity_1".into(), "gravity_2".into()]
     }
