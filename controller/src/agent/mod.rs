@@ -34,7 +34,6 @@ mod report;
 mod respond;
 mod supervise;
 
-use std::collections::VecDeque;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -62,7 +61,7 @@ use crate::reference::Reference;
 use crate::scenario::Scenario;
 use handshake::{wait_for_command_subscriber, wait_for_dashboard, wait_for_plant};
 use injection::pump_real_time;
-use respond::{Responder, ResponderCounts, Role};
+use respond::{Responder, ResponderSetup, ZenohOutbox};
 use supervise::{Supervisor, lockstep_line};
 
 /// The controller agent failed.
@@ -273,40 +272,27 @@ pub fn run_controller(
     let policy = if real_time_injection { Some(WaitPolicy::Park) } else { wait.policy() };
     let (tx, mut inbox) = Inbox::<Arrival>::bounded(STATE_QUEUE, policy.unwrap_or_default());
     let standing_by = Arc::new(AtomicBool::new(config.standby));
-    let core = Arc::new(Mutex::new(Responder {
-        robot: keys.robot().to_owned(),
-        controller_id,
-        law,
-        signal_names,
-        reference,
-        dt_s: scenario.control_period_s,
-        run_samples: respond::run_samples(&scenario),
-        last_at: None,
-        jumps: (0, 0),
-        telemetry: config.telemetry,
-        cmd_pub,
-        telemetry_pub: TelemetryQueue::spawn("controller", telemetry_pub).map_err(zerr)?,
+    let out = ZenohOutbox {
+        commands: cmd_pub,
+        telemetry: TelemetryQueue::spawn("controller", telemetry_pub).map_err(zerr)?,
         buf: Vec::with_capacity(256),
-        lockstep_line: lockstep_line(config, &scenario),
-        last_output: None,
-        run_id: plant.run_id,
-        last_k: None,
-        last_cmd: None,
-        pending: VecDeque::new(),
-        pending_run: None,
-        role: if config.standby { Role::Standby } else { Role::Active },
-        standing_by: standing_by.clone(),
-        history: VecDeque::new(),
-        cannot_adopt: false,
-        heard_active: false,
-        standby: config.standby,
-        takeover_after: config.takeover_after.max(1),
-        unbound_streak: 0,
-        followed: 0,
-        queue_drops: inbox.drop_counter(),
-        states: slidewire_protocol::sequence::Sequence::from_first(),
-        counts: ResponderCounts { runs: 1, ..ResponderCounts::default() },
-    }));
+    };
+    let core = Arc::new(Mutex::new(Responder::new(
+        ResponderSetup {
+            robot: keys.robot().to_owned(),
+            controller_id,
+            run_id: plant.run_id,
+            served: Served { law, signal_names, reference },
+            lockstep_line: lockstep_line(config, &scenario),
+            scenario: scenario.clone(),
+            telemetry: config.telemetry,
+            standby: config.standby,
+            takeover_after: config.takeover_after,
+            queue_drops: inbox.drop_counter(),
+            standing_by: standing_by.clone(),
+        },
+        Box::new(out),
+    )));
     let received = Arc::new(AtomicU64::new(0));
     let sub = {
         let core = core.clone();
@@ -434,7 +420,7 @@ pub fn run_controller(
     let mut core =
         core.lock().map_err(|_| ControllerAgentError::Zenoh("controller state poisoned".into()))?;
     drops += core.lockstep_line.as_ref().map_or(0, LinkEmulator::dropped);
-    let telemetry = core.telemetry_pub.finish();
+    let telemetry = core.out.finish();
     // The run is over: its states still missing are missed.
     core.states.close(None);
     let states_missed = core.states_missed();

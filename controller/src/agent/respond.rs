@@ -1,4 +1,7 @@
-//! The receive path: check a state, step the law, answer with a command and telemetry.
+//! The receive path: check a state, step the law, answer with a command and telemetry. A pure
+//! state machine beside the plant's `CommandGate`: bytes and times in, commands and telemetry
+//! out through an [`Outbox`] (the agent's Zenoh publishers, or a test's record); its roles,
+//! takeovers and the lockstep republish and resend are unit-tested below.
 //!
 //! Every state passes, in order: decoding and the robot of the body; the run (a state of
 //! another run than the confirmed one waits, bounded, until the main thread has confirmed the
@@ -37,7 +40,7 @@ use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::plausible::check_state;
 use slidewire_protocol::sequence::Sequence;
-use slidewire_protocol::session::{TelemetryQueue, now_unix_ns};
+use slidewire_protocol::session::{TelemetryCounts, TelemetryQueue, now_unix_ns};
 use slidewire_protocol::{
     Command, ControllerTelemetry, ScenarioInfo, Signal, StateSample, decode, encode, encode_into,
     id_hex,
@@ -90,9 +93,8 @@ pub(super) struct Responder {
     /// States refused for jumping ahead; the count when one was last logged.
     pub(super) jumps: (u64, u64),
     pub(super) telemetry: bool,
-    pub(super) cmd_pub: zenoh::pubsub::Publisher<'static>,
-    pub(super) telemetry_pub: TelemetryQueue,
-    pub(super) buf: Vec<u8>,
+    /// Where commands and telemetry go (the agent's publishers; a test's record).
+    pub(super) out: Box<dyn Outbox>,
     /// Lockstep delay line of states (in samples), if any.
     pub(super) lockstep_line: Option<LinkEmulator<StateSample>>,
     pub(super) last_output: Option<ControlOutput>,
@@ -131,6 +133,63 @@ pub(super) struct Responder {
     pub(super) counts: ResponderCounts,
 }
 
+/// Where the receive path's output goes: the agent's Zenoh publishers ([`ZenohOutbox`]), or
+/// a test's record. The receive path itself does no I/O.
+pub(super) trait Outbox: Send {
+    /// Publishes `cmd`; whether it went out.
+    fn command(&mut self, cmd: &Command) -> bool;
+    /// Hands encoded telemetry on (never in front of the next command).
+    fn telemetry(&mut self, bytes: Vec<u8>);
+    /// The run is over: what the telemetry path sent and dropped.
+    fn finish(&mut self) -> TelemetryCounts;
+}
+
+/// The agent's outbox: the command publisher, and the telemetry thread's queue.
+pub(super) struct ZenohOutbox {
+    pub(super) commands: zenoh::pubsub::Publisher<'static>,
+    pub(super) telemetry: TelemetryQueue,
+    pub(super) buf: Vec<u8>,
+}
+
+impl Outbox for ZenohOutbox {
+    fn command(&mut self, cmd: &Command) -> bool {
+        if encode_into(cmd, &mut self.buf).is_err() {
+            return false;
+        }
+        match self.commands.put(self.buf.as_slice()).wait() {
+            Ok(()) => true,
+            Err(e) => {
+                warn!("command publish failed: {e}");
+                false
+            }
+        }
+    }
+
+    fn telemetry(&mut self, bytes: Vec<u8>) {
+        self.telemetry.send(bytes);
+    }
+
+    fn finish(&mut self) -> TelemetryCounts {
+        self.telemetry.finish()
+    }
+}
+
+/// How a [`Responder`] starts.
+pub(super) struct ResponderSetup {
+    pub(super) robot: String,
+    pub(super) controller_id: u64,
+    /// The confirmed run and its scenario.
+    pub(super) run_id: u64,
+    pub(super) scenario: ScenarioInfo,
+    pub(super) served: super::Served,
+    pub(super) lockstep_line: Option<LinkEmulator<StateSample>>,
+    pub(super) telemetry: bool,
+    pub(super) standby: bool,
+    pub(super) takeover_after: u32,
+    pub(super) queue_drops: Arc<AtomicU64>,
+    pub(super) standing_by: Arc<AtomicBool>,
+}
+
 /// What the receive path counted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(super) struct ResponderCounts {
@@ -157,6 +216,44 @@ pub(super) struct Outgoing {
 }
 
 impl Responder {
+    /// A receive path for the run of `setup`, sending through `out`.
+    pub(super) fn new(setup: ResponderSetup, out: Box<dyn Outbox>) -> Self {
+        let s = setup;
+        s.standing_by.store(s.standby, Ordering::Relaxed);
+        Self {
+            robot: s.robot,
+            controller_id: s.controller_id,
+            law: s.served.law,
+            signal_names: s.served.signal_names,
+            reference: s.served.reference,
+            dt_s: s.scenario.control_period_s,
+            run_samples: run_samples(&s.scenario),
+            last_at: None,
+            jumps: (0, 0),
+            telemetry: s.telemetry,
+            out,
+            lockstep_line: s.lockstep_line,
+            last_output: None,
+            run_id: s.run_id,
+            last_k: None,
+            last_cmd: None,
+            pending: VecDeque::new(),
+            pending_run: None,
+            role: if s.standby { Role::Standby } else { Role::Active },
+            standing_by: s.standing_by,
+            history: VecDeque::new(),
+            cannot_adopt: false,
+            heard_active: false,
+            standby: s.standby,
+            takeover_after: s.takeover_after.max(1),
+            unbound_streak: 0,
+            followed: 0,
+            queue_drops: s.queue_drops,
+            states: Sequence::from_first(),
+            counts: ResponderCounts { runs: 1, ..ResponderCounts::default() },
+        }
+    }
+
     /// States of every run so far that never arrived (a running total: a missing state counts
     /// once the run's states have moved a window past it, or when the run ends).
     /// Whether the last state of the run was answered (the plant leaving then is its run's end).
@@ -274,16 +371,13 @@ impl Responder {
             && let Ok(bytes) = encode(&t)
         {
             self.counts.last_telemetry_k = Some(t.k);
-            self.telemetry_pub.send(bytes);
+            self.out.telemetry(bytes);
         }
     }
 
     fn publish(&mut self, cmd: &Command) {
-        if encode_into(cmd, &mut self.buf).is_ok() {
-            match self.cmd_pub.put(self.buf.as_slice()).wait() {
-                Ok(()) => self.counts.sent += 1,
-                Err(e) => warn!("command publish failed: {e}"),
-            }
+        if self.out.command(cmd) {
+            self.counts.sent += 1;
         }
     }
 
@@ -631,5 +725,218 @@ impl Responder {
             }
         };
         self.send(out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The roles as a state machine, fed encoded states and telemetry, its output recorded:
+    //! answering, standing by, taking over (the plant released the followed controller, its
+    //! token vanished, or nobody was bound for long), the lockstep republish and resend, and
+    //! the warm start from the active controller's telemetry.
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+
+    use std::sync::Mutex;
+
+    use super::*;
+    use crate::ControllerKind;
+    use crate::agent::ControllerAgentConfig;
+    use slidewire_protocol::{Keys, LoopMode};
+
+    const RUN: u64 = 0x5eed;
+    const ME: u64 = 0xaaaa;
+    const OTHER: u64 = 0xbbbb;
+
+    /// What a responder sent.
+    #[derive(Clone, Default)]
+    struct Sent(Arc<Mutex<(Vec<Command>, Vec<ControllerTelemetry>)>>);
+
+    impl Sent {
+        fn commands(&self) -> Vec<Command> {
+            self.0.lock().unwrap().0.clone()
+        }
+        fn telemetry(&self) -> Vec<ControllerTelemetry> {
+            self.0.lock().unwrap().1.clone()
+        }
+    }
+
+    impl Outbox for Sent {
+        fn command(&mut self, cmd: &Command) -> bool {
+            self.0.lock().unwrap().0.push(cmd.clone());
+            true
+        }
+        fn telemetry(&mut self, bytes: Vec<u8>) {
+            self.0.lock().unwrap().1.push(decode(&bytes).unwrap());
+        }
+        fn finish(&mut self) -> TelemetryCounts {
+            TelemetryCounts::default()
+        }
+    }
+
+    fn scenario() -> ScenarioInfo {
+        ScenarioInfo {
+            duration_s: 10.0,
+            control_period_s: 1e-3,
+            substeps: 10,
+            torque_limit_nm: Some(50.0),
+            q0_rad: [1.0, 1.5],
+            qdot0_rad_s: [0.0, 0.0],
+            mode: LoopMode::Lockstep,
+            details_json: "{}".into(),
+            scenario_toml: String::new(),
+        }
+    }
+
+    fn responder(id: u64, standby: bool) -> (Responder, Sent) {
+        let keys = Keys::new("slidewire", "arm1").unwrap();
+        let config = ControllerAgentConfig::new(keys, ControllerKind::AnfsmcAs.law());
+        let served = super::super::serve(&config, &scenario()).unwrap();
+        let sent = Sent::default();
+        let setup = ResponderSetup {
+            robot: "arm1".into(),
+            controller_id: id,
+            run_id: RUN,
+            scenario: scenario(),
+            served,
+            lockstep_line: None,
+            telemetry: true,
+            standby,
+            takeover_after: 3,
+            queue_drops: Arc::default(),
+            standing_by: Arc::default(),
+        };
+        (Responder::new(setup, Box::new(sent.clone())), sent)
+    }
+
+    /// State `k` of a made-up trajectory, saying `bound` is bound.
+    fn state(k: u64, bound: u64) -> Vec<u8> {
+        let t = k as f64 * 1e-3;
+        encode(&StateSample {
+            robot: "arm1".into(),
+            run_id: RUN,
+            k,
+            t_s: t,
+            q_rad: [1.0 - 0.4 * t, 1.5 + 0.1 * t],
+            qdot_rad_s: [-0.4, 0.1],
+            tau_applied_prev_nm: [0.0, 0.0],
+            bound_controller: bound,
+            send_time_ns: 1 + k,
+        })
+        .unwrap()
+    }
+
+    fn torque(c: &Command) -> [u64; 2] {
+        c.torque_nm.unwrap().map(f64::to_bits)
+    }
+
+    #[test]
+    fn an_active_controller_answers_each_state_and_a_republished_one_with_the_same_command() {
+        let (mut r, sent) = responder(ME, false);
+        for k in 0..5 {
+            r.on_state(&state(k, if k == 0 { 0 } else { ME }), 10 + k);
+        }
+        let cmds = sent.commands();
+        assert_eq!(cmds.iter().map(|c| c.k).collect::<Vec<_>>(), [0, 1, 2, 3, 4]);
+        assert_eq!(sent.telemetry().len(), 5);
+        // The plant publishes state 4 again: the same torque, the law not stepped again.
+        r.on_state(&state(4, 0), 99);
+        let cmds = sent.commands();
+        assert_eq!(cmds.len(), 6);
+        assert_eq!((cmds[5].k, torque(&cmds[5])), (4, torque(&cmds[4])));
+        assert_eq!(cmds[5].recv_time_ns, 99, "the resend carries the republished state's times");
+        assert_eq!((r.counts.steps, r.counts.repeats), (5, 1));
+        // An older state is refused.
+        r.on_state(&state(2, ME), 100);
+        assert_eq!((sent.commands().len(), r.counts.rejected), (6, 1));
+    }
+
+    #[test]
+    fn a_standby_publishes_nothing_and_takes_over_a_republished_state_with_its_shadow_command() {
+        let (mut active, active_sent) = responder(OTHER, false);
+        let (mut standby, sent) = responder(ME, true);
+        for k in 0..20 {
+            let bytes = state(k, OTHER);
+            active.on_state(&bytes, 10 + k);
+            standby.on_state(&bytes, 10 + k);
+        }
+        assert!(sent.commands().is_empty() && sent.telemetry().is_empty());
+        assert_eq!((standby.role, standby.counts.shadow_steps), (Role::Standby, 20));
+        // The lockstep plant lost OTHER while waiting for 20: it publishes 19 again, nobody
+        // bound. The standby takes over and answers with the command it computed for 19: the
+        // active controller's own (both stepped every state from k = 0).
+        standby.on_state(&state(19, 0), 500);
+        let cmds = sent.commands();
+        assert_eq!(cmds.len(), 1);
+        assert_eq!((standby.role, standby.counts.takeovers), (Role::Active, 1));
+        assert_eq!((cmds[0].k, cmds[0].controller_id), (19, ME));
+        assert_eq!(torque(&cmds[0]), torque(&active_sent.commands()[19]));
+        // From then on it answers.
+        standby.on_state(&state(20, 0), 501);
+        assert_eq!(sent.commands().len(), 2);
+    }
+
+    #[test]
+    fn a_standby_takes_over_when_the_followed_controller_s_token_vanishes() {
+        let (mut standby, sent) = responder(ME, true);
+        for k in 0..5 {
+            standby.on_state(&state(k, OTHER), k);
+        }
+        // Some other controller leaving changes nothing; the followed one does.
+        standby.bound_controller_left(0x1234);
+        assert!(sent.commands().is_empty());
+        standby.bound_controller_left(OTHER);
+        let cmds = sent.commands();
+        assert_eq!((cmds.len(), cmds[0].k), (1, 4), "the last state's command, at once");
+        assert_eq!(cmds[0].recv_time_ns, 4, "with the state's original times");
+        assert_eq!(standby.role, Role::Active);
+    }
+
+    #[test]
+    fn a_standby_alone_takes_over_after_its_patience_and_a_returning_primary_stands_down() {
+        let (mut standby, sent) = responder(ME, true);
+        for k in 0..2 {
+            standby.on_state(&state(k, 0), k);
+        }
+        assert!(sent.commands().is_empty(), "patient for takeover_after = 3 states");
+        standby.on_state(&state(2, 0), 2);
+        assert_eq!(sent.commands().len(), 1);
+        // A primary that finds the plant bound to another stands by instead of fighting.
+        let (mut primary, primary_sent) = responder(OTHER, false);
+        primary.on_state(&state(0, ME), 0);
+        assert!(primary_sent.commands().is_empty());
+        assert_eq!((primary.role, primary.counts.stand_downs), (Role::Standby, 1));
+    }
+
+    #[test]
+    fn a_standby_that_joined_late_adopts_the_active_memory_from_its_telemetry() {
+        let (mut active, active_sent) = responder(OTHER, false);
+        let (mut late, late_sent) = responder(ME, true);
+        let (mut deaf, _) = responder(ME + 1, true);
+        for k in 0..300 {
+            let bytes = state(k, OTHER);
+            active.on_state(&bytes, k);
+            if k >= 100 {
+                late.on_state(&bytes, k);
+                deaf.on_state(&bytes, k);
+            }
+            // The active controller's telemetry trails its commands by a sample or two.
+            if k >= 102 {
+                let t = active_sent.telemetry()[(k - 2) as usize].clone();
+                late.on_peer_telemetry(&t);
+            }
+        }
+        assert_eq!(late.counts.adoptions, 1, "adopted once, in step since");
+        assert!(late_sent.commands().is_empty());
+        let own = active_sent.commands()[299].clone();
+        let adopted = late.last_cmd.clone().unwrap();
+        assert_eq!((adopted.k, torque(&adopted)), (299, torque(&own)), "the active one's own");
+        let drifted = deaf.last_cmd.clone().unwrap();
+        assert_ne!(torque(&drifted), torque(&own), "without it, b̂ and ζ from a later start");
+        // Telemetry of a controller it does not follow, or of itself, is ignored.
+        let mut foreign = active_sent.telemetry()[298].clone();
+        foreign.controller_id = 0x9999;
+        foreign.b_hat = Some([1.0, 2.0, 3.0]);
+        late.on_peer_telemetry(&foreign);
+        assert_eq!(late.counts.adoptions, 1);
     }
 }

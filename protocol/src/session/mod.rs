@@ -15,7 +15,7 @@ pub mod telemetry;
 
 pub use inbox::{Inbox, InboxSender, LoopWait, Recv, WaitPolicy};
 pub use reach::{Reach, StartupWait};
-pub use telemetry::TelemetryQueue;
+pub use telemetry::{TelemetryCounts, TelemetryQueue};
 
 /// The zenoh role of a session.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
