@@ -98,6 +98,25 @@ fn takeover_at(rows: &[Row], killed_k: u64) -> Takeover {
     }
 }
 
+/// The torques ANFSMC-AS (±50 N·m, the paper's parameters) computes from the states of a trace
+/// in order from k = 0: what a controller that saw every state of the run would send.
+fn primary_replay(rows: &[Row]) -> Vec<[f64; 2]> {
+    use slidewire_controller::ParamSet;
+    use slidewire_plant::Vec2;
+    use slidewire_plant::integrator::JointState;
+    let scenario = slidewire::sim::scenario::Scenario::paper().with_saturation(Some(50.0));
+    let mut law = ParamSet::defaults()
+        .build(&ControllerKind::AnfsmcAs.law(), &scenario.law_setup(Some(50.0)))
+        .unwrap();
+    rows.iter()
+        .map(|r| {
+            let x = JointState { q: Vec2::from(r.q), qdot: Vec2::from(r.qdot) };
+            let out = law.step(&x, &scenario.reference.sample(r.t_s), 1e-3);
+            [out.tau_nm[0], out.tau_nm[1]]
+        })
+        .collect()
+}
+
 fn percentile(sorted: &[u64], p: f64) -> u64 {
     sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
@@ -131,27 +150,46 @@ async fn a_hot_standby_takes_over_from_a_killed_primary_ten_times_and_never_two_
     let endpoint = plant.endpoint();
     let keys = Keys::new("slidewire", &robot).unwrap();
     let obs = Observer::connect(&endpoint, &keys).await;
-    // Each controller's log tells when it answers (it subscribed to the states).
+    // Each controller's log tells when it answers (it subscribed to the states). Each listens,
+    // and a new one connects to the live one too: a standby hears the active controller's
+    // telemetry and adopts its memory (the plant, a peer, does not route between its peers).
     let spawned = AtomicU64::new(0);
-    let controller = |standby: bool| {
+    let controller = |standby: bool, peer: Option<&str>| {
         let log = dir.join(format!("controller-{}.log", spawned.fetch_add(1, Ordering::Relaxed)));
-        let mut args =
-            vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &endpoint];
+        let mut args = vec![
+            "controller",
+            "--robot",
+            &robot,
+            "-c",
+            "anfsmc-as",
+            "--connect",
+            &endpoint,
+            "--listen",
+            "tcp/127.0.0.1:0",
+        ];
+        if let Some(p) = peer {
+            args.extend(["--connect", p]);
+        }
         if standby {
             args.push("--standby");
         }
-        (Agent::spawn_logging(&args, "warn,slidewire_controller=info", Some(&log)), log)
+        let agent = Agent::spawn_logging(&args, "warn,slidewire_controller=info", Some(&log));
+        let ep = agent.endpoint();
+        (agent, log, ep)
     };
     // Both start before the run's first sample: the standby's law sees every state.
-    let mut active = controller(false);
-    let mut standby = controller(true);
+    let mut active = controller(false, None);
+    let mut standby = controller(true, Some(&active.2));
     let mut kills = Vec::new();
     let first = obs.wait_for("control", &controlled);
     let mut bound = first.bound_controller;
     for i in 0..10 {
-        // The standby is up (it answers once it follows the states), then steady control for
-        // half a second of plant time.
+        // The standby is up (it answers once it follows the states) and, if it joined mid-run,
+        // has the active controller's memory; then steady control for half a second.
         wait_for_line(&standby.1, "controller answering");
+        if i > 0 {
+            wait_for_line(&standby.1, "took over the active controller's memory");
+        }
         let steady = obs.wait_for("steady control", &controlled);
         let steady =
             obs.wait_for("half a second of it", &|t| t.k > steady.k + 500 && controlled(t));
@@ -172,7 +210,7 @@ async fn a_hot_standby_takes_over_from_a_killed_primary_ten_times_and_never_two_
         bound = after.bound_controller;
         // The killed one comes back as a returning primary (without --standby): it must stand
         // by, since the plant is bound to the former standby; every other time as a standby.
-        let back = controller(i % 2 == 0);
+        let back = controller(i % 2 == 0, Some(&standby.2));
         active = std::mem::replace(&mut standby, back);
     }
     obs.wait_for("control at the end", &|t| controlled(t) && t.bound_controller == bound);
@@ -218,6 +256,25 @@ async fn a_hot_standby_takes_over_from_a_killed_primary_ten_times_and_never_two_
     for t in &takeovers {
         assert!(t.step_nm <= 1.1 * t.normal_span_nm + 1.0, "a bump at a takeover: {t:?}");
     }
+    // Against the primary's own next command: the law stepped over every state of the trace
+    // from k = 0 is what the first primary computed, and every standby adopted the memory of
+    // the controller it followed, so each takeover's first command should be that law's at its
+    // state, to the bit (unless a controller missed a state: then it is the memory it had).
+    let own = primary_replay(&rows);
+    let off: Vec<f64> = kills
+        .iter()
+        .map(|&k| {
+            let kill = rows.iter().position(|r| r.k == k).unwrap();
+            let first = (kill + 1..rows.len())
+                .find(|&i| rows[i].from_k.is_some() && rows[i].from_k != rows[i - 1].from_k)
+                .unwrap();
+            let j = rows[first].from_k.unwrap() as usize;
+            (0..2).map(|i| (rows[first].tau_cmd[i] - own[j][i]).abs()).fold(0.0, f64::max)
+        })
+        .collect();
+    println!("takeover command against the primary's own, |Δu| max per kill (N·m): {off:?}");
+    let exact = off.iter().filter(|d| **d == 0.0).count();
+    assert!(exact >= 8, "fewer than 8 of 10 takeovers continued the primary's own law: {off:?}");
     let _ = obs.session.close().await;
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -133,6 +133,12 @@ impl Drop for Agent {
 pub struct Row {
     /// Sample index.
     pub k: u64,
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// Joint positions, rad.
+    pub q: [f64; 2],
+    /// Joint velocities, rad/s.
+    pub qdot: [f64; 2],
     /// The command held over the period (or the safe torque), N·m.
     pub tau_cmd: [f64; 2],
     /// The torque applied, N·m.
@@ -150,6 +156,9 @@ pub fn read_trace(path: &std::path::Path) -> Vec<Row> {
             let f: Vec<&str> = l.split(',').collect();
             Row {
                 k: f[0].parse().unwrap(),
+                t_s: f[1].parse().unwrap(),
+                q: [f[2].parse().unwrap(), f[3].parse().unwrap()],
+                qdot: [f[4].parse().unwrap(), f[5].parse().unwrap()],
                 tau_cmd: [f[6].parse().unwrap(), f[7].parse().unwrap()],
                 tau_applied: [f[8].parse().unwrap(), f[9].parse().unwrap()],
                 from_k: f[10].parse().ok(),
