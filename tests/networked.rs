@@ -564,16 +564,7 @@ async fn a_forged_state_far_ahead_is_refused_and_the_real_ones_are_still_answere
         .declare_token(slidewire_protocol::keys::dashboard_alive(keys.prefix(), "forger"))
         .await
         .unwrap();
-    let live = loop {
-        let s = tokio::time::timeout(Duration::from_secs(30), states.recv_async())
-            .await
-            .expect("no state")
-            .unwrap();
-        let s: StateSample = decode(&s.payload().to_bytes()).unwrap();
-        if s.k >= 200 {
-            break s;
-        }
-    };
+    let live = common::observer::live_state(&states, 200).await;
     // Read no more: a full subscriber queue would hold zenoh's delivery to the forger back.
     drop(states);
     for jump in [100_000_000u64, 1_500] {

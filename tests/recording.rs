@@ -370,16 +370,7 @@ async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
     )
     .await
     .unwrap();
-    let live = loop {
-        let s = tokio::time::timeout(Duration::from_secs(60), states.recv_async())
-            .await
-            .expect("no state")
-            .unwrap();
-        let s: StateSample = decode(&s.payload().to_bytes()).unwrap();
-        if s.k >= 200 {
-            break s;
-        }
-    };
+    let live = common::observer::live_state(&states, 200).await;
     drop(states);
     const FORGED: u64 = 5;
     for _ in 0..FORGED {

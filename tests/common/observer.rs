@@ -4,7 +4,7 @@
 use std::time::{Duration, Instant};
 
 use slidewire_protocol::session::SessionOptions;
-use slidewire_protocol::{Keys, PlantTelemetry, decode};
+use slidewire_protocol::{Keys, PlantTelemetry, StateSample, decode};
 
 /// Plant telemetry as a subscriber receives it.
 pub type Samples =
@@ -55,5 +55,20 @@ impl Observer {
     /// Forgets what was received so far.
     pub fn drain(&self) {
         while let Ok(Some(_)) = self.telemetry.try_recv() {}
+    }
+}
+
+/// The first state with `k` at least `k_min` that `states` (a subscriber of a robot's states)
+/// receives, 60 s at most: a live state, as a forger on the bus copies it.
+pub async fn live_state(states: &Samples, k_min: u64) -> StateSample {
+    loop {
+        let s = tokio::time::timeout(Duration::from_secs(60), states.recv_async())
+            .await
+            .expect("no state within 60 s")
+            .unwrap();
+        let s: StateSample = decode(&s.payload().to_bytes()).unwrap();
+        if s.k >= k_min {
+            return s;
+        }
     }
 }
