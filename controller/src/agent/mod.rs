@@ -434,6 +434,7 @@ pub fn run_controller(
         takeovers: n.takeovers,
         stand_downs: n.stand_downs,
         memory_adoptions: n.adoptions,
+        implausible_commands: n.implausible_commands,
         runs: n.runs,
         last_command_k: n.last_command_k,
         last_telemetry_k: n.last_telemetry_k,

@@ -27,6 +27,9 @@ pub struct ControllerRunReport {
     /// Times, standing by, it took over the active controller's memory (b̂, ζ) from its
     /// telemetry because its own had drifted from it (once, for a standby that joined mid-run).
     pub memory_adoptions: u64,
+    /// Torques its law computed beyond the plausibility bound, which the plant refuses (a warning
+    /// in its log, and again when they are plausible again).
+    pub implausible_commands: u64,
     /// Runs served (a restarted plant starts a new one).
     pub runs: u64,
     /// `k` of the last command published (what a recording of the run should end with).

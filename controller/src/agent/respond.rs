@@ -38,7 +38,7 @@ use std::time::Instant;
 
 use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::LinkEmulator;
-use slidewire_protocol::plausible::check_state;
+use slidewire_protocol::plausible::{MAX_ABS_TORQUE_NM, check_state};
 use slidewire_protocol::sequence::Sequence;
 use slidewire_protocol::session::{TelemetryCounts, TelemetryQueue, now_unix_ns};
 use slidewire_protocol::{
@@ -116,6 +116,8 @@ pub(super) struct Responder {
     pub(super) history: VecDeque<(StateSample, u64, ControlOutput)>,
     /// The law cannot adopt another instance's memory ([`Controller::adopt`] said no).
     pub(super) cannot_adopt: bool,
+    /// Implausible torques in a row (0: the last one was plausible).
+    pub(super) implausible_streak: u64,
     /// Telemetry of the followed controller reached this standby (else it warns once: its
     /// session does not hear that controller, so it keeps its own memory).
     pub(super) heard_active: bool,
@@ -204,6 +206,8 @@ pub(super) struct ResponderCounts {
     pub(super) stand_downs: u64,
     /// Times a standby took over the active controller's memory (its estimates had drifted).
     pub(super) adoptions: u64,
+    /// Torques its law computed beyond the plausibility bound (the plant refuses them).
+    pub(super) implausible_commands: u64,
     pub(super) runs: u64,
     pub(super) last_command_k: Option<u64>,
     pub(super) last_telemetry_k: Option<u64>,
@@ -244,6 +248,7 @@ impl Responder {
             history: VecDeque::new(),
             cannot_adopt: false,
             heard_active: false,
+            implausible_streak: 0,
             standby: s.standby,
             takeover_after: s.takeover_after.max(1),
             unbound_streak: 0,
@@ -279,6 +284,7 @@ impl Responder {
         let compute_ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
         self.counts.steps += 1;
         self.last_output = Some(out);
+        self.check_output(state.k, &out);
         if self.role == Role::Standby && self.lockstep_line.is_none() {
             if self.history.len() >= HISTORY {
                 self.history.pop_front();
@@ -498,6 +504,38 @@ impl Responder {
             }
         }
         Ok(())
+    }
+
+    /// Says loudly (rate-limited) when the law computes a torque the plant will refuse
+    /// (non-finite, or beyond ±[`MAX_ABS_TORQUE_NM`]: forged states, or a law that diverged),
+    /// and when its torques are plausible again.
+    fn check_output(&mut self, k: u64, out: &ControlOutput) {
+        let t = out.tau_nm;
+        let plausible = t.iter().all(|v| v.is_finite() && v.abs() <= MAX_ABS_TORQUE_NM);
+        if plausible {
+            if self.implausible_streak > 0 {
+                info!(
+                    robot = %self.robot,
+                    k,
+                    "the law's torques are plausible again after {} implausible one(s)",
+                    self.implausible_streak
+                );
+                self.implausible_streak = 0;
+            }
+            return;
+        }
+        self.counts.implausible_commands += 1;
+        self.implausible_streak += 1;
+        let n = self.counts.implausible_commands;
+        if self.implausible_streak == 1 || n.is_multiple_of(1000) {
+            warn!(
+                robot = %self.robot,
+                k,
+                "the law computed the torque [{:e}, {:e}] N·m, beyond the plausible ±{MAX_ABS_TORQUE_NM:e}: the plant refuses it ({n} so far; forged states, or a diverged law)",
+                t[0],
+                t[1]
+            );
+        }
     }
 
     fn set_role(&mut self, role: Role) {
@@ -905,6 +943,20 @@ mod tests {
         primary.on_state(&state(0, ME), 0);
         assert!(primary_sent.commands().is_empty());
         assert_eq!((primary.role, primary.counts.stand_downs), (Role::Standby, 1));
+    }
+
+    #[test]
+    fn implausible_torques_are_counted_and_their_end_noticed() {
+        use slidewire_plant::Vec2;
+        let (mut r, _) = responder(ME, false);
+        let z = Vec2::zeros();
+        let out = |t: f64| ControlOutput::new(Vec2::new(t, 0.0), z, z, z, 0.0);
+        r.check_output(0, &out(10.0));
+        r.check_output(1, &out(2e6));
+        r.check_output(2, &out(f64::NAN));
+        assert_eq!((r.counts.implausible_commands, r.implausible_streak), (2, 2));
+        r.check_output(3, &out(-1e6));
+        assert_eq!((r.counts.implausible_commands, r.implausible_streak), (2, 0));
     }
 
     #[test]

@@ -78,6 +78,8 @@ pub(super) struct LoopState {
     pub(super) started: Instant,
     /// The `foreign_controller` count when a refusal of that kind was last logged.
     foreign_logged_at: u64,
+    /// Other refusals (but stale ones) when one was last logged as a warning.
+    refused_logged_at: u64,
     /// Where every sample goes as it happens, if anywhere.
     pub(super) sink: Option<Box<dyn RecordSink>>,
 }
@@ -143,6 +145,7 @@ impl LoopState {
             controllers,
             queue_drops,
             foreign_logged_at: 0,
+            refused_logged_at: 0,
             sink: None,
         })
     }
@@ -176,7 +179,24 @@ impl LoopState {
                             );
                         }
                     }
-                    _ => debug!(robot = self.config.keys.robot(), "rejected command: {rejection}"),
+                    // Garbage, another version, another robot or run, an implausible torque, a
+                    // state never published: visible at the default level, rate-limited.
+                    _ => {
+                        let r = self.gate.rejected();
+                        let n = r.total() - r.stale - r.foreign_controller;
+                        if n == 1 || n >= self.refused_logged_at + 1000 {
+                            self.refused_logged_at = n;
+                            warn!(
+                                robot = self.config.keys.robot(),
+                                "refused {n} command(s) so far (not counting stale or foreign ones): {rejection} (a misconfigured agent, a law computing garbage, or an intruder; counted in `rejected` of the plant's telemetry)"
+                            );
+                        } else {
+                            debug!(
+                                robot = self.config.keys.robot(),
+                                "rejected command: {rejection}"
+                            );
+                        }
+                    }
                 }
                 None
             }
