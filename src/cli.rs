@@ -208,7 +208,9 @@ enum Command {
         /// Write the metrics and network figures as JSON.
         #[arg(long, value_name = "PATH")]
         json: Option<PathBuf>,
-        /// Write every sample as CSV (floats in round-trip form).
+        /// Write every sample as CSV (floats in round-trip form): k, t, q, q̇, the command held
+        /// and the torque applied, the state the command was computed from and the controller
+        /// that sent it (both empty: a safe-torque period).
         #[arg(long, value_name = "PATH")]
         trace: Option<PathBuf>,
         /// Lockstep: replay the command delays of a --trace CSV (period k applies the command

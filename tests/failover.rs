@@ -12,11 +12,12 @@ mod common;
 
 use std::path::Path;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use common::observer::Observer;
 use common::{
-    Agent, Row, applied_torques, assert_bit_identical, offline_torques, read_trace, temp_dir,
+    Agent, Row, applied_torques, assert_bit_identical, controller_id, free_port, offline_torques,
+    read_trace, temp_dir, wait_for_line,
 };
 use slidewire_controller::ControllerKind;
 use slidewire_protocol::session::SessionOptions;
@@ -30,23 +31,6 @@ fn robot(tag: &str) -> String {
 
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
-
-/// A controller's id, from its log's "controller running … id=…" line (waits for it).
-fn controller_id(log: &Path) -> String {
-    wait_for_line(log, "controller running");
-    let text = std::fs::read_to_string(log).unwrap();
-    let at = text.find(" id=\"").expect("an id in the log") + 5;
-    text[at..at + 16].to_owned()
-}
-
-/// Waits (60 s at most) until the log file at `path` has a line containing `text`.
-fn wait_for_line(path: &Path, text: &str) {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !std::fs::read_to_string(path).unwrap_or_default().contains(text) {
-        assert!(Instant::now() < deadline, "{} never said `{text}`", path.display());
-        std::thread::sleep(Duration::from_millis(10));
-    }
 }
 
 /// Under control: a bound controller's command, at most 20 periods old (a loaded machine makes
@@ -514,11 +498,6 @@ async fn a_lockstep_plant_whose_controller_is_gone_gives_up_with_a_clear_message
     assert!(rows.iter().enumerate().all(|(i, r)| r.k == i as u64));
     let _ = obs.session.close().await;
     let _ = std::fs::remove_dir_all(dir);
-}
-
-/// A free TCP port on loopback (bound and released: the router takes it right after).
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
 /// Agents behind a router ride out its restart, the controller without `--stay`: the plant's

@@ -6,7 +6,6 @@
 
 mod common;
 
-use std::path::Path;
 use std::process::Command;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -21,23 +20,10 @@ use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{Keys, LoopMode, PROTOCOL_VERSION, PlantTelemetry, decode};
 
 use common::rerun_sdk::python_bin;
-use common::{Agent, temp_dir};
+use common::{Agent, inspect, temp_dir};
 
 fn rerun_cli(args: &[&str]) -> std::process::Output {
     Command::new(python_bin().join("rerun")).args(args).output().unwrap()
-}
-
-/// What `tests/python/check_recording.py` reports about a file.
-fn inspect(rrd: &Path, robots: &[&str]) -> serde_json::Value {
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/check_recording.py");
-    let out = Command::new(python_bin().join("python"))
-        .arg(script)
-        .arg(rrd)
-        .args(robots)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "reader failed: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 fn close(a: f64, b: f64) -> bool {

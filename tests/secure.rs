@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use common::secure::{secure_config, write_certificates};
-use common::{Agent, applied_torques, assert_bit_identical, offline_torques, temp_dir};
+use common::{Agent, applied_torques, assert_bit_identical, free_port, offline_torques, temp_dir};
 use slidewire_controller::ControllerKind;
 use slidewire_protocol::{Command, Keys, StateSample, decode, encode, fresh_id, id_hex};
 
@@ -40,11 +40,6 @@ enum Router<'a> {
     Slidewire,
     /// `zenohd -c` (1.10.2), this binary.
     Zenohd(&'a Path),
-}
-
-/// A free TCP port on loopback (bound and released: the router takes it right after).
-fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
 impl Secure {

@@ -317,8 +317,11 @@ fn sweep_json_follows_the_report_schema() {
 fn a_bad_delay_trace_is_refused_with_its_line() {
     let dir = common::temp_dir("sweep-bad-trace");
     let file = dir.join("trace.csv");
-    std::fs::write(&file, format!("{TRACE_HEADER}0,0,0,0,0,0,0,0,0,0,\n1,0,0,0,0,0,0,0,0,0,5\n"))
-        .unwrap();
+    std::fs::write(
+        &file,
+        format!("{TRACE_HEADER}0,0,0,0,0,0,0,0,0,0,,\n1,0,0,0,0,0,0,0,0,0,5,1\n"),
+    )
+    .unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_slidewire"))
         .args(["simulate", "-c", "anfsmc", "--duration", "0.002", "--delay-trace"])
         .arg(&file)

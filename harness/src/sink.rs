@@ -20,13 +20,14 @@ use slidewire_sim::metrics::{Metrics, MetricsAccumulator};
 const TRACE_QUEUE: usize = 1 << 16;
 
 /// The header of a `--trace` file.
-pub const TRACE_HEADER: &str = "k,t_s,q1_rad,q2_rad,qdot1_rad_s,qdot2_rad_s,tau_cmd1_nm,tau_cmd2_nm,tau_applied1_nm,tau_applied2_nm,command_from_k\n";
+pub const TRACE_HEADER: &str = "k,t_s,q1_rad,q2_rad,qdot1_rad_s,qdot2_rad_s,tau_cmd1_nm,tau_cmd2_nm,tau_applied1_nm,tau_applied2_nm,command_from_k,command_from_controller\n";
 
 /// One `--trace` row, every float in shortest round-trip form (reading it back gives the
-/// same bits).
+/// same bits); `command_from_k` and `command_from_controller` (16 hex digits, as the protocol
+/// prints ids) are empty in a safe-torque period.
 pub fn trace_row(r: &PlantRecord) -> String {
     format!(
-        "{},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{}\n",
+        "{},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?},{},{}\n",
         r.k,
         r.t_s,
         r.q[0],
@@ -37,7 +38,8 @@ pub fn trace_row(r: &PlantRecord) -> String {
         r.tau_cmd_nm[1],
         r.tau_applied_nm[0],
         r.tau_applied_nm[1],
-        r.command_from_k.map_or_else(String::new, |k| k.to_string())
+        r.command_from_k.map_or_else(String::new, |k| k.to_string()),
+        r.command_from_controller.map_or_else(String::new, slidewire_protocol::id_hex)
     )
 }
 

@@ -24,6 +24,21 @@ impl Agent {
     }
 }
 
+/// What `tests/python/check_recording.py` (Rerun's own reader, in the pinned SDK) reports about
+/// a recording: entities with their distinct samples, and per robot its metrics, properties
+/// and events.
+pub fn inspect(rrd: &std::path::Path, robots: &[&str]) -> serde_json::Value {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python/check_recording.py");
+    let out = std::process::Command::new(rerun_sdk::python_bin().join("python"))
+        .arg(script)
+        .arg(rrd)
+        .args(robots)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "reader failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 /// The applied torques of the offline run of the paper's scenario, `samples` long.
 pub fn offline_torques(
     kind: slidewire_controller::ControllerKind,

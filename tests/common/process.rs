@@ -17,6 +17,29 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     dir
 }
 
+/// A free TCP port on loopback (bound and released: a router restarted on it takes it again).
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// Waits (60 s at most) until the log file at `path` has a line containing `text`.
+pub fn wait_for_line(path: &std::path::Path, text: &str) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !std::fs::read_to_string(path).unwrap_or_default().contains(text) {
+        assert!(Instant::now() < deadline, "{} never said `{text}`", path.display());
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// A controller's id (16 hex digits), from its log's "controller running … id=…" line (waits
+/// for it; the log needs `slidewire_controller=info`).
+pub fn controller_id(log: &std::path::Path) -> String {
+    wait_for_line(log, "controller running");
+    let text = std::fs::read_to_string(log).unwrap();
+    let at = text.find(" id=\"").expect("an id in the log") + 5;
+    text[at..at + 16].to_owned()
+}
+
 /// A `slidewire` child process, killed when dropped, with its stdout lines on a channel.
 pub struct Agent {
     /// The process.
@@ -145,6 +168,8 @@ pub struct Row {
     pub tau_applied: [f64; 2],
     /// The state the command was computed from (`None`: safe torque).
     pub from_k: Option<u64>,
+    /// The controller that sent the command (`None`: safe torque).
+    pub controller: Option<u64>,
 }
 
 /// Every row of a `--trace` file.
@@ -162,6 +187,7 @@ pub fn read_trace(path: &std::path::Path) -> Vec<Row> {
                 tau_cmd: [f[6].parse().unwrap(), f[7].parse().unwrap()],
                 tau_applied: [f[8].parse().unwrap(), f[9].parse().unwrap()],
                 from_k: f[10].parse().ok(),
+                controller: u64::from_str_radix(f[11], 16).ok(),
             }
         })
         .collect()

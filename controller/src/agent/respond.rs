@@ -259,13 +259,13 @@ impl Responder {
         }
     }
 
-    /// States of every run so far that never arrived (a running total: a missing state counts
-    /// once the run's states have moved a window past it, or when the run ends).
     /// Whether the last state of the run was answered (the plant leaving then is its run's end).
     pub(super) fn run_complete(&self) -> bool {
         self.last_k.is_some_and(|k| k + 1 >= self.run_samples)
     }
 
+    /// States of every run so far that never arrived (a running total: a missing state counts
+    /// once the run's states have moved a window past it, or when the run ends).
     pub(super) fn states_missed(&self) -> u64 {
         self.counts.missed_before + self.states.counts().lost
     }

@@ -152,8 +152,8 @@ mod tests {
         let state = |k: u32| {
             let t = f64::from(k) * 1e-3;
             JointState {
-                q: Vec2::new(1.0 - 0.3 * t.sin(), 1.5 + 0.2 * t),
-                qdot: Vec2::new(-0.3 * t.cos(), 0.2),
+                q: Vec2::new(1.0 - 0.3 * libm::sin(t), 1.5 + 0.2 * t),
+                qdot: Vec2::new(-0.3 * libm::cos(t), 0.2),
             }
         };
         // The active law runs from k = 0; the late one joins at k = 500 (its b̂, ζ from 0).

@@ -347,14 +347,15 @@ impl LoopState {
         lateness_us: Option<f64>,
     ) -> Result<Vec2, PlantAgentError> {
         let s = self.plant.state();
-        let (tau_cmd, from_k) =
-            match command.and_then(|c| c.torque_nm.map(|t| (t, c.computed_from_k))) {
-                Some((t, k)) if watchdog == WatchdogState::Ok => (t, Some(k)),
-                _ => {
-                    self.net.safe_torque_periods += 1;
-                    (self.config.safe_torque_at(&s.q), None)
-                }
-            };
+        let (tau_cmd, from_k, from_controller) = match command
+            .and_then(|c| c.torque_nm.map(|t| (t, c.computed_from_k, c.controller_id)))
+        {
+            Some((t, k, id)) if watchdog == WatchdogState::Ok => (t, Some(k), Some(id)),
+            _ => {
+                self.net.safe_torque_periods += 1;
+                (self.config.safe_torque_at(&s.q), None, None)
+            }
+        };
         let tau_applied = saturate(&tau_cmd, self.config.plant.torque_limit_nm);
         let record = PlantRecord {
             k: s.k,
@@ -364,6 +365,7 @@ impl LoopState {
             tau_cmd_nm: tau_cmd,
             tau_applied_nm: tau_applied,
             command_from_k: from_k,
+            command_from_controller: from_controller,
         };
         if let Some(sink) = self.sink.as_mut() {
             sink.record(&record);

@@ -23,6 +23,8 @@ pub struct PlantRecord {
     pub tau_applied_nm: Vec2,
     /// State the command was computed from (`None`: safe torque).
     pub command_from_k: Option<u64>,
+    /// The controller whose command it is (its id; `None`: safe torque).
+    pub command_from_controller: Option<u64>,
 }
 
 /// Receives every sample of a run as it happens (metrics, a trace streamed to disk), so that a
