@@ -157,7 +157,7 @@ pub async fn controller(
     })
     .await??;
     println!(
-        "controller {}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} memory adoptions, {} runs",
+        "controller {}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} memory adoptions, {} runs; refused as not this run's: {} jumping ahead, {} impossible motions, {} from a second source",
         report.controller_id,
         report.states_received,
         report.states_rejected,
@@ -168,7 +168,10 @@ pub async fn controller(
         report.injected_drops,
         report.takeovers,
         report.memory_adoptions,
-        report.runs
+        report.runs,
+        report.states_jumping_ahead,
+        report.states_impossible_motion,
+        report.states_second_source
     );
     let _ = session.close().await;
     Ok(report)

@@ -179,3 +179,31 @@ fn eq85_sampled_into_a_csv_reference_is_eq85_bit_for_bit() {
     let err = short.validate().unwrap_err().to_string();
     assert!(err.contains("reference") && err.contains("10000 rows, the run 10001"), "{err}");
 }
+
+/// The controller's motion check ([`check_motion`]) refuses no state of a real run: every law,
+/// ideal actuators and ±50 N·m, the paper's scenario (the largest acceleration is printed: the
+/// bound's margin).
+///
+/// [`check_motion`]: slidewire_protocol::plausible::check_motion
+#[test]
+fn no_state_of_a_real_run_moves_impossibly() {
+    use slidewire_protocol::plausible::{MAX_ABS_QDDOT_RAD_S2, check_motion};
+    let mut largest: f64 = 0.0;
+    for kind in ControllerKind::ALL {
+        for saturation in [None, Some(50.0)] {
+            let (_, trace) = run(kind, saturation);
+            for w in trace.windows(2) {
+                let (a, b) = (&w[0].x, &w[1].x);
+                let dt = w[1].t_s - w[0].t_s;
+                let (qa, va, qb, vb) = (a.q.into(), a.qdot.into(), b.q.into(), b.qdot.into());
+                check_motion((qa, va), (qb, vb), dt)
+                    .unwrap_or_else(|e| panic!("{kind:?} {saturation:?} k = {}: {e}", w[1].k));
+                largest = largest.max(((b.qdot - a.qdot) / dt).abs().max());
+            }
+        }
+    }
+    println!(
+        "largest |Δq̇|/Δt of any law's run: {largest:.0} rad/s² (bound {MAX_ABS_QDDOT_RAD_S2:e})"
+    );
+    assert!(largest < MAX_ABS_QDDOT_RAD_S2 / 10.0, "{largest}");
+}

@@ -584,3 +584,72 @@ async fn a_forged_state_far_ahead_is_refused_and_the_real_ones_are_still_answere
     assert_bit_identical(&networked_torques(&outcome), &offline, "with a forged state");
     let _ = forger.close().await;
 }
+
+/// States are evidence: a forger on the bus answers each live state at once with the next one,
+/// its pose 0.5 rad off (the attack that drove a controller's torques past 10⁶ N·m): no forged
+/// state reaches the law. Each one is refused (as impossible motion when it comes before the
+/// real one, as a second source when after, as old when later still), counted, and the lockstep
+/// run stays the offline loop to the bit.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn forged_poses_one_period_ahead_never_reach_the_law() {
+    use slidewire_protocol::StateSample;
+    const FORGED: std::ops::Range<u64> = 200..400;
+    let scenario = Scenario::paper().with_duration(2.0);
+    let kind = ControllerKind::Anfsmc;
+    let (mut plant_cfg, controller_cfg) = configs("pose", kind, &scenario, LoopMode::Lockstep);
+    plant_cfg.wait_for_dashboard = true;
+    let keys = plant_cfg.keys.clone();
+    let handle =
+        start_pair(plant_cfg, controller_cfg, Arc::new(AtomicBool::new(false))).await.unwrap();
+    let forger = slidewire::harness::session::open_session(&SessionOptions::connecting(
+        handle.plant_endpoints.clone(),
+    ))
+    .await
+    .unwrap();
+    // Its own forgeries do not come back to it (it forges from the plant's states only).
+    let publisher = forger
+        .declare_publisher(keys.state())
+        .allowed_destination(zenoh::sample::Locality::Remote)
+        .await
+        .unwrap();
+    let states = forger.declare_subscriber(keys.state()).await.unwrap();
+    let _listening = forger
+        .liveliness()
+        .declare_token(slidewire_protocol::keys::dashboard_alive(keys.prefix(), "forger"))
+        .await
+        .unwrap();
+    // Answers each live state as soon as it has it, as an attacker would.
+    let forging = tokio::spawn(async move {
+        let mut sent = 0;
+        while let Ok(s) = states.recv_async().await {
+            let Ok(live) = decode::<StateSample>(&s.payload().to_bytes()) else { continue };
+            if FORGED.contains(&live.k) {
+                let k = live.k + 1;
+                let mut forged = StateSample { k, t_s: k as f64 * 1e-3, ..live };
+                forged.q_rad[0] += 0.5;
+                publisher.put(encode(&forged).unwrap()).await.unwrap();
+                sent += 1;
+            }
+            if live.k + 1 >= FORGED.end {
+                break;
+            }
+        }
+        sent
+    });
+    let outcome = tokio::time::timeout(Duration::from_secs(120), handle.join())
+        .await
+        .expect("the run did not end")
+        .unwrap();
+    let sent = tokio::time::timeout(Duration::from_secs(60), forging).await.unwrap().unwrap();
+    let c = &outcome.controller;
+    println!(
+        "{sent} forged states sent; refused: {} in all, {} impossible motion, {} second source",
+        c.states_rejected, c.states_impossible_motion, c.states_second_source
+    );
+    assert_eq!(sent, FORGED.end - FORGED.start, "the forger forged");
+    assert_eq!(c.steps, 2_000, "every real state answered, and nothing else");
+    assert!(c.states_rejected >= FORGED.end - FORGED.start, "{}", c.states_rejected);
+    let offline = offline_torques(kind, &scenario, None, 0);
+    assert_bit_identical(&networked_torques(&outcome), &offline, "with forged poses");
+    let _ = forger.close().await;
+}

@@ -13,6 +13,14 @@
 pub const MAX_ABS_Q_RAD: f64 = 1e3;
 /// Largest plausible `|q̇_i|`, rad/s: ten thousand rad/s is 95 000 rpm.
 pub const MAX_ABS_QDOT_RAD_S: f64 = 1e4;
+/// Largest plausible `|q̈_i|`, rad/s², between two states of one run: a state whose velocity
+/// changed, or whose position moved, further since the previous state than this acceleration
+/// allows is refused as impossible motion ([`check_motion`]). The paper's arm changes its
+/// velocity by at most 428 rad/s² (per 1 ms period) in the paper's scenario, every law, ideal
+/// actuators and ±50 N·m alike (`tests/closed_loop.rs` measures it and asserts a tenth of this
+/// bound); 10⁴ leaves a factor of 23 for other arms and refuses a forged 0.5 rad step up to 100
+/// periods ahead (`0.5·n` rad against `10⁴·(n·1 ms)²/2`), beyond the controller's jump limit.
+pub const MAX_ABS_QDDOT_RAD_S2: f64 = 1e4;
 /// Largest plausible `|τ_i|`, N·m, of any torque on the wire (applied or commanded, saturated
 /// actuator or ideal): the paper's controllers command about ±1 000 N·m in their first sample.
 pub const MAX_ABS_TORQUE_NM: f64 = 1e6;
@@ -57,6 +65,22 @@ pub enum Implausible {
         /// Its value.
         value: f64,
         /// The bound.
+        limit: f64,
+    },
+    /// A state moved further since the previous one than any plausible acceleration allows.
+    #[error(
+        "joint {joint}: {what} changed by {change:e} in {dt_s:e} s, {limit:e} at most at ±{MAX_ABS_QDDOT_RAD_S2:e} rad/s²"
+    )]
+    ImpossibleMotion {
+        /// The joint (1 or 2).
+        joint: usize,
+        /// `q` or `q̇`.
+        what: &'static str,
+        /// Its change, rad or rad/s.
+        change: f64,
+        /// The time between the states, s.
+        dt_s: f64,
+        /// The largest change the bound allows.
         limit: f64,
     },
     /// A run description from another agent than the one it claims to be, or than was asked.
@@ -247,6 +271,45 @@ pub fn check_torque(torque_nm: Option<[f64; 2]>) -> Result<(), Implausible> {
     }
 }
 
+/// Whether a state `(q, q̇)` can follow `(q_prev, q̇_prev)` of the same arm `dt_s` later, with
+/// `|q̈| ≤` [`MAX_ABS_QDDOT_RAD_S2`]: each velocity moves at most `a·dt`, and each position at
+/// most `max(|q̇_prev|, |q̇|)·dt + a·dt²/2` (the velocity on the way is at most that far above
+/// the larger end's). A bound on physics, not on control: a diverging run passes it as long as
+/// it diverges at finite acceleration.
+pub fn check_motion(
+    prev: ([f64; 2], [f64; 2]),
+    next: ([f64; 2], [f64; 2]),
+    dt_s: f64,
+) -> Result<(), Implausible> {
+    let a = MAX_ABS_QDDOT_RAD_S2;
+    for i in 0..2 {
+        let (q0, v0, q1, v1) = (prev.0[i], prev.1[i], next.0[i], next.1[i]);
+        // A relative tolerance for the rounding of the states themselves.
+        let dv_limit = a * dt_s + 1e-9 * v0.abs().max(v1.abs());
+        if (v1 - v0).abs() > dv_limit {
+            return Err(Implausible::ImpossibleMotion {
+                joint: i + 1,
+                what: "q̇",
+                change: v1 - v0,
+                dt_s,
+                limit: dv_limit,
+            });
+        }
+        let dq_limit =
+            v0.abs().max(v1.abs()) * dt_s + 0.5 * a * dt_s * dt_s + 1e-9 * q0.abs().max(q1.abs());
+        if (q1 - q0).abs() > dq_limit {
+            return Err(Implausible::ImpossibleMotion {
+                joint: i + 1,
+                what: "q",
+                change: q1 - q0,
+                dt_s,
+                limit: dq_limit,
+            });
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -387,5 +450,24 @@ mod tests {
         let many: Vec<_> = (0..=MAX_SIGNALS).map(|i| sig(&format!("s{i}"), 0.0)).collect();
         assert!(check_signals(&many).is_err());
         assert!(check_signals(&many[..MAX_SIGNALS]).is_ok());
+    }
+
+    #[test]
+    fn motion_within_the_acceleration_bound_passes_and_a_forged_step_does_not() {
+        // Constant velocity, and the bound's own extremes, pass.
+        assert!(
+            check_motion(([1.0, 1.5], [-0.4, 0.1]), ([0.9996, 1.5001], [-0.4, 0.1]), 1e-3).is_ok()
+        );
+        let dv = MAX_ABS_QDDOT_RAD_S2 * 1e-3;
+        assert!(check_motion(([0.0, 0.0], [0.0, 0.0]), ([0.0, 0.0], [dv, 0.0]), 1e-3).is_ok());
+        // A forged position step of 0.5 rad in one period; a velocity jump to cover it.
+        let e =
+            check_motion(([1.0, 1.5], [-0.4, 0.1]), ([1.5, 1.5], [-0.4, 0.1]), 1e-3).unwrap_err();
+        assert!(matches!(e, Implausible::ImpossibleMotion { joint: 1, what: "q", .. }), "{e}");
+        let e =
+            check_motion(([1.0, 1.5], [-0.4, 0.1]), ([1.5, 1.5], [500.0, 0.1]), 1e-3).unwrap_err();
+        assert!(matches!(e, Implausible::ImpossibleMotion { joint: 1, what: "q̇", .. }), "{e}");
+        // The same steps over a second are plausible.
+        assert!(check_motion(([1.0, 1.5], [-0.4, 0.1]), ([1.5, 1.5], [-0.4, 0.1]), 1.0).is_ok());
     }
 }

@@ -30,6 +30,13 @@ pub struct ControllerRunReport {
     /// Torques its law computed beyond the plausibility bound, which the plant refuses (a warning
     /// in its log, and again when they are plausible again).
     pub implausible_commands: u64,
+    /// States refused (within `states_rejected`) because they cannot be this run's: a `k`
+    /// beyond the run or further ahead than lost states explain.
+    pub states_jumping_ahead: u64,
+    /// … a change of `q` or `q̇` since the last state that no plausible acceleration allows.
+    pub states_impossible_motion: u64,
+    /// … another state than the one already received for the same `k` (a second source).
+    pub states_second_source: u64,
     /// Runs served (a restarted plant starts a new one).
     pub runs: u64,
     /// `k` of the last command published (what a recording of the run should end with).

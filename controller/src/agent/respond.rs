@@ -38,7 +38,7 @@ use std::time::Instant;
 
 use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::LinkEmulator;
-use slidewire_protocol::plausible::{MAX_ABS_TORQUE_NM, check_state};
+use slidewire_protocol::plausible::{MAX_ABS_TORQUE_NM, check_motion, check_state};
 use slidewire_protocol::sequence::Sequence;
 use slidewire_protocol::session::{TelemetryCounts, TelemetryQueue, now_unix_ns};
 use slidewire_protocol::{
@@ -89,9 +89,11 @@ pub(super) struct Responder {
     /// The run's samples (from the plant's run description): no state has a `k` beyond.
     pub(super) run_samples: u64,
     /// When the state `last_k` arrived.
-    pub(super) last_at: Option<Instant>,
-    /// States refused for jumping ahead; the count when one was last logged.
-    pub(super) jumps: (u64, u64),
+    pub(super) last_at: Option<u64>,
+    /// States refused as evidence of a forgery (or of a second plant), by kind.
+    pub(super) alarms: Alarms,
+    /// The last state accepted in this run: what the next one must be able to follow.
+    pub(super) last_state: Option<Motion>,
     pub(super) telemetry: bool,
     /// Where commands and telemetry go (the agent's publishers; a test's record).
     pub(super) out: Box<dyn Outbox>,
@@ -192,6 +194,77 @@ pub(super) struct ResponderSetup {
     pub(super) standing_by: Arc<AtomicBool>,
 }
 
+/// Consecutive states a run may lose with no time passing between the arrivals around the gap
+/// (a burst dropped at once): beyond it, and beyond twice the periods between the arrivals, a
+/// jump ahead is refused. Small, since every state further ahead that is accepted makes the real
+/// ones before it look old.
+pub(super) const LOSS_BURST: u64 = 64;
+
+/// The physical part of an accepted state: a later state must be reachable from it, and a
+/// second state for the same `k` must equal it (a republish), else it came from elsewhere.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Motion {
+    k: u64,
+    t_s: f64,
+    q: [f64; 2],
+    qdot: [f64; 2],
+    tau_prev: [f64; 2],
+}
+
+impl Motion {
+    fn of(s: &StateSample) -> Self {
+        Self { k: s.k, t_s: s.t_s, q: s.q_rad, qdot: s.qdot_rad_s, tau_prev: s.tau_applied_prev_nm }
+    }
+
+    /// The same state, to the bit (send time and binding may differ in a republish).
+    fn same_as(&self, other: &Self) -> bool {
+        let bits = |m: &Self| {
+            [m.t_s, m.q[0], m.q[1], m.qdot[0], m.qdot[1], m.tau_prev[0], m.tau_prev[1]]
+                .map(f64::to_bits)
+        };
+        self.k == other.k && bits(self) == bits(other)
+    }
+}
+
+/// One kind of refused evidence: how many, and when it was last told at the default level
+/// (the first, then every 1000th: a flood of forgeries must not flood the log).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Alarm {
+    pub(super) count: u64,
+    told_at: u64,
+}
+
+impl Alarm {
+    /// Counts one; whether to say so now.
+    fn raise(&mut self) -> bool {
+        self.count += 1;
+        let due = self.count == 1 || self.count >= self.told_at + 1000;
+        if due {
+            self.told_at = self.count;
+        }
+        due
+    }
+}
+
+/// States refused because they cannot be this run's, by why.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) struct Alarms {
+    /// A `k` beyond the run, or further ahead than lost states explain.
+    pub(super) jumps: Alarm,
+    /// A change of `q` or `q̇` since the last state no plausible acceleration allows.
+    pub(super) impossible_motion: Alarm,
+    /// A state other than the one already accepted for the same `k`.
+    pub(super) second_source: Alarm,
+}
+
+/// What kind of evidence a refused state is.
+#[derive(Clone, Copy, Debug)]
+enum Evidence {
+    Jump,
+    Motion,
+    SecondSource,
+}
+
 /// What the receive path counted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(super) struct ResponderCounts {
@@ -233,7 +306,8 @@ impl Responder {
             dt_s: s.scenario.control_period_s,
             run_samples: run_samples(&s.scenario),
             last_at: None,
-            jumps: (0, 0),
+            alarms: Alarms::default(),
+            last_state: None,
             telemetry: s.telemetry,
             out,
             lockstep_line: s.lockstep_line,
@@ -410,6 +484,35 @@ impl Responder {
         debug!(robot = %self.robot, "rejected state: {what}");
     }
 
+    /// Refuses a state that cannot be this run's, counts it by kind and warns (rate-limited).
+    fn refuse_evidence(&mut self, kind: Evidence, k: u64, why: &str) {
+        self.refuse(format_args!("k = {k}: {why}"));
+        let (alarm, what, cause) = match kind {
+            Evidence::Jump => (
+                &mut self.alarms.jumps,
+                "that jump ahead of the run",
+                "a forged state, or a second plant for this robot",
+            ),
+            Evidence::Motion => (
+                &mut self.alarms.impossible_motion,
+                "whose motion since the last state is physically impossible",
+                "a forged state, or a plant whose states are not one arm's",
+            ),
+            Evidence::SecondSource => (
+                &mut self.alarms.second_source,
+                "that differ from the state already received for the same k",
+                "a second source of states for this run: a forger, or a second plant with its run id",
+            ),
+        };
+        if alarm.raise() {
+            warn!(
+                robot = %self.robot,
+                "refused {} state(s) so far {what}: k = {k}: {why} ({cause})",
+                alarm.count
+            );
+        }
+    }
+
     /// Decodes and checks a state sample; `None` when it is refused, belongs to a run not yet
     /// confirmed (kept for [`start_run`](Self::start_run)), or repeats the last `k` (answered
     /// again here).
@@ -443,20 +546,27 @@ impl Responder {
             self.refuse(format_args!("k = {}: {e}", state.k));
             return None;
         }
-        if let Err(why) = self.plausible_jump(&state) {
-            // A state is evidence, not an order: one forged far-ahead `k` must not make every
-            // real state after it look old. Refused, loudly (not once per sample).
-            self.refuse(format_args!("k = {}: {why}", state.k));
-            self.jumps.0 += 1;
-            if self.jumps.0 == 1 || self.jumps.0 >= self.jumps.1 + 1000 {
-                self.jumps.1 = self.jumps.0;
-                warn!(
-                    robot = %self.robot,
-                    "refused {} state(s) so far that jump ahead of the run: k = {}: {why} (a forged state, or a second plant for this robot)",
-                    self.jumps.0,
-                    state.k
-                );
+        // A state is evidence, not an order: one forged far-ahead `k` must not make every real
+        // state after it look old, nor one forged pose reach the law's memory. Refused, loudly
+        // (not once per sample), and the reference stays the last state accepted.
+        if let Err(why) = self.plausible_jump(&state, recv_ns) {
+            self.refuse_evidence(Evidence::Jump, state.k, &why);
+            return None;
+        }
+        if let Some(last) = self.last_state.filter(|l| state.k > l.k) {
+            let dt_s = (state.k - last.k) as f64 * self.dt_s;
+            let next = (state.q_rad, state.qdot_rad_s);
+            if let Err(e) = check_motion((last.q, last.qdot), next, dt_s) {
+                let why = format!("{e} (since k = {})", last.k);
+                self.refuse_evidence(Evidence::Motion, state.k, &why);
+                return None;
             }
+        }
+        if let Some(last) = self.last_state.filter(|l| state.k == l.k)
+            && !last.same_as(&Motion::of(&state))
+        {
+            let why = "another state than the one already received for this k";
+            self.refuse_evidence(Evidence::SecondSource, state.k, why);
             return None;
         }
         // It came: whatever the order check below says, it is not a missed state.
@@ -477,29 +587,32 @@ impl Responder {
             _ => {}
         }
         self.last_k = Some(state.k);
-        self.last_at = Some(Instant::now());
+        self.last_at = Some(recv_ns);
+        self.last_state = Some(Motion::of(&state));
         self.decide_role(&state);
         Some(state)
     }
 
-    /// Whether `state`'s `k` can be a state of this run after the last one: below the run's
-    /// length, and at most as far ahead as the time since the last state and a window of lost
-    /// states explain (`WINDOW` + twice the periods elapsed: lockstep runs faster than real
-    /// time only by answered states, so a gap there is lost states alone).
-    fn plausible_jump(&self, state: &StateSample) -> Result<(), String> {
+    /// Whether `state`'s `k` (arrived at `recv_ns`) can be a state of this run after the last
+    /// one: below the run's length, and at most as far ahead as the time between their
+    /// arrivals and a burst of lost states explain ([`LOSS_BURST`] + twice the periods between
+    /// the arrivals: a real-time plant publishes one state per period, and a lockstep plant only
+    /// after a command, so a larger gap arriving sooner is a forgery). Arrival stamps, not the
+    /// time of this check: states that queued while the controller was busy keep their spacing.
+    fn plausible_jump(&self, state: &StateSample, recv_ns: u64) -> Result<(), String> {
         if state.k >= self.run_samples {
             return Err(format!("beyond the run's {} samples", self.run_samples));
         }
         if let (Some(last), Some(at)) = (self.last_k, self.last_at)
             && state.k > last
         {
-            let periods = at.elapsed().as_secs_f64() / self.dt_s;
-            let explained = slidewire_protocol::sequence::WINDOW as f64 + 2.0 * periods;
+            let elapsed_s = recv_ns.saturating_sub(at) as f64 * 1e-9;
+            let explained = LOSS_BURST as f64 + 2.0 * elapsed_s / self.dt_s;
             let jump = state.k - last;
             if jump as f64 > explained {
                 return Err(format!(
                     "{jump} samples after k = {last}, {:.1} ms later (loss explains {explained:.0} at most)",
-                    at.elapsed().as_secs_f64() * 1e3
+                    elapsed_s * 1e3
                 ));
             }
         }
@@ -712,6 +825,7 @@ impl Responder {
         self.dt_s = dt_s;
         self.lockstep_line = lockstep_line;
         self.last_k = None;
+        self.last_state = None;
         self.last_cmd = None;
         self.last_output = None;
         // A standby that took over is the robot's controller now: it starts the next run
@@ -943,6 +1057,55 @@ mod tests {
         primary.on_state(&state(0, ME), 0);
         assert!(primary_sent.commands().is_empty());
         assert_eq!((primary.role, primary.counts.stand_downs), (Role::Standby, 1));
+    }
+
+    /// State `k` of [`state`]'s trajectory with `q` moved by `dq` (a forgery).
+    fn forged(k: u64, dq: f64) -> Vec<u8> {
+        let mut s: StateSample = decode(&state(k, ME)).unwrap();
+        s.q_rad[0] += dq;
+        encode(&s).unwrap()
+    }
+
+    #[test]
+    fn states_that_cannot_be_this_run_s_are_refused_and_the_real_ones_answered_as_without_them() {
+        let (mut clean, clean_sent) = responder(ME, false);
+        let (mut r, sent) = responder(ME, false);
+        for k in 0..40 {
+            clean.on_state(&state(k, ME), k);
+            match k {
+                // One period ahead of the real state, 0.5 rad off: impossible motion.
+                10 => r.on_state(&forged(11, 0.5), k),
+                // The same k as the real state just answered, 1 µrad off: a second source.
+                20 => {
+                    r.on_state(&state(k, ME), k);
+                    r.on_state(&forged(20, 1e-6), k);
+                    continue;
+                }
+                // Far ahead of the run: a jump.
+                30 => r.on_state(&state(30_000, ME), k),
+                // A forger feeding on its own forgeries: 1 to 100 periods ahead, 0.5 rad more
+                // each (impossible motion within LOSS_BURST of the last state, a jump beyond).
+                35 => (1..=100u64).for_each(|n| r.on_state(&forged(k + n, 0.5 * n as f64), k)),
+                _ => {}
+            }
+            r.on_state(&state(k, ME), k);
+        }
+        let a = r.alarms;
+        assert_eq!(
+            (a.jumps.count, a.impossible_motion.count, a.second_source.count, r.counts.rejected),
+            (2 + 100 - LOSS_BURST, LOSS_BURST, 1, 103)
+        );
+        // Nothing forged reached the law: the same commands, to the bit, as without them.
+        let (cmds, clean_cmds) = (sent.commands(), clean_sent.commands());
+        assert_eq!(cmds.iter().map(|c| c.k).collect::<Vec<_>>(), (0..40).collect::<Vec<_>>());
+        for (c, d) in cmds.iter().zip(&clean_cmds) {
+            assert_eq!((c.k, torque(c)), (d.k, torque(d)));
+        }
+        // A republish (other send time and binding, the same state) is still answered again.
+        let mut again: StateSample = decode(&state(39, ME)).unwrap();
+        (again.send_time_ns, again.bound_controller) = (12_345, 0);
+        r.on_state(&encode(&again).unwrap(), 99);
+        assert_eq!((sent.commands().len(), r.counts.repeats, r.counts.rejected), (41, 1, 103));
     }
 
     #[test]

@@ -71,8 +71,12 @@ impl Recorder {
         log.phase.push(&at, m.e_rad, m.edot_rad_s);
         let links = log.links_m;
         log.ghost.push(&at, m.q_ref_rad, links);
+        let refusals = log.refusals.update(m);
         if let Some(text) = refused {
             self.event(&m.robot, Some(&at), "WARN", &text)?;
+        }
+        if let Some(e) = refusals {
+            self.event(&m.robot, Some(&at), e.level, &e.text)?;
         }
         self.maybe_flush(&m.robot)
     }

@@ -3,9 +3,13 @@
 //! The plant's telemetry carries cumulative counters (watchdog, deadline misses, late commands,
 //! lockstep timeouts, rejected commands). [`StatusWatch`] remembers the last values so that
 //! `<r>/plant/status` gets a row only when one of them changes, and a watchdog trip or recovery,
-//! new rejections, or a change of the controller the plant obeys, become a text event.
+//! new rejections, or a change of the controller the plant obeys, become a text event. The
+//! controllers' telemetry carries their refused states ([`RefusalWatch`]): new ones become an
+//! event too, so a user who opens the recording sees forged states as well as forged commands.
 
-use slidewire_protocol::{PlantTelemetry, WatchdogState, id_hex};
+use std::collections::BTreeMap;
+
+use slidewire_protocol::{ControllerTelemetry, PlantTelemetry, WatchdogState, id_hex};
 
 use super::{RecordError, Recorder, Stamp, now_ns, rerr};
 
@@ -106,6 +110,43 @@ impl StatusWatch {
     }
 }
 
+/// Controllers whose refusals are followed per robot: ids come from the network, so the map is
+/// bounded (a flood of made-up ids is not followed beyond it).
+const MAX_WATCHED_CONTROLLERS: usize = 64;
+
+/// Samples between two refusal events of one controller (the first is told at once).
+const REFUSAL_EVENT_EVERY: u64 = 1000;
+
+/// Each controller's refused states as last told: `(states_rejected, k)` of its last event.
+#[derive(Default)]
+pub(super) struct RefusalWatch {
+    told: BTreeMap<u64, (u64, Option<u64>)>,
+}
+
+impl RefusalWatch {
+    /// An event when `m`'s controller refused states since its last one (at most one per
+    /// [`REFUSAL_EVENT_EVERY`] samples each).
+    pub(super) fn update(&mut self, m: &ControllerTelemetry) -> Option<TextEvent> {
+        if !self.told.contains_key(&m.controller_id) && self.told.len() >= MAX_WATCHED_CONTROLLERS {
+            return None;
+        }
+        let (told, at) = self.told.entry(m.controller_id).or_insert((0, None));
+        let due = at.is_none_or(|k| m.k >= k + REFUSAL_EVENT_EVERY || m.k < k);
+        if m.states_rejected <= *told || !due {
+            return None;
+        }
+        let text = format!(
+            "controller {} refused {} state(s) since k = {} (total {}): forged, implausible, out-of-order or of an unconfirmed run; its log says why",
+            id_hex(m.controller_id),
+            m.states_rejected - *told,
+            at.map_or_else(|| "0".to_owned(), |k| k.to_string()),
+            m.states_rejected
+        );
+        (*told, *at) = (m.states_rejected, Some(m.k));
+        Some(TextEvent { level: "WARN", text })
+    }
+}
+
 impl Recorder {
     /// A text event on `<robot>/events` (`at`: when in the run, if known).
     pub fn event(
@@ -163,6 +204,59 @@ mod tests {
         };
         m.rejected.stale = stale;
         m
+    }
+
+    #[test]
+    fn a_controller_s_refused_states_are_told_at_once_then_at_most_every_thousand_samples() {
+        let telemetry = |id: u64, k: u64, rejected: u64| ControllerTelemetry {
+            robot: "arm1".into(),
+            run_id: 1,
+            controller_id: id,
+            k,
+            t_s: 0.0,
+            q_ref_rad: [0.0; 2],
+            qdot_ref_rad_s: [0.0; 2],
+            e_rad: [0.0; 2],
+            edot_rad_s: [0.0; 2],
+            s: [0.0; 2],
+            eta: 0.0,
+            b_hat: None,
+            zeta: None,
+            tau_sa_nm: [0.0; 2],
+            delta_u_nm: None,
+            tau_cmd_nm: [0.0; 2],
+            compute_time_ns: 0,
+            states_missed: 0,
+            states_rejected: rejected,
+            state_queue_drops: 0,
+            signals: Vec::new(),
+        };
+        let mut w = RefusalWatch::default();
+        assert!(w.update(&telemetry(7, 0, 0)).is_none());
+        let first = w.update(&telemetry(7, 5, 1)).unwrap();
+        assert_eq!(first.level, "WARN");
+        assert!(
+            first.text.starts_with(
+                "controller 0000000000000007 refused 1 state(s) since k = 0 (total 1)"
+            ),
+            "{}",
+            first.text
+        );
+        // A flood: one event per thousand samples, with what it refused meanwhile.
+        assert!((6..1005).all(|k| w.update(&telemetry(7, k, k)).is_none()));
+        let later = w.update(&telemetry(7, 1005, 1005)).unwrap();
+        assert!(
+            later.text.contains("refused 1004 state(s) since k = 5 (total 1005)"),
+            "{}",
+            later.text
+        );
+        // Another controller is followed on its own.
+        assert!(w.update(&telemetry(8, 1006, 2)).is_some());
+        // Made-up ids beyond the bound are not followed.
+        for id in 100..200 {
+            let _ = w.update(&telemetry(id, 0, 1));
+        }
+        assert_eq!(w.told.len(), MAX_WATCHED_CONTROLLERS);
     }
 
     #[test]

@@ -113,6 +113,7 @@ struct RobotLog {
     /// A new run of the robot ended this one early.
     cut_short: bool,
     status: events::StatusWatch,
+    refusals: events::RefusalWatch,
 }
 
 impl RobotLog {
@@ -127,6 +128,7 @@ impl RobotLog {
             accounting: RobotAccounting::default(),
             cut_short: false,
             status: events::StatusWatch::default(),
+            refusals: events::RefusalWatch::default(),
         }
     }
 
