@@ -123,23 +123,25 @@ fn the_patched_zenoh_link_tls_is_the_one_in_the_dependency_graph() {
 #[test]
 fn a_required_piece_fails_instead_of_skipping() {
     use common::needs::{Piece, required_by};
+    // What its own skip line says (it prints one when nothing is required).
+    const SELF_CHECK: &str = "(the skip rule's own check: nothing is skipped)";
     assert!(required_by("vulkan,root", Piece::Root) && required_by(" all ", Piece::Zenohd));
     assert!(!required_by("vulkan,root", Piece::Zenohd) && !required_by("", Piece::Vulkan));
     // Present: runs, whatever is required.
-    assert!(common::needs::needs("a test", Piece::Vulkan, true));
+    assert!(common::needs::needs(SELF_CHECK, Piece::Vulkan, true));
     // Missing and required (CI): a failure that names the piece and how to get it. The panic is
     // caught here; the variable is read by `needs` itself, so it is set for this check only when
     // the suite does not set it already.
     let required = std::env::var(common::needs::REQUIRE).unwrap_or_default();
     if required_by(&required, Piece::Vulkan) {
         let failed =
-            std::panic::catch_unwind(|| common::needs::needs("a test", Piece::Vulkan, false));
+            std::panic::catch_unwind(|| common::needs::needs(SELF_CHECK, Piece::Vulkan, false));
         let message = failed.expect_err("a required piece that is missing fails");
         let text = message.downcast_ref::<String>().cloned().unwrap_or_default();
         assert!(text.contains("needs vulkan") && text.contains("mesa-vulkan-drivers"), "{text}");
     } else {
         assert!(
-            !common::needs::needs("a test", Piece::Vulkan, false),
+            !common::needs::needs(SELF_CHECK, Piece::Vulkan, false),
             "missing, not required: skipped"
         );
     }

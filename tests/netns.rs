@@ -48,7 +48,9 @@ impl Hosts {
     /// process is not root or has no `ip`. Panics (the test fails) when root cannot make them.
     fn build(test: &str) -> Option<Self> {
         let can = common::needs::is_root() && common::needs::on_path("ip").is_some();
-        if !common::needs::needs(&format!("netns test `{test}`"), common::needs::Piece::Root, can) {
+        // The harness names each test's thread after the test: the skip line names it.
+        let name = std::thread::current().name().unwrap_or(test).to_owned();
+        if !common::needs::needs(&name, common::needs::Piece::Root, can) {
             return None;
         }
         // Short names: interface names are at most 15 bytes.
