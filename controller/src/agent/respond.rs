@@ -257,6 +257,12 @@ pub(super) struct Alarms {
     pub(super) second_source: Alarm,
 }
 
+/// Whether `a` and `b` hold the same values, to the bit, and as many.
+fn same_bits(a: &[f64], b: impl IntoIterator<Item = f64>) -> bool {
+    let mut b = b.into_iter();
+    a.iter().all(|x| b.next().is_some_and(|y| x.to_bits() == y.to_bits())) && b.next().is_none()
+}
+
 /// What kind of evidence a refused state is.
 #[derive(Clone, Copy, Debug)]
 enum Evidence {
@@ -677,11 +683,15 @@ impl Responder {
         }
         let Some(at) = self.history.iter().position(|(s, _, _)| s.k == t.k) else { return };
         let used = &self.history[at].2;
-        let signals: Vec<f64> = t.signals.iter().map(|s| s.value).collect();
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        let same = used.b_hat.map(|b| bits(&b)) == t.b_hat.map(|b| bits(&b))
-            && used.zeta.map(|z| bits(z.as_slice())) == t.zeta.map(|z| bits(&z))
-            && bits(used.signals.as_slice()) == bits(&signals);
+        // Compared bit by bit in place: this runs for every telemetry message the active
+        // controller sends, under the responder's lock.
+        let same = match (used.b_hat, t.b_hat) {
+            (Some(a), Some(b)) => same_bits(&a, b),
+            (a, b) => a.is_none() && b.is_none(),
+        } && match (used.zeta, t.zeta) {
+            (Some(a), Some(b)) => same_bits(a.as_slice(), b),
+            (a, b) => a.is_none() && b.is_none(),
+        } && same_bits(used.signals.as_slice(), t.signals.iter().map(|s| s.value));
         if same {
             // In step: nothing to take over; what is older is no longer needed.
             self.history.drain(..at);
@@ -697,7 +707,7 @@ impl Responder {
             b_hat: t.b_hat,
             zeta: t.zeta.map(Into::into),
             delta_u_nm: t.delta_u_nm.map(Into::into),
-            signals: Signals::from_slice(&signals),
+            signals: Signals::from_slice(&t.signals.iter().map(|s| s.value).collect::<Vec<_>>()),
         };
         if !self.law.adopt(&reported) {
             self.cannot_adopt = true;

@@ -47,6 +47,32 @@ const PENDING_MESSAGES: usize = 1 << 16;
 /// bound; one forgotten is asked about again).
 const REFUSED_RUNS: usize = 1024;
 
+/// The last [`REFUSED_RUNS`] run ids refused: a set to look messages up in (each message of a
+/// forged run asks), and their order, to forget the oldest.
+#[derive(Default)]
+struct Recent {
+    ids: BTreeSet<u64>,
+    order: std::collections::VecDeque<u64>,
+}
+
+impl Recent {
+    fn insert(&mut self, id: u64) {
+        if !self.ids.insert(id) {
+            return;
+        }
+        self.order.push_back(id);
+        if self.order.len() > REFUSED_RUNS
+            && let Some(oldest) = self.order.pop_front()
+        {
+            self.ids.remove(&oldest);
+        }
+    }
+
+    fn contains(&self, id: u64) -> bool {
+        self.ids.contains(&id)
+    }
+}
+
 /// Messages of new runs of one robot, held until the plant confirms one of them.
 struct Pending {
     /// Per run: when its first message came, and its messages in arrival order.
@@ -74,8 +100,8 @@ pub(super) struct Dispatch<'a> {
     late: u64,
     /// Messages of new runs waiting for the plant's confirmation, per robot.
     pending: BTreeMap<String, Pending>,
-    /// Runs the plant did not confirm (oldest first): their messages are refused.
-    refused: std::collections::VecDeque<u64>,
+    /// Runs the plant did not confirm: their messages are refused.
+    refused: Recent,
     /// Messages of runs the plant did not confirm, refused.
     unconfirmed: u64,
 }
@@ -140,7 +166,7 @@ impl<'a> Dispatch<'a> {
             ended: BTreeSet::new(),
             late: 0,
             pending: BTreeMap::new(),
-            refused: std::collections::VecDeque::new(),
+            refused: Recent::default(),
             unconfirmed: 0,
         }
     }
@@ -183,10 +209,7 @@ impl<'a> Dispatch<'a> {
         for (run_id, (_, events)) in runs {
             self.unconfirmed += events.len() as u64;
             if remember {
-                if self.refused.len() >= REFUSED_RUNS {
-                    self.refused.pop_front();
-                }
-                self.refused.push_back(run_id);
+                self.refused.insert(run_id);
             }
             let text = format!(
                 "refused {} message(s) of run {}: {why} (a forged run id, or a second plant for this robot)",
@@ -201,15 +224,17 @@ impl<'a> Dispatch<'a> {
     }
 
     /// The plant of `robot` described its run `info` (answering a query sent at `asked_at`):
-    /// the held run it names is confirmed, the others held since before the query are refused.
+    /// the held run it names is confirmed (the new run, `info` first), the others held since
+    /// before the query are refused. `Err(info)`: no held run is the plant's; the description
+    /// comes back to be recorded as usual (it may be megabytes: it is never copied).
     fn resolve(
         &mut self,
         recorder: &mut Recorder,
         info: Box<RunInfo>,
         asked_at: Instant,
-    ) -> Option<Handled> {
+    ) -> Result<Handled, Box<RunInfo>> {
         let (robot, run_id) = (info.robot.clone(), info.run_id);
-        let p = self.pending.get_mut(&robot)?;
+        let Some(p) = self.pending.get_mut(&robot) else { return Err(info) };
         if let Some((_, events)) = p.runs.remove(&run_id) {
             // Every other run held is not the plant's.
             let rest = std::mem::take(&mut p.runs);
@@ -218,7 +243,7 @@ impl<'a> Dispatch<'a> {
             self.refuse_runs(recorder, &robot, rest, &why, true);
             let mut replay = vec![Event::Info { info, asked_at }];
             replay.extend(events);
-            return Some(Handled::NewRun { robot, run_id, events: replay });
+            return Ok(Handled::NewRun { robot, run_id, events: replay });
         }
         // The plant runs another run: refuse what was held since before it was asked.
         let (answered, later): (BTreeMap<_, _>, BTreeMap<_, _>) =
@@ -236,8 +261,7 @@ impl<'a> Dispatch<'a> {
         if again {
             self.ask_info(&robot, true);
         }
-        // The description itself is recorded as usual (the caller).
-        None
+        Err(info)
     }
 
     /// Drops what was held longer than [`PENDING_TIMEOUT`] without the plant's word (counted;
@@ -376,7 +400,7 @@ impl<'a> Dispatch<'a> {
                         self.late += 1;
                         return Handled::Done;
                     }
-                    if self.refused.contains(&run_id) {
+                    if self.refused.contains(run_id) {
                         self.unconfirmed += 1;
                         return Handled::Done;
                     }
@@ -442,11 +466,10 @@ impl<'a> Dispatch<'a> {
             Event::Info { info, asked_at }
                 if info.agent == AgentKind::Plant && self.pending.contains_key(&info.robot) =>
             {
-                let recorded = (*info).clone();
-                if let Some(new_run) = self.resolve(recorder, info, asked_at) {
-                    return new_run;
+                match self.resolve(recorder, info, asked_at) {
+                    Ok(new_run) => return new_run,
+                    Err(info) => recorder.run_info(&info),
                 }
-                recorder.run_info(&recorded)
             }
             Event::Info { info, .. } => recorder.run_info(&info),
         };
@@ -454,5 +477,25 @@ impl<'a> Dispatch<'a> {
             warn!("recording failed: {err}");
         }
         Handled::Done
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_refused_runs_remembered_are_the_last_ones_each_once() {
+        let mut r = Recent::default();
+        for id in 0..REFUSED_RUNS as u64 {
+            r.insert(id);
+            r.insert(id);
+        }
+        assert_eq!((r.ids.len(), r.order.len()), (REFUSED_RUNS, REFUSED_RUNS));
+        assert!(r.contains(0));
+        // One more forgets the oldest, and only it.
+        r.insert(u64::MAX);
+        assert!(!r.contains(0) && r.contains(1) && r.contains(u64::MAX));
+        assert_eq!((r.ids.len(), r.order.len()), (REFUSED_RUNS, REFUSED_RUNS));
     }
 }
