@@ -1,24 +1,27 @@
-"""A dependency-free codec of the slidewire wire protocol, version 3 (see ../PROTOCOL.md).
+"""A dependency-free codec of the slidewire wire protocol, version 4 (see ../PROTOCOL.md).
 
 Written from PROTOCOL.md: every message is a table of fields (``SCHEMAS`` below, the same tables
 as the spec's), and one generic reader and one generic writer walk them. The suite checks both
-against the test vectors of ``../vectors/v3.json``, which the Rust codec checks too.
+against the test vectors of ``../vectors/v4.json``, which the Rust codec checks too.
 
 Usage as a library:
 
     from slidewire_wire import decode, encode
     kind, message = decode(payload_bytes)       # message is a dict
     payload = encode("Command", message)        # the one canonical encoding
+    attachment = auth_tag(key, "slidewire/arm1/cmd", payload)   # where the robot has a key
 
 Usage as a tool: ``python3 slidewire_wire.py FILE...`` prints each file's message as JSON.
 """
 
+import hashlib
+import hmac
 import json
 import struct
 import sys
 
 MAGIC = b"SW"
-PROTOCOL_VERSION = 3
+PROTOCOL_VERSION = 4
 HEADER_LEN = 4
 # Longest payload a receiver decodes, envelope included (PROTOCOL.md, "Limits").
 MAX_LOOP_MESSAGE_LEN = 1024
@@ -51,7 +54,7 @@ def vec(item):
 WATCHDOG = enum("Ok", "Tripped")
 REJECT_COUNTS = struct_of(*[(n, U64) for n in (
     "malformed", "wrong_version", "wrong_robot", "non_finite", "implausible", "stale",
-    "future", "foreign_controller", "wrong_run")])
+    "future", "foreign_controller", "wrong_run", "unauthenticated")])
 DELAY_SUMMARY = struct_of(
     ("count", U64), ("p50_us", F64), ("p90_us", F64), ("p99_us", F64), ("max_us", F64))
 SCENARIO_INFO = struct_of(
@@ -281,6 +284,26 @@ def encode(kind, message):
     if len(w.out) > max_len(byte):
         raise ValueError("%d bytes, longer than the %d a receiver decodes" % (len(w.out), max_len(byte)))
     return bytes(w.out)
+
+
+# End-to-end authentication (PROTOCOL.md, "Authentication"): the zenoh attachment of a message.
+AUTH_DOMAIN = b"slidewire-auth-v1"
+AUTH_TAG_LEN = 32
+
+
+def auth_tag(key, key_expr, payload):
+    """The tag (HMAC-SHA-256) a holder of the robot's 32-byte ``key`` attaches to ``payload``
+    published on ``key_expr``."""
+    if len(key) != 32:
+        raise ValueError("an authentication key has 32 bytes, not %d" % len(key))
+    data = AUTH_DOMAIN + b"\0" + key_expr.encode() + b"\0" + bytes(payload)
+    return hmac.new(bytes(key), data, hashlib.sha256).digest()
+
+
+def auth_verify(key, key_expr, payload, tag):
+    """Whether ``tag`` (the attachment, or None) authenticates ``payload`` on ``key_expr``."""
+    return tag is not None and len(tag) == AUTH_TAG_LEN and hmac.compare_digest(
+        auth_tag(key, key_expr, payload), bytes(tag))
 
 
 def main(paths):

@@ -1,4 +1,4 @@
-"""The Python codec against the protocol's test vectors (../vectors/v3.json), which the Rust
+"""The Python codec against the protocol's test vectors (../vectors/v4.json), which the Rust
 codec is checked against too (protocol/tests/vectors.rs runs this file).
 
 Standard library only: ``python3 test_slidewire_wire.py`` or ``python3 -m pytest`` here.
@@ -13,7 +13,7 @@ import unittest
 import slidewire_wire as wire
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-with open(os.path.join(HERE, "..", "vectors", "v3.json")) as f:
+with open(os.path.join(HERE, "..", "vectors", "v4.json")) as f:
     VECTORS = json.load(f)
 
 
@@ -62,6 +62,18 @@ class Vectors(unittest.TestCase):
             wire.encode("StateSample", dict(VECTORS["valid"][0]["message"], k=1 << 64))
         with self.assertRaises(ValueError):
             wire.encode("StateSample", dict(VECTORS["valid"][0]["message"], k=-1))
+
+    def test_every_auth_vector_is_the_tag_computed_here(self):
+        self.assertGreaterEqual(len(VECTORS["auth"]), 3)
+        for v in VECTORS["auth"]:
+            with self.subTest(v["name"]):
+                key, payload = bytes.fromhex(v["key"]), bytes.fromhex(v["payload"])
+                tag = wire.auth_tag(key, v["key_expr"], payload)
+                self.assertEqual(tag.hex(), v["tag"])
+                self.assertTrue(wire.auth_verify(key, v["key_expr"], payload, tag))
+                self.assertFalse(wire.auth_verify(key, v["key_expr"] + "x", payload, tag))
+                self.assertFalse(wire.auth_verify(key, v["key_expr"], payload + b"\0", tag))
+                self.assertFalse(wire.auth_verify(key, v["key_expr"], payload, None))
 
     def test_the_tool_prints_messages_and_refusals(self):
         with tempfile.TemporaryDirectory() as d:

@@ -8,12 +8,14 @@
 //! | [`keys`] | every Zenoh key expression, built from a prefix and a robot id |
 //! | [`inject`] | deterministic link emulation (delay, jitter, loss) for robustness tests |
 //! | [`plausible`] | what a decoded message must also be: bounded, consistent with its key and time |
+//! | [`auth`] | end-to-end message authentication: a robot's key, the HMAC tag of each message |
 //! | [`sequence`] | counting a numbered stream: received, late, duplicate, lost (every loss counter) |
 //! | `session` | (feature `zenoh`) connection options → zenoh configuration |
 //!
 //! This crate has no I/O and depends on nothing else of slidewire; zenoh is only used by the
 //! optional `session` module.
 
+pub mod auth;
 pub mod inject;
 pub mod keys;
 pub mod messages;
@@ -23,6 +25,7 @@ pub mod sequence;
 pub mod session;
 pub mod wire;
 
+pub use auth::{AuthError, AuthKey, Sealer};
 pub use keys::{KeyError, Keys};
 pub use messages::{
     AgentKind, Command, ControllerTelemetry, DelaySummary, LoopMode, PlantTelemetry, RejectCounts,

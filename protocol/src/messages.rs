@@ -159,6 +159,9 @@ pub struct RejectCounts {
     pub foreign_controller: u64,
     /// Answering a state of another run (an earlier plant start, or a forgery).
     pub wrong_run: u64,
+    /// Without the robot's authentication tag, or with a wrong one, where the plant holds the
+    /// robot's key ([`auth`](crate::auth)): checked first, before the message is decoded.
+    pub unauthenticated: u64,
 }
 
 /// `0 malformed, 0 other version, …`: every reason, in the order of the fields.
@@ -166,7 +169,7 @@ impl std::fmt::Display for RejectCounts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} malformed, {} other version, {} other robot, {} non-finite, {} implausible, {} stale, {} future, {} foreign controller, {} other run",
+            "{} malformed, {} other version, {} other robot, {} non-finite, {} implausible, {} stale, {} future, {} foreign controller, {} other run, {} unauthenticated",
             self.malformed,
             self.wrong_version,
             self.wrong_robot,
@@ -175,7 +178,8 @@ impl std::fmt::Display for RejectCounts {
             self.stale,
             self.future,
             self.foreign_controller,
-            self.wrong_run
+            self.wrong_run,
+            self.unauthenticated
         )
     }
 }
@@ -192,6 +196,7 @@ impl RejectCounts {
             + self.future
             + self.foreign_controller
             + self.wrong_run
+            + self.unauthenticated
     }
 }
 

@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! offset 0  2 bytes  magic "SW" (0x53 0x57)
-//! offset 2  1 byte   protocol version (1)
+//! offset 2  1 byte   protocol version (PROTOCOL_VERSION)
 //! offset 3  1 byte   message kind (MessageKind)
 //! offset 4  …        the message, postcard-encoded
 //! ```
@@ -26,7 +26,7 @@ use crate::messages::{Command, ControllerTelemetry, PlantTelemetry, RunInfo, Sta
 /// The envelope's magic bytes.
 pub const MAGIC: [u8; 2] = *b"SW";
 /// The protocol version this crate speaks. Bumped on any incompatible change of a message.
-pub const PROTOCOL_VERSION: u8 = 3;
+pub const PROTOCOL_VERSION: u8 = 4;
 /// Length of the envelope header, bytes.
 pub const HEADER_LEN: usize = 4;
 
@@ -331,6 +331,7 @@ mod tests {
                 future: 7,
                 foreign_controller: 8,
                 wrong_run: 9,
+                unauthenticated: 13,
             },
             bound_controller: 10,
             commands_missed: 11,

@@ -1,4 +1,4 @@
-//! The test vectors of PROTOCOL.md: `protocol/vectors/v3.json` holds, for every message kind, payloads
+//! The test vectors of PROTOCOL.md: `protocol/vectors/v4.json` holds, for every message kind, payloads
 //! with what they decode to, and payloads a receiver must refuse with the reason it refuses them.
 //! This test checks the committed file against the Rust codec (every valid vector decodes to its
 //! message and re-encodes to its bytes; every invalid one is refused for its reason), checks
@@ -26,7 +26,7 @@ fn root() -> PathBuf {
 }
 
 fn vectors_path() -> PathBuf {
-    root().join("vectors/v3.json")
+    root().join("vectors/v4.json")
 }
 
 fn hex(bytes: &[u8]) -> String {
@@ -123,6 +123,7 @@ fn plant_telemetry() -> PlantTelemetry {
             future: 600,
             foreign_controller: 8,
             wrong_run: 9,
+            unauthenticated: 13,
         },
         bound_controller: 10,
         commands_missed: 11,
@@ -191,6 +192,13 @@ fn kind_name(kind: MessageKind) -> &'static str {
     }
 }
 
+/// One authentication vector: the tag a holder of `key` attaches to `payload` on `key_expr`.
+fn auth(name: &str, key: &[u8; 32], key_expr: &str, payload: &[u8]) -> Value {
+    let tag = AuthKey::from_bytes(*key).tag(key_expr, payload);
+    json!({"name": name, "key": hex(key), "key_expr": key_expr, "payload": hex(payload),
+        "tag": hex(&tag)})
+}
+
 /// One payload a receiver expecting `expected` refuses for `reason`.
 fn invalid(name: &str, expected: MessageKind, bytes: &[u8], reason: &str, why: &str) -> Value {
     json!({"name": name, "expected": kind_name(expected), "hex": hex(bytes), "error": reason,
@@ -242,7 +250,7 @@ fn build() -> Value {
     let mut bad_magic = state_bytes.clone();
     bad_magic[1] = b'X';
     let mut old_version = state_bytes.clone();
-    old_version[2] = 2;
+    old_version[2] = 3;
     let mut trailing = state_bytes.clone();
     trailing.push(0);
     let long_robot = "a".repeat(MAX_LOOP_MESSAGE_LEN);
@@ -256,7 +264,7 @@ fn build() -> Value {
         |agent: u8| Body::header(5).raw(&[PROTOCOL_VERSION]).string("a").raw(&[agent]);
     json!({
         "protocol_version": PROTOCOL_VERSION,
-        "about": "Test vectors of the slidewire wire protocol (protocol/PROTOCOL.md, \"Test vectors\"). `valid`: payloads and the message each decodes to (JSON: structs as objects with the field names, arrays as lists, None as null, enums by variant name); encoding the message gives exactly the payload. `invalid`: payloads a receiver expecting `expected` must refuse, with the reason (`error`) it refuses them for.",
+        "about": "Test vectors of the slidewire wire protocol (protocol/PROTOCOL.md, \"Test vectors\"). `valid`: payloads and the message each decodes to (JSON: structs as objects with the field names, arrays as lists, None as null, enums by variant name); encoding the message gives exactly the payload. `invalid`: payloads a receiver expecting `expected` must refuse, with the reason (`error`) it refuses them for. `auth`: the authentication tag (the zenoh attachment) a holder of `key` sends with `payload` on `key_expr` (PROTOCOL.md, \"Authentication\").",
         "valid": [
             valid("state-sample", &state()),
             valid("command", &command()),
@@ -272,10 +280,15 @@ fn build() -> Value {
             valid("run-info-plant", &plant_info()),
             valid("run-info-controller", &controller_info()),
         ],
+        "auth": [
+            auth("state-sample-tag", &[0x42; 32], "slidewire/arm1/state", &state_bytes),
+            auth("command-tag", &[0x42; 32], "slidewire/arm1/cmd", &command_bytes),
+            auth("command-tag-other-prefix", &[0x42; 32], "lab/slidewire/arm1/cmd", &command_bytes),
+        ],
         "invalid": [
             invalid("too-short", MessageKind::State, &state_bytes[..3], "too_short", "3 bytes: shorter than the envelope"),
             invalid("bad-magic", MessageKind::State, &bad_magic, "bad_magic", "\"SX\" instead of \"SW\""),
-            invalid("version-2", MessageKind::State, &old_version, "version_mismatch", "a version 2 envelope"),
+            invalid("version-3", MessageKind::State, &old_version, "version_mismatch", "a version 3 envelope"),
             invalid("unknown-kind", MessageKind::State, &[b'S', b'W', PROTOCOL_VERSION, 9], "unknown_kind", "kind 9"),
             invalid("command-on-the-state-key", MessageKind::State, &command_bytes, "wrong_kind", "a Command where a StateSample is expected"),
             invalid("state-too-long", MessageKind::State, &too_long, "too_long", "a 1024-byte robot id makes it longer than any loop message may be (checked before the body is read)"),
@@ -365,6 +378,22 @@ fn every_vector_is_what_the_rust_codec_reads_and_writes() {
         reasons.insert(reason(&e));
     }
     assert_eq!(reasons.len(), 9, "every refusal of the codec has a vector: {reasons:?}");
+}
+
+#[test]
+fn every_auth_vector_is_the_tag_the_rust_code_attaches_and_checks() {
+    let v = committed();
+    let vectors = v["auth"].as_array().unwrap();
+    assert!(vectors.len() >= 3);
+    for x in vectors {
+        let key: [u8; 32] = unhex(x["key"].as_str().unwrap()).try_into().unwrap();
+        let key = AuthKey::from_bytes(key);
+        let (expr, payload) =
+            (x["key_expr"].as_str().unwrap(), unhex(x["payload"].as_str().unwrap()));
+        let tag = unhex(x["tag"].as_str().unwrap());
+        assert_eq!(key.tag(expr, &payload).to_vec(), tag, "{}", x["name"]);
+        assert_eq!(key.verify(expr, &payload, Some(&tag)), Ok(()), "{}", x["name"]);
+    }
 }
 
 /// The hex bytes of PROTOCOL.md's annotated example (the code block after the marker line):

@@ -1,0 +1,342 @@
+//! End-to-end message authentication: who may get a command applied to a robot, or a state of
+//! it answered, when anyone can reach the bus (PROTOCOL.md, "Authentication").
+//!
+//! A router's access control decides who may publish, but only where every message passes a
+//! router: peers that connect to each other directly bypass it (zenoh #2137), and a stolen login
+//! of one robot's plant could publish another robot's states. So the plant and the controller
+//! check the sender themselves. Every robot has a secret [`AuthKey`] (32 random bytes, a file
+//! outside the repository that only its plant and its controllers hold); every message they
+//! publish carries, as its zenoh **attachment**, the tag
+//!
+//! ```text
+//! HMAC-SHA-256(key, "slidewire-auth-v1" 0x00 <key expression> 0x00 <payload>)
+//! ```
+//!
+//! over the exact payload bytes and the key expression it is published on (so a tag of one
+//! robot or direction, a state's say, never verifies on another key), and a receiver that holds
+//! the key refuses every message whose tag is missing or wrong (`unauthenticated`) before it
+//! decodes it. The payload is unchanged: a receiver without the key (a dashboard) reads the
+//! messages as before. Replays are no way in: every message names its run (a fresh random id
+//! at each plant start) and its sample `k`, and the plant and the controller refuse another
+//! run's messages and old samples already.
+//!
+//! HMAC is symmetric: whoever can verify a robot's messages can also make them. The key is
+//! therefore the robot's own (its plant and its controllers hold it, nobody else), and one
+//! robot's key says nothing about another's.
+//!
+//! This module is pure (no I/O but [`AuthKey::load`] and [`AuthKey::save`]); the agents call
+//! [`AuthKey::tag`] when they publish and [`AuthKey::verify`] when they receive.
+
+use std::path::Path;
+
+use hmac::{Hmac, Mac};
+use sha2::Sha256;
+
+/// Length of a tag (an HMAC-SHA-256), bytes.
+pub const TAG_LEN: usize = 32;
+/// Length of a key, bytes.
+pub const KEY_LEN: usize = 32;
+/// The domain separator that starts every tagged input (the scheme's version is in it).
+pub const DOMAIN: &[u8] = b"slidewire-auth-v1";
+
+/// A robot's secret authentication key. Its `Debug` does not print it.
+#[derive(Clone, PartialEq, Eq)]
+pub struct AuthKey([u8; KEY_LEN]);
+
+impl std::fmt::Debug for AuthKey {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("AuthKey(<secret>)")
+    }
+}
+
+/// Why a message failed authentication.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum AuthError {
+    /// No attachment: the sender holds no key (or strips it).
+    #[error("no authentication tag: the sender holds no key of this robot")]
+    Missing,
+    /// An attachment that is not a tag of this length.
+    #[error("an authentication tag of {0} bytes (a tag has {TAG_LEN})")]
+    BadLength(usize),
+    /// A tag of the right length that does not match: another key, another key expression or
+    /// altered bytes.
+    #[error("wrong authentication tag: the sender holds another key, or the message was altered")]
+    Mismatch,
+}
+
+/// A key file could not be read, written or parsed.
+#[derive(Debug, thiserror::Error)]
+pub enum AuthKeyError {
+    /// The file could not be read or written.
+    #[error("authentication key {path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// Group or others may read (or write) it.
+    #[error(
+        "authentication key {path} is readable by others (mode {mode:03o}): it is the robot's secret; run `chmod 600 {path}`"
+    )]
+    Exposed {
+        /// The file.
+        path: String,
+        /// Its permission bits.
+        mode: u32,
+    },
+    /// Not a key file.
+    #[error(
+        "authentication key {path}: {reason}. A key file holds 64 hexadecimal digits (32 bytes) on one line, optionally after `#` comment lines; `slidewire secure init` writes them"
+    )]
+    Format {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The operating system's random source failed.
+    #[error("cannot draw a random key: {0}")]
+    Random(String),
+}
+
+impl AuthKey {
+    /// A key from its 32 bytes.
+    pub const fn from_bytes(bytes: [u8; KEY_LEN]) -> Self {
+        Self(bytes)
+    }
+
+    /// A fresh key from the operating system's random source.
+    pub fn generate() -> Result<Self, AuthKeyError> {
+        let mut bytes = [0u8; KEY_LEN];
+        getrandom::fill(&mut bytes).map_err(|e| AuthKeyError::Random(e.to_string()))?;
+        Ok(Self(bytes))
+    }
+
+    /// Parses a key file's text: `#` comment lines and blank lines, then one line of 64
+    /// hexadecimal digits. `path` names the file in errors.
+    pub fn parse(text: &str, path: &str) -> Result<Self, AuthKeyError> {
+        let format = |reason: String| AuthKeyError::Format { path: path.to_owned(), reason };
+        let mut lines =
+            text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#'));
+        let line = lines.next().ok_or_else(|| format("no key in it".into()))?;
+        if lines.next().is_some() {
+            return Err(format("more than one key line".into()));
+        }
+        if line.len() != 2 * KEY_LEN || !line.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err(format(format!(
+                "the key line has {} characters, not 64 hexadecimal digits",
+                line.chars().count()
+            )));
+        }
+        let mut bytes = [0u8; KEY_LEN];
+        for (i, byte) in bytes.iter_mut().enumerate() {
+            let pair = &line[2 * i..2 * i + 2];
+            *byte = u8::from_str_radix(pair, 16).map_err(|e| format(e.to_string()))?;
+        }
+        Ok(Self(bytes))
+    }
+
+    /// Reads a key file, refusing one that group or others may access (on Unix).
+    pub fn load(path: &Path) -> Result<Self, AuthKeyError> {
+        let name = path.display().to_string();
+        let io = |source| AuthKeyError::Io { path: name.clone(), source };
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            let mode = std::fs::metadata(path).map_err(io)?.permissions().mode() & 0o777;
+            if mode & 0o077 != 0 {
+                return Err(AuthKeyError::Exposed { path: name, mode });
+            }
+        }
+        let text = std::fs::read_to_string(path).map_err(io)?;
+        Self::parse(&text, &name)
+    }
+
+    /// Writes the key to a new file (mode 0600 on Unix; an existing file is an error, never
+    /// overwritten), with `comment` as a `#` line above it.
+    pub fn save(&self, path: &Path, comment: &str) -> Result<(), AuthKeyError> {
+        use std::io::Write as _;
+        let io = |source| AuthKeyError::Io { path: path.display().to_string(), source };
+        let mut options = std::fs::OpenOptions::new();
+        options.write(true).create_new(true);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::OpenOptionsExt as _;
+            options.mode(0o600);
+        }
+        let mut file = options.open(path).map_err(io)?;
+        let comment: String = comment.chars().filter(|c| *c != '\n' && *c != '\r').collect();
+        writeln!(file, "# {comment}\n{}", self.hex()).map_err(io)?;
+        file.sync_all().map_err(io)
+    }
+
+    fn hex(&self) -> String {
+        self.0.iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    fn mac(&self, key_expr: &str, payload: &[u8]) -> Hmac<Sha256> {
+        // HMAC takes a key of any length: `new_from_slice` cannot fail.
+        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(&self.0)
+            .unwrap_or_else(|_| unreachable!("HMAC accepts keys of every length"));
+        mac.update(DOMAIN);
+        mac.update(&[0]);
+        mac.update(key_expr.as_bytes());
+        mac.update(&[0]);
+        mac.update(payload);
+        mac
+    }
+
+    /// The tag of `payload` published on `key_expr` (the attachment to send with it).
+    pub fn tag(&self, key_expr: &str, payload: &[u8]) -> [u8; TAG_LEN] {
+        self.mac(key_expr, payload).finalize().into_bytes().into()
+    }
+
+    /// Checks the attachment `tag` of `payload` received on `key_expr` (in constant time).
+    pub fn verify(
+        &self,
+        key_expr: &str,
+        payload: &[u8],
+        tag: Option<&[u8]>,
+    ) -> Result<(), AuthError> {
+        let tag = tag.ok_or(AuthError::Missing)?;
+        if tag.len() != TAG_LEN {
+            return Err(AuthError::BadLength(tag.len()));
+        }
+        self.mac(key_expr, payload).verify_slice(tag).map_err(|_| AuthError::Mismatch)
+    }
+}
+
+/// The key of one key expression: what a publisher tags with and a receiver checks against.
+#[derive(Clone, Debug)]
+pub struct Sealer {
+    key: AuthKey,
+    key_expr: String,
+}
+
+impl Sealer {
+    /// Tags and checks messages on `key_expr` with `key`.
+    pub fn new(key: AuthKey, key_expr: impl Into<String>) -> Self {
+        Self { key, key_expr: key_expr.into() }
+    }
+
+    /// The key expression.
+    pub fn key_expr(&self) -> &str {
+        &self.key_expr
+    }
+
+    /// The tag of `payload` on this key expression.
+    pub fn tag(&self, payload: &[u8]) -> [u8; TAG_LEN] {
+        self.key.tag(&self.key_expr, payload)
+    }
+
+    /// Checks `payload` received on this key expression with attachment `tag`.
+    pub fn verify(&self, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
+        self.key.verify(&self.key_expr, payload, tag)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    fn unhex(text: &str) -> Vec<u8> {
+        (0..text.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&text[i..i + 2], 16).unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn the_mac_is_hmac_sha256_of_the_documented_input() {
+        // RFC 4231, test case 2 ("Jefe"), through the same HMAC the tags use: the primitive is
+        // the standard one.
+        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(b"Jefe").unwrap();
+        mac.update(b"what do ya want for nothing?");
+        assert_eq!(
+            mac.finalize().into_bytes().to_vec(),
+            unhex("5bdcc146bf60754e6a042426089575c75a003f089d2739839dec58b964ec3843")
+        );
+        // The tag is the HMAC of DOMAIN 0 key_expr 0 payload, nothing else.
+        let key = AuthKey::from_bytes([7; KEY_LEN]);
+        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(&[7; KEY_LEN]).unwrap();
+        mac.update(b"slidewire-auth-v1\0slidewire/arm1/cmd\0payload");
+        let expected: [u8; TAG_LEN] = mac.finalize().into_bytes().into();
+        assert_eq!(key.tag("slidewire/arm1/cmd", b"payload"), expected);
+    }
+
+    #[test]
+    fn a_tag_verifies_only_with_its_key_its_key_expression_and_its_bytes() {
+        let key = AuthKey::from_bytes([1; KEY_LEN]);
+        let other = AuthKey::from_bytes([2; KEY_LEN]);
+        let tag = key.tag("slidewire/arm1/state", b"abc");
+        assert_eq!(key.verify("slidewire/arm1/state", b"abc", Some(&tag)), Ok(()));
+        assert_eq!(
+            other.verify("slidewire/arm1/state", b"abc", Some(&tag)),
+            Err(AuthError::Mismatch)
+        );
+        assert_eq!(
+            key.verify("slidewire/arm2/state", b"abc", Some(&tag)),
+            Err(AuthError::Mismatch)
+        );
+        assert_eq!(key.verify("slidewire/arm1/cmd", b"abc", Some(&tag)), Err(AuthError::Mismatch));
+        assert_eq!(
+            key.verify("slidewire/arm1/state", b"abd", Some(&tag)),
+            Err(AuthError::Mismatch)
+        );
+        assert_eq!(key.verify("slidewire/arm1/state", b"abc", None), Err(AuthError::Missing));
+        assert_eq!(
+            key.verify("slidewire/arm1/state", b"abc", Some(&tag[..31])),
+            Err(AuthError::BadLength(31))
+        );
+        let mut flipped = tag;
+        flipped[31] ^= 1;
+        assert_eq!(
+            key.verify("slidewire/arm1/state", b"abc", Some(&flipped)),
+            Err(AuthError::Mismatch)
+        );
+        // The separators make the split of key expression and payload unambiguous.
+        assert_ne!(key.tag("a/b", b"c"), key.tag("a/", b"bc"));
+    }
+
+    #[test]
+    fn key_files_parse_strictly_and_say_what_is_wrong() {
+        let hex = "00112233445566778899aabbccddeeff00112233445566778899AABBCCDDEEFF";
+        let key = AuthKey::parse(&format!("# arm1\n\n  {hex}  \n"), "k").unwrap();
+        assert_eq!(key.hex(), hex.to_lowercase());
+        for (text, says) in [
+            ("", "no key"),
+            ("# only a comment\n", "no key"),
+            ("abcd\n", "64 hexadecimal"),
+            (&format!("{hex}\n{hex}\n"), "more than one"),
+            (&format!("{}zz\n", &hex[..62]), "64 hexadecimal"),
+        ] {
+            let err = AuthKey::parse(text, "k").unwrap_err().to_string();
+            assert!(err.contains(says), "{text:?}: {err}");
+        }
+        assert_eq!(format!("{key:?}"), "AuthKey(<secret>)");
+    }
+
+    #[test]
+    fn a_saved_key_loads_back_and_an_exposed_one_is_refused() {
+        let dir = std::env::temp_dir().join(format!("slidewire-auth-{}", crate::fresh_id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("arm1.key");
+        let key = AuthKey::generate().unwrap();
+        assert_ne!(key, AuthKey::generate().unwrap());
+        key.save(&path, "robot arm1").unwrap();
+        assert_eq!(AuthKey::load(&path).unwrap(), key);
+        // Never overwritten.
+        assert!(matches!(key.save(&path, "again"), Err(AuthKeyError::Io { .. })));
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o640)).unwrap();
+            let err = AuthKey::load(&path).unwrap_err();
+            assert!(matches!(err, AuthKeyError::Exposed { mode: 0o640, .. }), "{err}");
+            assert!(err.to_string().contains("chmod 600"), "{err}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
