@@ -157,7 +157,7 @@ pub async fn controller(
     })
     .await??;
     println!(
-        "controller {}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} memory adoptions, {} runs; refused as not this run's: {} jumping ahead, {} impossible motions, {} from a second source",
+        "controller {}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} memory adoptions, {} runs; refused as not this run's: {} jumping ahead, {} impossible motions, {} from a second source; {} unauthenticated",
         report.controller_id,
         report.states_received,
         report.states_rejected,
@@ -171,7 +171,8 @@ pub async fn controller(
         report.runs,
         report.states_jumping_ahead,
         report.states_impossible_motion,
-        report.states_second_source
+        report.states_second_source,
+        report.states_unauthenticated
     );
     let _ = session.close().await;
     Ok(report)
@@ -224,6 +225,7 @@ pub async fn dashboard(
                         &s,
                         &selector,
                         std::time::Duration::from_secs(2),
+                        None,
                     )
                 })
                 .await

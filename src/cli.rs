@@ -218,6 +218,8 @@ enum Command {
         #[arg(long, value_name = "FILE", conflicts_with = "realtime")]
         delay_trace: Option<PathBuf>,
         #[command(flatten)]
+        auth: AuthArgs,
+        #[command(flatten)]
         zenoh: ZenohArgs,
         #[command(flatten)]
         inject: InjectArgs,
@@ -261,6 +263,8 @@ enum Command {
         /// controller's own that waits adaptive, spin or park (see `slidewire plant --help`).
         #[arg(long, value_enum, default_value = "callback")]
         wait: WaitArg,
+        #[command(flatten)]
+        auth: AuthArgs,
         #[command(flatten)]
         zenoh: ZenohArgs,
         #[command(flatten)]
@@ -447,6 +451,27 @@ impl From<ZenohArgs> for SessionOptions {
             multicast_scouting: a.multicast_scouting,
             low_latency: a.low_latency,
         }
+    }
+}
+
+/// End-to-end authentication of the robot's messages (PROTOCOL.md, "Authentication").
+#[derive(Args, Debug)]
+struct AuthArgs {
+    /// The robot's authentication key: a file of 64 hexadecimal digits that only its owner may
+    /// read (`slidewire secure init` writes one per robot). Every message this agent publishes
+    /// carries its tag, and the robot's messages without it are refused. Give the plant and
+    /// every controller of the robot the same file, and nobody else; without it, anyone who
+    /// reaches the bus can command the arm unless a router's access control stops them.
+    #[arg(long, value_name = "FILE")]
+    auth_key: Option<PathBuf>,
+}
+
+impl AuthArgs {
+    fn load(&self, robot: &str) -> anyhow::Result<Option<slidewire_protocol::AuthKey>> {
+        let Some(path) = &self.auth_key else { return Ok(None) };
+        let key = slidewire_protocol::AuthKey::load(path)?;
+        tracing::info!(robot, key = %path.display(), "messages authenticated with the robot's key");
+        Ok(Some(key))
     }
 }
 
@@ -729,6 +754,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             json,
             trace,
             delay_trace,
+            auth,
             zenoh,
             inject,
             names,
@@ -767,6 +793,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             config.inject_out = inject.outbound();
             config.inject_in = inject.inbound();
             config.seed = inject.seed;
+            config.auth = auth.load(&names.robot)?;
             if let Some(file) = delay_trace {
                 anyhow::ensure!(
                     inject.inbound().is_ideal(),
@@ -796,6 +823,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             takeover_after,
             wait_for_dashboard,
             wait,
+            auth,
             zenoh,
             inject,
             names,
@@ -814,6 +842,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             config.inject_in = inject.inbound();
             config.inject_out = inject.outbound();
             config.seed = inject.seed;
+            config.auth = auth.load(&names.robot)?;
             crate::agents::controller(&zenoh.into(), config).await.map(drop)
         }
     }

@@ -112,7 +112,7 @@ pub fn learn_controller_name(
     let selector = keys.info(AgentKind::Controller);
     loop {
         let last_try = done.load(Ordering::Relaxed);
-        match fetch_run_info(session, &selector, CONTROLLER_INFO_TIMEOUT) {
+        match fetch_run_info(session, &selector, CONTROLLER_INFO_TIMEOUT, None) {
             Ok(replies) => {
                 let name = replies
                     .into_iter()

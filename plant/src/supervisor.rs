@@ -7,11 +7,17 @@
 //! Every other controller's commands are refused (`foreign_controller`) until the agent
 //! [unbinds](CommandGate::unbind) it: when its liveliness token vanished, or the watchdog
 //! tripped (real time), or a lockstep wait timed out. Never two are bound at once.
+//!
+//! Authority: a gate that holds the robot's key ([`CommandGate::authenticated`]) refuses every
+//! command without its tag (`unauthenticated`) before it decodes it: then only a holder of
+//! that key can bind, or be applied (PROTOCOL.md, "Authentication").
 
 use slidewire_protocol::plausible::MAX_ABS_TORQUE_NM;
 use slidewire_protocol::sequence::{Sequence, SequenceCounts};
 use slidewire_protocol::wire::DecodeError;
-use slidewire_protocol::{Command, RejectCounts, WatchdogState, decode, id_hex};
+use slidewire_protocol::{
+    AuthError, Command, MessageKind, RejectCounts, Sealer, WatchdogState, decode, id_hex,
+};
 
 use crate::Vec2;
 
@@ -37,6 +43,8 @@ pub struct ValidCommand {
 /// Why a command was refused.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Rejection {
+    /// Without the robot's authentication tag, or with a wrong one.
+    Unauthenticated(AuthError),
     /// Not decodable (truncated, garbage, wrong kind, trailing bytes).
     Malformed(DecodeError),
     /// From a peer of another protocol version.
@@ -75,6 +83,7 @@ pub enum Rejection {
 impl std::fmt::Display for Rejection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            Self::Unauthenticated(e) => write!(f, "unauthenticated command: {e}"),
             Self::Malformed(e) | Self::WrongVersion(e) => write!(f, "{e}"),
             Self::WrongRobot(r) => write!(f, "command for robot `{r}`"),
             Self::NonFinite => f.write_str("non-finite torque"),
@@ -121,6 +130,7 @@ pub struct CommandGate {
     rejected: RejectCounts,
     accepted: u64,
     commands: Sequence,
+    auth: Option<Sealer>,
 }
 
 impl CommandGate {
@@ -135,7 +145,15 @@ impl CommandGate {
             rejected: RejectCounts::default(),
             accepted: 0,
             commands: Sequence::starting_at(0),
+            auth: None,
         }
+    }
+
+    /// The gate refuses every command without `sealer`'s tag (the robot's key on its command
+    /// key expression) as [`Rejection::Unauthenticated`], before decoding it.
+    pub fn authenticated(mut self, sealer: Sealer) -> Self {
+        self.auth = Some(sealer);
+        self
     }
 
     /// The controller obeyed, if any.
@@ -175,13 +193,26 @@ impl CommandGate {
         self.commands.close(None)
     }
 
-    /// Checks `bytes` received after the plant published state `last_published_k`.
+    /// Checks `bytes` (with no attachment) received after the plant published state
+    /// `last_published_k`.
     pub fn check(
         &mut self,
         bytes: &[u8],
         last_published_k: Option<u64>,
     ) -> Result<ValidCommand, Rejection> {
-        let verdict = self.classify(bytes, last_published_k);
+        self.check_tagged(bytes, None, last_published_k)
+    }
+
+    /// Checks `bytes` with its attachment `tag` (its authentication tag, if any) received
+    /// after the plant published state `last_published_k`.
+    pub fn check_tagged(
+        &mut self,
+        bytes: &[u8],
+        tag: Option<&[u8]>,
+        last_published_k: Option<u64>,
+    ) -> Result<ValidCommand, Rejection> {
+        let verdict =
+            self.authenticate(bytes, tag).and_then(|()| self.classify(bytes, last_published_k));
         match &verdict {
             Ok(cmd) => {
                 self.accepted += 1;
@@ -195,6 +226,7 @@ impl CommandGate {
                     self.bindings += 1;
                 }
             }
+            Err(Rejection::Unauthenticated(_)) => self.rejected.unauthenticated += 1,
             Err(Rejection::Malformed(_)) => self.rejected.malformed += 1,
             Err(Rejection::WrongVersion(_)) => self.rejected.wrong_version += 1,
             Err(Rejection::WrongRobot(_)) => self.rejected.wrong_robot += 1,
@@ -210,6 +242,21 @@ impl CommandGate {
             Err(Rejection::Future { .. }) => self.rejected.future += 1,
         }
         verdict
+    }
+
+    /// The tag, where the gate holds the key: after the length check (a payload longer than
+    /// any command is refused unread, as decoding would), before decoding.
+    fn authenticate(&self, bytes: &[u8], tag: Option<&[u8]>) -> Result<(), Rejection> {
+        let Some(sealer) = &self.auth else { return Ok(()) };
+        let max = MessageKind::Command.max_len();
+        if bytes.len() > max {
+            return Err(Rejection::Malformed(DecodeError::TooLong {
+                kind: MessageKind::Command,
+                len: bytes.len(),
+                max,
+            }));
+        }
+        sealer.verify(bytes, tag).map_err(Rejection::Unauthenticated)
     }
 
     fn classify(
@@ -435,6 +482,50 @@ mod tests {
         assert_eq!(gate.accepted(), 1);
         // The loop goes on: a good command is still accepted.
         assert!(gate.check(&cmd("arm1", 6, None), Some(6)).is_ok());
+    }
+
+    #[test]
+    fn an_authenticated_gate_obeys_only_holders_of_the_robots_key() {
+        use slidewire_protocol::AuthKey;
+        const KEY: &str = "slidewire/arm1/cmd";
+        let key = AuthKey::from_bytes([3; 32]);
+        let mut gate = CommandGate::new("arm1", RUN).authenticated(Sealer::new(key.clone(), KEY));
+        let forged = cmd_from(0xbad, RUN, "arm1", 5, Some([40.0, 40.0]));
+        // A forger who copies every id but holds no key: refused before anything else, and
+        // it binds nobody, whatever its tag.
+        let wrong = AuthKey::from_bytes([4; 32]).tag(KEY, &forged);
+        let other_robot = key.tag("slidewire/arm2/cmd", &forged);
+        for tag in [None, Some(&wrong[..]), Some(&other_robot[..]), Some(&wrong[..5])] {
+            assert!(matches!(
+                gate.check_tagged(&forged, tag, Some(5)),
+                Err(Rejection::Unauthenticated(_))
+            ));
+        }
+        // Garbage without a tag is unauthenticated too (never decoded); one longer than any
+        // command is refused unread.
+        assert!(matches!(gate.check(b"garbage", Some(5)), Err(Rejection::Unauthenticated(_))));
+        let huge = vec![0u8; MessageKind::Command.max_len() + 1];
+        assert!(matches!(gate.check(&huge, Some(5)), Err(Rejection::Malformed(_))));
+        assert_eq!(
+            (gate.bound(), gate.rejected().unauthenticated, gate.rejected().malformed),
+            (None, 5, 1)
+        );
+        // The robot's controller, tagged: accepted and bound; its bytes altered: refused.
+        let real = cmd("arm1", 5, Some([1.0, 2.0]));
+        let tag = key.tag(KEY, &real);
+        assert!(gate.check_tagged(&real, Some(&tag), Some(5)).is_ok());
+        assert_eq!(gate.bound(), Some(CTRL));
+        let mut altered = real.clone();
+        let last = altered.len() - 1;
+        altered[last] ^= 1;
+        assert!(matches!(
+            gate.check_tagged(&altered, Some(&tag), Some(5)),
+            Err(Rejection::Unauthenticated(_))
+        ));
+        assert_eq!((gate.accepted(), gate.rejected().total()), (1, 7));
+        // A gate without a key ignores attachments.
+        let mut open = CommandGate::new("arm1", RUN);
+        assert!(open.check_tagged(&real, Some(&wrong), Some(5)).is_ok());
     }
 
     #[test]

@@ -49,6 +49,10 @@ pub struct ControllerAgentConfig {
     /// states in a row say none is; one that followed a controller takes over as soon as the
     /// plant releases it.
     pub takeover_after: u32,
+    /// The robot's authentication key (PROTOCOL.md, "Authentication"): every message the
+    /// controller publishes carries its tag, and only states, run descriptions and (standing
+    /// by) controller telemetry tagged with it are believed. None: nothing is tagged or checked.
+    pub auth: Option<slidewire_protocol::AuthKey>,
 }
 
 impl ControllerAgentConfig {
@@ -71,6 +75,7 @@ impl ControllerAgentConfig {
             wait: LoopWait::Callback,
             standby: false,
             takeover_after: 5,
+            auth: None,
         }
     }
 }

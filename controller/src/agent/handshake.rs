@@ -25,9 +25,13 @@ pub(super) fn fetch_plant_run(
     session: &zenoh::Session,
     config: &ControllerAgentConfig,
 ) -> Result<Option<PlantRun>, ControllerAgentError> {
-    let replies =
-        fetch_run_info(session, &config.keys.info(AgentKind::Plant), Duration::from_millis(500))
-            .map_err(ControllerAgentError::Zenoh)?;
+    let replies = fetch_run_info(
+        session,
+        &config.keys.info(AgentKind::Plant),
+        Duration::from_millis(500),
+        config.auth.as_ref(),
+    )
+    .map_err(ControllerAgentError::Zenoh)?;
     let robot = config.keys.robot();
     for reply in replies {
         match reply.map(|info| (check_run_info(&info, robot, AgentKind::Plant), info)) {

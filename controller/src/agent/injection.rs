@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use slidewire_protocol::StateSample;
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, stream_seed};
-use slidewire_protocol::session::{Inbox, Recv, now_unix_ns};
+use slidewire_protocol::session::{Inbox, Recv, attachment_of, now_unix_ns};
 
 use super::Arrival;
 use super::respond::{Outgoing, Responder};
@@ -39,7 +39,10 @@ pub(super) fn pump_real_time(
         match arrivals.recv_until(Instant::now() + wait.min(Duration::from_millis(20))) {
             Recv::Message((sample, arrival)) => {
                 let Ok(mut c) = core.lock() else { break };
-                if let Some(s) = c.admit(&sample.payload().to_bytes(), arrival) {
+                let bytes = sample.payload().to_bytes();
+                if c.authenticate(&bytes, attachment_of(&sample).as_deref())
+                    && let Some(s) = c.admit(&bytes, arrival)
+                {
                     let _ = states.push(now_ns(), s);
                 }
             }

@@ -42,12 +42,12 @@ use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::keys::controller_id_of;
 use slidewire_protocol::plausible::check_signals;
 use slidewire_protocol::session::{
-    Inbox, Recv, TelemetryQueue, WaitPolicy, declare_info_queryable, declare_loop_publisher,
-    declare_telemetry_publisher, now_unix_ns,
+    Inbox, Recv, TelemetryQueue, WaitPolicy, attachment_of, declare_info_queryable,
+    declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
 };
 use slidewire_protocol::{
-    AgentKind, ControllerTelemetry, LoopMode, PROTOCOL_VERSION, RunInfo, ScenarioInfo, decode,
-    fresh_id, id_hex,
+    AgentKind, ControllerTelemetry, LoopMode, PROTOCOL_VERSION, RunInfo, ScenarioInfo, Sealer,
+    decode, fresh_id, id_hex,
 };
 use tracing::info;
 use zenoh::Wait as _;
@@ -229,7 +229,8 @@ pub fn run_controller(
         started_time_ns: now_unix_ns(),
         software_version: env!("CARGO_PKG_VERSION").to_owned(),
     };
-    let _info = declare_info_queryable(session, keys.info(AgentKind::Controller), &info)
+    let auth = config.auth.as_ref();
+    let _info = declare_info_queryable(session, keys.info(AgentKind::Controller), &info, auth)
         .map_err(ControllerAgentError::Zenoh)?;
     let Some(plant) = wait_for_plant(session, config, stop)? else {
         if stop.load(Ordering::Relaxed) {
@@ -274,8 +275,9 @@ pub fn run_controller(
     let standing_by = Arc::new(AtomicBool::new(config.standby));
     let out = ZenohOutbox {
         commands: cmd_pub,
-        telemetry: TelemetryQueue::spawn("controller", telemetry_pub).map_err(zerr)?,
+        telemetry: TelemetryQueue::spawn("controller", telemetry_pub, auth).map_err(zerr)?,
         buf: Vec::with_capacity(256),
+        sealer: auth.map(|k| Sealer::new(k.clone(), keys.command())),
     };
     let core = Arc::new(Mutex::new(Responder::new(
         ResponderSetup {
@@ -290,6 +292,7 @@ pub fn run_controller(
             takeover_after: config.takeover_after,
             queue_drops: inbox.drop_counter(),
             standing_by: standing_by.clone(),
+            auth: auth.map(|k| Sealer::new(k.clone(), keys.state())),
         },
         Box::new(out),
     )));
@@ -305,7 +308,7 @@ pub fn run_controller(
                 if policy.is_some() {
                     tx.offer((sample, recv_ns));
                 } else if let Ok(mut core) = core.lock() {
-                    core.on_state(&sample.payload().to_bytes(), recv_ns);
+                    core.on_sample(&sample, recv_ns);
                 }
             })
             .wait()
@@ -316,13 +319,21 @@ pub fn run_controller(
     let _peers = {
         let core = core.clone();
         let robot = keys.robot().to_owned();
+        let sealer = auth.map(|k| Sealer::new(k.clone(), keys.controller_telemetry()));
         session
             .declare_subscriber(keys.controller_telemetry())
             .callback(move |sample| {
                 if !standing_by.load(Ordering::Relaxed) {
                     return;
                 }
-                let Ok(t) = decode::<ControllerTelemetry>(&sample.payload().to_bytes()) else {
+                let payload = sample.payload().to_bytes();
+                // Only the robot's own controllers' memory is adopted.
+                if let Some(s) = &sealer
+                    && s.verify(&payload, attachment_of(&sample).as_deref()).is_err()
+                {
+                    return;
+                }
+                let Ok(t) = decode::<ControllerTelemetry>(&payload) else {
                     return;
                 };
                 if t.robot == robot
@@ -396,7 +407,7 @@ pub fn run_controller(
         while !stop.load(Ordering::Relaxed) {
             match inbox.recv_until(next_check) {
                 Recv::Message((sample, recv_ns)) => {
-                    lock()?.on_state(&sample.payload().to_bytes(), recv_ns);
+                    lock()?.on_sample(&sample, recv_ns);
                     if Instant::now() < next_check {
                         continue;
                     }
@@ -438,6 +449,7 @@ pub fn run_controller(
         states_jumping_ahead: core.alarms.jumps.count,
         states_impossible_motion: core.alarms.impossible_motion.count,
         states_second_source: core.alarms.second_source.count,
+        states_unauthenticated: core.alarms.unauthenticated.count,
         runs: n.runs,
         last_command_k: n.last_command_k,
         last_telemetry_k: n.last_telemetry_k,

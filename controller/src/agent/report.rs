@@ -37,6 +37,9 @@ pub struct ControllerRunReport {
     pub states_impossible_motion: u64,
     /// … another state than the one already received for the same `k` (a second source).
     pub states_second_source: u64,
+    /// … without the robot's authentication tag, or with a wrong one (where the controller
+    /// holds the robot's key): never decoded.
+    pub states_unauthenticated: u64,
     /// Runs served (a restarted plant starts a new one).
     pub runs: u64,
     /// `k` of the last command published (what a recording of the run should end with).

@@ -40,13 +40,14 @@ use slidewire_plant::integrator::JointState;
 use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::plausible::{MAX_ABS_TORQUE_NM, check_motion, check_state};
 use slidewire_protocol::sequence::Sequence;
-use slidewire_protocol::session::{TelemetryCounts, TelemetryQueue, now_unix_ns};
+use slidewire_protocol::session::{
+    TelemetryCounts, TelemetryQueue, attachment_of, now_unix_ns, put_tagged,
+};
 use slidewire_protocol::{
-    Command, ControllerTelemetry, ScenarioInfo, Signal, StateSample, decode, encode, encode_into,
-    id_hex,
+    Command, ControllerTelemetry, MessageKind, ScenarioInfo, Sealer, Signal, StateSample, decode,
+    encode, encode_into, id_hex,
 };
 use tracing::{debug, info, warn};
-use zenoh::Wait as _;
 
 use crate::laws::{ControlOutput, Controller, Signals};
 use crate::reference::Reference;
@@ -92,6 +93,8 @@ pub(super) struct Responder {
     pub(super) last_at: Option<u64>,
     /// States refused as evidence of a forgery (or of a second plant), by kind.
     pub(super) alarms: Alarms,
+    /// The robot's key on the state key: states without its tag are refused.
+    pub(super) auth: Option<Sealer>,
     /// The last state accepted in this run: what the next one must be able to follow.
     pub(super) last_state: Option<Motion>,
     pub(super) telemetry: bool,
@@ -153,6 +156,8 @@ pub(super) struct ZenohOutbox {
     pub(super) commands: zenoh::pubsub::Publisher<'static>,
     pub(super) telemetry: TelemetryQueue,
     pub(super) buf: Vec<u8>,
+    /// The robot's key on the command key, if it has one.
+    pub(super) sealer: Option<Sealer>,
 }
 
 impl Outbox for ZenohOutbox {
@@ -160,7 +165,7 @@ impl Outbox for ZenohOutbox {
         if encode_into(cmd, &mut self.buf).is_err() {
             return false;
         }
-        match self.commands.put(self.buf.as_slice()).wait() {
+        match put_tagged(&self.commands, self.buf.as_slice(), self.sealer.as_ref()) {
             Ok(()) => true,
             Err(e) => {
                 warn!("command publish failed: {e}");
@@ -192,6 +197,8 @@ pub(super) struct ResponderSetup {
     pub(super) takeover_after: u32,
     pub(super) queue_drops: Arc<AtomicU64>,
     pub(super) standing_by: Arc<AtomicBool>,
+    /// The robot's key on the state key, if it has one.
+    pub(super) auth: Option<Sealer>,
 }
 
 /// Consecutive states a run may lose with no time passing between the arrivals around the gap
@@ -255,6 +262,8 @@ pub(super) struct Alarms {
     pub(super) impossible_motion: Alarm,
     /// A state other than the one already accepted for the same `k`.
     pub(super) second_source: Alarm,
+    /// A state without the robot's authentication tag, or with a wrong one.
+    pub(super) unauthenticated: Alarm,
 }
 
 /// Whether `a` and `b` hold the same values, to the bit, and as many.
@@ -313,6 +322,7 @@ impl Responder {
             run_samples: run_samples(&s.scenario),
             last_at: None,
             alarms: Alarms::default(),
+            auth: s.auth,
             last_state: None,
             telemetry: s.telemetry,
             out,
@@ -516,6 +526,38 @@ impl Responder {
                 "refused {} state(s) so far {what}: k = {k}: {why} ({cause})",
                 alarm.count
             );
+        }
+    }
+
+    /// Where the controller holds the robot's key: whether `bytes` carry its tag (`tag`: the
+    /// attachment). A state that does not is refused (counted, warned of, rate-limited) and
+    /// never decoded. Without a key, every state passes.
+    pub(super) fn authenticate(&mut self, bytes: &[u8], tag: Option<&[u8]>) -> bool {
+        let Some(sealer) = &self.auth else { return true };
+        let max = MessageKind::State.max_len();
+        let verdict = if bytes.len() > max {
+            Err(format!("{} bytes, longer than any state ({max})", bytes.len()))
+        } else {
+            sealer.verify(bytes, tag).map_err(|e| e.to_string())
+        };
+        let Err(why) = verdict else { return true };
+        self.refuse(format_args!("unauthenticated: {why}"));
+        if self.alarms.unauthenticated.raise() {
+            warn!(
+                robot = %self.robot,
+                "refused {} unauthenticated state(s) so far: {why} (a sender without this robot's key: a forger, or a plant started without --auth-key)",
+                self.alarms.unauthenticated.count
+            );
+        }
+        false
+    }
+
+    /// The receive path of one sample from the network: authenticated, then
+    /// [`on_state`](Self::on_state).
+    pub(super) fn on_sample(&mut self, sample: &zenoh::sample::Sample, recv_ns: u64) {
+        let bytes = sample.payload().to_bytes();
+        if self.authenticate(&bytes, attachment_of(sample).as_deref()) {
+            self.on_state(&bytes, recv_ns);
         }
     }
 
@@ -966,6 +1008,7 @@ mod tests {
             takeover_after: 3,
             queue_drops: Arc::default(),
             standing_by: Arc::default(),
+            auth: None,
         };
         (Responder::new(setup, Box::new(sent.clone())), sent)
     }

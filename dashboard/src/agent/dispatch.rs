@@ -329,7 +329,7 @@ impl<'a> Dispatch<'a> {
         let robot = robot.to_owned();
         let asked_at = Instant::now();
         let _ = std::thread::Builder::new().name("dashboard-info".into()).spawn(move || {
-            match fetch_run_info(&session, &selector, INFO_QUERY_TIMEOUT) {
+            match fetch_run_info(&session, &selector, INFO_QUERY_TIMEOUT, None) {
                 Ok(replies) => {
                     for r in replies {
                         // Only a plausible description of this robot, from the agent it claims

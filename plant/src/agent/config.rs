@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use slidewire_protocol::inject::{DelayTrace, LinkSpec};
 use slidewire_protocol::session::LoopWait;
-use slidewire_protocol::{Keys, LoopMode};
+use slidewire_protocol::{AuthKey, Keys, LoopMode};
 
 use crate::{ArmParams, PlantConfig, PlantEntry, SafeTorque};
 
@@ -86,6 +86,11 @@ pub struct PlantAgentConfig {
     pub scenario_toml: String,
     /// Log progress this often.
     pub progress_every: Duration,
+    /// The robot's authentication key (PROTOCOL.md, "Authentication"): every message the
+    /// plant publishes carries its tag, and only commands tagged with it are applied. None:
+    /// messages go out untagged and commands are not authenticated (then only a router's
+    /// access control decides who may send them).
+    pub auth: Option<AuthKey>,
 }
 
 impl PlantAgentConfig {
@@ -117,6 +122,7 @@ impl PlantAgentConfig {
             details_json: String::from("{}"),
             scenario_toml: String::new(),
             progress_every: Duration::from_secs(1),
+            auth: None,
         }
     }
 

@@ -119,9 +119,13 @@ pub(super) fn announce(
 ) -> Result<(zenoh::liveliness::LivelinessToken, zenoh::query::Queryable<()>), PlantAgentError> {
     let keys = &config.keys;
     // The description first: a controller that sees the token and asks gets this run's.
-    let info =
-        declare_info_queryable(session, keys.info(AgentKind::Plant), &run_info(config, run_id))
-            .map_err(PlantAgentError::Zenoh)?;
+    let info = declare_info_queryable(
+        session,
+        keys.info(AgentKind::Plant),
+        &run_info(config, run_id),
+        config.auth.as_ref(),
+    )
+    .map_err(PlantAgentError::Zenoh)?;
     let token = session.liveliness().declare_token(keys.alive_plant()).wait().map_err(zerr)?;
     Ok((token, info))
 }

@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use slidewire_protocol::WatchdogState;
-use slidewire_protocol::session::{Inbox, Recv};
+use slidewire_protocol::session::{Inbox, Recv, attachment_of};
 use tracing::warn;
 use zenoh::Wait as _;
 
@@ -133,12 +133,13 @@ impl Lockstep {
         }
     }
 
-    pub(super) fn on_command(&mut self, bytes: &[u8], arrival: u64) {
+    pub(super) fn on_command(&mut self, sample: &zenoh::sample::Sample, arrival: u64) {
         if self.done {
             return;
         }
         let Some(st) = self.state.as_mut() else { return };
-        let Some(cmd) = st.admit(bytes) else { return };
+        let tag = attachment_of(sample);
+        let Some(cmd) = st.admit(&sample.payload().to_bytes(), tag.as_deref()) else { return };
         if Some(cmd.k) != self.awaiting {
             return;
         }
@@ -250,7 +251,7 @@ pub(super) fn run_lockstep(
                 match inbox.recv_until(next_check) {
                     Recv::Message((sample, arrival)) => {
                         let mut d = lock()?;
-                        d.on_command(&sample.payload().to_bytes(), arrival);
+                        d.on_command(&sample, arrival);
                         // Between checks, keep answering (a flood of refused commands still
                         // reaches the checks below, and so the timeout, once per `check`).
                         if !d.done && Instant::now() < next_check {

@@ -8,14 +8,13 @@ use std::time::{Duration, Instant};
 
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, TraceReplay, stream_seed};
 use slidewire_protocol::session::{
-    TelemetryQueue, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
+    TelemetryQueue, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns, put_tagged,
 };
 use slidewire_protocol::{
-    Keys, LoopMode, PlantTelemetry, StateSample, WatchdogState, encode, encode_into, id_hex,
-    keys::controller_id_of,
+    AuthKey, Keys, LoopMode, PlantTelemetry, Sealer, StateSample, WatchdogState, encode,
+    encode_into, id_hex, keys::controller_id_of,
 };
 use tracing::{debug, info, trace, warn};
-use zenoh::Wait as _;
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::sample::{Sample, SampleKind};
 
@@ -31,17 +30,21 @@ pub(super) struct Publishers {
     pub(super) state: zenoh::pubsub::Publisher<'static>,
     pub(super) telemetry: TelemetryQueue,
     pub(super) buf: Vec<u8>,
+    /// The robot's key on the state key, if it has one.
+    pub(super) state_sealer: Option<Sealer>,
 }
 
 pub(super) fn declare_publishers(
     session: &zenoh::Session,
     keys: &Keys,
+    auth: Option<&AuthKey>,
 ) -> Result<Publishers, PlantAgentError> {
     let state = declare_loop_publisher(session, keys.state()).map_err(PlantAgentError::Zenoh)?;
     let telemetry = declare_telemetry_publisher(session, keys.plant_telemetry())
         .map_err(PlantAgentError::Zenoh)?;
-    let telemetry = TelemetryQueue::spawn("plant", telemetry).map_err(zerr)?;
-    Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256) })
+    let telemetry = TelemetryQueue::spawn("plant", telemetry, auth).map_err(zerr)?;
+    let state_sealer = auth.map(|k| Sealer::new(k.clone(), keys.state()));
+    Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256), state_sealer })
 }
 
 /// The controllers' liveliness tokens, as the plant follows them.
@@ -116,7 +119,11 @@ impl LoopState {
         let capacity = usize::try_from(capacity).unwrap_or(0);
         Ok(Self {
             plant: config.model.build(&config.plant)?,
-            gate: CommandGate::new(config.keys.robot(), run_id),
+            gate: match &config.auth {
+                Some(key) => CommandGate::new(config.keys.robot(), run_id)
+                    .authenticated(Sealer::new(key.clone(), config.keys.command())),
+                None => CommandGate::new(config.keys.robot(), run_id),
+            },
             clock: ClockSync::default(),
             rtt: DelayHistogram::default(),
             one_way_state: DelayHistogram::default(),
@@ -150,10 +157,11 @@ impl LoopState {
         })
     }
 
-    /// Checks one received command; returns it if valid, logging refusals at debug level.
-    pub(super) fn admit(&mut self, bytes: &[u8]) -> Option<ValidCommand> {
+    /// Checks one received command (`tag`: its attachment); returns it if valid, logging
+    /// refusals (rate-limited warnings, but stale ones).
+    pub(super) fn admit(&mut self, bytes: &[u8], tag: Option<&[u8]>) -> Option<ValidCommand> {
         let was_bound = self.gate.bound();
-        match self.gate.check(bytes, self.last_published_k) {
+        match self.gate.check_tagged(bytes, tag, self.last_published_k) {
             Ok(cmd) => {
                 if was_bound.is_none() && self.gate.bound().is_some() {
                     info!(
@@ -327,7 +335,8 @@ impl LoopState {
 
     pub(super) fn send_state(&mut self, msg: StateSample) -> Result<(), PlantAgentError> {
         encode_into(&msg, &mut self.pubs.buf)?;
-        self.pubs.state.put(self.pubs.buf.as_slice()).wait().map_err(zerr)?;
+        put_tagged(&self.pubs.state, self.pubs.buf.as_slice(), self.pubs.state_sealer.as_ref())
+            .map_err(zerr)?;
         match self.last_published_k {
             // A state sent again (lockstep, for a controller taking over): not a new state.
             Some(p) if p == msg.k => self.net.states_republished += 1,

@@ -219,7 +219,7 @@ pub fn run_plant_into(
     let run_id = fresh_id();
     check_config(config, run_id)?;
     info!(robot = keys.robot(), "run {}", id_hex(run_id));
-    let pubs = declare_publishers(session, keys)?;
+    let pubs = declare_publishers(session, keys, config.auth.as_ref())?;
     let received = Arc::new(AtomicU64::new(0));
     // zenoh's callback only stamps and queues (or, with `LoopWait::Callback` in lockstep, runs
     // the loop itself); the queue's drops are counted in the report.
@@ -257,7 +257,7 @@ pub fn run_plant_into(
                 if !in_callback {
                     tx.offer((sample, arrival));
                 } else if let Ok(mut d) = driver.lock() {
-                    d.on_command(&sample.payload().to_bytes(), arrival);
+                    d.on_command(&sample, arrival);
                 }
             })
             .wait()

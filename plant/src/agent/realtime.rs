@@ -5,7 +5,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use slidewire_protocol::session::{Inbox, now_unix_ns};
+use slidewire_protocol::session::{Inbox, attachment_of, now_unix_ns};
 use tracing::{info, warn};
 
 use super::PlantAgentError;
@@ -84,7 +84,10 @@ pub(super) fn run_real_time(
         let now = nanos_since(origin);
         // Every command that arrived during the period that just ended.
         while let Some((sample, arrival)) = commands.try_recv() {
-            let Some(cmd) = state.admit(&sample.payload().to_bytes()) else { continue };
+            let tag = attachment_of(&sample);
+            let Some(cmd) = state.admit(&sample.payload().to_bytes(), tag.as_deref()) else {
+                continue;
+            };
             if state.in_link.is_ideal() {
                 state.account(&cmd, arrival);
                 // Only a fresh command with a torque feeds the watchdog: "no command yet"

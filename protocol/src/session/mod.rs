@@ -176,6 +176,28 @@ pub fn declare_telemetry_publisher(
         .map_err(|e| e.to_string())
 }
 
+/// Publishes `payload`, with its authentication tag as the attachment where `sealer` is the
+/// robot's key on this publisher's key expression (PROTOCOL.md, "Authentication").
+pub fn put_tagged(
+    publisher: &zenoh::pubsub::Publisher<'_>,
+    payload: impl Into<zenoh::bytes::ZBytes> + AsRef<[u8]>,
+    sealer: Option<&crate::Sealer>,
+) -> zenoh::Result<()> {
+    use zenoh::Wait as _;
+    match sealer {
+        Some(s) => {
+            let tag = s.tag(payload.as_ref());
+            publisher.put(payload).attachment(&tag[..]).wait()
+        }
+        None => publisher.put(payload).wait(),
+    }
+}
+
+/// A sample's attachment (its authentication tag, if the sender holds a key).
+pub fn attachment_of(sample: &zenoh::sample::Sample) -> Option<std::borrow::Cow<'_, [u8]>> {
+    sample.attachment().map(zenoh::bytes::ZBytes::to_bytes)
+}
+
 /// Nanoseconds since the Unix epoch on this host's clock: the timestamps of the protocol
 /// (`*_time_ns`). Saturates at `u64::MAX`, and reads 0 before 1970.
 pub fn now_unix_ns() -> u64 {
@@ -184,33 +206,58 @@ pub fn now_unix_ns() -> u64 {
         .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
 }
 
-/// Answers queries on `key` with `info` (a late joiner's `get` of the run description).
+/// Answers queries on `key` with `info` (a late joiner's `get` of the run description), tagged
+/// with `auth` (the robot's key) if given.
 pub fn declare_info_queryable(
     session: &zenoh::Session,
     key: String,
     info: &crate::RunInfo,
+    auth: Option<&crate::AuthKey>,
 ) -> Result<zenoh::query::Queryable<()>, String> {
     use zenoh::Wait as _;
     let bytes = crate::encode(info).map_err(|e| e.to_string())?;
+    let tag = auth.map(|k| k.tag(&key, &bytes));
     let reply_key = key.clone();
     session
         .declare_queryable(key)
         .callback(move |query| {
             // Reply on our own key (not the query's, which may be a wildcard): replies of
             // several agents to `…/info/*` must not be consolidated into one.
-            let _ = query.reply(reply_key.clone(), bytes.clone()).wait();
+            let reply = query.reply(reply_key.clone(), bytes.clone());
+            let _ = match &tag {
+                Some(tag) => reply.attachment(&tag[..]).wait(),
+                None => reply.wait(),
+            };
         })
         .wait()
         .map_err(|e| e.to_string())
 }
 
+/// A reply to a run-description query that was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum InfoRefused {
+    /// It does not decode.
+    #[error(transparent)]
+    Decode(#[from] crate::DecodeError),
+    /// It is not authenticated by the robot's key.
+    #[error("unauthenticated run description on {key}: {error}")]
+    Unauthenticated {
+        /// The reply's key expression.
+        key: String,
+        /// Why.
+        error: crate::AuthError,
+    },
+}
+
 /// Asks for the run descriptions on `selector` (e.g. `<prefix>/<robot>/info/*`), waiting at
-/// most `timeout`; replies that do not decode are skipped (and logged by the caller if needed).
+/// most `timeout`. With `auth` (the robot's key), a reply must carry its tag. Replies that do
+/// not decode or authenticate are returned as errors (for the caller to count or log).
 pub fn fetch_run_info(
     session: &zenoh::Session,
     selector: &str,
     timeout: std::time::Duration,
-) -> Result<Vec<Result<crate::RunInfo, crate::DecodeError>>, String> {
+    auth: Option<&crate::AuthKey>,
+) -> Result<Vec<Result<crate::RunInfo, InfoRefused>>, String> {
     use zenoh::Wait as _;
     // Every matching queryable answers (the plant's and the controller's), not only the "best".
     let replies = session
@@ -227,7 +274,21 @@ pub fn fetch_run_info(
         match replies.recv_timeout(left) {
             Ok(Some(reply)) => {
                 if let Ok(sample) = reply.result() {
-                    out.push(crate::decode::<crate::RunInfo>(&sample.payload().to_bytes()));
+                    let payload = sample.payload().to_bytes();
+                    let verdict = match auth {
+                        Some(key) => key
+                            .verify(
+                                sample.key_expr().as_str(),
+                                &payload,
+                                attachment_of(sample).as_deref(),
+                            )
+                            .map_err(|error| InfoRefused::Unauthenticated {
+                                key: sample.key_expr().as_str().to_owned(),
+                                error,
+                            }),
+                        None => Ok(()),
+                    };
+                    out.push(verdict.and_then(|()| Ok(crate::decode::<crate::RunInfo>(&payload)?)));
                 }
             }
             // Timeout, or every replier answered (the channel closes).

@@ -14,8 +14,6 @@ use std::sync::mpsc::{Receiver, SyncSender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use zenoh::Wait as _;
-
 /// What a telemetry queue did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct TelemetryCounts {
@@ -42,15 +40,18 @@ impl TelemetryQueue {
     /// we measured (14 000 steps/s), far beyond one flush period.
     pub const CAPACITY: usize = 2048;
 
-    /// Starts the publisher thread for `publisher`.
+    /// Starts the publisher thread for `publisher`. With `auth` (the robot's key), every
+    /// message goes out with its authentication tag, computed on that thread.
     pub fn spawn(
         name: &str,
         publisher: zenoh::pubsub::Publisher<'static>,
+        auth: Option<&crate::AuthKey>,
     ) -> Result<Self, std::io::Error> {
         let (tx, rx) = std::sync::mpsc::sync_channel(Self::CAPACITY);
+        let sealer = auth.map(|k| crate::Sealer::new(k.clone(), publisher.key_expr().as_str()));
         let thread = std::thread::Builder::new()
             .name(format!("{name}-telemetry"))
-            .spawn(move || publish_until_closed(&publisher, &rx))?;
+            .spawn(move || publish_until_closed(&publisher, sealer.as_ref(), &rx))?;
         Ok(Self { tx: Some(tx), dropped: Arc::new(AtomicU64::new(0)), thread: Some(thread) })
     }
 
@@ -90,6 +91,7 @@ impl Drop for TelemetryQueue {
 
 fn publish_until_closed(
     publisher: &zenoh::pubsub::Publisher<'static>,
+    sealer: Option<&crate::Sealer>,
     rx: &Receiver<Vec<u8>>,
 ) -> TelemetryCounts {
     let mut counts = TelemetryCounts::default();
@@ -99,7 +101,7 @@ fn publish_until_closed(
         std::thread::sleep(TelemetryQueue::FLUSH_EVERY);
         loop {
             match rx.try_recv() {
-                Ok(bytes) => match publisher.put(bytes).wait() {
+                Ok(bytes) => match super::put_tagged(publisher, bytes, sealer) {
                     Ok(()) => counts.published += 1,
                     // Counted, not logged: the protocol crate does not log; the agents report
                     // the count.
