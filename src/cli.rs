@@ -287,6 +287,10 @@ enum Command {
         #[arg(long, value_name = "ENDPOINT")]
         connect: Vec<String>,
     },
+    /// Secure deployments: `secure init` writes the certificates, logins, router
+    /// configuration and per-robot keys of one (see the README's "Securing a deployment").
+    #[command(subcommand)]
+    Secure(SecureCommand),
     /// A link emulator: a TCP relay between Zenoh agents that delays, jitters, rate-limits and
     /// stalls their traffic (see the README's "Link emulator").
     Link(slidewire_link::LinkArgs),
@@ -307,6 +311,34 @@ enum Command {
         /// TOML file to merge over the paper's values.
         #[arg(long, value_name = "FILE")]
         params: Option<PathBuf>,
+    },
+}
+
+/// `slidewire secure …`.
+#[derive(Subcommand, Debug)]
+enum SecureCommand {
+    /// Write everything a secure deployment needs into a new directory (outside the
+    /// repository; secrets with mode 0600): a CA, the router's certificate and configuration
+    /// (TLS, mutual TLS, a random password per login, access control per robot and role), each
+    /// robot's plant and controller configuration with its own certificate, login and
+    /// authentication key, and the dashboard's. Nothing existing is overwritten.
+    Init {
+        /// The robots, comma-separated (e.g. arm1,arm2).
+        #[arg(long, value_name = "IDS", value_delimiter = ',', required = true)]
+        robots: Vec<String>,
+        /// The new directory to write (it must not exist).
+        #[arg(long, value_name = "DIR")]
+        out: PathBuf,
+        /// The router's endpoint, which every client dials (its host goes into the router's
+        /// certificate).
+        #[arg(long, value_name = "ENDPOINT", default_value = "tls/127.0.0.1:7447")]
+        listen: String,
+        /// Another address or DNS name of the router for its certificate (repeatable).
+        #[arg(long = "name", value_name = "HOST")]
+        names: Vec<String>,
+        /// Key prefix of the deployment.
+        #[arg(long, default_value = slidewire_protocol::keys::DEFAULT_PREFIX)]
+        prefix: String,
     },
 }
 
@@ -652,6 +684,12 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             crate::agents::dashboard(&session, &prefix, robots, destination, flush_every, laws)
                 .await
                 .map(drop)
+        }
+        Command::Secure(SecureCommand::Init { robots, out, listen, names, prefix }) => {
+            let opts = crate::secure::InitOptions { robots, out, listen, names, prefix };
+            let dir = crate::secure::init(&opts)?;
+            print!("{}", crate::secure::next_steps(&opts, &dir));
+            Ok(())
         }
         Command::Router { zenoh_config, listen, connect } => {
             crate::agents::router(zenoh_config, listen, connect).await

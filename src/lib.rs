@@ -22,6 +22,7 @@ pub mod cli;
 pub mod commands;
 pub mod demo;
 pub mod report;
+pub mod secure;
 
 pub use slidewire_harness as harness;
 pub use slidewire_link as link;

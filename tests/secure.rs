@@ -353,3 +353,189 @@ async fn zenohd_works_in_place_of_slidewire_router() {
     drop(secure.router);
     let _ = std::fs::remove_dir_all(&secure.dir);
 }
+
+/// `slidewire secure init --robots A,B`: what it writes runs the loop of robot A through the
+/// router with mutual TLS, and keeps every other login off A's keys. Robot B's plant login
+/// forges A's states and commands; a client with A's controller password but B's controller
+/// certificate forges A's commands; both copy everything from A's live states, which a
+/// dashboard login reads for them. The router drops every forgery: the plant receives only
+/// its controller's commands, and the torques are the offline run's to the bit.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn secure_init_keeps_every_login_to_its_own_robot() {
+    use slidewire_protocol::session::SessionOptions;
+    let dir = temp_dir(&format!("secure-init-{}", NEXT.fetch_add(1, Ordering::Relaxed)));
+    let out = dir.join("deployment");
+    let _ = std::fs::remove_dir_all(&out);
+    let (a, b) = (format!("a{}", std::process::id()), format!("b{}", std::process::id()));
+    let port = free_port();
+    let init = |out: &Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_slidewire"))
+            .args(["secure", "init", "--robots", &format!("{a},{b}"), "--out"])
+            .arg(out)
+            .args(["--listen", &format!("tls/127.0.0.1:{port}")])
+            .output()
+            .unwrap()
+    };
+    let made = init(&out);
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    // Nothing is overwritten.
+    let again = init(&out);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("nothing is overwritten"));
+    // Every secret is its owner's alone.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        for d in [out.clone(), out.join(&a), out.join(&b)] {
+            assert_eq!(mode(&d), 0o700, "{}", d.display());
+            for f in std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().path()) {
+                let name = f.file_name().unwrap().to_string_lossy().into_owned();
+                if name.ends_with(".key") || name.ends_with(".json5") || name == "credentials.txt" {
+                    assert_eq!(mode(&f), 0o600, "{}", f.display());
+                }
+            }
+        }
+    }
+    let file = |p: &[&str]| p.iter().fold(out.clone(), |d, s| d.join(s)).display().to_string();
+    // A's controller password with B's controller certificate.
+    let mixed = dir.join("mixed.json5");
+    let text = std::fs::read_to_string(file(&[&a, "controller.json5"])).unwrap();
+    let stolen = text
+        .replace(&file(&[&a, "controller.crt"]), &file(&[&b, "controller.crt"]))
+        .replace(&file(&[&a, "controller.key"]), &file(&[&b, "controller.key"]));
+    assert_ne!(stolen, text);
+    std::fs::write(&mixed, stolen).unwrap();
+
+    let router_log = dir.join("router.log");
+    let router = Agent::spawn_logging(
+        &["router", "--zenoh-config", &file(&["router.json5"])],
+        ROUTER_LOG,
+        Some(&router_log),
+    );
+    assert_eq!(router.endpoint(), format!("tls/127.0.0.1:{port}"));
+    let session = |path: String| async move {
+        let options =
+            SessionOptions { config_file: Some(path.into()), ..SessionOptions::default() };
+        slidewire::harness::session::open_session(&options).await.unwrap()
+    };
+    let keys = Keys::new("slidewire", &a).unwrap();
+    // The watcher (a dashboard login): reads A's states, and counts forgeries that get through.
+    let watcher = session(file(&["dashboard.json5"])).await;
+    let states = watcher.declare_subscriber(keys.state()).await.unwrap();
+    let through = std::sync::Arc::new(AtomicU64::new(0));
+    let _commands = {
+        let through = through.clone();
+        watcher
+            .declare_subscriber(keys.command())
+            .callback(move |s| {
+                if decode::<Command>(&s.payload().to_bytes())
+                    .is_ok_and(|c| c.torque_nm == Some([40.0, 40.0]))
+                {
+                    through.fetch_add(1, Ordering::Relaxed);
+                }
+            })
+            .await
+            .unwrap()
+    };
+    let _token = watcher
+        .liveliness()
+        .declare_token(slidewire_protocol::keys::dashboard_alive("slidewire", "watcher"))
+        .await
+        .unwrap();
+    let b_plant = session(file(&[&b, "plant.json5"])).await;
+    let thief = session(mixed.display().to_string()).await;
+    let forged_states = b_plant.declare_publisher(keys.state()).await.unwrap();
+    let forgers = [
+        b_plant.declare_publisher(keys.command()).await.unwrap(),
+        thief.declare_publisher(keys.command()).await.unwrap(),
+    ];
+
+    let samples = 3000usize;
+    let (trace, json) = (dir.join("trace.csv"), dir.join("plant.json"));
+    let auth = file(&[&a, "auth.key"]);
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--zenoh-config",
+        &file(&[&a, "plant.json5"]),
+        "--robot",
+        &a,
+        "--duration",
+        &(samples as f64 * 1e-3).to_string(),
+        "--wait-for-dashboard",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+        "--auth-key",
+        &auth,
+    ]);
+    let mut controller = Agent::spawn(&[
+        "controller",
+        "--zenoh-config",
+        &file(&[&a, "controller.json5"]),
+        "--robot",
+        &a,
+        "-c",
+        "anfsmc",
+        "--auth-key",
+        &auth,
+    ]);
+    let mut forged = 0u64;
+    while let Ok(Ok(sample)) =
+        tokio::time::timeout(Duration::from_secs(10), states.recv_async()).await
+    {
+        let s: StateSample = decode(&sample.payload().to_bytes()).unwrap();
+        let cmd = Command {
+            robot: a.clone(),
+            run_id: s.run_id,
+            controller_id: if s.bound_controller != 0 { s.bound_controller } else { 7 },
+            k: s.k,
+            computed_from_k: s.k,
+            torque_nm: Some([40.0, 40.0]),
+            state_send_time_ns: s.send_time_ns,
+            recv_time_ns: s.send_time_ns,
+            send_time_ns: s.send_time_ns,
+        };
+        for p in &forgers {
+            p.put(encode(&cmd).unwrap()).await.unwrap();
+            forged += 1;
+        }
+        let mut next = StateSample { k: s.k + 1, ..s.clone() };
+        next.q_rad[0] += 0.5;
+        forged_states.put(encode(&next).unwrap()).await.unwrap();
+        if s.k + 1 == samples as u64 {
+            break;
+        }
+    }
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
+    let summary = controller.line_with("states received", Duration::from_secs(60));
+    assert!(forged >= samples as u64, "the forgers saw the live states: {forged} forged");
+    // Nothing forged passed the router: the plant received only its controller's commands and
+    // refused none, the controller refused no state, and the watcher saw no forged command.
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let n = &v["network"];
+    assert_eq!(n["messages_received"], samples as u64, "{n}");
+    assert_eq!(n["messages_rejected"], 0, "{n}");
+    assert!(summary.contains(&format!("{samples} states received, 0 rejected")), "{summary}");
+    assert_eq!(through.load(Ordering::Relaxed), 0, "forged commands reached a subscriber");
+    let offline = offline_torques(ControllerKind::Anfsmc, None, samples);
+    assert_bit_identical(&applied_torques(&trace), &offline, "secure init's deployment");
+    let refused = |key: &str| {
+        std::fs::read_to_string(&router_log)
+            .unwrap_or_default()
+            .lines()
+            .filter(|l| l.contains("is unauthorized to Put (ingress)") && l.contains(key))
+            .count()
+    };
+    println!(
+        "{forged} forged commands and {samples} forged states from robot {b}'s plant login and from {a}'s controller password with {b}'s certificate: 0 through; the router's log has {} refused puts on {} and {} on {}",
+        refused(&keys.command()),
+        keys.command(),
+        refused(&keys.state()),
+        keys.state()
+    );
+    let _ = (watcher.close().await, b_plant.close().await, thief.close().await);
+    drop(router);
+    let _ = std::fs::remove_dir_all(&dir);
+}
