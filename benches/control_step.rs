@@ -4,6 +4,9 @@
 //! for ANFSMC-AS that is the worst case, with the compensator active and the actuator
 //! saturated. The `(dead zone)` case is the step of the rest of a run.
 //!
+//! Also the cost of end-to-end message authentication (PROTOCOL.md, "Authentication") on one
+//! state message, beside decoding it: target ≤ 2 µs per message.
+//!
 //! `cargo bench --bench control_step`
 
 #![allow(missing_docs)] // criterion_group! generates undocumented items
@@ -48,5 +51,38 @@ fn control_step(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, control_step);
+fn message_auth(c: &mut Criterion) {
+    use slidewire_protocol::{AuthKey, Sealer, StateSample, decode, encode};
+    let state = StateSample {
+        robot: "arm1".into(),
+        run_id: 0x1234_5678_9abc_def0,
+        k: 4_321,
+        t_s: 4.321,
+        q_rad: [1.0, 1.5],
+        qdot_rad_s: [0.1, -0.2],
+        tau_applied_prev_nm: [12.0, -3.0],
+        bound_controller: 0x0fed_cba9_8765_4321,
+        send_time_ns: 1_765_000_000_123_456_789,
+    };
+    let bytes = encode(&state).unwrap_or_default();
+    let key = AuthKey::from_bytes([0x42; 32]);
+    let expr = "slidewire/arm1/state";
+    let tag = key.tag(expr, &bytes);
+    // What the agents hold: a sealer per key expression, its derived key computed once.
+    let sealer = Sealer::new(key.clone(), expr);
+    let mut group = c.benchmark_group("message_auth");
+    group.bench_function("tag (sender)", |b| b.iter(|| black_box(sealer.tag(black_box(&bytes)))));
+    group.bench_function("verify (receiver)", |b| {
+        b.iter(|| black_box(sealer.verify(black_box(&bytes), Some(black_box(&tag[..])))))
+    });
+    group.bench_function("tag, key derived each time", |b| {
+        b.iter(|| black_box(key.tag(expr, black_box(&bytes))))
+    });
+    group.bench_function("decode (for scale)", |b| {
+        b.iter(|| black_box(decode::<StateSample>(black_box(&bytes)).is_ok()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, control_step, message_auth);
 criterion_main!(benches);

@@ -470,7 +470,7 @@ async fn secure_init_keeps_every_login_to_its_own_robot() {
         "--auth-key",
         &auth,
     ]);
-    let mut controller = Agent::spawn(&[
+    let controller = Agent::spawn(&[
         "controller",
         "--zenoh-config",
         &file(&[&a, "controller.json5"]),

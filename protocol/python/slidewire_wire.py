@@ -296,8 +296,8 @@ def auth_tag(key, key_expr, payload):
     published on ``key_expr``."""
     if len(key) != 32:
         raise ValueError("an authentication key has 32 bytes, not %d" % len(key))
-    data = AUTH_DOMAIN + b"\0" + key_expr.encode() + b"\0" + bytes(payload)
-    return hmac.new(bytes(key), data, hashlib.sha256).digest()
+    derived = hmac.new(bytes(key), AUTH_DOMAIN + b"\0" + key_expr.encode(), hashlib.sha256)
+    return hmac.new(derived.digest(), bytes(payload), hashlib.sha256).digest()
 
 
 def auth_verify(key, key_expr, payload, tag):

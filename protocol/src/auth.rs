@@ -9,11 +9,13 @@
 //! publish carries, as its zenoh **attachment**, the tag
 //!
 //! ```text
-//! HMAC-SHA-256(key, "slidewire-auth-v1" 0x00 <key expression> 0x00 <payload>)
+//! key_of(expr) = HMAC-SHA-256(key, "slidewire-auth-v1" 0x00 <key expression>)
+//! tag          = HMAC-SHA-256(key_of(expr), <payload>)
 //! ```
 //!
-//! over the exact payload bytes and the key expression it is published on (so a tag of one
-//! robot or direction, a state's say, never verifies on another key), and a receiver that holds
+//! over the exact payload bytes with a key of its own for every key expression it is published
+//! on (so a tag of one robot or direction, a state's say, never verifies on another key; the
+//! per-expression key is derived once, so a message costs three SHA-256 blocks), and a receiver that holds
 //! the key refuses every message whose tag is missing or wrong (`unauthenticated`) before it
 //! decodes it. The payload is unchanged: a receiver without the key (a dashboard) reads the
 //! messages as before. Replays are no way in: every message names its run (a fresh random id
@@ -36,7 +38,7 @@ use sha2::Sha256;
 pub const TAG_LEN: usize = 32;
 /// Length of a key, bytes.
 pub const KEY_LEN: usize = 32;
-/// The domain separator that starts every tagged input (the scheme's version is in it).
+/// The domain separator that starts every key derivation (the scheme's version is in it).
 pub const DOMAIN: &[u8] = b"slidewire-auth-v1";
 
 /// A robot's secret authentication key. Its `Debug` does not print it.
@@ -175,21 +177,19 @@ impl AuthKey {
         self.0.iter().map(|b| format!("{b:02x}")).collect()
     }
 
-    fn mac(&self, key_expr: &str, payload: &[u8]) -> Hmac<Sha256> {
-        // HMAC takes a key of any length: `new_from_slice` cannot fail.
-        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(&self.0)
-            .unwrap_or_else(|_| unreachable!("HMAC accepts keys of every length"));
-        mac.update(DOMAIN);
-        mac.update(&[0]);
-        mac.update(key_expr.as_bytes());
-        mac.update(&[0]);
-        mac.update(payload);
-        mac
+    /// The keyed HMAC of the messages on `key_expr` (before any payload).
+    fn keyed(&self, key_expr: &str) -> Hmac<Sha256> {
+        let mut derive = hmac_with(&self.0);
+        derive.update(DOMAIN);
+        derive.update(&[0]);
+        derive.update(key_expr.as_bytes());
+        hmac_with(&derive.finalize().into_bytes())
     }
 
-    /// The tag of `payload` published on `key_expr` (the attachment to send with it).
+    /// The tag of `payload` published on `key_expr` (the attachment to send with it). A
+    /// [`Sealer`] does the same for one key expression at a third of the cost.
     pub fn tag(&self, key_expr: &str, payload: &[u8]) -> [u8; TAG_LEN] {
-        self.mac(key_expr, payload).finalize().into_bytes().into()
+        finish(self.keyed(key_expr), payload)
     }
 
     /// Checks the attachment `tag` of `payload` received on `key_expr` (in constant time).
@@ -199,25 +199,49 @@ impl AuthKey {
         payload: &[u8],
         tag: Option<&[u8]>,
     ) -> Result<(), AuthError> {
-        let tag = tag.ok_or(AuthError::Missing)?;
-        if tag.len() != TAG_LEN {
-            return Err(AuthError::BadLength(tag.len()));
-        }
-        self.mac(key_expr, payload).verify_slice(tag).map_err(|_| AuthError::Mismatch)
+        check(self.keyed(key_expr), payload, tag)
     }
 }
 
-/// The key of one key expression: what a publisher tags with and a receiver checks against.
-#[derive(Clone, Debug)]
+/// HMAC-SHA-256 keyed with `key` (HMAC takes keys of every length: this cannot fail).
+fn hmac_with(key: &[u8]) -> Hmac<Sha256> {
+    <Hmac<Sha256> as Mac>::new_from_slice(key)
+        .unwrap_or_else(|_| unreachable!("HMAC accepts keys of every length"))
+}
+
+fn finish(mut mac: Hmac<Sha256>, payload: &[u8]) -> [u8; TAG_LEN] {
+    mac.update(payload);
+    mac.finalize().into_bytes().into()
+}
+
+fn check(mut mac: Hmac<Sha256>, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
+    let tag = tag.ok_or(AuthError::Missing)?;
+    if tag.len() != TAG_LEN {
+        return Err(AuthError::BadLength(tag.len()));
+    }
+    mac.update(payload);
+    mac.verify_slice(tag).map_err(|_| AuthError::Mismatch)
+}
+
+/// The key of one key expression: what a publisher tags with and a receiver checks against
+/// (the derived key is computed once, and its HMAC state kept keyed).
+#[derive(Clone)]
 pub struct Sealer {
-    key: AuthKey,
+    keyed: Hmac<Sha256>,
     key_expr: String,
+}
+
+impl std::fmt::Debug for Sealer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Sealer").field("key_expr", &self.key_expr).finish_non_exhaustive()
+    }
 }
 
 impl Sealer {
     /// Tags and checks messages on `key_expr` with `key`.
     pub fn new(key: AuthKey, key_expr: impl Into<String>) -> Self {
-        Self { key, key_expr: key_expr.into() }
+        let key_expr = key_expr.into();
+        Self { keyed: key.keyed(&key_expr), key_expr }
     }
 
     /// The key expression.
@@ -227,12 +251,12 @@ impl Sealer {
 
     /// The tag of `payload` on this key expression.
     pub fn tag(&self, payload: &[u8]) -> [u8; TAG_LEN] {
-        self.key.tag(&self.key_expr, payload)
+        finish(self.keyed.clone(), payload)
     }
 
     /// Checks `payload` received on this key expression with attachment `tag`.
     pub fn verify(&self, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
-        self.key.verify(&self.key_expr, payload, tag)
+        check(self.keyed.clone(), payload, tag)
     }
 }
 
@@ -258,12 +282,19 @@ mod tests {
             mac.finalize().into_bytes().to_vec(),
             unhex("5bdcc146bf60754e6a042426089575c75a003f089d2739839dec58b964ec3843")
         );
-        // The tag is the HMAC of DOMAIN 0 key_expr 0 payload, nothing else.
+        // The tag is the HMAC of the payload under the HMAC of DOMAIN 0 key_expr, nothing else.
         let key = AuthKey::from_bytes([7; KEY_LEN]);
-        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(&[7; KEY_LEN]).unwrap();
-        mac.update(b"slidewire-auth-v1\0slidewire/arm1/cmd\0payload");
+        let mut derive = <Hmac<Sha256> as Mac>::new_from_slice(&[7; KEY_LEN]).unwrap();
+        derive.update(b"slidewire-auth-v1\0slidewire/arm1/cmd");
+        let derived = derive.finalize().into_bytes();
+        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(&derived).unwrap();
+        mac.update(b"payload");
         let expected: [u8; TAG_LEN] = mac.finalize().into_bytes().into();
         assert_eq!(key.tag("slidewire/arm1/cmd", b"payload"), expected);
+        let sealer = Sealer::new(key, "slidewire/arm1/cmd");
+        assert_eq!(sealer.tag(b"payload"), expected);
+        assert_eq!(sealer.verify(b"payload", Some(&expected)), Ok(()));
+        assert_eq!(sealer.verify(b"payloaD", Some(&expected)), Err(AuthError::Mismatch));
     }
 
     #[test]
@@ -296,7 +327,7 @@ mod tests {
             key.verify("slidewire/arm1/state", b"abc", Some(&flipped)),
             Err(AuthError::Mismatch)
         );
-        // The separators make the split of key expression and payload unambiguous.
+        // The key expression and the payload are never confused.
         assert_ne!(key.tag("a/b", b"c"), key.tag("a/", b"bc"));
     }
 
