@@ -15,7 +15,7 @@ Usage as a tool: ``python3 slidewire_wire.py FILE...`` prints each file's messag
 """
 
 import hashlib
-import hmac
+import hmac  # compare_digest: constant-time comparison of tags
 import json
 import struct
 import sys
@@ -292,12 +292,13 @@ AUTH_TAG_LEN = 32
 
 
 def auth_tag(key, key_expr, payload):
-    """The tag (HMAC-SHA-256) a holder of the robot's 32-byte ``key`` attaches to ``payload``
-    published on ``key_expr``."""
+    """The tag (keyed BLAKE2b-256) a holder of the robot's 32-byte ``key`` attaches to
+    ``payload`` published on ``key_expr``."""
     if len(key) != 32:
         raise ValueError("an authentication key has 32 bytes, not %d" % len(key))
-    derived = hmac.new(bytes(key), AUTH_DOMAIN + b"\0" + key_expr.encode(), hashlib.sha256)
-    return hmac.new(derived.digest(), bytes(payload), hashlib.sha256).digest()
+    derived = hashlib.blake2b(AUTH_DOMAIN + b"\0" + key_expr.encode(), key=bytes(key),
+                              digest_size=32).digest()
+    return hashlib.blake2b(bytes(payload), key=derived, digest_size=32).digest()
 
 
 def auth_verify(key, key_expr, payload, tag):

@@ -9,20 +9,23 @@
 //! publish carries, as its zenoh **attachment**, the tag
 //!
 //! ```text
-//! key_of(expr) = HMAC-SHA-256(key, "slidewire-auth-v1" 0x00 <key expression>)
-//! tag          = HMAC-SHA-256(key_of(expr), <payload>)
+//! key_of(expr) = BLAKE2b-256(key = key,          data = "slidewire-auth-v1" 0x00 <key expression>)
+//! tag          = BLAKE2b-256(key = key_of(expr), data = <payload>)
 //! ```
+//!
+//! (keyed BLAKE2b with a 32-byte digest, RFC 7693, is a MAC by design: no HMAC construction
+//! around it)
 //!
 //! over the exact payload bytes with a key of its own for every key expression it is published
 //! on (so a tag of one robot or direction, a state's say, never verifies on another key; the
-//! per-expression key is derived once, so a message costs three SHA-256 blocks), and a receiver that holds
+//! per-expression key is derived once, so a state costs one BLAKE2b block), and a receiver that holds
 //! the key refuses every message whose tag is missing or wrong (`unauthenticated`) before it
 //! decodes it. The payload is unchanged: a receiver without the key (a dashboard) reads the
 //! messages as before. Replays are no way in: every message names its run (a fresh random id
 //! at each plant start) and its sample `k`, and the plant and the controller refuse another
 //! run's messages and old samples already.
 //!
-//! HMAC is symmetric: whoever can verify a robot's messages can also make them. The key is
+//! A MAC is symmetric: whoever can verify a robot's messages can also make them. The key is
 //! therefore the robot's own (its plant and its controllers hold it, nobody else), and one
 //! robot's key says nothing about another's.
 //!
@@ -31,10 +34,14 @@
 
 use std::path::Path;
 
-use hmac::{Hmac, Mac};
-use sha2::Sha256;
+use blake2::Blake2bMac;
+use blake2::digest::Mac;
+use blake2::digest::consts::U32;
 
-/// Length of a tag (an HMAC-SHA-256), bytes.
+/// Keyed BLAKE2b with 32-byte output.
+type Mac256 = Blake2bMac<U32>;
+
+/// Length of a tag (a BLAKE2b-256), bytes.
 pub const TAG_LEN: usize = 32;
 /// Length of a key, bytes.
 pub const KEY_LEN: usize = 32;
@@ -177,13 +184,13 @@ impl AuthKey {
         self.0.iter().map(|b| format!("{b:02x}")).collect()
     }
 
-    /// The keyed HMAC of the messages on `key_expr` (before any payload).
-    fn keyed(&self, key_expr: &str) -> Hmac<Sha256> {
-        let mut derive = hmac_with(&self.0);
+    /// The keyed MAC of the messages on `key_expr` (before any payload).
+    fn keyed(&self, key_expr: &str) -> Mac256 {
+        let mut derive = mac_with(&self.0);
         derive.update(DOMAIN);
         derive.update(&[0]);
         derive.update(key_expr.as_bytes());
-        hmac_with(&derive.finalize().into_bytes())
+        mac_with(&derive.finalize().into_bytes().into())
     }
 
     /// The tag of `payload` published on `key_expr` (the attachment to send with it). A
@@ -203,18 +210,18 @@ impl AuthKey {
     }
 }
 
-/// HMAC-SHA-256 keyed with `key` (HMAC takes keys of every length: this cannot fail).
-fn hmac_with(key: &[u8]) -> Hmac<Sha256> {
-    <Hmac<Sha256> as Mac>::new_from_slice(key)
-        .unwrap_or_else(|_| unreachable!("HMAC accepts keys of every length"))
+/// BLAKE2b-256 keyed with `key` (32 bytes: BLAKE2b takes keys of up to 64, so this cannot fail).
+fn mac_with(key: &[u8; KEY_LEN]) -> Mac256 {
+    <Mac256 as Mac>::new_from_slice(key)
+        .unwrap_or_else(|_| unreachable!("BLAKE2b accepts 32-byte keys"))
 }
 
-fn finish(mut mac: Hmac<Sha256>, payload: &[u8]) -> [u8; TAG_LEN] {
+fn finish(mut mac: Mac256, payload: &[u8]) -> [u8; TAG_LEN] {
     mac.update(payload);
     mac.finalize().into_bytes().into()
 }
 
-fn check(mut mac: Hmac<Sha256>, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
+fn check(mut mac: Mac256, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
     let tag = tag.ok_or(AuthError::Missing)?;
     if tag.len() != TAG_LEN {
         return Err(AuthError::BadLength(tag.len()));
@@ -224,10 +231,10 @@ fn check(mut mac: Hmac<Sha256>, payload: &[u8], tag: Option<&[u8]>) -> Result<()
 }
 
 /// The key of one key expression: what a publisher tags with and a receiver checks against
-/// (the derived key is computed once, and its HMAC state kept keyed).
+/// (the derived key is computed once, and its MAC state kept keyed).
 #[derive(Clone)]
 pub struct Sealer {
-    keyed: Hmac<Sha256>,
+    keyed: Mac256,
     key_expr: String,
 }
 
@@ -273,21 +280,22 @@ mod tests {
     }
 
     #[test]
-    fn the_mac_is_hmac_sha256_of_the_documented_input() {
-        // RFC 4231, test case 2 ("Jefe"), through the same HMAC the tags use: the primitive is
-        // the standard one.
-        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(b"Jefe").unwrap();
-        mac.update(b"what do ya want for nothing?");
+    fn the_mac_is_keyed_blake2b_of_the_documented_input() {
+        // RFC 7693 appendix A: BLAKE2b-512 of "abc", through the same crate the tags use.
+        use blake2::Digest as _;
         assert_eq!(
-            mac.finalize().into_bytes().to_vec(),
-            unhex("5bdcc146bf60754e6a042426089575c75a003f089d2739839dec58b964ec3843")
+            blake2::Blake2b512::digest(b"abc").to_vec(),
+            unhex(concat!(
+                "ba80a53f981c4d0d6a2797b69f12f6e94c212f14685ac4b74b12bb6fdbffa2d1",
+                "7d87c5392aab792dc252d5de4533cc9518d38aa8dbf1925ab92386edd4009923"
+            ))
         );
-        // The tag is the HMAC of the payload under the HMAC of DOMAIN 0 key_expr, nothing else.
+        // The tag is keyed BLAKE2b of the payload under keyed BLAKE2b of DOMAIN 0 key_expr.
         let key = AuthKey::from_bytes([7; KEY_LEN]);
-        let mut derive = <Hmac<Sha256> as Mac>::new_from_slice(&[7; KEY_LEN]).unwrap();
+        let mut derive = <Mac256 as Mac>::new_from_slice(&[7; KEY_LEN]).unwrap();
         derive.update(b"slidewire-auth-v1\0slidewire/arm1/cmd");
         let derived = derive.finalize().into_bytes();
-        let mut mac = <Hmac<Sha256> as Mac>::new_from_slice(&derived).unwrap();
+        let mut mac = <Mac256 as Mac>::new_from_slice(&derived).unwrap();
         mac.update(b"payload");
         let expected: [u8; TAG_LEN] = mac.finalize().into_bytes().into();
         assert_eq!(key.tag("slidewire/arm1/cmd", b"payload"), expected);

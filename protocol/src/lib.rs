@@ -8,7 +8,7 @@
 //! | [`keys`] | every Zenoh key expression, built from a prefix and a robot id |
 //! | [`inject`] | deterministic link emulation (delay, jitter, loss) for robustness tests |
 //! | [`plausible`] | what a decoded message must also be: bounded, consistent with its key and time |
-//! | [`auth`] | end-to-end message authentication: a robot's key, the HMAC tag of each message |
+//! | [`auth`] | end-to-end message authentication: a robot's key, the MAC tag (keyed BLAKE2b) of each message |
 //! | [`sequence`] | counting a numbered stream: received, late, duplicate, lost (every loss counter) |
 //! | `session` | (feature `zenoh`) connection options → zenoh configuration |
 //!
