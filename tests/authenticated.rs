@@ -18,7 +18,7 @@ use std::time::Duration;
 use common::*;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{
-    AuthKey, Command, ControllerTelemetry, Keys, PlantTelemetry, StateSample, decode, encode,
+    AuthKey, ControllerTelemetry, Keys, PlantTelemetry, StateSample, decode, encode,
 };
 use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
@@ -104,18 +104,8 @@ async fn forge(keys: Keys, endpoints: Vec<String>, keyed: bool) -> Forged {
         if !FORGED.contains(&s.k) {
             continue;
         }
-        let command = Command {
-            robot: s.robot.clone(),
-            run_id: s.run_id,
-            // The bound controller's id, as every state says it.
-            controller_id: if s.bound_controller == 0 { 0x5eed } else { s.bound_controller },
-            k: s.k,
-            computed_from_k: s.k,
-            torque_nm: Some([50.0, -50.0]),
-            state_send_time_ns: s.send_time_ns,
-            recv_time_ns: s.send_time_ns,
-            send_time_ns: s.send_time_ns,
-        };
+        // The bound controller's id, as every state says it.
+        let command = forged_answer(&s, [50.0, -50.0], 0x5eed);
         put(&commands, forged(&commands, sent.commands, encode(&command).unwrap(), copied)).await;
         sent.commands += 1;
         let k = s.k + 1;

@@ -13,7 +13,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use common::secure::{secure_config, write_certificates};
-use common::{Agent, applied_torques, assert_bit_identical, free_port, offline_torques, temp_dir};
+use common::{
+    Agent, applied_torques, assert_bit_identical, forged_answer, free_port, offline_torques,
+    temp_dir,
+};
 use slidewire_controller::ControllerKind;
 use slidewire_protocol::{Command, Keys, StateSample, decode, encode, fresh_id, id_hex};
 
@@ -215,17 +218,7 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
     {
         let s: StateSample = decode(&sample.payload().to_bytes()).unwrap();
         bound_seen = bound_seen.max(s.bound_controller);
-        let cmd = Command {
-            robot: robot.clone(),
-            run_id: s.run_id,
-            controller_id: if s.bound_controller != 0 { s.bound_controller } else { 7 },
-            k: s.k,
-            computed_from_k: s.k,
-            torque_nm: Some([40.0, 40.0]),
-            state_send_time_ns: s.send_time_ns,
-            recv_time_ns: s.send_time_ns,
-            send_time_ns: s.send_time_ns,
-        };
+        let cmd = forged_answer(&s, [40.0, 40.0], 7);
         publisher.put(encode(&cmd).unwrap()).await.unwrap();
         forged += 1;
         if s.k + 1 == samples as u64 || Instant::now() > deadline {
@@ -486,17 +479,7 @@ async fn secure_init_keeps_every_login_to_its_own_robot() {
         tokio::time::timeout(Duration::from_secs(10), states.recv_async()).await
     {
         let s: StateSample = decode(&sample.payload().to_bytes()).unwrap();
-        let cmd = Command {
-            robot: a.clone(),
-            run_id: s.run_id,
-            controller_id: if s.bound_controller != 0 { s.bound_controller } else { 7 },
-            k: s.k,
-            computed_from_k: s.k,
-            torque_nm: Some([40.0, 40.0]),
-            state_send_time_ns: s.send_time_ns,
-            recv_time_ns: s.send_time_ns,
-            send_time_ns: s.send_time_ns,
-        };
+        let cmd = forged_answer(&s, [40.0, 40.0], 7);
         for p in &forgers {
             p.put(encode(&cmd).unwrap()).await.unwrap();
             forged += 1;

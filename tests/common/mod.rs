@@ -39,6 +39,27 @@ pub fn inspect(rrd: &std::path::Path, robots: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
+/// What a forger who reads the bus sends for the live state `s`: a command answering it with
+/// `torque`, copying its robot, run, sample number and bound controller (or `fallback_id` when
+/// nobody is bound yet), as PROTOCOL.md lets anyone build one.
+pub fn forged_answer(
+    s: &slidewire_protocol::StateSample,
+    torque: [f64; 2],
+    fallback_id: u64,
+) -> slidewire_protocol::Command {
+    slidewire_protocol::Command {
+        robot: s.robot.clone(),
+        run_id: s.run_id,
+        controller_id: if s.bound_controller == 0 { fallback_id } else { s.bound_controller },
+        k: s.k,
+        computed_from_k: s.k,
+        torque_nm: Some(torque),
+        state_send_time_ns: s.send_time_ns,
+        recv_time_ns: s.send_time_ns,
+        send_time_ns: s.send_time_ns,
+    }
+}
+
 /// The applied torques of the offline run of the paper's scenario, `samples` long.
 pub fn offline_torques(
     kind: slidewire_controller::ControllerKind,
