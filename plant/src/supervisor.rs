@@ -16,7 +16,7 @@ use slidewire_protocol::plausible::MAX_ABS_TORQUE_NM;
 use slidewire_protocol::sequence::{Sequence, SequenceCounts};
 use slidewire_protocol::wire::DecodeError;
 use slidewire_protocol::{
-    AuthError, Command, MessageKind, RejectCounts, Sealer, WatchdogState, decode, id_hex,
+    AuthError, Command, MessageKind, RejectCounts, Sealer, Unread, WatchdogState, decode, id_hex,
 };
 
 use crate::Vec2;
@@ -248,15 +248,10 @@ impl CommandGate {
     /// any command is refused unread, as decoding would), before decoding.
     fn authenticate(&self, bytes: &[u8], tag: Option<&[u8]>) -> Result<(), Rejection> {
         let Some(sealer) = &self.auth else { return Ok(()) };
-        let max = MessageKind::Command.max_len();
-        if bytes.len() > max {
-            return Err(Rejection::Malformed(DecodeError::TooLong {
-                kind: MessageKind::Command,
-                len: bytes.len(),
-                max,
-            }));
-        }
-        sealer.verify(bytes, tag).map_err(Rejection::Unauthenticated)
+        sealer.check(MessageKind::Command, bytes, tag).map_err(|e| match e {
+            Unread::TooLong(e) => Rejection::Malformed(e),
+            Unread::Unauthenticated(e) => Rejection::Unauthenticated(e),
+        })
     }
 
     fn classify(

@@ -34,6 +34,7 @@
 
 use std::path::Path;
 
+use crate::MessageKind;
 use blake2::Blake2bMac;
 use blake2::digest::Mac;
 use blake2::digest::consts::U32;
@@ -71,6 +72,18 @@ pub enum AuthError {
     /// altered bytes.
     #[error("wrong authentication tag: the sender holds another key, or the message was altered")]
     Mismatch,
+}
+
+/// Why a received message was refused before it was decoded ([`Sealer::check`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum Unread {
+    /// Longer than any message of its kind: refused unread, as decoding would refuse it
+    /// ([`DecodeError::TooLong`](crate::DecodeError::TooLong)).
+    #[error(transparent)]
+    TooLong(crate::DecodeError),
+    /// Not authenticated by the robot's key.
+    #[error(transparent)]
+    Unauthenticated(AuthError),
 }
 
 /// A key file could not be read, written or parsed.
@@ -264,6 +277,26 @@ impl Sealer {
     /// Checks `payload` received on this key expression with attachment `tag`.
     pub fn verify(&self, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
         check(self.keyed.clone(), payload, tag)
+    }
+
+    /// What every receiver does first with a message of `kind`: refuses one longer than any
+    /// of its kind unread (nothing is hashed for it), then checks its tag (PROTOCOL.md,
+    /// "Authentication": after the length check, before decoding).
+    pub fn check(
+        &self,
+        kind: MessageKind,
+        payload: &[u8],
+        tag: Option<&[u8]>,
+    ) -> Result<(), Unread> {
+        let max = kind.max_len();
+        if payload.len() > max {
+            return Err(Unread::TooLong(crate::DecodeError::TooLong {
+                kind,
+                len: payload.len(),
+                max,
+            }));
+        }
+        self.verify(payload, tag).map_err(Unread::Unauthenticated)
     }
 }
 

@@ -25,7 +25,7 @@ pub mod sequence;
 pub mod session;
 pub mod wire;
 
-pub use auth::{AuthError, AuthKey, Sealer};
+pub use auth::{AuthError, AuthKey, Sealer, Unread};
 pub use keys::{KeyError, Keys};
 pub use messages::{
     AgentKind, Command, ControllerTelemetry, DelaySummary, LoopMode, PlantTelemetry, RejectCounts,

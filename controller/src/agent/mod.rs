@@ -46,8 +46,8 @@ use slidewire_protocol::session::{
     declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
 };
 use slidewire_protocol::{
-    AgentKind, ControllerTelemetry, LoopMode, PROTOCOL_VERSION, RunInfo, ScenarioInfo, Sealer,
-    decode, fresh_id, id_hex,
+    AgentKind, ControllerTelemetry, LoopMode, MessageKind, PROTOCOL_VERSION, RunInfo, ScenarioInfo,
+    Sealer, decode, fresh_id, id_hex,
 };
 use tracing::info;
 use zenoh::Wait as _;
@@ -329,7 +329,12 @@ pub fn run_controller(
                 let payload = sample.payload().to_bytes();
                 // Only the robot's own controllers' memory is adopted.
                 if let Some(s) = &sealer
-                    && s.verify(&payload, attachment_of(&sample).as_deref()).is_err()
+                    && s.check(
+                        MessageKind::ControllerTelemetry,
+                        &payload,
+                        attachment_of(&sample).as_deref(),
+                    )
+                    .is_err()
                 {
                     return;
                 }

@@ -534,13 +534,7 @@ impl Responder {
     /// never decoded. Without a key, every state passes.
     pub(super) fn authenticate(&mut self, bytes: &[u8], tag: Option<&[u8]>) -> bool {
         let Some(sealer) = &self.auth else { return true };
-        let max = MessageKind::State.max_len();
-        let verdict = if bytes.len() > max {
-            Err(format!("{} bytes, longer than any state ({max})", bytes.len()))
-        } else {
-            sealer.verify(bytes, tag).map_err(|e| e.to_string())
-        };
-        let Err(why) = verdict else { return true };
+        let Err(why) = sealer.check(MessageKind::State, bytes, tag) else { return true };
         self.refuse(format_args!("unauthenticated: {why}"));
         if self.alarms.unauthenticated.raise() {
             warn!(
