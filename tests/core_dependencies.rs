@@ -130,3 +130,75 @@ fn the_realtime_feature_is_what_brings_zenoh_into_the_sweep() {
     let deps = dependencies("slidewire-sweep", &["realtime"]);
     assert!(deps.iter().any(|d| d == "zenoh") && deps.iter().any(|d| d == "slidewire-link"));
 }
+
+/// Every crate of a resolved graph with the union of the features it is built with, as
+/// `cargo tree` prints them (`args` select the graph; run in `dir`).
+fn features(
+    dir: &std::path::Path,
+    args: &[&str],
+) -> std::collections::BTreeMap<String, Vec<String>> {
+    let cargo = option_env!("CARGO").unwrap_or("cargo");
+    let out = Command::new(cargo)
+        .current_dir(dir)
+        .args(["tree", "--offline", "--prefix", "none", "--format", "{p} {f}"])
+        .args(args)
+        .output()
+        .expect("cargo tree runs");
+    assert!(out.status.success(), "cargo tree failed: {}", String::from_utf8_lossy(&out.stderr));
+    let mut graph = std::collections::BTreeMap::<String, Vec<String>>::new();
+    for line in String::from_utf8(out.stdout).unwrap().lines() {
+        let mut words = line.split_whitespace();
+        let (Some(name), Some(version)) = (words.next(), words.next()) else { continue };
+        let set = graph.entry(format!("{name} {version}")).or_default();
+        // `{f}` comes last; a path package prints its directory before it, "(*)" marks a repeat.
+        if let Some(f) = words.filter(|w| !w.starts_with('(')).next_back() {
+            set.extend(f.split(',').map(str::to_owned));
+        }
+        set.sort();
+        set.dedup();
+    }
+    graph
+}
+
+#[test]
+fn a_crate_outside_the_workspace_resolves_the_features_of_the_suite() {
+    // .ci/outside-crate builds examples/outside-crate, after the suite, into the suite's target
+    // directory. Where a crate both graphs share is resolved with other features, cargo compiles
+    // it, and everything above it, again (the zenoh and arrow chains: 8 min 42 s on 2 cores).
+    // The root crate's alignment dependencies (Cargo.toml, [workspace.dependencies]) keep the
+    // graphs equal; this check says which crate to add there when a dependency change breaks it.
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let outside = std::env::temp_dir().join(format!("slidewire-outside-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&outside);
+    std::fs::create_dir_all(&outside).unwrap();
+    // As .ci/outside-crate does: the `../..` paths pointed at this checkout, its lock file.
+    let manifest = std::fs::read_to_string(root.join("examples/outside-crate/Cargo.toml")).unwrap();
+    assert!(manifest.contains("\"../../"), "the example's paths changed: update this test");
+    let manifest = manifest.replace("\"../..", &format!("\"{}", root.display()));
+    std::fs::write(outside.join("Cargo.toml"), manifest).unwrap();
+    std::fs::create_dir_all(outside.join("src")).unwrap();
+    std::fs::copy(root.join("examples/outside-crate/src/main.rs"), outside.join("src/main.rs"))
+        .unwrap();
+    std::fs::copy(root.join("Cargo.lock"), outside.join("Cargo.lock")).unwrap();
+
+    let suite = features(root, &["--locked", "--workspace", "-e", "normal,build,dev"]);
+    // Not `--locked`: the lock file gains the outside crate itself, nothing else (offline).
+    let user = features(&outside, &["-e", "normal,build"]);
+    let _ = std::fs::remove_dir_all(&outside);
+    assert!(user.keys().any(|k| k.starts_with("zenoh ")), "the outside graph was read: {user:?}");
+    // slidewire's own crates differ by their `default` feature (the suite builds every member
+    // with it); they are compiled again either way, being path packages of another root.
+    let differ: Vec<String> = user
+        .iter()
+        .filter(|(k, _)| !k.starts_with("slidewire"))
+        .filter_map(|(k, f)| {
+            let s = suite.get(k)?;
+            (s != f).then(|| format!("{k}: suite {s:?}, outside {f:?}"))
+        })
+        .collect();
+    assert!(
+        differ.is_empty(),
+        "features differ (align them in Cargo.toml):\n{}",
+        differ.join("\n")
+    );
+}
