@@ -111,15 +111,15 @@ fn network_in(deps: &[String]) -> Vec<&String> {
 
 #[test]
 fn the_offline_crates_build_without_zenoh_or_rerun() {
-    // The offline loop, metrics and studies (a Python extension of them, say) and the lockstep
+    // The offline loop, metrics and studies (and the Python extension of them) and the lockstep
     // sweep bring no middleware; the link emulator is TCP and tokio only.
-    for package in ["slidewire-sim", "slidewire-sweep", "slidewire-link"] {
+    for package in ["slidewire-sim", "slidewire-sweep", "slidewire-link", "slidewire-python"] {
         let deps = dependencies(package, &[]);
         assert!(deps.iter().any(|d| d == "slidewire-protocol"), "{package}: read {deps:?}");
         assert_eq!(network_in(&deps), Vec::<&String>::new(), "{package}");
     }
     // No async runtime in the offline crates: they run on rayon's threads.
-    for package in ["slidewire-sim", "slidewire-sweep"] {
+    for package in ["slidewire-sim", "slidewire-sweep", "slidewire-python"] {
         let deps = dependencies(package, &[]);
         assert!(!deps.iter().any(|d| d == "tokio"), "{package}: {deps:?}");
     }
@@ -151,7 +151,7 @@ fn features(
         let (Some(name), Some(version)) = (words.next(), words.next()) else { continue };
         let set = graph.entry(format!("{name} {version}")).or_default();
         // `{f}` comes last; a path package prints its directory before it, "(*)" marks a repeat.
-        if let Some(f) = words.filter(|w| !w.starts_with('(')).next_back() {
+        if let Some(f) = words.rfind(|w| !w.starts_with('(')) {
             set.extend(f.split(',').map(str::to_owned));
         }
         set.sort();

@@ -4,7 +4,7 @@
 //! fresh machine. `.ci/run` installs the pieces and sets [`REQUIRE`]: there a missing piece
 //! fails its test, so CI never passes vacuously.
 
-/// Comma-separated pieces that must be present (`vulkan`, `root`, `zenohd`, or `all`); set by
+/// Comma-separated pieces that must be present (`vulkan`, `root`, `zenohd`, `python`, or `all`); set by
 /// `.ci/run`.
 pub const REQUIRE: &str = "SLIDEWIRE_REQUIRE";
 
@@ -17,6 +17,9 @@ pub enum Piece {
     Root,
     /// The `zenohd` 1.10.2 router on `PATH`.
     Zenohd,
+    /// The `slidewire` Python package (`pip install ./python`) with pytest, in the interpreter
+    /// [`python`] names.
+    Python,
 }
 
 impl Piece {
@@ -26,6 +29,7 @@ impl Piece {
             Self::Vulkan => "vulkan",
             Self::Root => "root",
             Self::Zenohd => "zenohd",
+            Self::Python => "python",
         }
     }
 
@@ -35,6 +39,10 @@ impl Piece {
             Self::Vulkan => "Debian: `apt-get install mesa-vulkan-drivers`, as .ci/run does",
             Self::Root => "run the tests as root with iproute2 (`ip netns`), as CI does",
             Self::Zenohd => "`cargo install zenohd --version 1.10.2 --locked`",
+            Self::Python => {
+                "`python3 -m pip install ./python pytest` (in a venv: set SLIDEWIRE_PYTHON to its \
+                 python), as .ci/run does"
+            }
         }
     }
 }
@@ -78,4 +86,9 @@ pub fn is_root() -> bool {
 pub fn on_path(program: &str) -> Option<std::path::PathBuf> {
     let path = std::env::var_os("PATH")?;
     std::env::split_paths(&path).map(|d| d.join(program)).find(|p| p.is_file())
+}
+
+/// The Python interpreter of the Python tests: `SLIDEWIRE_PYTHON`, else `python3`.
+pub fn python() -> std::ffi::OsString {
+    std::env::var_os("SLIDEWIRE_PYTHON").unwrap_or_else(|| "python3".into())
 }

@@ -1,0 +1,47 @@
+//! The Python package (`python/`): its pytest suite, run against the workspace's own binaries.
+//!
+//! Needs the package installed in the interpreter [`common::needs::python`] names (`pip install
+//! ./python pytest`); skips visibly without it, and fails under `SLIDEWIRE_REQUIRE=python` (CI,
+//! whose `.ci/run` installs it from the clone before the suite).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use common::needs::{Piece, needs, python};
+
+/// Whether `python` imports the package and pytest.
+fn installed() -> bool {
+    Command::new(python())
+        .args(["-c", "import slidewire, pytest"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn the_python_package_passes_its_tests() {
+    if !needs("the_python_package_passes_its_tests", Piece::Python, installed()) {
+        return;
+    }
+    let slidewire = Path::new(env!("CARGO_BIN_EXE_slidewire"));
+    // examples/pd-gravity's binary, built beside ours by the workspace's test build.
+    let pd_gravity = slidewire.with_file_name("pd-gravity");
+    assert!(pd_gravity.is_file(), "{} is built by `cargo test --workspace`", pd_gravity.display());
+    let tests = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/tests");
+    let out = Command::new(python())
+        .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "-rs"])
+        .arg(&tests)
+        .env("SLIDEWIRE_BIN", slidewire)
+        .env("PD_GRAVITY_BIN", &pd_gravity)
+        .output()
+        .expect("python runs");
+    let text =
+        format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "pytest failed:\n{text}");
+    // Every test ran: none skipped for a missing binary.
+    assert!(!text.contains("skipped"), "pytest skipped tests:\n{text}");
+    assert!(text.contains(" passed"), "{text}");
+}
