@@ -14,6 +14,7 @@
 //! | [`progress`] | progress on stderr |
 //! | [`realtime_run`] | the runner of real cells (feature `realtime`: Zenoh agents and the link) |
 //! | [`table`] | the printed tables |
+//! | [`report`] | the `--json` report's types: the one schema of every command's output |
 //! | [`figures`] | `--plots` |
 //! | [`realtime`] | `--realtime`: cells run for real through the link emulator, beside lockstep (the runner needs the `realtime` feature) |
 //!
@@ -34,6 +35,7 @@ pub mod progress;
 pub mod realtime;
 #[cfg(feature = "realtime")]
 pub mod realtime_run;
+pub mod report;
 pub mod run;
 pub mod table;
 
