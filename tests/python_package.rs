@@ -13,10 +13,10 @@ use std::process::Command;
 
 use common::needs::{Piece, needs, python};
 
-/// Whether `python` imports the package and pytest.
+/// Whether `python` imports the package, pytest and pandas (python/examples).
 fn installed() -> bool {
     Command::new(python())
-        .args(["-c", "import slidewire, pytest"])
+        .args(["-c", "import slidewire, pytest, pandas"])
         .output()
         .is_ok_and(|o| o.status.success())
 }

@@ -21,7 +21,7 @@ the CLI's numbers to the bit.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import json
+import json as _json
 import os
 from typing import Any, Protocol, Sequence, runtime_checkable
 
@@ -31,7 +31,7 @@ from . import _core
 
 __version__: str = _core.__version__
 
-__all__ = ["Law", "Run", "laws", "scenario", "simulate", "__version__"]
+__all__ = ["Law", "Run", "laws", "scenario", "simulate", "sweep", "__version__"]
 
 
 @runtime_checkable
@@ -60,9 +60,9 @@ class Law(Protocol):
 
 @dataclass(frozen=True)
 class Run:
-    """One simulated run: every sample as numpy arrays (one row per sample ``k``) and the
-    report: the keys of a ``runs`` entry of ``slidewire simulate --json`` (all but ``cell``),
-    with the same values.
+    """One simulated run: every sample as numpy arrays (one row per sample ``k``), its
+    ``report`` (the entry ``runs[0]``) and the whole ``document``, which is what
+    ``slidewire simulate --json`` writes (schema ``slidewire.report/2``, docs/json-reports.md).
 
     Arrays of two columns hold joints 1 and 2. ``u`` is what the law computed, ``tau_cmd`` what
     the actuator held over the period (``u`` of an older sample when the command is delayed, or
@@ -86,6 +86,7 @@ class Run:
     tau: np.ndarray
     safe_torque: np.ndarray
     report: dict[str, Any]
+    document: dict[str, Any]
     b_hat: np.ndarray | None = None
     zeta: np.ndarray | None = None
     tau_sa: np.ndarray | None = None
@@ -112,7 +113,7 @@ def scenario(
     paper's Section 4 by default (``slidewire scenario`` prints it as TOML). Its ``nominal``
     entry is the model a law may use (``M0``, ``C0``, ``G0``: masses, inertias, lengths)."""
     text = _core.scenario(duration=duration, scenario=None if path is None else os.fspath(path))
-    return json.loads(text)
+    return _json.loads(text)
 
 
 def _column(raw: bytes, width: int) -> np.ndarray:
@@ -128,6 +129,7 @@ def simulate(
     delay_samples: int = 0,
     scenario: str | os.PathLike[str] | None = None,
     params: str | os.PathLike[str] | None = None,
+    json: str | os.PathLike[str] | None = None,
 ) -> Run:
     """Runs ``law`` offline on the paper's scenario (Section 4), or on ``scenario`` (a TOML
     file, as ``slidewire scenario`` writes), as ``slidewire simulate`` does.
@@ -136,7 +138,8 @@ def simulate(
     ``duration``: seconds, over the scenario's. ``saturation``: the actuator limit in N·m
     (eq. 3) over the scenario's (``None``: the scenario's, ideal by default). ``delay_samples``:
     the command reaches the actuator that many control periods late. ``params``: a ``--params``
-    TOML file of the built-in laws' parameters (Tables 1–2 by default).
+    TOML file of the built-in laws' parameters (Tables 1–2 by default). ``json``: also write
+    the report to this file, byte for byte as ``slidewire simulate --json`` does.
 
     Raises ``ValueError`` for bad arguments or files, and whatever the law's ``step`` raised (the
     run stops at that sample).
@@ -148,10 +151,57 @@ def simulate(
         delay_samples=delay_samples,
         scenario=None if scenario is None else os.fspath(scenario),
         params=None if params is None else os.fspath(params),
+        json=None if json is None else os.fspath(json),
     )
     arrays = {name: _column(raw, width) for name, (raw, width) in columns.items()}
     own = arrays.pop("signals", None)
     if own is not None:
         own = own.reshape(len(arrays["t"]), len(signal_names))
     signals = {} if own is None else {n: own[:, i].copy() for i, n in enumerate(signal_names)}
-    return Run(report=json.loads(report), signals=signals, **arrays)
+    document = _json.loads(report)
+    return Run(report=document["runs"][0], document=document, signals=signals, **arrays)
+
+
+def sweep(
+    controllers: Sequence[str | Law] | None = None,
+    *,
+    delays: str = "0,1,2,5,10,20ms",
+    jitters: str = "0",
+    losses: str = "0",
+    misses: str = "0",
+    seeds: int = 4,
+    jitter_at: str = "1ms",
+    margins: bool = True,
+    delay_trace: str | os.PathLike[str] | None = None,
+    duration: float | None = None,
+    scenario: str | os.PathLike[str] | None = None,
+    params: str | os.PathLike[str] | None = None,
+    json: str | os.PathLike[str] | None = None,
+) -> dict[str, Any]:
+    """The robustness sweep of ``slidewire sweep`` (README, "Robustness"), with its options:
+    every controller (built-in names or ``Law`` objects; default: the six) in lockstep with the
+    command delayed, jittered, lost or missed, each cell judged by the bounded-tracking
+    criterion, and, with ``margins``, each controller's delay margin, jitter margin and miss
+    tolerance by bisection. The lists take the CLI's syntax (``"0,1,2,5,10,20ms"``: samples, or
+    times with a unit). A Python law runs as its own ``copy.deepcopy`` in every cell.
+
+    Returns the report ``slidewire sweep --json`` writes (and writes it to ``json``): one
+    ``runs`` entry per grid cell (its ``cell`` has the verdict), the margins under
+    ``sweep.margins``.
+    """
+    text = _core.sweep(
+        None if controllers is None else list(controllers),
+        delays=delays,
+        jitters=jitters,
+        losses=losses,
+        misses=misses,
+        seeds=seeds,
+        jitter_at=jitter_at,
+        margins=margins,
+        delay_trace=None if delay_trace is None else os.fspath(delay_trace),
+        duration=duration,
+        scenario=None if scenario is None else os.fspath(scenario),
+        params=None if params is None else os.fspath(params),
+        json=None if json is None else os.fspath(json),
+    )
+    return _json.loads(text)

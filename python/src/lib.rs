@@ -11,7 +11,7 @@
 //! controller ([`PyLaw`]) calls the object's `step` once per control period.
 
 use std::ops::ControlFlow;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
 
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
@@ -23,9 +23,13 @@ use slidewire_controller::{
     Registry,
 };
 use slidewire_plant::{PlantEntry, Vec2};
+use slidewire_protocol::inject::parse_span;
 use slidewire_sim::load::{load_params, load_scenario};
 use slidewire_sim::offline::{CommandPath, LoopSample};
 use slidewire_sim::studies::{RunSpec, run_offline_with};
+use slidewire_sweep::grid::{List, Loss, Misses, SpanList};
+use slidewire_sweep::report::{CellEntry, Report, ReportCommand, RunEntry};
+use slidewire_sweep::{SweepOptions, SweepRun, run_sweep};
 
 /// The most signals of its own a Python law may record (the Rust laws' limit).
 const MAX_SIGNALS: usize = slidewire_controller::laws::MAX_SIGNALS;
@@ -39,6 +43,9 @@ struct PyLawSpec {
     object: Py<PyAny>,
     signal_names: Vec<String>,
     failure: Failure,
+    /// Every run steps its own `copy.deepcopy` of the object (a sweep's cells run in parallel);
+    /// else runs step the object itself (`simulate`: the caller may look at it afterwards).
+    copies: bool,
 }
 
 impl LawSpec for PyLawSpec {
@@ -68,10 +75,13 @@ impl LawSpec for PyLawSpec {
     ) -> Result<Box<dyn Controller>, ParamFileError> {
         // `step` is looked up once per run, not once per sample.
         let (object, step) = Python::attach(|py| {
-            let object = self.object.bind(py);
+            let mut object = self.object.bind(py).clone();
+            if self.copies {
+                object = py.import("copy")?.call_method1("deepcopy", (object,))?;
+            }
             object.getattr("step").map(|step| (object.clone().unbind(), step.unbind()))
         })
-        .map_err(|e| ParamFileError::Parse(format!("{}.step: {e}", self.name)))?;
+        .map_err(|e| ParamFileError::Parse(format!("{}: {e}", self.name)))?;
         let mut law = PyLaw {
             name: self.name.clone(),
             object,
@@ -184,6 +194,7 @@ fn resolve_law(
     law: &Bound<'_, PyAny>,
     registry: &mut Registry,
     failure: &Failure,
+    copies: bool,
 ) -> PyResult<(Law, bool)> {
     if let Ok(name) = law.extract::<String>() {
         let law = registry.get(&name).map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -219,6 +230,7 @@ fn resolve_law(
         object: law.clone().unbind(),
         signal_names,
         failure: failure.clone(),
+        copies,
     };
     let law = Law::new(spec);
     registry.add(law.clone());
@@ -314,7 +326,8 @@ impl Columns {
 /// `columns` maps each signal to `(bytes of f64 little-endian, width)`. See the Python
 /// `slidewire.simulate` for the arguments.
 #[pyfunction]
-#[pyo3(signature = (law, *, duration=None, saturation=None, delay_samples=0, scenario=None, params=None))]
+#[pyo3(signature = (law, *, duration=None, saturation=None, delay_samples=0, scenario=None, params=None, json=None))]
+#[allow(clippy::too_many_arguments)] // the CLI's options, one keyword each
 fn simulate<'py>(
     py: Python<'py>,
     law: &Bound<'py, PyAny>,
@@ -323,10 +336,11 @@ fn simulate<'py>(
     delay_samples: usize,
     scenario: Option<PathBuf>,
     params: Option<PathBuf>,
+    json: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let failure: Failure = Arc::default();
     let mut registry = Registry::paper();
-    let (law, python) = resolve_law(law, &mut registry, &failure)?;
+    let (law, python) = resolve_law(law, &mut registry, &failure, false)?;
     let input = |e: anyhow::Error| PyValueError::new_err(format!("{e:#}"));
     let scenario = load_scenario(scenario.as_deref(), duration).map_err(input)?;
     let params: ParamSet = load_params(params.as_deref(), &registry).map_err(input)?;
@@ -357,8 +371,14 @@ fn simulate<'py>(
         return Err(err);
     }
     let report = report.map_err(|e| PyRuntimeError::new_err(chain(&e)))?;
-    let json =
-        serde_json::to_string(&report).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    // The report `slidewire simulate --json` writes.
+    let document: Report = Report::new(
+        ReportCommand::Simulate,
+        &scenario,
+        Some(params.effective_all(&registry)),
+        vec![RunEntry::from(&report)],
+    );
+    let text = write_report(&document, json.as_deref())?;
     let dict = PyDict::new(py);
     if let Some(cols) = columns {
         for ((name, width), data) in cols.names.iter().zip(&cols.data) {
@@ -370,10 +390,91 @@ fn simulate<'py>(
         py,
         [
             dict.into_any(),
-            json.into_pyobject(py)?.into_any(),
+            text.into_pyobject(py)?.into_any(),
             report.signal_names.into_pyobject(py)?.into_any(),
         ],
     )
+}
+
+/// The report as JSON text, written to `path` too as the CLI writes it (pretty, one newline).
+fn write_report(report: &Report, path: Option<&Path>) -> PyResult<String> {
+    if let Some(path) = path {
+        report.write_json(path).map_err(|e| {
+            pyo3::exceptions::PyOSError::new_err(format!("writing {}: {e}", path.display()))
+        })?;
+    }
+    serde_json::to_string(report).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+/// The robustness sweep of `slidewire sweep`, Python laws included (each cell steps its own
+/// `copy.deepcopy` of a Python law). The lists take the CLI's syntax. Returns the report
+/// `slidewire sweep --json` writes, as JSON text.
+#[pyfunction]
+#[pyo3(signature = (controllers=None, *, delays="0,1,2,5,10,20ms", jitters="0", losses="0", misses="0", seeds=slidewire_sweep::DEFAULT_SEEDS, jitter_at="1ms", margins=true, delay_trace=None, duration=None, scenario=None, params=None, json=None))]
+#[allow(clippy::too_many_arguments)] // the CLI's options, one keyword each
+fn sweep(
+    py: Python<'_>,
+    controllers: Option<Vec<Bound<'_, PyAny>>>,
+    delays: &str,
+    jitters: &str,
+    losses: &str,
+    misses: &str,
+    seeds: u64,
+    jitter_at: &str,
+    margins: bool,
+    delay_trace: Option<PathBuf>,
+    duration: Option<f64>,
+    scenario: Option<PathBuf>,
+    params: Option<PathBuf>,
+    json: Option<PathBuf>,
+) -> PyResult<String> {
+    let failure: Failure = Arc::default();
+    let mut registry = Registry::paper();
+    let laws = match controllers {
+        None => registry.laws().to_vec(),
+        Some(list) => list
+            .iter()
+            .map(|l| resolve_law(l, &mut registry, &failure, true).map(|(law, _)| law))
+            .collect::<PyResult<Vec<_>>>()?,
+    };
+    let bad = |what: &str, e: String| PyValueError::new_err(format!("{what}: {e}"));
+    if !(1..=1000).contains(&seeds) {
+        return Err(bad("seeds", format!("{seeds} is not in 1..=1000")));
+    }
+    let losses = List::<Loss>::parse(losses).map_err(|e| bad("losses", e))?;
+    let misses = List::<Misses>::parse(misses).map_err(|e| bad("misses", e))?;
+    let opts = SweepOptions {
+        controllers: laws,
+        laws: registry.clone(),
+        delays: SpanList::parse(delays).map_err(|e| bad("delays", e))?,
+        jitters: SpanList::parse(jitters).map_err(|e| bad("jitters", e))?,
+        losses: losses.0.into_iter().map(|l| l.0).collect(),
+        misses: misses.0.into_iter().map(|m| m.0).collect(),
+        seeds,
+        jitter_at: parse_span(jitter_at).map_err(|e| bad("jitter_at", e))?,
+        margins,
+        delay_trace,
+        duration_s: duration,
+        scenario,
+        params,
+        ..SweepOptions::default()
+    };
+    // Rust laws run without the interpreter; a Python law's steps take it, cell by cell.
+    let run = py.detach(|| run_sweep(&opts));
+    if let Some(err) = failure.lock().unwrap_or_else(PoisonError::into_inner).take() {
+        return Err(err);
+    }
+    let SweepRun { cells, report: sweep, scenario, params } =
+        run.map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
+    // As `slidewire sweep --json`: one run entry per grid cell, with its cell.
+    let runs = cells
+        .iter()
+        .map(|r| RunEntry { cell: Some(CellEntry::of(r)), ..RunEntry::from(&r.report) })
+        .collect();
+    let mut document: Report =
+        Report::new(ReportCommand::Sweep, &scenario, Some(params.effective_all(&registry)), runs);
+    document.sweep = Some(sweep);
+    write_report(&document, json.as_deref())
 }
 
 /// An error and its causes, one line.
@@ -411,5 +512,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(laws, m)?)?;
     m.add_function(wrap_pyfunction!(scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
     Ok(())
 }

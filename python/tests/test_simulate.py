@@ -37,10 +37,21 @@ def test_a_paper_law_gives_the_clis_report_to_the_bit(law, saturation, tmp_path)
     args = ["simulate", "-c", law, "--duration", "3"]
     if saturation is not None:
         args += ["--saturation", str(saturation)]
-    entry = cli("SLIDEWIRE_BIN", *args, tmp_path=tmp_path)["runs"][0]
+    document = cli("SLIDEWIRE_BIN", *args, tmp_path=tmp_path)
     run = slidewire.simulate(law, duration=3.0, saturation=saturation)
-    entry.pop("cell")
-    assert run.report == entry  # floats compared exactly: the same cores, the same bits
+    assert run.report == document["runs"][0]  # floats compared exactly: the same cores, bits
+    assert run.document == document
+
+
+def test_the_json_file_is_the_clis_byte_for_byte(tmp_path):
+    binary = os.environ.get("SLIDEWIRE_BIN")
+    if not binary:
+        pytest.skip("SLIDEWIRE_BIN is not set (the suite sets it)")
+    theirs, ours = tmp_path / "cli.json", tmp_path / "py.json"
+    subprocess.run([binary, "simulate", "-c", "anfsmc-as", "--saturation", "50", "--duration",
+                    "2", "--json", str(theirs)], check=True, capture_output=True)
+    slidewire.simulate("anfsmc-as", saturation=50.0, duration=2.0, json=ours)
+    assert ours.read_bytes() == theirs.read_bytes()
 
 
 def test_the_arrays_are_the_run_sample_by_sample():

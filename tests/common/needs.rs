@@ -40,7 +40,7 @@ impl Piece {
             Self::Root => "run the tests as root with iproute2 (`ip netns`), as CI does",
             Self::Zenohd => "`cargo install zenohd --version 1.10.2 --locked`",
             Self::Python => {
-                "`python3 -m pip install ./python pytest` (in a venv: set SLIDEWIRE_PYTHON to its \
+                "`python3 -m pip install ./python pytest pandas` (in a venv: set SLIDEWIRE_PYTHON to its \
                  python), as .ci/run does"
             }
         }
