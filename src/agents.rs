@@ -138,6 +138,7 @@ pub async fn router(
     shutdown_signal().await;
     info!("signal received: stopping");
     let _ = session.close().await;
+    crate::refusals::log_summary();
     Ok(())
 }
 

@@ -902,15 +902,19 @@ pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
     // (https://no-color.org): logs redirected to a file or a pipe stay plain text.
     let colour = std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
         && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| "info,zenoh=warn".into()),
-        )
-        .with_writer(std::io::stderr)
-        .with_ansi(colour)
-        .try_init()
-        .ok();
+    {
+        use tracing_subscriber::layer::SubscriberExt as _;
+        use tracing_subscriber::util::SubscriberInitExt as _;
+        use tracing_subscriber::{EnvFilter, Layer as _};
+        let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| "info,zenoh=warn".into());
+        let print = tracing_subscriber::fmt::layer()
+            .with_writer(std::io::stderr)
+            .with_ansi(colour)
+            .with_filter(filter);
+        // A router's refusals at the default level (src/refusals.rs): zenoh logs them at
+        // trace and debug only.
+        tracing_subscriber::registry().with(print).with(crate::refusals::layer()).try_init().ok();
+    }
     let cli = Cli::parse();
     let runtime =
         match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {

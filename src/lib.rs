@@ -21,6 +21,7 @@ pub mod agents;
 pub mod cli;
 pub mod commands;
 pub mod demo;
+pub mod refusals;
 pub mod report;
 pub mod secure;
 

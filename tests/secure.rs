@@ -125,6 +125,17 @@ impl Secure {
     }
 
     /// Lines of the router's log that say a put on `key` was refused.
+    /// The router's own WARN lines (src/refusals.rs, shown at the default level) that contain
+    /// every one of `words`.
+    fn warnings(&self, words: &[&str]) -> Vec<String> {
+        let log = std::fs::read_to_string(&self.router_log).unwrap_or_default();
+        log.lines()
+            .filter(|l| l.contains("WARN") && l.contains("slidewire::router"))
+            .filter(|l| words.iter().all(|w| l.contains(w)))
+            .map(str::to_owned)
+            .collect()
+    }
+
     fn refused_puts(&self, key: &str) -> usize {
         let log = std::fs::read_to_string(&self.router_log).unwrap_or_default();
         log.lines()
@@ -261,6 +272,17 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         "the router logged {refused} refused puts on {} for {forged} attempts",
         keys.command()
     );
+    // At the default level too (issue 18 §3): the router's own WARN lines name the login and
+    // the key of the refused puts, and the refused logins above.
+    let command = keys.command();
+    let puts = secure.warnings(&["refused:", "dashboard", "Put (ingress)", &command]);
+    assert!(
+        !puts.is_empty(),
+        "no WARN of the refused puts on {command} naming the dashboard login"
+    );
+    let logins = secure.warnings(&["refused a login", "Invalid password"]);
+    assert!(!logins.is_empty(), "no WARN of the refused login with a wrong password");
+    println!("router: {}\nrouter: {}", puts[0], logins[0]);
     drop(secure.router);
     let _ = std::fs::remove_dir_all(&secure.dir);
 }

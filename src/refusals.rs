@@ -1,0 +1,193 @@
+//! The router's refusals, at the default log level.
+//!
+//! zenoh 1.10.2 decides every message against the access-control rules and logs the decision at
+//! trace level (`zenoh::net::routing::interceptor::access_control`), and a refused login at debug
+//! level (`zenoh_transport::unicast::establishment`): at the default level an operator sees
+//! neither. This layer reads those events (its own filter enables just these two targets) and
+//! logs each refusal as a WARN line of `slidewire::router` that says who (the session's zenoh id
+//! and the ACL subject it matched: user, certificate CN, interface), what (`Put (ingress)`,
+//! `Declare Subscriber (egress)`, …) and on which key: the first of each (who, what, key), then
+//! every 1000th with the running count; [`log_summary`] logs the totals when the router stops.
+//!
+//! A refused login names what zenoh says (`Invalid user.`, `Invalid password.`): zenoh does not
+//! pass the user name or the remote address to its log there.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::sync::Mutex;
+
+use tracing::field::{Field, Visit};
+use tracing::{Event, Subscriber};
+use tracing_subscriber::filter::Targets;
+use tracing_subscriber::layer::{Context, Layer};
+
+/// Where zenoh logs access-control decisions (trace).
+const ACL_TARGET: &str = "zenoh::net::routing::interceptor::access_control";
+/// Where zenoh logs a failed session establishment (debug).
+const LOGIN_TARGET: &str = "zenoh_transport::unicast::establishment";
+/// The first refusal of a kind is logged, then every this many.
+const EVERY: u64 = 1000;
+
+/// Refusals counted so far, by (who, what, key); and the subject each zenoh id matched.
+struct Book {
+    counts: BTreeMap<(String, String, String), u64>,
+    subjects: BTreeMap<String, String>,
+}
+
+static BOOK: Mutex<Book> = Mutex::new(Book { counts: BTreeMap::new(), subjects: BTreeMap::new() });
+
+/// The layer, with the filter that feeds it zenoh's two targets and nothing else.
+pub fn layer<S>() -> impl Layer<S>
+where
+    S: Subscriber + for<'a> tracing_subscriber::registry::LookupSpan<'a>,
+{
+    let targets = Targets::new()
+        .with_target(ACL_TARGET, tracing::Level::TRACE)
+        .with_target(LOGIN_TARGET, tracing::Level::DEBUG);
+    Refusals.with_filter(targets)
+}
+
+struct Refusals;
+
+/// The `message` field of an event.
+#[derive(Default)]
+struct Message(String);
+
+impl Visit for Message {
+    fn record_debug(&mut self, field: &Field, value: &dyn fmt::Debug) {
+        if field.name() == "message" {
+            self.0 = format!("{value:?}");
+        }
+    }
+}
+
+/// A refusal read from one of zenoh's lines.
+#[derive(Debug, PartialEq)]
+enum Refusal {
+    /// `zid` (with its ACL subject, when zenoh named it) may not `action` on `key`.
+    Message { zid: String, subject: Option<String>, action: String, key: String },
+    /// A session's login failed, for `reason`.
+    Login { reason: String },
+}
+
+/// Reads zenoh's `"{zid} on {subject} is unauthorized to {action} on {key}"` and its cached
+/// form `"Using cached result: {zid} is unauthorized to {action} on {key}"`, and a failed login's
+/// `"… Invalid user."` / `"… Invalid password."`.
+fn parse(target: &str, message: &str) -> Option<Refusal> {
+    if target.starts_with(ACL_TARGET) {
+        let (who, what) = message.split_once(" is unauthorized to ")?;
+        let who = who.strip_prefix("Using cached result: ").unwrap_or(who);
+        let (zid, subject) = match who.split_once(" on ") {
+            Some((zid, subject)) => (zid, Some(subject.to_owned())),
+            None => (who, None),
+        };
+        let (action, key) = what.rsplit_once(" on ")?;
+        return Some(Refusal::Message {
+            zid: zid.to_owned(),
+            subject,
+            action: action.to_owned(),
+            key: key.to_owned(),
+        });
+    }
+    if target.starts_with(LOGIN_TARGET)
+        && (message.contains("Invalid user") || message.contains("Invalid password"))
+    {
+        // zenoh's error ends with the source file and line it was raised at: not the operator's.
+        let reason = message.split(" at /").next().unwrap_or(message).trim_end_matches('.');
+        return Some(Refusal::Login { reason: format!("{reason}.") });
+    }
+    None
+}
+
+impl<S: Subscriber> Layer<S> for Refusals {
+    fn on_event(&self, event: &Event<'_>, _ctx: Context<'_, S>) {
+        let mut message = Message::default();
+        event.record(&mut message);
+        let Some(refusal) = parse(event.metadata().target(), &message.0) else { return };
+        match refusal {
+            Refusal::Message { zid, subject, action, key } => {
+                let (who, count) = {
+                    let mut book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    let subject = match subject {
+                        Some(s) => {
+                            book.subjects.insert(zid.clone(), s.clone());
+                            s
+                        }
+                        None => book.subjects.get(&zid).cloned().unwrap_or_default(),
+                    };
+                    let who = if subject.is_empty() { zid } else { format!("{zid} ({subject})") };
+                    let count = book.counts.entry((who.clone(), action.clone(), key.clone()));
+                    let count = count.or_insert(0);
+                    *count += 1;
+                    (who, *count)
+                };
+                if count == 1 || count % EVERY == 0 {
+                    tracing::warn!(
+                        target: "slidewire::router",
+                        "refused: {who} may not {action} on {key} ({count} refused so far)"
+                    );
+                }
+            }
+            Refusal::Login { reason } => {
+                let count = {
+                    let mut book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    let key = ("login".to_owned(), "log in".to_owned(), reason.clone());
+                    let count = book.counts.entry(key).or_insert(0);
+                    *count += 1;
+                    *count
+                };
+                if count == 1 || count % EVERY == 0 {
+                    tracing::warn!(
+                        target: "slidewire::router",
+                        "refused a login: {reason} ({count} so far)"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Logs every kind of refusal seen, with its total (the router calls it when it stops).
+pub fn log_summary() {
+    let book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    for ((who, action, key), count) in &book.counts {
+        tracing::warn!(target: "slidewire::router", "refused in all: {count} × {who} {action} on {key}");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zenohs_refusals_are_read_with_who_what_and_key() {
+        let first = parse(
+            "zenoh::net::routing::interceptor::access_control",
+            "a1b2 on username=dashboard is unauthorized to Put (ingress) on slidewire/arm1/cmd",
+        );
+        assert_eq!(
+            first,
+            Some(Refusal::Message {
+                zid: "a1b2".into(),
+                subject: Some("username=dashboard".into()),
+                action: "Put (ingress)".into(),
+                key: "slidewire/arm1/cmd".into(),
+            })
+        );
+        let cached = parse(
+            "zenoh::net::routing::interceptor::access_control",
+            "Using cached result: a1b2 is unauthorized to Put (ingress) on slidewire/arm1/cmd",
+        );
+        assert!(matches!(cached, Some(Refusal::Message { subject: None, .. })), "{cached:?}");
+        // Allowed messages, other targets and other lines are not refusals.
+        let allowed = "a1b2 on x is authorized to Put (ingress) on slidewire/arm1/cmd";
+        assert_eq!(parse(ACL_TARGET, allowed), None);
+        assert_eq!(parse("other", "a is unauthorized to b on c"), None);
+        let login = parse(
+            "zenoh_transport::unicast::establishment::accept",
+            "UsrPwd extension - Recv OpenSyn. Invalid password. at /root/.cargo/x/usrpwd.rs:424.",
+        );
+        let reason = "UsrPwd extension - Recv OpenSyn. Invalid password.".to_owned();
+        assert_eq!(login, Some(Refusal::Login { reason }));
+    }
+}
