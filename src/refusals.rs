@@ -7,7 +7,7 @@
 //! logs each refusal as a WARN line of `slidewire::router` that says who (the session's zenoh id
 //! and the ACL subject it matched: user, certificate CN, interface), what (`Put (ingress)`,
 //! `Declare Subscriber (egress)`, …) and on which key: the first of each (who, what, key), then
-//! every 1000th with the running count; [`log_summary`] logs the totals when the router stops.
+//! every 1000th more with the running count ([`Throttle`]); [`log_summary`] logs the totals when the router stops.
 //!
 //! A refused login names what zenoh says (`Invalid user.`, `Invalid password.`): zenoh does not
 //! pass the user name or the remote address to its log there.
@@ -16,6 +16,7 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::sync::Mutex;
 
+use slidewire_protocol::throttle::Throttle;
 use tracing::field::{Field, Visit};
 use tracing::{Event, Subscriber};
 use tracing_subscriber::filter::Targets;
@@ -25,12 +26,28 @@ use tracing_subscriber::layer::{Context, Layer};
 const ACL_TARGET: &str = "zenoh::net::routing::interceptor::access_control";
 /// Where zenoh logs a failed session establishment (debug).
 const LOGIN_TARGET: &str = "zenoh_transport::unicast::establishment";
-/// The first refusal of a kind is logged, then every this many.
-const EVERY: u64 = 1000;
+/// One kind of refusal, as it is counted and told.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Kind {
+    /// `who` (zenoh id and ACL subject) may not `action` on `key`.
+    Message { who: String, action: String, key: String },
+    /// A login refused for `reason`.
+    Login { reason: String },
+}
 
-/// Refusals counted so far, by (who, what, key); and the subject each zenoh id matched.
+impl fmt::Display for Kind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Message { who, action, key } => write!(f, "{who} may not {action} on {key}"),
+            Self::Login { reason } => write!(f, "a login: {reason}"),
+        }
+    }
+}
+
+/// Refusals counted so far, and when each count was last told, by (who, what, key); and the
+/// subject each zenoh id matched.
 struct Book {
-    counts: BTreeMap<(String, String, String), u64>,
+    counts: BTreeMap<Kind, (u64, Throttle)>,
     subjects: BTreeMap<String, String>,
 }
 
@@ -104,44 +121,30 @@ impl<S: Subscriber> Layer<S> for Refusals {
         let mut message = Message::default();
         event.record(&mut message);
         let Some(refusal) = parse(event.metadata().target(), &message.0) else { return };
-        match refusal {
+        let mut book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let kind = match refusal {
             Refusal::Message { zid, subject, action, key } => {
-                let (who, count) = {
-                    let mut book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-                    let subject = match subject {
-                        Some(s) => {
-                            book.subjects.insert(zid.clone(), s.clone());
-                            s
-                        }
-                        None => book.subjects.get(&zid).cloned().unwrap_or_default(),
-                    };
-                    let who = if subject.is_empty() { zid } else { format!("{zid} ({subject})") };
-                    let count = book.counts.entry((who.clone(), action.clone(), key.clone()));
-                    let count = count.or_insert(0);
-                    *count += 1;
-                    (who, *count)
+                // zenoh names the subject on a decision's first computation, not when cached.
+                let subject = match subject {
+                    Some(s) => book.subjects.entry(zid.clone()).insert_entry(s).get().clone(),
+                    None => book.subjects.get(&zid).cloned().unwrap_or_default(),
                 };
-                if count == 1 || count % EVERY == 0 {
-                    tracing::warn!(
-                        target: "slidewire::router",
-                        "refused: {who} may not {action} on {key} ({count} refused so far)"
-                    );
-                }
+                let who = if subject.is_empty() { zid } else { format!("{zid} ({subject})") };
+                Kind::Message { who, action, key }
             }
-            Refusal::Login { reason } => {
-                let count = {
-                    let mut book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-                    let key = ("login".to_owned(), "log in".to_owned(), reason.clone());
-                    let count = book.counts.entry(key).or_insert(0);
-                    *count += 1;
-                    *count
-                };
-                if count == 1 || count % EVERY == 0 {
-                    tracing::warn!(
-                        target: "slidewire::router",
-                        "refused a login: {reason} ({count} so far)"
-                    );
-                }
+            Refusal::Login { reason } => Kind::Login { reason },
+        };
+        let (count, told) = book.counts.entry(kind.clone()).or_default();
+        *count += 1;
+        let (n, due) = (*count, told.due(*count));
+        drop(book);
+        match kind {
+            _ if !due => {}
+            Kind::Message { .. } => {
+                tracing::warn!(target: "slidewire::router", "refused: {kind} ({n} refused so far)")
+            }
+            Kind::Login { .. } => {
+                tracing::warn!(target: "slidewire::router", "refused {kind} ({n} so far)")
             }
         }
     }
@@ -150,8 +153,8 @@ impl<S: Subscriber> Layer<S> for Refusals {
 /// Logs every kind of refusal seen, with its total (the router calls it when it stops).
 pub fn log_summary() {
     let book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    for ((who, action, key), count) in &book.counts {
-        tracing::warn!(target: "slidewire::router", "refused in all: {count} × {who} {action} on {key}");
+    for (kind, (count, _)) in &book.counts {
+        tracing::warn!(target: "slidewire::router", "refused in all: {count} × {kind}");
     }
 }
 

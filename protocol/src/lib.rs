@@ -23,6 +23,7 @@ pub mod plausible;
 pub mod sequence;
 #[cfg(feature = "zenoh")]
 pub mod session;
+pub mod throttle;
 pub mod wire;
 
 pub use auth::{AuthError, AuthKey, Sealer, Unread};

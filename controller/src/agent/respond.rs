@@ -43,6 +43,7 @@ use slidewire_protocol::sequence::Sequence;
 use slidewire_protocol::session::{
     TelemetryCounts, TelemetryQueue, attachment_of, now_unix_ns, put_tagged,
 };
+use slidewire_protocol::throttle::Throttle;
 use slidewire_protocol::{
     Command, ControllerTelemetry, MessageKind, ScenarioInfo, Sealer, Signal, StateSample, decode,
     encode, encode_into, id_hex,
@@ -238,18 +239,14 @@ impl Motion {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(super) struct Alarm {
     pub(super) count: u64,
-    told_at: u64,
+    told: Throttle,
 }
 
 impl Alarm {
     /// Counts one; whether to say so now.
     fn raise(&mut self) -> bool {
         self.count += 1;
-        let due = self.count == 1 || self.count >= self.told_at + 1000;
-        if due {
-            self.told_at = self.count;
-        }
-        due
+        self.told.due(self.count)
     }
 }
 

@@ -10,6 +10,7 @@ use slidewire_protocol::inject::{LinkEmulator, LinkSpec, TraceReplay, stream_see
 use slidewire_protocol::session::{
     TelemetryQueue, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns, put_tagged,
 };
+use slidewire_protocol::throttle::Throttle;
 use slidewire_protocol::{
     AuthKey, Keys, LoopMode, PlantTelemetry, Sealer, StateSample, WatchdogState, encode,
     encode_into, id_hex, keys::controller_id_of,
@@ -79,10 +80,10 @@ pub(super) struct LoopState {
     pub(super) in_replay: Option<TraceReplay<ValidCommand>>,
     pub(super) progress_at: Instant,
     pub(super) started: Instant,
-    /// The `foreign_controller` count when a refusal of that kind was last logged.
-    foreign_logged_at: u64,
-    /// Other refusals (but stale ones) when one was last logged as a warning.
-    refused_logged_at: u64,
+    /// When the `foreign_controller` count was last logged.
+    foreign_told: Throttle,
+    /// When the count of other refusals (but stale ones) was last logged as a warning.
+    refused_told: Throttle,
     /// Where every sample goes as it happens, if anywhere.
     pub(super) sink: Option<Box<dyn RecordSink>>,
 }
@@ -151,8 +152,8 @@ impl LoopState {
             run_id,
             controllers,
             queue_drops,
-            foreign_logged_at: 0,
-            refused_logged_at: 0,
+            foreign_told: Throttle::default(),
+            refused_told: Throttle::default(),
             sink: None,
         })
     }
@@ -179,8 +180,7 @@ impl LoopState {
                     // A second controller, or an intruder: loud, but not once per sample.
                     Rejection::Foreign { .. } => {
                         let n = self.gate.rejected().foreign_controller;
-                        if n == 1 || n >= self.foreign_logged_at + 1000 {
-                            self.foreign_logged_at = n;
+                        if self.foreign_told.due(n) {
                             warn!(
                                 robot = self.config.keys.robot(),
                                 "refused {n} command(s) so far: {rejection} (a second controller for this robot, or an intruder)"
@@ -192,8 +192,7 @@ impl LoopState {
                     _ => {
                         let r = self.gate.rejected();
                         let n = r.total() - r.stale - r.foreign_controller;
-                        if n == 1 || n >= self.refused_logged_at + 1000 {
-                            self.refused_logged_at = n;
+                        if self.refused_told.due(n) {
                             warn!(
                                 robot = self.config.keys.robot(),
                                 "refused {n} command(s) so far (not counting stale or foreign ones): {rejection} (a misconfigured agent, a law computing garbage, or an intruder; counted in `rejected` of the plant's telemetry)"
