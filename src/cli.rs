@@ -898,6 +898,7 @@ pub fn main(laws: Registry) -> ExitCode {
 /// `demo` and `plant` picks one (a user's simulator, or a robot's driver, beside the paper's
 /// simulated `arm`).
 pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
+    let cli = Cli::parse();
     // ANSI colours only on a terminal, and never when NO_COLOR is set to anything non-empty
     // (https://no-color.org): logs redirected to a file or a pipe stay plain text.
     let colour = std::env::var_os("NO_COLOR").is_none_or(|v| v.is_empty())
@@ -912,10 +913,10 @@ pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
             .with_ansi(colour)
             .with_filter(filter);
         // A router's refusals at the default level (src/refusals.rs): zenoh logs them at
-        // trace and debug only.
-        tracing_subscriber::registry().with(print).with(crate::refusals::layer()).try_init().ok();
+        // trace and debug only. The other agents leave those zenoh events off.
+        let refusals = matches!(cli.command, Command::Router { .. }).then(crate::refusals::layer);
+        tracing_subscriber::registry().with(print).with(refusals).try_init().ok();
     }
-    let cli = Cli::parse();
     let runtime =
         match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
             Ok(rt) => rt,
