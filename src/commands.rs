@@ -19,7 +19,7 @@ use slidewire_sim::studies::{
 };
 use slidewire_sweep::{SweepOptions, figures, realtime, table};
 
-use crate::report::{CellEntry, Report, ReportCommand, RunEntry, bounds_table, metrics_table};
+use crate::report::{Report, ReportCommand, RunEntry, bounds_table, metrics_table};
 
 /// Options shared by the offline commands.
 #[derive(Clone, Debug, Default)]
@@ -188,13 +188,7 @@ pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
         println!();
         print!("{}", realtime::realtime_table(&sweep.realtime, scenario.plant.control_period_s));
     }
-    let runs = results
-        .iter()
-        .map(|r| RunEntry { cell: Some(CellEntry::of(r)), ..RunEntry::from(&r.report) })
-        .collect();
-    let mut out =
-        Report::new(ReportCommand::Sweep, &scenario, Some(params.effective_all(&opts.laws)), runs);
-    out.sweep = Some(sweep);
+    let out = Report::of_sweep(&results, sweep, &scenario, params.effective_all(&opts.laws));
     if let Some(path) = &opts.json {
         out.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
         println!("wrote {}", path.display());

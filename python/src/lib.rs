@@ -28,7 +28,7 @@ use slidewire_sim::load::{load_params, load_scenario};
 use slidewire_sim::offline::{CommandPath, LoopSample};
 use slidewire_sim::studies::{RunSpec, run_offline_with};
 use slidewire_sweep::grid::{List, Loss, Misses, SpanList};
-use slidewire_sweep::report::{CellEntry, Report, ReportCommand, RunEntry};
+use slidewire_sweep::report::{Report, ReportCommand, RunEntry};
 use slidewire_sweep::{SweepOptions, SweepRun, run_sweep};
 
 /// The most signals of its own a Python law may record (the Rust laws' limit).
@@ -370,7 +370,8 @@ fn simulate<'py>(
     if let Some(err) = failure.lock().unwrap_or_else(PoisonError::into_inner).take() {
         return Err(err);
     }
-    let report = report.map_err(|e| PyRuntimeError::new_err(chain(&e)))?;
+    let report =
+        report.map_err(|e| PyRuntimeError::new_err(format!("{:#}", anyhow::Error::from(e))))?;
     // The report `slidewire simulate --json` writes.
     let document: Report = Report::new(
         ReportCommand::Simulate,
@@ -466,27 +467,9 @@ fn sweep(
     }
     let SweepRun { cells, report: sweep, scenario, params } =
         run.map_err(|e| PyValueError::new_err(format!("{e:#}")))?;
-    // As `slidewire sweep --json`: one run entry per grid cell, with its cell.
-    let runs = cells
-        .iter()
-        .map(|r| RunEntry { cell: Some(CellEntry::of(r)), ..RunEntry::from(&r.report) })
-        .collect();
-    let mut document: Report =
-        Report::new(ReportCommand::Sweep, &scenario, Some(params.effective_all(&registry)), runs);
-    document.sweep = Some(sweep);
+    let document: Report =
+        Report::of_sweep(&cells, sweep, &scenario, params.effective_all(&registry));
     write_report(&document, json.as_deref())
-}
-
-/// An error and its causes, one line.
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut cause = e.source();
-    while let Some(c) = cause {
-        text.push_str(": ");
-        text.push_str(&c.to_string());
-        cause = c.source();
-    }
-    text
 }
 
 /// `(name, summary)` of every built-in law, in registry order.

@@ -315,6 +315,23 @@ impl<N: Serialize, R: Serialize> Report<N, R> {
         }
     }
 
+    /// The report of `slidewire sweep`: one run entry per grid cell, with its cell, and the
+    /// sweep's criterion and margins.
+    pub fn of_sweep(
+        cells: &[crate::cell::CellResult],
+        sweep: crate::SweepReport,
+        scenario: &Scenario,
+        parameters: toml::Table,
+    ) -> Self {
+        let runs = cells
+            .iter()
+            .map(|r| RunEntry { cell: Some(CellEntry::of(r)), ..RunEntry::from(&r.report) })
+            .collect();
+        let mut report = Self::new(ReportCommand::Sweep, scenario, Some(parameters), runs);
+        report.sweep = Some(sweep);
+        report
+    }
+
     /// Writes the report as pretty JSON to `path` (creating parent directories).
     pub fn write_json(&self, path: &Path) -> Result<(), std::io::Error> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
