@@ -1,7 +1,7 @@
 //! The Python package (`python/`): its pytest suite, run against the workspace's own binaries.
 //!
 //! Needs the package installed in the interpreter [`common::needs::python`] names (`pip install
-//! ./python pytest`); skips visibly without it, and fails under `SLIDEWIRE_REQUIRE=python` (CI,
+//! './python[agent]' pytest pandas`); skips visibly without it, and fails under `SLIDEWIRE_REQUIRE=python` (CI,
 //! whose `.ci/run` installs it from the clone before the suite).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
@@ -13,10 +13,11 @@ use std::process::Command;
 
 use common::needs::{Piece, needs, python};
 
-/// Whether `python` imports the package, pytest and pandas (python/examples).
+/// Whether `python` imports the package, pytest, pandas (python/examples) and zenoh (the
+/// Python controller agent's tests against the Rust plant).
 fn installed() -> bool {
     Command::new(python())
-        .args(["-c", "import slidewire, pytest, pandas"])
+        .args(["-c", "import slidewire, pytest, pandas, zenoh"])
         .output()
         .is_ok_and(|o| o.status.success())
 }

@@ -31,5 +31,5 @@ pub use laws::{ControlOutput, Controller, ControllerKind, Signals};
 pub use params::{ParamError, ParamFileError};
 pub use reference::{Reference, ReferenceSample};
 pub use registry::{Law, LawEntry, LawParams, LawSetup, LawSpec, ParamSet, Registry};
-pub use scenario::{Scenario, ScenarioError};
+pub use scenario::{DescribedPlant, Scenario, ScenarioError};
 pub use slidewire_plant::integrator::JointState;

@@ -108,7 +108,53 @@ fn require(field: &str, value: f64, ok: bool, rule: &str) -> Result<(), Scenario
     if ok { Ok(()) } else { Err(invalid(field, format!("{value}: {rule}"))) }
 }
 
+/// What a plant's run description says of its arm (the protocol's `ScenarioInfo` fields
+/// besides the file), which the scenario file it carries must agree with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DescribedPlant {
+    /// Control period T, s.
+    pub control_period_s: f64,
+    /// RK4 sub-steps per period.
+    pub substeps: u32,
+    /// Symmetric actuator limit, N·m (`None`: ideal).
+    pub torque_limit_nm: Option<f64>,
+    /// Initial joint positions, rad.
+    pub q0_rad: [f64; 2],
+    /// Initial joint velocities, rad/s.
+    pub qdot0_rad_s: [f64; 2],
+}
+
 impl Scenario {
+    /// The scenario a plant describes: its `scenario_toml` (as `slidewire scenario` prints it;
+    /// empty: the paper's, at the description's period, sub-steps, actuator limit and initial
+    /// state), refused with the reason when it is not a scenario or contradicts `plant`. What a
+    /// controller on another host builds its law and reference from (the Rust agent and the
+    /// Python one alike).
+    pub fn described(scenario_toml: &str, plant: &DescribedPlant) -> Result<Self, String> {
+        if scenario_toml.is_empty() {
+            let mut s = Self::paper().with_saturation(plant.torque_limit_nm);
+            s.plant.control_period_s = plant.control_period_s;
+            s.plant.substeps = plant.substeps;
+            s.plant.q0_rad = plant.q0_rad;
+            s.plant.qdot0_rad_s = plant.qdot0_rad_s;
+            return Ok(s);
+        }
+        let s = Self::from_toml_str(scenario_toml).map_err(|e| e.to_string())?;
+        let p = &s.plant;
+        let agree = p.control_period_s == plant.control_period_s
+            && p.substeps == plant.substeps
+            && p.torque_limit_nm == plant.torque_limit_nm
+            && p.q0_rad == plant.q0_rad
+            && p.qdot0_rad_s == plant.qdot0_rad_s;
+        if agree {
+            Ok(s)
+        } else {
+            Err("its scenario file contradicts the run description's period, sub-steps, actuator \
+                 limit or initial state"
+                .into())
+        }
+    }
+
     /// Section 4: 10 s, 1 kHz control, 10 RK4 sub-steps, eq. (84) disturbance, eq. (85)
     /// reference, no saturation, zero safe torque.
     pub fn paper() -> Self {

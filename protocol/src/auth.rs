@@ -193,6 +193,12 @@ impl AuthKey {
         file.sync_all().map_err(io)
     }
 
+    /// The key's 32 bytes, for an implementation of the tag of its own (the Python controller
+    /// agent's `hashlib.blake2b`). It is the robot's secret: never log or send it.
+    pub const fn bytes(&self) -> &[u8; KEY_LEN] {
+        &self.0
+    }
+
     fn hex(&self) -> String {
         self.0.iter().map(|b| format!("{b:02x}")).collect()
     }

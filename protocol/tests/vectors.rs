@@ -3,7 +3,7 @@
 //! This test checks the committed file against the Rust codec (every valid vector decodes to its
 //! message and re-encodes to its bytes; every invalid one is refused for its reason), checks
 //! the annotated example in PROTOCOL.md against it, and runs the Python codec's own test over the
-//! same file (`protocol/python/test_slidewire_wire.py`), so the spec, the Rust codec and a codec
+//! same file (`python/tests/test_wire.py`, on `python/slidewire/wire.py`), so the spec, the Rust codec and a codec
 //! written from the spec alone agree byte for byte.
 //!
 //! The vectors are built here; regenerate deliberately (a protocol change, which bumps the
@@ -428,7 +428,7 @@ fn protocol_md_shows_the_state_vector_byte_by_byte() {
 #[test]
 fn the_python_codec_agrees_with_every_vector() {
     committed();
-    let test = root().join("python/test_slidewire_wire.py");
+    let test = root().join("../python/tests/test_wire.py");
     let out = Process::new("python3")
         .arg(&test)
         .arg("-v")

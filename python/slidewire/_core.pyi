@@ -31,3 +31,49 @@ def sweep(
     params: str | None = None,
     json: str | None = None,
 ) -> str: ...
+
+# What the Python controller agent (slidewire/controller.py) takes from the cores
+# (python/src/agent.rs).
+Pair = tuple[float, float]
+
+class RunPlan:
+    """A plant's run description (an encoded RunInfo), checked as the Rust controller checks it."""
+
+    run_id: int
+    samples: int
+    period_s: float
+    mode: str
+    torque_limit_nm: float | None
+    scenario_toml: str
+    def __init__(self, payload: bytes, robot: str) -> None: ...
+    def reference(self, t_s: float) -> tuple[Pair, Pair, Pair]: ...
+
+class Sequence:
+    """A numbered stream's loss count (PROTOCOL.md, "Counters"), from the first index received."""
+
+    lost: int
+    def __init__(self) -> None: ...
+    def see(self, k: int) -> str: ...
+    def close(self) -> int: ...
+
+def check_state(
+    robot: str,
+    period_s: float,
+    *,
+    run_id: int,
+    k: int,
+    t_s: float,
+    q: list[float] | Pair,
+    qdot: list[float] | Pair,
+    tau_prev: list[float] | Pair,
+) -> str | None: ...
+def check_motion(
+    prev_q: list[float] | Pair,
+    prev_qdot: list[float] | Pair,
+    q: list[float] | Pair,
+    qdot: list[float] | Pair,
+    dt_s: float,
+) -> str | None: ...
+def load_auth_key(path: str) -> bytes: ...
+def keys(prefix: str, robot: str, controller_id: int) -> list[tuple[str, str]]: ...
+def controller_id_of(key: str) -> int | None: ...

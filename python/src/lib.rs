@@ -10,6 +10,8 @@
 //! [`slidewire_sim::studies::run_offline_with`]): it is registered as a [`LawSpec`] whose
 //! controller ([`PyLaw`]) calls the object's `step` once per control period.
 
+mod agent;
+
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -496,5 +498,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(laws, m)?)?;
     m.add_function(wrap_pyfunction!(scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    agent::register(m)?;
     Ok(())
 }

@@ -58,7 +58,7 @@ pub use report::ControllerRunReport;
 
 use crate::params::{ParamError, ParamFileError};
 use crate::reference::Reference;
-use crate::scenario::Scenario;
+use crate::scenario::{DescribedPlant, Scenario};
 use handshake::{wait_for_command_subscriber, wait_for_dashboard, wait_for_plant};
 use injection::pump_real_time;
 use respond::{Responder, ResponderSetup, ZenohOutbox};
@@ -152,31 +152,16 @@ pub(super) fn serve(
     Ok(Served { law, signal_names, reference: scenario.reference })
 }
 
-/// The scenario a run description carries (an empty `scenario_toml`: the paper's, at the
-/// description's period and actuator), checked against the description's own fields.
+/// The scenario a run description carries, checked against the description's own fields.
 fn plant_scenario(info: &ScenarioInfo) -> Result<Scenario, String> {
-    if info.scenario_toml.is_empty() {
-        let mut s = Scenario::paper().with_saturation(info.torque_limit_nm);
-        s.plant.control_period_s = info.control_period_s;
-        s.plant.substeps = info.substeps;
-        s.plant.q0_rad = info.q0_rad;
-        s.plant.qdot0_rad_s = info.qdot0_rad_s;
-        return Ok(s);
-    }
-    let s = Scenario::from_toml_str(&info.scenario_toml).map_err(|e| e.to_string())?;
-    let p = &s.plant;
-    let agree = p.control_period_s == info.control_period_s
-        && p.substeps == info.substeps
-        && p.torque_limit_nm == info.torque_limit_nm
-        && p.q0_rad == info.q0_rad
-        && p.qdot0_rad_s == info.qdot0_rad_s;
-    if agree {
-        Ok(s)
-    } else {
-        Err("its scenario file contradicts the run description's period, sub-steps, actuator \
-             limit or initial state"
-            .into())
-    }
+    let plant = DescribedPlant {
+        control_period_s: info.control_period_s,
+        substeps: info.substeps,
+        torque_limit_nm: info.torque_limit_nm,
+        q0_rad: info.q0_rad,
+        qdot0_rad_s: info.qdot0_rad_s,
+    };
+    Scenario::described(&info.scenario_toml, &plant)
 }
 
 /// The law's signal names, checked as the dashboard will check them.

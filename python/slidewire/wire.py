@@ -1,17 +1,22 @@
-"""A dependency-free codec of the slidewire wire protocol, version 4 (see ../PROTOCOL.md).
+"""A dependency-free codec of the slidewire wire protocol, version 4 (protocol/PROTOCOL.md).
 
 Written from PROTOCOL.md: every message is a table of fields (``SCHEMAS`` below, the same tables
 as the spec's), and one generic reader and one generic writer walk them. The suite checks both
-against the test vectors of ``../vectors/v4.json``, which the Rust codec checks too.
+against the test vectors of ``protocol/vectors/v4.json``, which the Rust codec checks too
+(``python/tests/test_wire.py``, run by ``protocol/tests/vectors.rs``). The Python controller agent
+(``slidewire.controller``) speaks the protocol through this module.
+
+Standard library only: the file works on its own, copied anywhere (``import wire``), as well as
+installed with the package.
 
 Usage as a library:
 
-    from slidewire_wire import decode, encode
+    from slidewire.wire import decode, encode
     kind, message = decode(payload_bytes)       # message is a dict
     payload = encode("Command", message)        # the one canonical encoding
     attachment = auth_tag(key, "slidewire/arm1/cmd", payload)   # where the robot has a key
 
-Usage as a tool: ``python3 slidewire_wire.py FILE...`` prints each file's message as JSON.
+Usage as a tool: ``python3 -m slidewire.wire FILE...`` (or ``python3 wire.py FILE...``) prints each file's message as JSON.
 """
 
 import hashlib

@@ -1,19 +1,24 @@
-"""The Python codec against the protocol's test vectors (../vectors/v4.json), which the Rust
-codec is checked against too (protocol/tests/vectors.rs runs this file).
+"""The Python codec (python/slidewire/wire.py) against the protocol's test vectors
+(protocol/vectors/v4.json), which the Rust codec is checked against too
+(protocol/tests/vectors.rs runs this file).
 
-Standard library only: ``python3 test_slidewire_wire.py`` or ``python3 -m pytest`` here.
+Standard library only, and the codec is loaded from its file, not from an installed package:
+``python3 test_wire.py`` works on a machine without the package (pytest collects it too).
 """
 
 import json
 import math
 import os
 import tempfile
+import importlib.util
 import unittest
 
-import slidewire_wire as wire
-
 HERE = os.path.dirname(os.path.abspath(__file__))
-with open(os.path.join(HERE, "..", "vectors", "v4.json")) as f:
+_spec = importlib.util.spec_from_file_location(
+    "slidewire_wire", os.path.join(HERE, "..", "slidewire", "wire.py"))
+wire = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(wire)
+with open(os.path.join(HERE, "..", "..", "protocol", "vectors", "v4.json")) as f:
     VECTORS = json.load(f)
 
 
