@@ -63,8 +63,8 @@ LOSS_BURST = 64
 MAX_ABS_TORQUE_NM = 1e6
 #: The most signals of its own a law may record.
 MAX_SIGNALS = 8
-#: A state queue between zenoh's callback and the law would add a thread wake-up per state: the
-#: callback answers, as the Rust agent's default ``--wait callback`` does.
+#: How often the main thread looks at the plant's liveliness and at runs to confirm (zenoh's
+#: callback answers the states, as the Rust agent's default ``--wait callback`` does).
 LIVELINESS_POLL_S = 0.1
 #: A run the plant did not confirm is not asked about again for this long.
 REFUSED_RUN_RETRY_S = 1.0
@@ -165,14 +165,30 @@ class _Law:
 ACTIVE, STANDBY = "active", "standby"
 
 
-@dataclass
 class Outgoing:
-    """A message to publish: on the command or the telemetry key, its payload and the
-    authentication tag to attach (``None`` without a key)."""
+    """A message to publish: on ``key`` (``"cmd"`` or ``"controller_telemetry"``), its
+    ``payload`` and the authentication tag to attach (``attachment``, ``None`` without a key).
 
-    key: str  # "cmd" or "controller_telemetry"
-    payload: bytes
-    attachment: Optional[bytes]
+    Telemetry is encoded when first read: the agent publishes the command first, so the
+    command never waits for its telemetry's encoding (the Rust agent hands telemetry to a
+    thread of its own for the same reason)."""
+
+    __slots__ = ("key", "_payload", "_make", "_seal")
+
+    def __init__(self, key: str, payload: Optional[bytes] = None, *,
+                 make: Optional[Callable[[], bytes]] = None,
+                 seal: Optional[Callable[[bytes], Optional[bytes]]] = None):
+        self.key, self._payload, self._make, self._seal = key, payload, make, seal
+
+    @property
+    def payload(self) -> bytes:
+        if self._payload is None:
+            self._payload = self._make()
+        return self._payload
+
+    @property
+    def attachment(self) -> Optional[bytes]:
+        return None if self._seal is None else self._seal(self.payload)
 
 
 @dataclass
@@ -408,9 +424,9 @@ class Responder:
                 "signals": [{"name": n, "value": v}
                             for n, v in zip(self.law.signal_names, signals)],
             }
-            payload = wire.encode("ControllerTelemetry", t)
-            out.append(Outgoing("controller_telemetry", payload,
-                                self._tag("controller_telemetry", payload)))
+            out.append(Outgoing(
+                "controller_telemetry", make=lambda: wire.encode("ControllerTelemetry", t),
+                seal=None if self.key is None else lambda p: self._tag("controller_telemetry", p)))
             self.counts.last_telemetry_k = s["k"]
             self.counts.telemetry_sent += 1
         return out
@@ -432,7 +448,8 @@ class Responder:
         payload = wire.encode("Command", cmd)
         self.counts.commands_sent += 1
         self.counts.last_command_k = cmd["k"]
-        return Outgoing("cmd", payload, self._tag("cmd", payload))
+        return Outgoing("cmd", payload, seal=None if self.key is None else
+                        lambda p: self._tag("cmd", p))
 
     def _resend_last(self, again: Optional[dict], recv_ns: int = 0) -> list[Outgoing]:
         """The command of the last state again, if active. ``again``: the state republished (the
@@ -703,6 +720,8 @@ class ControllerAgent:
                     guarded(lambda: self.responder.bound_controller_left(other))
 
         events: queue.Queue = queue.Queue()
+        # zenoh-python runs the callback on a Python thread of its own (answering on zenoh's
+        # receive thread instead, `indirect=False`, measured no faster: docs/python.md).
         _states = session.declare_subscriber(keys["state"], on_state)
         _controllers = session.liveliness().declare_subscriber(keys["alive_controllers"],
                                                                on_controller)
