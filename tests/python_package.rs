@@ -1,7 +1,7 @@
 //! The Python package (`python/`): its pytest suite, run against the workspace's own binaries.
 //!
 //! Needs the package installed in the interpreter [`common::needs::python`] names (`pip install
-//! './python[agent]' pytest pandas`); skips visibly without it, and fails under `SLIDEWIRE_REQUIRE=python` (CI,
+//! './python[agent]' pytest pandas distributed`); skips visibly without it, and fails under `SLIDEWIRE_REQUIRE=python` (CI,
 //! whose `.ci/run` installs it from the clone before the suite).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests may unwrap
@@ -13,20 +13,36 @@ use std::process::Command;
 
 use common::needs::{Piece, needs, python};
 
-/// Whether `python` imports the package, pytest, pandas (python/examples) and zenoh (the
-/// Python controller agent's tests against the Rust plant).
+/// Whether `python` imports the package, pytest, pandas and dask's `distributed`
+/// (python/examples) and zenoh (the Python controller agent's tests against the Rust plant).
 fn installed() -> bool {
     Command::new(python())
-        .args(["-c", "import slidewire, pytest, pandas, zenoh"])
+        .args(["-c", "import slidewire, pytest, pandas, zenoh, dask.distributed"])
         .output()
         .is_ok_and(|o| o.status.success())
 }
+
+include!("../python/source_hash.rs");
 
 #[test]
 fn the_python_package_passes_its_tests() {
     if !needs("the_python_package_passes_its_tests", Piece::Python, installed()) {
         return;
     }
+    // The installed package must be this tree's: else its tests would pass (or fail) for code
+    // that is not here.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tree = package_source_hash(root).map(|h| format!("{h:016x}")).expect("the tree is whole");
+    let out = Command::new(python())
+        .args(["-c", "import slidewire._core as c; print(c.__source_hash__)"])
+        .output()
+        .expect("python runs");
+    let installed = String::from_utf8_lossy(&out.stdout).trim().to_owned();
+    assert_eq!(
+        installed, tree,
+        "the installed slidewire package was built from other sources than this tree's: run \
+         `pip install './python[agent]'` again (with the python of SLIDEWIRE_PYTHON)"
+    );
     let slidewire = Path::new(env!("CARGO_BIN_EXE_slidewire"));
     // examples/pd-gravity's binary, built beside ours by the workspace's test build.
     let pd_gravity = slidewire.with_file_name("pd-gravity");

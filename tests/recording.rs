@@ -240,6 +240,62 @@ fn offline_runs_record_through_the_same_code() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// `python/examples/recording_into_pandas.py` (Rerun 0.36's dataframe API, run with the pinned
+/// SDK) reads a run's recording into a table of q, e, s, b̂, τ per sample that is the run: every
+/// sample once, in order, its IAE and final b̂ those of the run's `--json`.
+#[test]
+fn the_python_example_reads_a_recording_into_a_table_of_the_run() {
+    let dir = temp_dir("rec-table");
+    let (rrd, json, csv) = (dir.join("run.rrd"), dir.join("run.json"), dir.join("table.csv"));
+    let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(["simulate", "-c", "anfsmc-as", "--saturation", "50", "--duration", "2", "--rrd"])
+        .arg(&rrd)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let example = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("python/examples/recording_into_pandas.py");
+    let out = Command::new(python_bin().join("python"))
+        .arg(&example)
+        .arg(&rrd)
+        .arg("--csv")
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("2000 samples, 0..1999"));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "sample,t_s,q1,q2,e1,e2,s1,s2,b_hat0,b_hat1,b_hat2,tau1,tau2"
+    );
+    let rows: Vec<Vec<f64>> =
+        lines.map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 2000);
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[0], k as f64, "one row per sample, in order");
+        assert!(row.iter().all(|v| v.is_finite()), "sample {k}: {row:?}");
+        assert!(
+            row[11].abs() <= 50.0 && row[12].abs() <= 50.0,
+            "sample {k}: τ within the actuator"
+        );
+    }
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let run = &report["runs"][0];
+    for j in 0..2 {
+        let iae = rows.iter().map(|r| r[4 + j].abs()).sum::<f64>() / rows.len() as f64;
+        let reported = run["iae"][j].as_f64().unwrap();
+        assert!(close(iae, reported), "IAE{}: table {iae} vs report {reported}", j + 1);
+    }
+    for i in 0..3 {
+        assert_eq!(rows[1999][8 + i], run["final_b_hat"][i].as_f64().unwrap(), "b̂{i}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_robots_are_recorded_into_one_file_without_mixing() {
     let dir = temp_dir("rec-two");

@@ -65,7 +65,9 @@ MAX_ABS_TORQUE_NM = 1e6
 MAX_SIGNALS = 8
 #: How often the main thread looks at the plant's liveliness and at runs to confirm (zenoh's
 #: callback answers the states, as the Rust agent's default ``--wait callback`` does).
-LIVELINESS_POLL_S = 0.1
+LIVELINESS_POLL_S = 0.02
+#: How long to wait for the plant's command subscriber before answering anyway (Rust: the same).
+COMMAND_SUBSCRIBER_WAIT_S = 5.0
 #: A run the plant did not confirm is not asked about again for this long.
 REFUSED_RUN_RETRY_S = 1.0
 
@@ -134,12 +136,18 @@ class _Law:
         if len(self.signal_names) > MAX_SIGNALS:
             raise AgentError("%s.signal_names has %d names: at most %d"
                              % (self.name, len(self.signal_names), MAX_SIGNALS))
+        # They become entity paths of the recording: the dashboard refuses telemetry otherwise.
+        bad = [n for n in self.signal_names if not _core.is_signal_name(n)]
+        if bad or len(set(self.signal_names)) != len(self.signal_names):
+            raise AgentError(
+                "%s.signal_names %r: give at most %d distinct names of 1-32 letters, digits, "
+                "`_` or `-`" % (self.name, bad or self.signal_names, MAX_SIGNALS))
+        self.resets = callable(getattr(law, "reset", None))
         self._step = law.step
 
     def reset(self) -> None:
-        reset = getattr(self.object, "reset", None)
-        if callable(reset):
-            reset()
+        if self.resets:
+            self.object.reset()
 
     def step(self, t, q, qdot, q_d, qd_dot, qd_ddot):
         out = self._step(t, q, qdot, q_d, qd_dot, qd_ddot)
@@ -212,6 +220,8 @@ class Counts:
     states_rejected: int = 0
     commands_sent: int = 0
     telemetry_sent: int = 0
+    telemetry_dropped: int = 0
+    publish_failures: int = 0
     missed_before: int = field(default=0, repr=False)
 
 
@@ -268,6 +278,8 @@ class Responder:
         self.role = STANDBY if self.standby and self.role == STANDBY else ACTIVE
         self._begin(plan)
         waiting = self.pending if self.pending_run == plan.run_id else []
+        if not waiting:
+            self.counts.states_rejected += len(self.pending)  # of another run than this one
         self.pending, self.pending_run = [], None
         out: list[Outgoing] = []
         for state, recv_ns in waiting:
@@ -330,6 +342,8 @@ class Responder:
             return []
         if s["run_id"] != self.run_id:
             if self.pending_run != s["run_id"]:
+                # States of an earlier unconfirmed run are refused, not forgotten.
+                self.counts.states_rejected += len(self.pending)
                 self.pending, self.pending_run = [], s["run_id"]
                 log.info("robot %s: states of a new run %s: asking the plant", self.robot,
                          id_hex(s["run_id"]))
@@ -409,7 +423,7 @@ class Responder:
             self.counts.shadow_steps += 1
             return []
         out = [self._send(cmd)]
-        if self.telemetry:
+        if self.telemetry and all(v == v and abs(v) != float("inf") for v in signals):
             e = (q[0] - q_d[0], q[1] - q_d[1])
             edot = (qdot[0] - qd_dot[0], qdot[1] - qd_dot[1])
             t = {
@@ -428,7 +442,9 @@ class Responder:
                 "controller_telemetry", make=lambda: wire.encode("ControllerTelemetry", t),
                 seal=None if self.key is None else lambda p: self._tag("controller_telemetry", p)))
             self.counts.last_telemetry_k = s["k"]
-            self.counts.telemetry_sent += 1
+        elif self.telemetry:
+            # A non-finite signal: the dashboard would refuse the whole message.
+            self.counts.telemetry_dropped += 1
         return out
 
     def _command(self, answers: dict, tau, recv_ns: int) -> dict:
@@ -446,7 +462,6 @@ class Responder:
     def _send(self, cmd: dict) -> Outgoing:
         cmd["send_time_ns"] = self.clock()
         payload = wire.encode("Command", cmd)
-        self.counts.commands_sent += 1
         self.counts.last_command_k = cmd["k"]
         return Outgoing("cmd", payload, seal=None if self.key is None else
                         lambda p: self._tag("cmd", p))
@@ -535,6 +550,7 @@ class Responder:
             "last_command_k": c.last_command_k, "last_telemetry_k": c.last_telemetry_k,
             "states_received": c.states_received, "states_rejected": c.states_rejected,
             "commands_sent": c.commands_sent, "telemetry_sent": c.telemetry_sent,
+            "telemetry_dropped": c.telemetry_dropped, "publish_failures": c.publish_failures,
             "role": self.role,
         }
 
@@ -612,14 +628,35 @@ class ControllerAgent:
         return conf
 
     def _publish(self, out: list[Outgoing]) -> None:
+        """Publishes ``out`` in order; a failed publish is warned of (the first, then every
+        1000th) and counted, and the run goes on (as the Rust agent's)."""
+        counts = self.responder.counts
         for o in out:
-            pub = self._cmd_pub if o.key == "cmd" else self._telemetry_pub
-            pub.put(o.payload, attachment=o.attachment)
+            command = o.key == "cmd"
+            try:
+                payload = o.payload
+                (self._cmd_pub if command else self._telemetry_pub).put(
+                    payload, attachment=o.attachment)
+            except Exception as e:  # zenoh's ZError, or an encoding refusal of the telemetry
+                if command:
+                    counts.publish_failures += 1
+                    if _throttled(counts.publish_failures):
+                        log.warning("robot %s: %d command publish(es) failed so far: %s",
+                                    self.robot, counts.publish_failures, e)
+                else:
+                    counts.telemetry_dropped += 1
+                continue
+            if command:
+                counts.commands_sent += 1
+            else:
+                counts.telemetry_sent += 1
 
     def _fetch_plan(self, session) -> Optional[Any]:
         """The plant's run description, checked (and authenticated, with a key); ``None``
         when no plausible one answered."""
-        for reply in session.get(self.keys["info_plant"], timeout=0.5):
+        # Every queryable, no consolidation: a forger's reply must not hide the plant's.
+        for reply in session.get(self.keys["info_plant"], target=self._zenoh.QueryTarget.ALL,
+                                 consolidation=self._zenoh.ConsolidationMode.NONE, timeout=0.5):
             sample = reply.ok
             if sample is None:
                 continue
@@ -632,12 +669,15 @@ class ControllerAgent:
                 continue
             try:
                 return _core.RunPlan(payload, self.robot)
+            except _core.UnservableScenario as e:
+                raise AgentError("robot %s: the law %s cannot serve the plant's run: %s"
+                                 % (self.robot, self.law.name, e)) from None
             except ValueError as e:
                 log.warning("robot %s: ignoring the plant's run description: %s", self.robot, e)
         return None
 
     def run(self) -> dict:
-        zenoh = _import_zenoh()
+        zenoh = self._zenoh = _import_zenoh()
         try:
             session = zenoh.open(self._config(zenoh))
         except Exception as e:
@@ -653,7 +693,8 @@ class ControllerAgent:
         info = wire.encode("RunInfo", {
             "protocol_version": wire.PROTOCOL_VERSION, "robot": self.robot,
             "agent": "Controller", "run_id": 0, "instance_id": self.controller_id,
-            "scenario": None, "controller": self.law.name, "parameters_toml": "",
+            "scenario": None, "controller": self.law.name,
+            "parameters_toml": str(getattr(self.law.object, "parameters_toml", "")),
             "started_time_ns": started_ns,
             "software_version": "slidewire-python " + _core.__version__,
         })
@@ -677,6 +718,9 @@ class ControllerAgent:
                 time.sleep(0.05)
         if plan is None:
             return {}
+        if not self.law.resets:
+            log.warning("robot %s: the law %s has no reset(): a new run of the plant starts it "
+                        "with the memory of the last one", self.robot, self.law.name)
         log.info("robot %s: controller %s (%s, id %s) serving run %s: %s, T = %g s, limit %s",
                  self.robot, self.law.name, STANDBY if self.standby else "primary",
                  id_hex(self.controller_id), id_hex(plan.run_id), plan.mode, plan.period_s,
@@ -686,11 +730,13 @@ class ControllerAgent:
             priority=zenoh.Priority.REAL_TIME, express=True)
         self._telemetry_pub = session.declare_publisher(
             keys["controller_telemetry"], congestion_control=zenoh.CongestionControl.DROP)
-        # The plant's command subscriber must hear the first command.
-        while not _matching(self._cmd_pub):
-            if time.monotonic() >= deadline or self.stop.is_set():
-                raise AgentError("the plant of robot %s does not subscribe to %s"
-                                 % (self.robot, keys["cmd"]))
+        # The plant's command subscriber should hear the first command: wait for it a little.
+        matched_by = time.monotonic() + COMMAND_SUBSCRIBER_WAIT_S
+        while not _matching(self._cmd_pub) and not self.stop.is_set():
+            if time.monotonic() >= matched_by:
+                log.warning("robot %s: nobody subscribes to %s yet: answering anyway",
+                            self.robot, keys["cmd"])
+                break
             time.sleep(0.005)
         self.responder = Responder(
             self.law, robot=self.robot, controller_id=self.controller_id, plan=plan, keys=keys,
@@ -702,7 +748,10 @@ class ControllerAgent:
                 return
             try:
                 with self._lock:
-                    self._publish(work())
+                    out = work()
+                    self._publish([o for o in out if o.key == "cmd"])
+                # Telemetry after the lock: the next state never waits for it.
+                self._publish([o for o in out if o.key != "cmd"])
             except BaseException as e:  # the law's own error ends the run, raised from run()
                 self._failure = e
                 self.stop.set()
@@ -799,8 +848,12 @@ class ControllerAgent:
         elif plan is not None:
             log.info("robot %s: new run %s: scenario re-read, law reset to its initial state",
                      self.robot, id_hex(plan.run_id))
-            with self._lock:
-                self._publish(self.responder.start_run(plan))
+            try:
+                with self._lock:
+                    self._publish(self.responder.start_run(plan))
+            except Exception as e:  # the law's, replaying the new run's waiting states
+                self._failure = e
+                self.stop.set()
         elif expected is not None:
             why = "no plant run description answered"
         if why is not None:
@@ -823,6 +876,13 @@ def _json_list(items) -> str:
 
 
 # --- the command line --------------------------------------------------------------------------
+
+
+def _states_arg(text: str) -> int:
+    n = int(text)
+    if not 1 <= n <= 100_000:
+        raise argparse.ArgumentTypeError("%d: give 1 to 100000 states" % n)
+    return n
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -852,7 +912,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--standby", action="store_true",
                    help="hot standby: shadow commands, publish nothing until the active "
                         "controller is gone, then take over")
-    p.add_argument("--takeover-after", type=int, default=5, metavar="STATES",
+    p.add_argument("--takeover-after", type=_states_arg, default=5, metavar="STATES",
                    help="standby started alone: take over after this many states with nobody "
                         "bound (default 5)")
     p.add_argument("--wait-for-plant", type=float, default=30.0, metavar="SECONDS",
@@ -889,6 +949,9 @@ def main(argv: Optional[list[str]] = None) -> int:
             return 130
     except (AgentError, ValueError) as e:
         log.error("%s", e)
+        return 1
+    except Exception:  # the law's own: its traceback is what the user needs
+        log.exception("the law raised; the controller stopped")
         return 1
     return 0
 

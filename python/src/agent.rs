@@ -9,6 +9,7 @@
 
 use std::path::PathBuf;
 
+use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
@@ -17,6 +18,14 @@ use slidewire_protocol::keys::Keys;
 use slidewire_protocol::plausible::{check_run_info, check_state as state_check};
 use slidewire_protocol::sequence::{Arrival, Sequence as Stream};
 use slidewire_protocol::{AgentKind, AuthKey, LoopMode, RunInfo, StateSample, decode};
+
+create_exception!(
+    slidewire._core,
+    UnservableScenario,
+    PyValueError,
+    "An authentic, plausible plant run description whose scenario cannot be run (the Rust \
+     controller exits on it too): not a scenario, or contradicting the description's fields."
+);
 
 /// A run a plant described (`…/info/plant`), checked as the Rust controller checks it: what a
 /// controller needs to serve it.
@@ -44,7 +53,8 @@ pub(crate) struct RunPlan {
 impl RunPlan {
     /// The run of `payload`, an encoded `RunInfo` the plant of `robot` answered (authenticated
     /// by the caller where the robot has a key). Raises `ValueError` with the reason when it is
-    /// not a plausible plant run description or its scenario cannot be run.
+    /// not a plausible plant run description, [`UnservableScenario`] (a `ValueError`) when its
+    /// scenario cannot be run.
     #[new]
     fn new(payload: &[u8], robot: &str) -> PyResult<Self> {
         let refuse = |why: String| PyValueError::new_err(why);
@@ -61,8 +71,9 @@ impl RunPlan {
             q0_rad: s.q0_rad,
             qdot0_rad_s: s.qdot0_rad_s,
         };
-        let scenario = Scenario::described(&s.scenario_toml, &plant)
-            .map_err(|e| refuse(format!("the plant's scenario cannot be served: {e}")))?;
+        let scenario = Scenario::described(&s.scenario_toml, &plant).map_err(|e| {
+            UnservableScenario::new_err(format!("the plant's scenario cannot be served: {e}"))
+        })?;
         let n = (s.duration_s / s.control_period_s).round();
         Ok(Self {
             run_id: info.run_id,
@@ -199,6 +210,13 @@ pub(crate) fn keys(
     ])
 }
 
+/// Whether `name` may name a law's signal (1 to 32 bytes of `[A-Za-z0-9_-]`: it becomes an
+/// entity path of the recording; `protocol::plausible::is_signal_name`).
+#[pyfunction]
+pub(crate) fn is_signal_name(name: &str) -> bool {
+    slidewire_protocol::plausible::is_signal_name(name)
+}
+
 /// The `controller_id` of a controller's liveliness key (`…/alive/controller/<16 hex>`), or
 /// `None` when `key` is not one.
 #[pyfunction]
@@ -211,6 +229,8 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller_id_of, m)?)?;
     m.add_class::<RunPlan>()?;
     m.add_class::<Sequence>()?;
+    m.add("UnservableScenario", m.py().get_type::<UnservableScenario>())?;
+    m.add_function(wrap_pyfunction!(is_signal_name, m)?)?;
     m.add_function(wrap_pyfunction!(check_state, m)?)?;
     m.add_function(wrap_pyfunction!(check_motion, m)?)?;
     m.add_function(wrap_pyfunction!(load_auth_key, m)?)?;

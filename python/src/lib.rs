@@ -494,6 +494,8 @@ fn scenario(duration: Option<f64>, scenario: Option<PathBuf>) -> PyResult<String
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // What it was built from (python/source_hash.rs): the suite refuses a stale install.
+    m.add("__source_hash__", env!("SLIDEWIRE_SOURCE_HASH"))?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(laws, m)?)?;
     m.add_function(wrap_pyfunction!(scenario, m)?)?;

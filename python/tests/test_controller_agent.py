@@ -195,6 +195,56 @@ def test_an_active_controller_stands_down_when_the_plant_binds_another():
     assert r.counts.stand_downs == 1
 
 
+def test_states_waiting_for_a_run_that_never_starts_are_refused_not_forgotten():
+    r = responder()
+    r.on_state(state(0), None, 0)
+    r.on_state(state(0, run_id=0x111), None, 1)
+    r.on_state(state(1, run_id=0x111), None, 2)
+    assert r.counts.states_rejected == 0 and r.pending_run == 0x111
+    r.on_state(state(0, run_id=0x222), None, 3)
+    assert r.counts.states_rejected == 2 and r.pending_run == 0x222
+    assert commands(r.start_run(_core.RunPlan(run_info(run_id=0x333), "arm1"))) == []
+    assert r.counts.states_rejected == 3 and r.pending_run is None
+
+
+class Signals:
+    name = "signals"
+    signal_names = ["gain", "ratio"]
+
+    def __init__(self, values):
+        self.values = values
+
+    def step(self, t, q, qdot, q_d, qd_dot, qd_ddot):
+        return (0.0, 0.0), self.values
+
+
+def test_a_laws_signals_are_checked_as_the_dashboard_checks_them():
+    out = responder(Signals([1.0, 2.0])).on_state(state(0), None, 0)
+    (t,) = [wire.decode(o.payload)[1] for o in out if o.key == "controller_telemetry"]
+    assert t["signals"] == [{"name": "gain", "value": 1.0}, {"name": "ratio", "value": 2.0}]
+    # A non-finite value: the command goes out, the telemetry (which would be refused) does not.
+    r = responder(Signals([1.0, float("nan")]))
+    assert [o.key for o in r.on_state(state(0), None, 0)] == ["cmd"]
+    assert r.counts.telemetry_dropped == 1
+    for names in (["a b"], ["x" * 33], ["same", "same"], [""]):
+        law = Signals([0.0] * len(names))
+        law.signal_names = names
+        with pytest.raises(Exception, match="signal_names"):
+            responder(law)
+
+
+def test_a_scenario_the_agent_cannot_serve_is_told_apart_from_an_implausible_description():
+    info = wire.decode(run_info())[1]
+    info["scenario"]["scenario_toml"] = "not = [a scenario"
+    with pytest.raises(_core.UnservableScenario, match="cannot be served"):
+        _core.RunPlan(wire.encode("RunInfo", info), "arm1")
+    with pytest.raises(ValueError, match="implausible") as caught:
+        _core.RunPlan(run_info(run_id=0), "arm1")
+    assert not isinstance(caught.value, _core.UnservableScenario)
+    with pytest.raises(ValueError, match="robot"):
+        _core.RunPlan(run_info(), "arm2")
+
+
 def test_a_law_is_loaded_from_module_colon_name():
     sys.path.insert(0, HERE)
     assert isinstance(load_law("laws:PdGravity"), PdGravity)
@@ -303,28 +353,38 @@ def test_authenticated_both_ways_with_the_rust_plant(tmp_path):
 
 
 def test_a_python_standby_takes_over_from_a_rust_controller_that_dies(tmp_path):
+    # Real time: the run lasts its 10 s whenever the standby joins. The standby takes over only
+    # when the plant releases the controller it followed or that one's token vanishes (never
+    # for "nobody bound for a while": --takeover-after is out of reach).
     binary = slidewire_bin()
     port = free_port()
-    p, trace, report = plant(binary, port, tmp_path, duration=30.0)
+    trace, report = tmp_path / "trace.csv", tmp_path / "plant.json"
+    p = subprocess.Popen(
+        [binary, "plant", "--realtime", "--listen", f"tcp/127.0.0.1:{port}", "--duration", "10",
+         "--wait-for-controller", "60s", "--trace", str(trace), "--json", str(report)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rust = subprocess.Popen(
         [binary, "controller", "-c", "anfsmc", "--connect", f"tcp/127.0.0.1:{port}"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    agent = ControllerAgent(PdGravity(), connect=(f"tcp/127.0.0.1:{port}",), standby=True)
+    agent = ControllerAgent(PdGravity(), connect=(f"tcp/127.0.0.1:{port}",), standby=True,
+                            takeover_after=100_000)
     result = {}
     thread = threading.Thread(target=lambda: result.update(agent.run()), daemon=True)
     thread.start()
     # Wait (bounded) until the standby follows the Rust controller, then kill that one.
-    deadline = time.monotonic() + 120
-    while not (agent.responder and agent.responder.counts.shadow_steps >= 500):
-        assert time.monotonic() < deadline and thread.is_alive(), "the standby never followed"
+    deadline = time.monotonic() + 60
+    while not (agent.responder and agent.responder.followed and
+               agent.responder.counts.shadow_steps >= 200):
+        assert thread.is_alive(), f"the standby ended early: {result}"
+        assert time.monotonic() < deadline, "the standby never followed the Rust controller"
         time.sleep(0.01)
     rust.kill()
     rust.communicate()
-    thread.join(timeout=300)
+    thread.join(timeout=120)
     assert not thread.is_alive(), "the Python agent did not end with the plant's run"
     finish(p, "the plant")
-    assert result["takeovers"] == 1 and result["commands_sent"] > 0
+    assert result["takeovers"] == 1 and result["commands_sent"] > 0, result
     t = read_trace(trace)
-    ours = t["from"][-1]
-    assert ours == result["controller_id"], "the run ends on the Python controller's commands"
-    assert t["from"][0] != ours, "it began on the Rust controller's"
+    ours = result["controller_id"]
+    assert t["from"][-1] == ours, "the run ends on the Python controller's commands"
+    assert ours not in t["from"][:100], "it began on the Rust controller's"

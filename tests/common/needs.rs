@@ -18,7 +18,7 @@ pub enum Piece {
     /// The `zenohd` 1.10.2 router on `PATH`.
     Zenohd,
     /// The `slidewire` Python package with its agent's Zenoh (`pip install "./python[agent]"`),
-    /// pytest and pandas, in the interpreter
+    /// pytest, pandas and dask's `distributed` (python/examples), in the interpreter
     /// [`python`] names.
     Python,
 }
@@ -41,8 +41,8 @@ impl Piece {
             Self::Root => "run the tests as root with iproute2 (`ip netns`), as CI does",
             Self::Zenohd => "`cargo install zenohd --version 1.10.2 --locked`",
             Self::Python => {
-                "`python3 -m pip install './python[agent]' pytest pandas` (in a venv: set \
-                 SLIDEWIRE_PYTHON to its python), as .ci/run does"
+                "`python3 -m pip install './python[agent]' pytest pandas distributed` (in a venv: \
+                 set SLIDEWIRE_PYTHON to its python), as .ci/run does"
             }
         }
     }

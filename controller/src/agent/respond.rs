@@ -569,6 +569,8 @@ impl Responder {
         }
         if state.run_id != self.run_id {
             if self.pending_run != Some(state.run_id) {
+                // States of an earlier unconfirmed run are refused, not forgotten.
+                self.counts.rejected += self.pending.len() as u64;
                 self.pending.clear();
                 self.pending_run = Some(state.run_id);
                 info!(robot = %self.robot, "states of a new run {}: asking the plant", id_hex(state.run_id));
@@ -888,6 +890,9 @@ impl Responder {
         let waiting: Vec<_> = if self.pending_run == Some(run_id) {
             self.pending.drain(..).collect()
         } else {
+            // States waiting for another run than the one starting: refused.
+            self.counts.rejected += self.pending.len() as u64;
+            self.pending.clear();
             Vec::new()
         };
         self.pending_run = None;
@@ -1044,6 +1049,34 @@ mod tests {
         // An older state is refused.
         r.on_state(&state(2, ME), 100);
         assert_eq!((sent.commands().len(), r.counts.rejected), (6, 1));
+    }
+
+    /// State `k` of run `run`.
+    fn state_of(run: u64, k: u64) -> Vec<u8> {
+        let mut s: StateSample = decode(&state(k, 0)).unwrap();
+        s.run_id = run;
+        encode(&s).unwrap()
+    }
+
+    #[test]
+    fn states_waiting_for_a_run_that_never_starts_are_refused_not_forgotten() {
+        let (mut r, sent) = responder(ME, false);
+        r.on_state(&state(0, 0), 10);
+        // Two states of an unconfirmed run, then one of another: the first two are refused.
+        r.on_state(&state_of(0x111, 0), 20);
+        r.on_state(&state_of(0x111, 1), 21);
+        assert_eq!((r.pending_run(), r.counts.rejected), (Some(0x111), 0));
+        r.on_state(&state_of(0x222, 0), 22);
+        assert_eq!((r.pending_run(), r.counts.rejected), (Some(0x222), 2));
+        // A third run starts, not the one waiting: its state is refused too.
+        let config = ControllerAgentConfig::new(
+            Keys::new("slidewire", "arm1").unwrap(),
+            ControllerKind::AnfsmcAs.law(),
+        );
+        let served = super::super::serve(&config, &scenario()).unwrap();
+        r.start_run(0x333, served, &scenario(), None);
+        assert_eq!((r.pending_run(), r.counts.rejected), (None, 3));
+        assert_eq!(sent.commands().len(), 1, "nothing of the waiting states was answered");
     }
 
     #[test]
