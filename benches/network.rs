@@ -359,10 +359,10 @@ fn proc_stat(pid: u32) -> Option<(f64, u64)> {
 /// telemetry (taken from an offline ANFSMC run, with the robot's id and increasing `k`).
 /// Prints its endpoint, waits for a dashboard, runs, prints `done`.
 fn run_load(robots: usize, seconds: u64) {
-    use slidewire::harness::recording::sample_messages;
     use slidewire::sim::scenario::Scenario;
     use slidewire::sim::studies::{RunSpec, run_offline};
     use slidewire_controller::{ControllerKind, ParamSet};
+    use slidewire_dashboard::offline::sample_messages;
     use slidewire_protocol::{Command, Keys, encode};
     let session = zenoh_session(&SessionOptions::listening("tcp/127.0.0.1:0"));
     println!("listening on {}", session.info().locators().wait()[0]);

@@ -17,6 +17,8 @@ const PACKAGE_SOURCES: &[&str] = &[
     "sim/Cargo.toml",
     "sweep/src",
     "sweep/Cargo.toml",
+    "dashboard/src",
+    "dashboard/Cargo.toml",
     "python/src",
     "python/Cargo.toml",
     "python/slidewire",

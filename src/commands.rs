@@ -9,7 +9,7 @@ use anyhow::Context as _;
 use slidewire_controller::{Law, ParamSet, Registry};
 use slidewire_plant::PlantEntry;
 
-use slidewire_harness::recording::write_offline_rrd;
+use slidewire_dashboard::offline::write_offline_rrd;
 use slidewire_sim::load::{load_delay_trace, load_params, load_scenario};
 use slidewire_sim::offline::CommandPath;
 use slidewire_sim::plots::write_figures;

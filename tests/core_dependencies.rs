@@ -111,18 +111,33 @@ fn network_in(deps: &[String]) -> Vec<&String> {
 
 #[test]
 fn the_offline_crates_build_without_zenoh_or_rerun() {
-    // The offline loop, metrics and studies (and the Python extension of them) and the lockstep
-    // sweep bring no middleware; the link emulator is TCP and tokio only.
-    for package in ["slidewire-sim", "slidewire-sweep", "slidewire-link", "slidewire-python"] {
+    // The offline loop, metrics and studies and the lockstep sweep bring no middleware; the
+    // link emulator is TCP and tokio only.
+    for package in ["slidewire-sim", "slidewire-sweep", "slidewire-link"] {
         let deps = dependencies(package, &[]);
         assert!(deps.iter().any(|d| d == "slidewire-protocol"), "{package}: read {deps:?}");
         assert_eq!(network_in(&deps), Vec::<&String>::new(), "{package}");
     }
     // No async runtime in the offline crates: they run on rayon's threads.
-    for package in ["slidewire-sim", "slidewire-sweep", "slidewire-python"] {
+    for package in ["slidewire-sim", "slidewire-sweep"] {
         let deps = dependencies(package, &[]);
         assert!(!deps.iter().any(|d| d == "tokio"), "{package}: {deps:?}");
     }
+}
+
+#[test]
+fn the_recorder_and_the_python_extension_build_without_zenoh() {
+    // The dashboard without its agent is the recorder (rerun) and nothing of the network's;
+    // the Python extension links it for simulate(rrd=…), and its controller agent is
+    // eclipse-zenoh's, in Python: no zenoh of ours in the extension.
+    let recorder = dependencies("slidewire-dashboard", &[]);
+    assert!(recorder.iter().any(|d| d == "rerun"), "{recorder:?}");
+    let python = dependencies("slidewire-python", &[]);
+    assert!(python.iter().any(|d| d == "slidewire-dashboard"), "read {python:?}");
+    assert!(!python.iter().any(|d| d == "zenoh" || d.starts_with("zenoh-")), "{python:?}");
+    assert!(!recorder.iter().any(|d| d == "zenoh" || d.starts_with("zenoh-")), "{recorder:?}");
+    let with_agent = dependencies("slidewire-dashboard", &["agent"]);
+    assert!(with_agent.iter().any(|d| d == "zenoh"), "the agent feature brings zenoh in");
 }
 
 #[test]

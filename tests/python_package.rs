@@ -24,13 +24,12 @@ fn installed() -> bool {
 
 include!("../python/source_hash.rs");
 
-#[test]
-fn the_python_package_passes_its_tests() {
-    if !needs("the_python_package_passes_its_tests", Piece::Python, installed()) {
-        return;
+/// Whether the package is there (else the test skips, visibly); panics when it is installed
+/// from other sources than this tree's: its tests would pass (or fail) for code that is not here.
+fn ready(test: &str) -> bool {
+    if !needs(test, Piece::Python, installed()) {
+        return false;
     }
-    // The installed package must be this tree's: else its tests would pass (or fail) for code
-    // that is not here.
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let tree = package_source_hash(root).map(|h| format!("{h:016x}")).expect("the tree is whole");
     let out = Command::new(python())
@@ -43,6 +42,14 @@ fn the_python_package_passes_its_tests() {
         "the installed slidewire package was built from other sources than this tree's: run \
          `pip install './python[agent]'` again (with the python of SLIDEWIRE_PYTHON)"
     );
+    true
+}
+
+#[test]
+fn the_python_package_passes_its_tests() {
+    if !ready("the_python_package_passes_its_tests") {
+        return;
+    }
     let slidewire = Path::new(env!("CARGO_BIN_EXE_slidewire"));
     // examples/pd-gravity's binary, built beside ours by the workspace's test build.
     let pd_gravity = slidewire.with_file_name("pd-gravity");
@@ -61,4 +68,30 @@ fn the_python_package_passes_its_tests() {
     // Every test ran: none skipped for a missing binary.
     assert!(!text.contains("skipped"), "pytest skipped tests:\n{text}");
     assert!(text.contains(" passed"), "{text}");
+}
+
+/// `slidewire.simulate(rrd=…)` writes the recording `slidewire simulate --rrd` writes: the same
+/// entities, rows, properties and the metrics they imply, read with Rerun's own reader.
+#[test]
+fn simulate_writes_the_clis_recording() {
+    if !ready("simulate_writes_the_clis_recording") {
+        return;
+    }
+    let dir = common::temp_dir("py-rrd");
+    let (cli, py) = (dir.join("cli.rrd"), dir.join("py.rrd"));
+    let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(["simulate", "-c", "anfsmc-as", "--saturation", "50", "--duration", "2", "--rrd"])
+        .arg(&cli)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let script = "import sys, slidewire; \
+                  slidewire.simulate('anfsmc-as', saturation=50.0, duration=2.0, rrd=sys.argv[1])";
+    let out = Command::new(python()).args(["-c", script]).arg(&py).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (theirs, ours) =
+        (common::inspect(&cli, &["anfsmc_as"]), common::inspect(&py, &["anfsmc_as"]));
+    assert_eq!(theirs["entities"]["/anfsmc_as/joints/e"]["rows"], 2000, "{theirs}");
+    assert_eq!(ours, theirs);
+    let _ = std::fs::remove_dir_all(dir);
 }

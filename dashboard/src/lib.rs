@@ -4,14 +4,18 @@
 //! |---|---|
 //! | [`recorder`] | protocol messages → Rerun entities (the entity list is documented there) |
 //! | [`blueprint`] | the default layout and series styles |
-//! | [`agent`] | the dashboard agent: Zenoh subscriptions → recorder, flushing, accounting |
+//! | [`offline`] | offline runs (`slidewire simulate --rrd`, the Python package) through the same recorder |
+//! | [`agent`] | the dashboard agent: Zenoh subscriptions → recorder, flushing, accounting (feature `agent`) |
 //!
 //! This is the only crate that uses `rerun`.
 
+#[cfg(feature = "agent")]
 pub mod agent;
 pub mod blueprint;
+pub mod offline;
 pub mod recorder;
 
+#[cfg(feature = "agent")]
 pub use agent::{DashboardConfig, DashboardControl, DashboardReport, run_dashboard};
 pub use recorder::{Output, Recorder, RobotAccounting};
 

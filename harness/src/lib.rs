@@ -6,9 +6,7 @@
 //! | [`session`] | opening Zenoh sessions, signals, an agent's loop on its own thread, asking a controller its law |
 //! | [`pair`] | a plant and a controller on loopback (optionally through the link emulator), a dashboard beside them |
 //! | [`sink`] | streamed metrics, CSV trace and torque digest of a networked run |
-//! | [`recording`] | Rerun recordings of offline runs, through the dashboard's recorder |
 
 pub mod pair;
-pub mod recording;
 pub mod session;
 pub mod sink;

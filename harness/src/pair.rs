@@ -280,7 +280,7 @@ pub fn agent_configs(
     plant.nominal = scenario.nominal;
     plant.mode = mode;
     plant.safe_torque = scenario.safe_torque;
-    plant.details_json = crate::recording::scenario_details(scenario);
+    plant.details_json = slidewire_dashboard::offline::scenario_details(scenario);
     plant.scenario_toml = scenario.to_toml_string();
     let mut controller = ControllerAgentConfig::new(keys.clone(), law);
     controller.params = params;

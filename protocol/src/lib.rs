@@ -35,3 +35,11 @@ pub use messages::{
 pub use wire::{
     DecodeError, MessageKind, PROTOCOL_VERSION, WireMessage, decode, encode, encode_into,
 };
+
+/// Nanoseconds since the Unix epoch on this host's clock: the timestamps of the protocol
+/// (`*_time_ns`). Saturates at `u64::MAX`, and reads 0 before 1970.
+pub fn now_unix_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
+}

@@ -130,6 +130,7 @@ def simulate(
     scenario: str | os.PathLike[str] | None = None,
     params: str | os.PathLike[str] | None = None,
     json: str | os.PathLike[str] | None = None,
+    rrd: str | os.PathLike[str] | None = None,
 ) -> Run:
     """Runs ``law`` offline on the paper's scenario (Section 4), or on ``scenario`` (a TOML
     file, as ``slidewire scenario`` writes), as ``slidewire simulate`` does.
@@ -139,7 +140,9 @@ def simulate(
     (eq. 3) over the scenario's (``None``: the scenario's, ideal by default). ``delay_samples``:
     the command reaches the actuator that many control periods late. ``params``: a ``--params``
     TOML file of the built-in laws' parameters (Tables 1–2 by default). ``json``: also write
-    the report to this file, byte for byte as ``slidewire simulate --json`` does.
+    the report to this file, byte for byte as ``slidewire simulate --json`` does. ``rrd``: also
+    write a Rerun recording of the run, as ``slidewire simulate --rrd`` does (the dashboard's
+    entities; open it with ``rerun FILE``).
 
     Raises ``ValueError`` for bad arguments or files, and whatever the law's ``step`` raised (the
     run stops at that sample).
@@ -152,6 +155,7 @@ def simulate(
         scenario=None if scenario is None else os.fspath(scenario),
         params=None if params is None else os.fspath(params),
         json=None if json is None else os.fspath(json),
+        rrd=None if rrd is None else os.fspath(rrd),
     )
     arrays = {name: _column(raw, width) for name, (raw, width) in columns.items()}
     own = arrays.pop("signals", None)

@@ -14,6 +14,7 @@ def simulate(
     scenario: str | None = None,
     params: str | None = None,
     json: str | None = None,
+    rrd: str | None = None,
 ) -> tuple[dict[str, tuple[bytes, int]], str, list[str]]: ...
 def scenario(*, duration: float | None = None, scenario: str | None = None) -> str: ...
 def sweep(

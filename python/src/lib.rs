@@ -3,7 +3,8 @@
 //! numpy arrays).
 //!
 //! What crosses into Python is plain data: names, floats, `bytes` of little-endian `f64`
-//! columns and the run's report as JSON text. No zenoh, tokio or rerun is linked in.
+//! columns and the run's report as JSON text. No zenoh is linked in; rerun only for
+//! `simulate(rrd=…)`, through the dashboard's recorder (`slidewire_dashboard::offline`).
 //!
 //! A law written in Python runs through the same closed loop as the paper's
 //! ([`slidewire_sim::offline::run_closed_loop_with`], via
@@ -24,11 +25,12 @@ use slidewire_controller::{
     ControlOutput, Controller, JointState, Law, LawSetup, LawSpec, ParamSet, ReferenceSample,
     Registry,
 };
+use slidewire_dashboard::offline::write_offline_rrd;
 use slidewire_plant::{PlantEntry, Vec2};
 use slidewire_protocol::inject::parse_span;
 use slidewire_sim::load::{load_params, load_scenario};
 use slidewire_sim::offline::{CommandPath, LoopSample};
-use slidewire_sim::studies::{RunSpec, run_offline_with};
+use slidewire_sim::studies::{RunResult, RunSpec, run_offline_with};
 use slidewire_sweep::grid::{List, Loss, Misses, SpanList};
 use slidewire_sweep::report::{Report, ReportCommand, RunEntry};
 use slidewire_sweep::{SweepOptions, SweepRun, run_sweep};
@@ -328,7 +330,7 @@ impl Columns {
 /// `columns` maps each signal to `(bytes of f64 little-endian, width)`. See the Python
 /// `slidewire.simulate` for the arguments.
 #[pyfunction]
-#[pyo3(signature = (law, *, duration=None, saturation=None, delay_samples=0, scenario=None, params=None, json=None))]
+#[pyo3(signature = (law, *, duration=None, saturation=None, delay_samples=0, scenario=None, params=None, json=None, rrd=None))]
 #[allow(clippy::too_many_arguments)] // the CLI's options, one keyword each
 fn simulate<'py>(
     py: Python<'py>,
@@ -339,6 +341,7 @@ fn simulate<'py>(
     scenario: Option<PathBuf>,
     params: Option<PathBuf>,
     json: Option<PathBuf>,
+    rrd: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let failure: Failure = Arc::default();
     let mut registry = Registry::paper();
@@ -351,7 +354,12 @@ fn simulate<'py>(
         .on(PlantEntry::simulated_arm());
     let path = CommandPath::delay(delay_samples);
     let mut columns: Option<Columns> = None;
+    // The samples, kept only for a recording.
+    let mut trace: Vec<LoopSample> = Vec::new();
     let mut on_sample = |s: &LoopSample| {
+        if rrd.is_some() {
+            trace.push(*s);
+        }
         let cols = columns.get_or_insert_with(|| {
             Columns::new(
                 s.control.signals.as_slice().len(),
@@ -382,6 +390,11 @@ fn simulate<'py>(
         vec![RunEntry::from(&report)],
     );
     let text = write_report(&document, json.as_deref())?;
+    if let Some(path) = &rrd {
+        let run = RunResult { report: report.clone(), trace };
+        write_offline_rrd(path, std::slice::from_ref(&run), &scenario, &params, &registry)
+            .map_err(|e| pyo3::exceptions::PyOSError::new_err(format!("{e:#}")))?;
+    }
     let dict = PyDict::new(py);
     if let Some(cols) = columns {
         for ((name, width), data) in cols.names.iter().zip(&cols.data) {

@@ -68,6 +68,7 @@ use slidewire_controller::Registry;
 pub use accounting::{RobotAccounting, StreamCount, accounting_text};
 pub use arm::{DEFAULT_LINKS_M, arm_points};
 pub use output::Output;
+#[cfg(feature = "agent")]
 pub(crate) use run_info::agent_name;
 
 use crate::blueprint::{self, Framing};
@@ -256,5 +257,5 @@ impl Recorder {
 
 /// Now, ns since the Unix epoch (saturating).
 fn now_ns() -> i64 {
-    i64::try_from(slidewire_protocol::session::now_unix_ns()).unwrap_or(i64::MAX)
+    i64::try_from(slidewire_protocol::now_unix_ns()).unwrap_or(i64::MAX)
 }

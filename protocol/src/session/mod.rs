@@ -198,13 +198,7 @@ pub fn attachment_of(sample: &zenoh::sample::Sample) -> Option<std::borrow::Cow<
     sample.attachment().map(zenoh::bytes::ZBytes::to_bytes)
 }
 
-/// Nanoseconds since the Unix epoch on this host's clock: the timestamps of the protocol
-/// (`*_time_ns`). Saturates at `u64::MAX`, and reads 0 before 1970.
-pub fn now_unix_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos().min(u128::from(u64::MAX)) as u64)
-}
+pub use crate::now_unix_ns;
 
 /// Answers queries on `key` with `info` (a late joiner's `get` of the run description), tagged
 /// with `auth` (the robot's key) if given.

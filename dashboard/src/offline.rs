@@ -4,9 +4,9 @@
 
 use std::path::Path;
 
+use crate::{Output, Recorder};
 use anyhow::Context as _;
 use slidewire_controller::{ParamSet, Reference, Registry};
-use slidewire_dashboard::{Output, Recorder};
 use slidewire_protocol::messages::ScenarioInfo;
 use slidewire_protocol::{
     AgentKind, ControllerTelemetry, LoopMode, PROTOCOL_VERSION, PlantTelemetry, RejectCounts,
