@@ -89,9 +89,17 @@ fn simulate_writes_the_clis_recording() {
                   slidewire.simulate('anfsmc-as', saturation=50.0, duration=2.0, rrd=sys.argv[1])";
     let out = Command::new(python()).args(["-c", script]).arg(&py).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let (theirs, ours) =
-        (common::inspect(&cli, &["anfsmc_as"]), common::inspect(&py, &["anfsmc_as"]));
+    // A file's blueprints come in no fixed order: compare their layouts as a set.
+    let read = |rrd: &Path| {
+        let mut seen = common::inspect(rrd, &["anfsmc_as"]);
+        if let Some(layouts) = seen["layouts"].as_array_mut() {
+            layouts.sort_by_key(ToString::to_string);
+        }
+        seen
+    };
+    let (theirs, ours) = (read(&cli), read(&py));
     assert_eq!(theirs["entities"]["/anfsmc_as/joints/e"]["rows"], 2000, "{theirs}");
+    assert_eq!(theirs["layouts"].as_array().map(Vec::len), Some(2), "{theirs}");
     assert_eq!(ours, theirs);
     let _ = std::fs::remove_dir_all(dir);
 }
