@@ -26,6 +26,19 @@ fn rerun_cli(args: &[&str]) -> std::process::Output {
     Command::new(python_bin().join("rerun")).args(args).output().unwrap()
 }
 
+/// Runs `slidewire ARGS --rrd RRD --json JSON`, which must succeed.
+fn slidewire_writes(args: &[&str], rrd: &std::path::Path, json: &std::path::Path) {
+    let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(args)
+        .arg("--rrd")
+        .arg(rrd)
+        .arg("--json")
+        .arg(json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-12)
 }
@@ -202,14 +215,7 @@ fn offline_runs_record_through_the_same_code() {
     let dir = temp_dir("rec-offline");
     let rrd = dir.join("compare.rrd");
     let json = dir.join("compare.json");
-    let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
-        .args(["compare", "--duration", "2", "--rrd"])
-        .arg(&rrd)
-        .arg("--json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    slidewire_writes(&["compare", "--duration", "2"], &rrd, &json);
     assert!(rerun_cli(&["rrd", "verify", rrd.to_str().unwrap()]).status.success());
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let names: Vec<&str> =
@@ -247,14 +253,8 @@ fn offline_runs_record_through_the_same_code() {
 fn the_python_example_reads_a_recording_into_a_table_of_the_run() {
     let dir = temp_dir("rec-table");
     let (rrd, json, csv) = (dir.join("run.rrd"), dir.join("run.json"), dir.join("table.csv"));
-    let out = Command::new(env!("CARGO_BIN_EXE_slidewire"))
-        .args(["simulate", "-c", "anfsmc-as", "--saturation", "50", "--duration", "2", "--rrd"])
-        .arg(&rrd)
-        .arg("--json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let args = ["simulate", "-c", "anfsmc-as", "--saturation", "50", "--duration", "2"];
+    slidewire_writes(&args, &rrd, &json);
     let example = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("python/examples/recording_into_pandas.py");
     let out = Command::new(python_bin().join("python"))

@@ -312,6 +312,16 @@ pub struct ScenarioInfo {
     pub scenario_toml: String,
 }
 
+impl ScenarioInfo {
+    /// The run's samples, `round(duration_s / control_period_s)` (`u64::MAX` when that is not a
+    /// number: no state's `k` is then beyond the run). What a controller checks a state's `k`
+    /// against.
+    pub fn samples(&self) -> u64 {
+        let n = (self.duration_s / self.control_period_s).round();
+        if n.is_finite() && n >= 0.0 { n as u64 } else { u64::MAX }
+    }
+}
+
 /// A run description an agent answers on `<prefix>/<robot>/info/<agent>` so that late joiners
 /// (a dashboard started mid-run) learn what is running.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -38,6 +38,7 @@ import argparse
 import importlib
 import json
 import logging
+import math
 import os
 import queue
 import secrets
@@ -423,7 +424,7 @@ class Responder:
             self.counts.shadow_steps += 1
             return []
         out = [self._send(cmd)]
-        if self.telemetry and all(v == v and abs(v) != float("inf") for v in signals):
+        if self.telemetry and all(map(math.isfinite, signals)):
             e = (q[0] - q_d[0], q[1] - q_d[1])
             edot = (qdot[0] - qd_dot[0], qdot[1] - qd_dot[1])
             t = {
@@ -440,7 +441,7 @@ class Responder:
             }
             out.append(Outgoing(
                 "controller_telemetry", make=lambda: wire.encode("ControllerTelemetry", t),
-                seal=None if self.key is None else lambda p: self._tag("controller_telemetry", p)))
+                seal=lambda p: self._tag("controller_telemetry", p)))
             self.counts.last_telemetry_k = s["k"]
         elif self.telemetry:
             # A non-finite signal: the dashboard would refuse the whole message.
@@ -463,8 +464,7 @@ class Responder:
         cmd["send_time_ns"] = self.clock()
         payload = wire.encode("Command", cmd)
         self.counts.last_command_k = cmd["k"]
-        return Outgoing("cmd", payload, seal=None if self.key is None else
-                        lambda p: self._tag("cmd", p))
+        return Outgoing("cmd", payload, seal=lambda p: self._tag("cmd", p))
 
     def _resend_last(self, again: Optional[dict], recv_ns: int = 0) -> list[Outgoing]:
         """The command of the last state again, if active. ``again``: the state republished (the
@@ -478,7 +478,7 @@ class Responder:
         return [self._send(cmd)]
 
     def _check_output(self, k: int, tau) -> None:
-        plausible = all(v == v and abs(v) <= MAX_ABS_TORQUE_NM for v in tau)
+        plausible = all(math.isfinite(v) and abs(v) <= MAX_ABS_TORQUE_NM for v in tau)
         if plausible:
             if self._implausible_streak:
                 log.info("robot %s: k = %d: the law's torques are plausible again after %d "

@@ -74,10 +74,9 @@ impl RunPlan {
         let scenario = Scenario::described(&s.scenario_toml, &plant).map_err(|e| {
             UnservableScenario::new_err(format!("the plant's scenario cannot be served: {e}"))
         })?;
-        let n = (s.duration_s / s.control_period_s).round();
         Ok(Self {
             run_id: info.run_id,
-            samples: if n.is_finite() && n >= 0.0 { n as u64 } else { u64::MAX },
+            samples: s.samples(),
             period_s: s.control_period_s,
             mode: match s.mode {
                 LoopMode::Lockstep => "lockstep",

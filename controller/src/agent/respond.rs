@@ -64,12 +64,6 @@ pub(super) const HISTORY: usize = 256;
 /// says so.
 const SILENT_ACTIVE_STEPS: u64 = 1000;
 
-/// The samples of the run `scenario` describes (`duration_s / control_period_s`, rounded).
-pub(super) fn run_samples(scenario: &ScenarioInfo) -> u64 {
-    let n = (scenario.duration_s / scenario.control_period_s).round();
-    if n.is_finite() && n >= 0.0 { n as u64 } else { u64::MAX }
-}
-
 /// Whether this controller's commands are published.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Role {
@@ -316,7 +310,7 @@ impl Responder {
             signal_names: s.served.signal_names,
             reference: s.served.reference,
             dt_s: s.scenario.control_period_s,
-            run_samples: run_samples(&s.scenario),
+            run_samples: s.scenario.samples(),
             last_at: None,
             alarms: Alarms::default(),
             auth: s.auth,
@@ -859,7 +853,7 @@ impl Responder {
         lockstep_line: Option<LinkEmulator<StateSample>>,
     ) {
         let dt_s = scenario.control_period_s;
-        self.run_samples = run_samples(scenario);
+        self.run_samples = scenario.samples();
         self.last_at = None;
         self.run_id = run_id;
         self.counts.missed_before += self.states.close(None).lost;
