@@ -9,8 +9,12 @@
 //! `Declare Subscriber (egress)`, …) and on which key: the first of each (who, what, key), then
 //! every 1000th more with the running count ([`Throttle`]); [`log_summary`] logs the totals when the router stops.
 //!
-//! A refused login names what zenoh says (`Invalid user.`, `Invalid password.`): zenoh does not
-//! pass the user name or the remote address to its log there.
+//! A refused login names the user it was for and the address it came from, which zenoh 1.10.2
+//! does not log: our copy of zenoh-transport (third_party/zenoh-transport) adds both to its
+//! debug message, `Refused a link from <locator>: … Invalid password for user "<name>".`.
+//! Counts are kept per (reason, user) for known users (a bounded set: the router's dictionary)
+//! and per reason alone for unknown ones (their names come from the network and could grow the
+//! book without bound); the address is the one of the refusal told.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -31,15 +35,17 @@ const LOGIN_TARGET: &str = "zenoh_transport::unicast::establishment";
 enum Kind {
     /// `who` (zenoh id and ACL subject) may not `action` on `key`.
     Message { who: String, action: String, key: String },
-    /// A login refused for `reason`.
-    Login { reason: String },
+    /// A login refused for `reason`; `user` for a user the router knows (a wrong password),
+    /// empty for an unknown one.
+    Login { reason: String, user: String },
 }
 
 impl fmt::Display for Kind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Message { who, action, key } => write!(f, "{who} may not {action} on {key}"),
-            Self::Login { reason } => write!(f, "a login: {reason}"),
+            Self::Login { reason, user } if user.is_empty() => write!(f, "a login: {reason}"),
+            Self::Login { reason, user } => write!(f, "a login of user {user}: {reason}"),
         }
     }
 }
@@ -83,13 +89,16 @@ impl Visit for Message {
 enum Refusal {
     /// `zid` (with its ACL subject, when zenoh named it) may not `action` on `key`.
     Message { zid: String, subject: Option<String>, action: String, key: String },
-    /// A session's login failed, for `reason`.
-    Login { reason: String },
+    /// A session's login failed, for `reason`: the login of `user` (as zenoh quotes it), from
+    /// `from` (the remote locator), each when zenoh's message names it.
+    Login { reason: String, user: Option<String>, known_user: bool, from: Option<String> },
 }
 
 /// Reads zenoh's `"{zid} on {subject} is unauthorized to {action} on {key}"` and its cached
 /// form `"Using cached result: {zid} is unauthorized to {action} on {key}"`, and a failed login's
-/// `"… Invalid user."` / `"… Invalid password."`.
+/// `"Refused a link from {locator}: … Invalid user \"{name}\"."` / `"… Invalid password for user
+/// \"{name}\"."` (our zenoh-transport; the published one says `"… Invalid user."` /
+/// `"… Invalid password."` alone, read too).
 fn parse(target: &str, message: &str) -> Option<Refusal> {
     if target.starts_with(ACL_TARGET) {
         let (who, what) = message.split_once(" is unauthorized to ")?;
@@ -109,9 +118,28 @@ fn parse(target: &str, message: &str) -> Option<Refusal> {
     if target.starts_with(LOGIN_TARGET)
         && (message.contains("Invalid user") || message.contains("Invalid password"))
     {
-        // zenoh's error ends with the source file and line it was raised at: not the operator's.
-        let reason = message.split(" at /").next().unwrap_or(message).trim_end_matches('.');
-        return Some(Refusal::Login { reason: format!("{reason}.") });
+        let (from, error) = match message.strip_prefix("Refused a link from ") {
+            Some(rest) => match rest.split_once(": ") {
+                Some((from, error)) => (Some(from.to_owned()), error),
+                None => (None, message),
+            },
+            None => (None, message),
+        };
+        // zenoh's error ends with the source file and line it was raised at (an absolute path
+        // for a registry crate, a relative one for a patched copy): not the operator's.
+        let error = match error.rfind(" at ") {
+            Some(at) if error[at..].contains(".rs:") => &error[..at],
+            _ => error,
+        };
+        let error = error.trim_end_matches('.');
+        let known_user = error.contains("Invalid password");
+        let (reason, user) = match error.split_once(" for user ").or_else(|| {
+            error.find("Invalid user ").map(|at| error.split_at(at + "Invalid user".len()))
+        }) {
+            Some((reason, user)) => (reason.trim_end(), Some(user.trim().to_owned())),
+            None => (error, None),
+        };
+        return Some(Refusal::Login { reason: format!("{reason}."), user, known_user, from });
     }
     None
 }
@@ -122,6 +150,7 @@ impl<S: Subscriber> Layer<S> for Refusals {
         event.record(&mut message);
         let Some(refusal) = parse(event.metadata().target(), &message.0) else { return };
         let mut book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut told_login = None;
         let kind = match refusal {
             Refusal::Message { zid, subject, action, key } => {
                 // zenoh names the subject on a decision's first computation, not when cached.
@@ -132,7 +161,14 @@ impl<S: Subscriber> Layer<S> for Refusals {
                 let who = if subject.is_empty() { zid } else { format!("{zid} ({subject})") };
                 Kind::Message { who, action, key }
             }
-            Refusal::Login { reason } => Kind::Login { reason },
+            Refusal::Login { reason, user, known_user, from } => {
+                let shown = user.as_deref().unwrap_or("(not named)");
+                let from = from.as_deref().unwrap_or("(not named)");
+                told_login = Some(format!("user {shown} from {from}"));
+                // Only known users count apart (see the module's doc).
+                let user = if known_user { user.unwrap_or_default() } else { String::new() };
+                Kind::Login { reason, user }
+            }
         };
         let (count, told) = book.counts.entry(kind.clone()).or_default();
         *count += 1;
@@ -143,8 +179,9 @@ impl<S: Subscriber> Layer<S> for Refusals {
             Kind::Message { .. } => {
                 tracing::warn!(target: "slidewire::router", "refused: {kind} ({n} refused so far)")
             }
-            Kind::Login { .. } => {
-                tracing::warn!(target: "slidewire::router", "refused {kind} ({n} so far)")
+            Kind::Login { reason, .. } => {
+                let who = told_login.unwrap_or_default();
+                tracing::warn!(target: "slidewire::router", "refused a login of {who}: {reason} ({n} so far)")
             }
         }
     }
@@ -186,11 +223,45 @@ mod tests {
         let allowed = "a1b2 on x is authorized to Put (ingress) on slidewire/arm1/cmd";
         assert_eq!(parse(ACL_TARGET, allowed), None);
         assert_eq!(parse("other", "a is unauthorized to b on c"), None);
+        // The published zenoh-transport's line: no user, no address.
         let login = parse(
             "zenoh_transport::unicast::establishment::accept",
             "UsrPwd extension - Recv OpenSyn. Invalid password. at /root/.cargo/x/usrpwd.rs:424.",
         );
         let reason = "UsrPwd extension - Recv OpenSyn. Invalid password.".to_owned();
-        assert_eq!(login, Some(Refusal::Login { reason }));
+        assert_eq!(
+            login,
+            Some(Refusal::Login {
+                reason: reason.clone(),
+                user: None,
+                known_user: true,
+                from: None
+            })
+        );
+        // Ours (third_party/zenoh-transport): the address and the user.
+        let login = parse(
+            "zenoh_transport::unicast::establishment::accept",
+            "Refused a link from tls/10.0.0.7:50122: UsrPwd extension - Recv OpenSyn. Invalid \
+             password for user \"dashboard\". at third_party/x/usrpwd.rs:430.",
+        );
+        let expected = Refusal::Login {
+            reason,
+            user: Some("\"dashboard\"".into()),
+            known_user: true,
+            from: Some("tls/10.0.0.7:50122".into()),
+        };
+        assert_eq!(login, Some(expected));
+        let unknown = parse(
+            "zenoh_transport::unicast::establishment::accept",
+            "Refused a link from tcp/[::1]:4000: UsrPwd extension - Recv OpenSyn. Invalid user \
+             \"mallory\\n\". at /x/usrpwd.rs:420.",
+        );
+        let expected = Refusal::Login {
+            reason: "UsrPwd extension - Recv OpenSyn. Invalid user.".into(),
+            user: Some("\"mallory\\n\"".into()),
+            known_user: false,
+            from: Some("tcp/[::1]:4000".into()),
+        };
+        assert_eq!(unknown, Some(expected));
     }
 }

@@ -92,11 +92,12 @@ fn every_secure_file_is_started_by_tests_secure() {
     assert!(!secure_file_is_run("const AGENTS: [&str; 1] = [\"plant\"];", "plant"));
 }
 
-/// zenoh-link-tls is patched (`[patch.crates-io]` in Cargo.toml, why: third_party/README.md):
-/// the lock file must resolve it to the path copy, at zenoh's version. A zenoh bump without a
-/// matching patch would otherwise build the racy published crate without a word.
+/// The patched zenoh crates (`[patch.crates-io]` in Cargo.toml, why: third_party/README.md):
+/// the lock file must resolve each to its path copy, at zenoh's version. A zenoh bump without a
+/// matching patch would otherwise build the published crate without a word (the racy TLS link;
+/// a router log of refused logins without user or address).
 #[test]
-fn the_patched_zenoh_link_tls_is_the_one_in_the_dependency_graph() {
+fn the_patched_zenoh_crates_are_the_ones_in_the_dependency_graph() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let lock = std::fs::read_to_string(root.join("Cargo.lock")).unwrap();
     let packages: Vec<&str> = lock.split("[[package]]").collect();
@@ -106,16 +107,25 @@ fn the_patched_zenoh_link_tls_is_the_one_in_the_dependency_graph() {
     let version = |p: &str| {
         p.lines().find_map(|l| l.strip_prefix("version = ")).map(|v| v.trim_matches('"').to_owned())
     };
-    let tls = find("zenoh-link-tls");
-    assert_eq!(tls.len(), 1, "one zenoh-link-tls in Cargo.lock: {tls:?}");
-    // A path dependency has no `source` in the lock file; the published crate has a registry one.
-    assert!(!tls[0].contains("source = "), "zenoh-link-tls comes from a registry: {}", tls[0]);
     let zenoh = find("zenoh");
     assert_eq!(zenoh.len(), 1, "{zenoh:?}");
-    assert_eq!(version(tls[0]), version(zenoh[0]), "the patch is zenoh's version");
-    let manifest =
-        std::fs::read_to_string(root.join("third_party/zenoh-link-tls/Cargo.toml")).unwrap();
-    assert!(manifest.contains(&format!("version = \"{}\"", version(zenoh[0]).unwrap())));
+    let workspace = std::fs::read_to_string(root.join("Cargo.toml")).unwrap();
+    let outside = std::fs::read_to_string(root.join("examples/outside-crate/Cargo.toml")).unwrap();
+    for name in ["zenoh-link-tls", "zenoh-transport"] {
+        let found = find(name);
+        assert_eq!(found.len(), 1, "one {name} in Cargo.lock: {found:?}");
+        // A path dependency has no `source` in the lock file; the published crate has one.
+        assert!(!found[0].contains("source = "), "{name} comes from a registry: {}", found[0]);
+        assert_eq!(version(found[0]), version(zenoh[0]), "the patch of {name} is zenoh's version");
+        let manifest =
+            std::fs::read_to_string(root.join(format!("third_party/{name}/Cargo.toml"))).unwrap();
+        assert!(manifest.contains(&format!("version = \"{}\"", version(zenoh[0]).unwrap())));
+        // The outside crate (a user's own, examples/outside-crate) builds the same patches.
+        let line = format!("{name} = {{ path = \"third_party/{name}\" }}");
+        assert!(workspace.contains(&line), "Cargo.toml has no `{line}`");
+        let line = format!("{name} = {{ path = \"../../third_party/{name}\" }}");
+        assert!(outside.contains(&line), "examples/outside-crate/Cargo.toml has no `{line}`");
+    }
 }
 
 /// `SLIDEWIRE_REQUIRE` names pieces by id; `all` requires every one; a missing piece that is

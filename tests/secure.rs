@@ -164,6 +164,13 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         })
         .await;
     assert!(wrong.is_err(), "a session with a wrong password connected");
+    // A user the router does not know: refused.
+    let stranger = secure
+        .session_as("dashboard", |c| {
+            c.insert_json5("transport/auth/usrpwd/user", "\"mallory\"").unwrap();
+        })
+        .await;
+    assert!(stranger.is_err(), "a session of an unknown user connected");
     // Plain TCP to the TLS port: no session either.
     let plain = secure
         .session_as("dashboard", |c| {
@@ -280,9 +287,16 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         !puts.is_empty(),
         "no WARN of the refused puts on {command} naming the dashboard login"
     );
-    let logins = secure.warnings(&["refused a login", "Invalid password"]);
+    // The refused login names its user and where it came from (third_party/zenoh-transport).
+    let logins = secure.warnings(&[
+        "refused a login of user \"dashboard\" from tls/127.0.0.1:",
+        "Invalid password",
+    ]);
     assert!(!logins.is_empty(), "no WARN of the refused login with a wrong password");
-    println!("router: {}\nrouter: {}", puts[0], logins[0]);
+    let strangers = secure
+        .warnings(&["refused a login of user \"mallory\" from tls/127.0.0.1:", "Invalid user"]);
+    assert!(!strangers.is_empty(), "no WARN of the refused login of an unknown user");
+    println!("router: {}\nrouter: {}\nrouter: {}", puts[0], logins[0], strangers[0]);
     drop(secure.router);
     let _ = std::fs::remove_dir_all(&secure.dir);
 }
