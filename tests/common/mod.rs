@@ -3,6 +3,8 @@
 
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)] // not every test uses every helper
 
+pub mod forger;
+pub mod hosts;
 pub mod needs;
 pub mod observer;
 pub mod pair;

@@ -6,6 +6,9 @@
 //! new rejections, or a change of the controller the plant obeys, become a text event. The
 //! controllers' telemetry carries their refused states ([`RefusalWatch`]): new ones become an
 //! event too, so a user who opens the recording sees forged states as well as forged commands.
+//! Refusals are told as a flood's leading and trailing edges ([`Tally`]): at once, then at most
+//! once per [`REFUSAL_EVENT_EVERY`] samples with what was refused meanwhile, so an attacker
+//! cannot fill the recording with events and the last event of an attack has its total.
 
 use std::collections::BTreeMap;
 
@@ -31,10 +34,33 @@ pub(super) struct StatusChange {
     pub(super) events: Vec<TextEvent>,
 }
 
+/// A running total of refusals as last told in an event: `(total, k)` of the last event.
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Tally {
+    told: u64,
+    at: Option<u64>,
+}
+
+impl Tally {
+    /// When `total` grew since the last event and one is due at sample `k` (the first at once,
+    /// then [`REFUSAL_EVENT_EVERY`] samples after the last, or when `k` went back: a new run):
+    /// the refusals since then and the sample they are counted from (0 for the first), and
+    /// remembers this event.
+    fn due(&mut self, total: u64, k: u64) -> Option<(u64, u64)> {
+        let due = self.at.is_none_or(|at| k >= at + REFUSAL_EVENT_EVERY || k < at);
+        if total <= self.told || !due {
+            return None;
+        }
+        let since = (total - self.told, self.at.unwrap_or(0));
+        (self.told, self.at) = (total, Some(k));
+        Some(since)
+    }
+}
+
 /// The plant's status as last recorded, per robot.
 pub(super) struct StatusWatch {
     last_watchdog: WatchdogState,
-    last_rejected: u64,
+    rejected: Tally,
     last_status: Option<StatusRow>,
     last_bound: u64,
 }
@@ -43,7 +69,7 @@ impl Default for StatusWatch {
     fn default() -> Self {
         Self {
             last_watchdog: WatchdogState::Ok,
-            last_rejected: 0,
+            rejected: Tally::default(),
             last_status: None,
             last_bound: 0,
         }
@@ -95,16 +121,14 @@ impl StatusWatch {
             });
             self.last_bound = m.bound_controller;
         }
-        if rejected > self.last_rejected {
+        if let Some((new, since)) = self.rejected.due(rejected, m.k) {
             events.push(TextEvent {
                 level: "WARN",
                 text: format!(
-                    "{} command(s) rejected (total {rejected}: {})",
-                    rejected - self.last_rejected,
+                    "{new} command(s) rejected since k = {since} (total {rejected}: {})",
                     m.rejected
                 ),
             });
-            self.last_rejected = rejected;
         }
         StatusChange { row, events }
     }
@@ -117,10 +141,10 @@ const MAX_WATCHED_CONTROLLERS: usize = 64;
 /// Samples between two refusal events of one controller (the first is told at once).
 const REFUSAL_EVENT_EVERY: u64 = 1000;
 
-/// Each controller's refused states as last told: `(states_rejected, k)` of its last event.
+/// Each controller's refused states as last told.
 #[derive(Default)]
 pub(super) struct RefusalWatch {
-    told: BTreeMap<u64, (u64, Option<u64>)>,
+    told: BTreeMap<u64, Tally>,
 }
 
 impl RefusalWatch {
@@ -130,19 +154,13 @@ impl RefusalWatch {
         if !self.told.contains_key(&m.controller_id) && self.told.len() >= MAX_WATCHED_CONTROLLERS {
             return None;
         }
-        let (told, at) = self.told.entry(m.controller_id).or_insert((0, None));
-        let due = at.is_none_or(|k| m.k >= k + REFUSAL_EVENT_EVERY || m.k < k);
-        if m.states_rejected <= *told || !due {
-            return None;
-        }
+        let tally = self.told.entry(m.controller_id).or_default();
+        let (new, since) = tally.due(m.states_rejected, m.k)?;
         let text = format!(
-            "controller {} refused {} state(s) since k = {} (total {}): forged, implausible, out-of-order or of an unconfirmed run; its log says why",
+            "controller {} refused {new} state(s) since k = {since} (total {}): forged, implausible, out-of-order or of an unconfirmed run; its log says why",
             id_hex(m.controller_id),
-            m.states_rejected - *told,
-            at.map_or_else(|| "0".to_owned(), |k| k.to_string()),
             m.states_rejected
         );
-        (*told, *at) = (m.states_rejected, Some(m.k));
         Some(TextEvent { level: "WARN", text })
     }
 }
@@ -271,9 +289,29 @@ mod tests {
         assert_eq!(tripped.row, Some([1.0, 0.0, 0.0, 0.0, 3.0]));
         let texts: Vec<_> = tripped.events.iter().map(|e| (e.level, e.text.as_str())).collect();
         assert_eq!(texts[0], ("WARN", "watchdog tripped at k = 2: safe torque"));
-        assert!(texts[1].1.starts_with("3 command(s) rejected (total 3: 0 malformed"), "{texts:?}");
+        assert!(
+            texts[1].1.starts_with("3 command(s) rejected since k = 0 (total 3: 0 malformed"),
+            "{texts:?}"
+        );
         let recovered = w.update(&telemetry(3, WatchdogState::Ok, 3));
         assert_eq!(recovered.events.len(), 1);
         assert_eq!(recovered.events[0].text, "watchdog recovered at k = 3");
+        // A flood of rejected commands: every change is a status row, but an event comes at
+        // most once per thousand samples, with what was rejected meanwhile (the last one has
+        // the total).
+        let flood: Vec<_> =
+            (4..2500).map(|k| w.update(&telemetry(k, WatchdogState::Ok, k))).collect();
+        assert!(flood.iter().all(|c| c.row.is_some()));
+        let told: Vec<&str> =
+            flood.iter().flat_map(|c| c.events.iter().map(|e| e.text.as_str())).collect();
+        assert_eq!(told.len(), 2, "{told:?}");
+        assert!(
+            told[0].starts_with("999 command(s) rejected since k = 2 (total 1002:"),
+            "{told:?}"
+        );
+        assert!(
+            told[1].starts_with("1000 command(s) rejected since k = 1002 (total 2002:"),
+            "{told:?}"
+        );
     }
 }
