@@ -12,10 +12,14 @@
 //! 5. slidewire's real-time loop at 1 kHz, per timing strategy: late commands, deadline misses,
 //!    period lateness;
 //! 6. the dashboard recording 10 robot/controller pairs at 1 kHz: gaps, CPU, bytes per
-//!    robot-second, memory over time.
+//!    robot-second, memory over time;
+//! 7. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
+//!    default lockstep loop without and with the robot's key, in alternating pairs (ABBA), and
+//!    the ratio of their medians (target: within 5 %).
 //!
 //! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
-//! Filters: `cargo bench --bench network -- raw loop realtime dashboard` (any subset).
+//! Filters: `cargo bench --bench network -- raw loop realtime dashboard auth` (any subset;
+//! `auth` runs only when named: `SLIDEWIRE_BENCH_AUTH_PAIRS` pairs, default 4).
 //! Durations: `SLIDEWIRE_BENCH_RT_S` (real time, default 60), `SLIDEWIRE_BENCH_DASH_S`
 //! (dashboard, default 60). `SLIDEWIRE_BENCH_LOW_LATENCY=1` runs the raw ping/pongs and the
 //! closed loop on zenoh's experimental low-latency transport; `SLIDEWIRE_BENCH_NO_FOOTER=1`
@@ -134,7 +138,8 @@ fn low_latency() -> bool {
     std::env::var("SLIDEWIRE_BENCH_LOW_LATENCY").is_ok_and(|v| v == "1")
 }
 
-/// Pong: answers every ping, in zenoh's callback (`callback`) or from a blocking receive.
+/// Pong: answers every ping, in zenoh's callback (`callback`) or from a blocking receive, with
+/// the ping's attachment if it has one.
 fn zenoh_pong(endpoint: &str, id: &str, callback: bool) {
     let session = zenoh_session(&SessionOptions::connecting([endpoint.to_owned()]));
     let publisher = session
@@ -147,9 +152,7 @@ fn zenoh_pong(endpoint: &str, id: &str, callback: bool) {
     if callback {
         let _sub = session
             .declare_subscriber(format!("bench/{id}/ping"))
-            .callback(move |s| {
-                let _ = publisher.put(s.payload().to_bytes().into_owned()).wait();
-            })
+            .callback(move |s| answer(&publisher, &s))
             .wait()
             .unwrap();
         println!("ready");
@@ -158,16 +161,26 @@ fn zenoh_pong(endpoint: &str, id: &str, callback: bool) {
         let sub = session.declare_subscriber(format!("bench/{id}/ping")).wait().unwrap();
         println!("ready");
         while let Ok(s) = sub.recv() {
-            let _ = publisher.put(s.payload().to_bytes().into_owned()).wait();
+            answer(&publisher, &s);
         }
     }
 }
 
+fn answer(publisher: &zenoh::pubsub::Publisher<'_>, s: &zenoh::sample::Sample) {
+    let put = publisher.put(s.payload().to_bytes().into_owned());
+    let _ = match s.attachment() {
+        Some(a) => put.attachment(a.to_bytes().into_owned()).wait(),
+        None => put.wait(),
+    };
+}
+
 /// Ping: `spin` polls a channel fed by zenoh's callback; otherwise blocks on the subscriber.
-fn zenoh_ping(size: usize, spin: bool, pong_callback: bool) -> RoundTrips {
+/// With `attachment`, every ping carries a zenoh attachment of that many bytes (an
+/// authentication tag's place), which the pong sends back.
+fn zenoh_ping(size: usize, spin: bool, pong_callback: bool, attachment: usize) -> RoundTrips {
     let session = zenoh_session(&SessionOptions::listening("tcp/127.0.0.1:0"));
     let endpoint = session.info().locators().wait()[0].to_string();
-    let id = format!("{}-{spin}-{pong_callback}", std::process::id());
+    let id = format!("{}-{spin}-{pong_callback}-{attachment}", std::process::id());
     let publisher = session
         .declare_publisher(format!("bench/{id}/ping"))
         .express(true)
@@ -208,7 +221,12 @@ fn zenoh_ping(size: usize, spin: bool, pong_callback: bool) -> RoundTrips {
             measured_from = Instant::now();
         }
         let t = Instant::now();
-        publisher.put(payload.clone()).wait().unwrap();
+        let put = publisher.put(payload.clone());
+        if attachment > 0 {
+            put.attachment(vec![7u8; attachment]).wait().unwrap();
+        } else {
+            put.wait().unwrap();
+        }
         let got = match &fifo {
             Some(sub) => sub.recv_timeout(Duration::from_secs(1)).ok().flatten().is_some(),
             None => loop {
@@ -522,6 +540,78 @@ fn bench_dashboard(robots: usize, seconds: u64) {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// The default lockstep loop without and with the robot's key, `pairs` times in ABBA order
+/// (so a drift of the machine over the run weighs on both alike), each beside a raw zenoh
+/// ping/pong (ping spinning, pong blocking) without and with an attachment of a tag's size;
+/// prints every run and the ratios of the medians.
+fn bench_auth(pairs: usize, size: usize) {
+    let key = std::env::temp_dir().join(format!("slidewire-bench-{}.key", std::process::id()));
+    let _ = std::fs::remove_file(&key);
+    slidewire_protocol::AuthKey::generate().unwrap().save(&key, "bench").unwrap();
+    let key_s = key.to_string_lossy().into_owned();
+    let keyed: [&str; 2] = ["--auth-key", &key_s];
+    println!(
+        "\n## end-to-end authentication: without / with --auth-key, {pairs} ABBA pairs (µs; payload {size} B)"
+    );
+    println!(
+        "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}",
+        "", "p50", "p90", "p99", "max", "per s", "steal %"
+    );
+    // (p50, p99, per s) of: raw without, raw with, loop without, loop with.
+    let mut runs: [Vec<(f64, f64, f64)>; 4] = Default::default();
+    for i in 0..pairs * 2 {
+        // A B B A A B B A …
+        let authenticated = matches!(i % 4, 1 | 2);
+        let tag = if authenticated { slidewire_protocol::auth::TAG_LEN } else { 0 };
+        let (raw, st) = with_steal(|| zenoh_ping(size, true, false, tag));
+        let p = percentiles(&raw);
+        let name = format!("raw zenoh, ping spins, pong blocking, {tag} B attachment");
+        row(&name, p, raw.per_s(), st);
+        runs[usize::from(authenticated)].push((p.0, p.2, raw.per_s()));
+        let args: &[&str] = if authenticated { &keyed } else { &[] };
+        let (v, st) = with_steal(|| run_loop(args, args));
+        let rtt = summary(&v["network"]["rtt_us"]);
+        let steps = v["network"]["steps_per_s"].as_f64().unwrap();
+        let name =
+            if authenticated { "default loop, with the key" } else { "default loop, no key" };
+        row(name, rtt, steps, st);
+        runs[2 + usize::from(authenticated)].push((rtt.0, rtt.2, steps));
+    }
+    let _ = std::fs::remove_file(&key);
+    let median = |runs: &[(f64, f64, f64)], f: fn(&(f64, f64, f64)) -> f64| {
+        let mut v: Vec<f64> = runs.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+    };
+    let ratios = |what: &str,
+                  without: &[(f64, f64, f64)],
+                  with: &[(f64, f64, f64)],
+                  target: &str| {
+        let (p50, p99, rate) =
+            (|r: &(f64, f64, f64)| r.0, |r: &(f64, f64, f64)| r.1, |r: &(f64, f64, f64)| r.2);
+        println!(
+            "{what}, with vs without (medians of {pairs} each): p50 {:.1} / {:.1} µs = {:.3}×, p99 {:.1} / {:.1} µs = {:.3}×, per s {:.0} / {:.0} = {:.3}×{target}",
+            median(with, p50),
+            median(without, p50),
+            median(with, p50) / median(without, p50),
+            median(with, p99),
+            median(without, p99),
+            median(with, p99) / median(without, p99),
+            median(with, rate),
+            median(without, rate),
+            median(with, rate) / median(without, rate),
+        );
+    };
+    ratios("raw zenoh, a tag-sized attachment", &runs[0], &runs[1], "");
+    ratios(
+        "the loop, the robot's key",
+        &runs[2],
+        &runs[3],
+        " (target: round trip within 5 %, ≤ 1.05×)",
+    );
+}
+
 fn env_secs(name: &str, default: u64) -> u64 {
     std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
 }
@@ -560,7 +650,7 @@ fn main() {
             ("raw zenoh, ping spins, pong in callback", true, true),
             ("raw zenoh, ping spins, pong blocking", true, false),
         ] {
-            let (r, st) = with_steal(|| zenoh_ping(size, spin, pong_callback));
+            let (r, st) = with_steal(|| zenoh_ping(size, spin, pong_callback, 0));
             row(name, percentiles(&r), r.per_s(), st);
             raws.push((name, percentiles(&r), r.per_s()));
         }
@@ -667,6 +757,9 @@ fn main() {
                 n["rtt_us"]["p99_us"].as_f64().unwrap()
             );
         }
+    }
+    if filters.contains(&"auth") {
+        bench_auth(env_secs("SLIDEWIRE_BENCH_AUTH_PAIRS", 4) as usize, size);
     }
     if wanted("dashboard") {
         let ((), steal) =
