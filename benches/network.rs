@@ -13,13 +13,15 @@
 //!    period lateness;
 //! 6. the dashboard recording 10 robot/controller pairs at 1 kHz: gaps, CPU, bytes per
 //!    robot-second, memory over time;
-//! 7. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
+//! 7. (`cpu`, only when named) the CPU each agent burns: lockstep at the default and with the
+//!    plant parked (per step and percent of a core), real time at 1 kHz per timing strategy;
+//! 8. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
 //!    default lockstep loop without and with the robot's key, in alternating pairs (ABBA), and
 //!    the ratio of their medians (target: within 5 %).
 //!
 //! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
-//! Filters: `cargo bench --bench network -- raw loop realtime dashboard auth` (any subset;
-//! `auth` runs only when named: `SLIDEWIRE_BENCH_AUTH_PAIRS` pairs, default 4).
+//! Filters: `cargo bench --bench network -- raw loop realtime dashboard cpu auth` (any subset;
+//! `cpu` and `auth` run only when named; `SLIDEWIRE_BENCH_AUTH_PAIRS` pairs, default 4).
 //! Durations: `SLIDEWIRE_BENCH_RT_S` (real time, default 60), `SLIDEWIRE_BENCH_DASH_S`
 //! (dashboard, default 60). `SLIDEWIRE_BENCH_LOW_LATENCY=1` runs the raw ping/pongs and the
 //! closed loop on zenoh's experimental low-latency transport; `SLIDEWIRE_BENCH_NO_FOOTER=1`
@@ -74,6 +76,28 @@ fn row(name: &str, rtt_us: (f64, f64, f64, f64), per_s: f64, steal: f64) {
 
 fn self_exe() -> std::path::PathBuf {
     std::env::current_exe().unwrap()
+}
+
+/// A raw ping/pong with both processes on the loop agents' zenoh runtime
+/// (`slidewire_protocol::session::LOOP_RUNTIME`): the ping runs in a child of its own, since zenoh
+/// reads its runtime configuration once per process.
+fn zenoh_ping_on_loop_runtime(size: usize, spin: bool, pong_callback: bool) -> RoundTrips {
+    let mut child = Command::new(self_exe())
+        .args(["__role", "zenoh-ping", &size.to_string()])
+        .arg(if spin { "spin" } else { "block" })
+        .arg(if pong_callback { "callback" } else { "block" })
+        .env(
+            slidewire_protocol::session::ZENOH_RUNTIME_ENV,
+            slidewire_protocol::session::LOOP_RUNTIME,
+        )
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let line = first_line(&mut child);
+    assert!(child.wait().unwrap().success(), "the ping child failed");
+    let mut fields = line.split_whitespace();
+    let wall = Duration::from_nanos(fields.next().unwrap().parse().unwrap());
+    RoundTrips { rtt_us: fields.map(|v| v.parse().unwrap()).collect(), wall }
 }
 
 fn spawn_role(args: &[&str]) -> Child {
@@ -263,13 +287,20 @@ impl Drop for Agent {
     }
 }
 
-fn slidewire(args: &[&str]) -> (Agent, std::sync::mpsc::Receiver<String>) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_slidewire"))
-        .args(args)
-        .env("RUST_LOG", "error")
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
+/// `ZENOH_RUNTIME` for zenoh's own default runtime (the agents otherwise run on
+/// `slidewire_protocol::session::LOOP_RUNTIME`).
+const ZENOH_DEFAULT_RUNTIME: &str = "()";
+
+fn slidewire(
+    args: &[&str],
+    zenoh_runtime: Option<&str>,
+) -> (Agent, std::sync::mpsc::Receiver<String>) {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_slidewire"));
+    command.args(args).env("RUST_LOG", "error").stdout(Stdio::piped());
+    if let Some(runtime) = zenoh_runtime {
+        command.env(slidewire_protocol::session::ZENOH_RUNTIME_ENV, runtime);
+    }
+    let mut child = command.spawn().unwrap();
     let stdout = child.stdout.take().unwrap();
     let (tx, rx) = channel();
     std::thread::spawn(move || {
@@ -292,22 +323,117 @@ fn endpoint(lines: &std::sync::mpsc::Receiver<String>) -> String {
 /// Runs a plant (with `plant_args`) and a controller (with `controller_args`); returns the
 /// plant's JSON report.
 fn run_loop(plant_args: &[&str], controller_args: &[&str]) -> serde_json::Value {
+    run_loop_on(plant_args, controller_args, None)
+}
+
+/// [`run_loop`] with both agents' `ZENOH_RUNTIME` set to `zenoh_runtime` (`None`: theirs).
+fn run_loop_on(
+    plant_args: &[&str],
+    controller_args: &[&str],
+    zenoh_runtime: Option<&str>,
+) -> serde_json::Value {
     let json = std::env::temp_dir().join(format!("slidewire-bench-{}.json", std::process::id()));
     let json_s = json.to_string_lossy().into_owned();
     let robot = format!("bench{}", std::process::id());
     let mut args =
         vec!["plant", "--robot", &robot, "--listen", "tcp/127.0.0.1:0", "--json", &json_s];
     args.extend_from_slice(plant_args);
-    let (mut plant, lines) = slidewire(&args);
+    let (mut plant, lines) = slidewire(&args, zenoh_runtime);
     let ep = endpoint(&lines);
     let mut args = vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep];
     args.extend_from_slice(controller_args);
-    let _controller = slidewire(&args);
+    let _controller = slidewire(&args, zenoh_runtime);
     let status = plant.0.wait().unwrap();
     assert!(status.success(), "plant failed");
     let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let _ = std::fs::remove_file(json);
     v
+}
+
+/// A loop run with the CPU its two agents burned: the plant's report, and each agent's share of
+/// a core (CPU time over wall time, both from `/proc/<pid>/stat`, sampled every 10 ms from 1 s
+/// after the start, when the sessions are open, to the plant's last sample before it exits).
+fn run_loop_cpu(plant_args: &[&str], controller_args: &[&str]) -> (serde_json::Value, f64, f64) {
+    let json =
+        std::env::temp_dir().join(format!("slidewire-bench-cpu-{}.json", std::process::id()));
+    let json_s = json.to_string_lossy().into_owned();
+    let robot = format!("benchcpu{}", std::process::id());
+    let mut args =
+        vec!["plant", "--robot", &robot, "--listen", "tcp/127.0.0.1:0", "--json", &json_s];
+    args.extend_from_slice(plant_args);
+    let (mut plant, lines) = slidewire(&args, None);
+    let ep = endpoint(&lines);
+    let mut args = vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep];
+    args.extend_from_slice(controller_args);
+    let (controller, _) = slidewire(&args, None);
+    let (plant_pid, controller_pid) = (plant.0.id(), controller.0.id());
+    let sample = || {
+        let (p, c) = (proc_stat(plant_pid)?, proc_stat(controller_pid)?);
+        Some((Instant::now(), p.0, c.0))
+    };
+    std::thread::sleep(Duration::from_secs(1));
+    let first = sample();
+    let mut last = first;
+    while plant.0.try_wait().unwrap().is_none() {
+        if let Some(s) = sample() {
+            last = Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let _ = std::fs::remove_file(json);
+    match (first, last) {
+        (Some((t0, p0, c0)), Some((t1, p1, c1))) if t1 > t0 => {
+            let wall = (t1 - t0).as_secs_f64();
+            (v, 100.0 * (p1 - p0) / wall, 100.0 * (c1 - c0) / wall)
+        }
+        _ => (v, f64::NAN, f64::NAN),
+    }
+}
+
+/// What each agent burns at the default settings and at the settings that save the core.
+fn bench_cpu() {
+    println!("\n## CPU per agent (percent of one core; lockstep also µs of CPU per step)");
+    println!(
+        "{:<52} {:>9} {:>9} {:>10} {:>12} {:>12}",
+        "", "p50 µs", "p99 µs", "steps/s", "plant", "controller"
+    );
+    let lockstep: [(&str, &[&str]); 2] = [
+        ("lockstep, default (plant adaptive)", &[]),
+        ("lockstep, plant --wait park (saves the core)", &["--wait", "park"]),
+    ];
+    for (name, plant_args) in lockstep {
+        let mut args = vec!["--duration", "60"];
+        args.extend_from_slice(plant_args);
+        let (v, p, c) = run_loop_cpu(&args, &[]);
+        let n = &v["network"];
+        let steps = n["steps_per_s"].as_f64().unwrap();
+        let per_step = |pct: f64| pct / 100.0 / steps * 1e6;
+        println!(
+            "{name:<52} {:>9.1} {:>9.1} {steps:>10.0} {:>5.0}% {:>4.1} µs {:>5.0}% {:>4.1} µs",
+            n["rtt_us"]["p50_us"].as_f64().unwrap(),
+            n["rtt_us"]["p99_us"].as_f64().unwrap(),
+            p,
+            per_step(p),
+            c,
+            per_step(c),
+        );
+    }
+    for timing in ["spin", "hybrid", "sleep"] {
+        let name = format!("real time 1 kHz, --timing {timing}");
+        let (v, p, c) = run_loop_cpu(&["--realtime", "--timing", timing, "--duration", "10"], &[]);
+        let n = &v["network"];
+        println!(
+            "{name:<52} {:>9.1} {:>9.1} {:>10} {:>11.0}% {:>11.0}%   late {} miss {}",
+            n["rtt_us"]["p50_us"].as_f64().unwrap(),
+            n["rtt_us"]["p99_us"].as_f64().unwrap(),
+            "1000",
+            p,
+            c,
+            n["late_commands"],
+            n["deadline_misses"],
+        );
+    }
 }
 
 /// CPU time of the whole machine from `/proc/stat`: (steal, total) in ticks. Steal is time the
@@ -471,15 +597,10 @@ fn bench_dashboard(robots: usize, seconds: u64) {
     let mut line = String::new();
     out.read_line(&mut line).unwrap();
     let ep = line.trim().split_once("listening on ").unwrap().1.to_owned();
-    let (dash, lines) = slidewire(&[
-        "dashboard",
-        "--rrd",
-        rrd.to_str().unwrap(),
-        "--prefix",
-        "benchdash",
-        "--connect",
-        &ep,
-    ]);
+    let (dash, lines) = slidewire(
+        &["dashboard", "--rrd", rrd.to_str().unwrap(), "--prefix", "benchdash", "--connect", &ep],
+        None,
+    );
     let dash_pid = dash.0.id();
     let start = proc_stat(dash_pid).unwrap_or((0.0, 0));
     let t0 = Instant::now();
@@ -622,6 +743,16 @@ fn main() {
         match args[1].as_str() {
             "tcp-pong" => tcp_pong(args[2].parse().unwrap(), args[3].parse().unwrap()),
             "zenoh-pong" => zenoh_pong(&args[2], &args[3], args[4] == "callback"),
+            "zenoh-ping" => {
+                let r = zenoh_ping(
+                    args[2].parse().unwrap(),
+                    args[3] == "spin",
+                    args[4] == "callback",
+                    0,
+                );
+                let rtts: Vec<String> = r.rtt_us.iter().map(|v| format!("{v:.3}")).collect();
+                println!("{} {}", r.wall.as_nanos(), rtts.join(" "));
+            }
             "load" => run_load(args[2].parse().unwrap(), args[3].parse().unwrap()),
             _ => unreachable!(),
         }
@@ -645,12 +776,21 @@ fn main() {
         let (tcp, st) = with_steal(|| tcp_ping(size));
         row("raw TCP ping/pong (the machine's wake-up floor)", percentiles(&tcp), tcp.per_s(), st);
         let mut raws = Vec::new();
-        for (name, spin, pong_callback) in [
-            ("raw zenoh, both sides blocking", false, false),
-            ("raw zenoh, ping spins, pong in callback", true, true),
-            ("raw zenoh, ping spins, pong blocking", true, false),
+        for (name, spin, pong_callback, tuned) in [
+            ("raw zenoh, both sides blocking", false, false, false),
+            ("raw zenoh, ping spins, pong in callback", true, true, false),
+            ("raw zenoh, ping spins, pong blocking", true, false, false),
+            ("raw zenoh, both blocking, one-worker runtime", false, false, true),
+            ("raw zenoh, ping spins, pong in callback, one-worker runtime", true, true, true),
+            ("raw zenoh, ping spins, pong blocking, one-worker runtime", true, false, true),
         ] {
-            let (r, st) = with_steal(|| zenoh_ping(size, spin, pong_callback, 0));
+            let (r, st) = with_steal(|| {
+                if tuned {
+                    zenoh_ping_on_loop_runtime(size, spin, pong_callback)
+                } else {
+                    zenoh_ping(size, spin, pong_callback, 0)
+                }
+            });
             row(name, percentiles(&r), r.per_s(), st);
             raws.push((name, percentiles(&r), r.per_s()));
         }
@@ -699,6 +839,13 @@ fn main() {
                 row(name, rtt, steps, st);
                 loops.push((name, rtt, steps));
             }
+            // The default, on zenoh's own runtime (what the agents ran on before).
+            let name = "slidewire lockstep, default, zenoh's default runtime";
+            let (v, st) = with_steal(|| run_loop_on(&[], &[], Some(ZENOH_DEFAULT_RUNTIME)));
+            let rtt = summary(&v["network"]["rtt_us"]);
+            let steps = v["network"]["steps_per_s"].as_f64().unwrap();
+            row(name, rtt, steps, st);
+            loops.push((name, rtt, steps));
             let (demo, st) = with_steal(run_demo);
             let demo_steps = demo["network"]["steps_per_s"].as_f64().unwrap();
             row(
@@ -757,6 +904,9 @@ fn main() {
                 n["rtt_us"]["p99_us"].as_f64().unwrap()
             );
         }
+    }
+    if filters.contains(&"cpu") {
+        bench_cpu();
     }
     if filters.contains(&"auth") {
         bench_auth(env_secs("SLIDEWIRE_BENCH_AUTH_PAIRS", 4) as usize, size);

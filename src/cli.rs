@@ -917,6 +917,20 @@ pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
         let refusals = matches!(cli.command, Command::Router { .. }).then(crate::refusals::layer);
         tracing_subscriber::registry().with(print).with(refusals).try_init().ok();
     }
+    // The loop agents' zenoh runtime (slidewire_protocol::session::LOOP_RUNTIME), unless the
+    // user set ZENOH_RUNTIME: zenoh reads it once, at its first use, from the environment.
+    if matches!(
+        cli.command,
+        Command::Plant { .. } | Command::Controller { .. } | Command::Demo { .. }
+    ) && let Some(runtime) = slidewire_protocol::session::loop_runtime()
+    {
+        // SAFETY: nothing but this thread runs yet (the command line is parsed and the log
+        // set up, no runtime or session started), so no thread reads the environment meanwhile.
+        #[allow(unsafe_code)]
+        unsafe {
+            std::env::set_var(slidewire_protocol::session::ZENOH_RUNTIME_ENV, runtime);
+        }
+    }
     let runtime =
         match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
             Ok(rt) => rt,

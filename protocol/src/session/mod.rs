@@ -146,6 +146,28 @@ impl SessionOptions {
     }
 }
 
+/// The zenoh runtime a loop agent (plant, controller) asks for: every zenoh task of the process
+/// (receiving, transmitting, accepting, connecting) on one worker thread, in place of zenoh's
+/// default of five thread pools (two receive workers, one each for transmit, accept and
+/// connect). With the default, every received message woke two or three threads (the pool
+/// whose reactor owns the socket, then a receive worker) and every sent one the transmit
+/// thread: 4–5 context switches a step per agent. With one worker, a message that arrives is
+/// read, handed to the loop (or answered in the callback) and the answer written by the thread
+/// that was woken for it. Measured with the default lockstep loop on this 2-core VM: p50
+/// 70–77 µs → 42–48 µs, steps/s 10–11 k → 16–18 k (docs/performance.md). A user's own
+/// `ZENOH_RUNTIME` wins ([`loop_runtime`]).
+pub const LOOP_RUNTIME: &str =
+    "(rx: (worker_threads: 1), acc: (handover: rx), net: (handover: rx), tx: (handover: rx))";
+
+/// The environment variable zenoh reads its runtime configuration from (once, at its first use).
+pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
+
+/// The `ZENOH_RUNTIME` a loop agent should run with: `None` when the user set one (it is kept),
+/// else [`LOOP_RUNTIME`]. The caller sets it before zenoh or any other thread starts.
+pub fn loop_runtime() -> Option<&'static str> {
+    std::env::var_os(ZENOH_RUNTIME_ENV).is_none().then_some(LOOP_RUNTIME)
+}
+
 /// A publisher for the loop's own messages (states, commands): sent at once (`express`), at the
 /// real-time priority, dropped rather than blocking the loop when a link is congested.
 pub fn declare_loop_publisher(
