@@ -326,47 +326,62 @@ fn run_loop(plant_args: &[&str], controller_args: &[&str]) -> serde_json::Value 
     run_loop_on(plant_args, controller_args, None)
 }
 
+/// A started loop: the plant and the controller, and where the plant writes its report.
+struct StartedLoop {
+    plant: Agent,
+    controller: Agent,
+    json: std::path::PathBuf,
+}
+
+impl StartedLoop {
+    /// Starts a plant (with `plant_args`) and a controller (with `controller_args`), both with
+    /// `ZENOH_RUNTIME` set to `zenoh_runtime` (`None`: theirs); `tag` names the run's files.
+    fn start(
+        plant_args: &[&str],
+        controller_args: &[&str],
+        zenoh_runtime: Option<&str>,
+        tag: &str,
+    ) -> Self {
+        let json =
+            std::env::temp_dir().join(format!("slidewire-bench-{tag}{}.json", std::process::id()));
+        let json_s = json.to_string_lossy().into_owned();
+        let robot = format!("bench{tag}{}", std::process::id());
+        let mut args =
+            vec!["plant", "--robot", &robot, "--listen", "tcp/127.0.0.1:0", "--json", &json_s];
+        args.extend_from_slice(plant_args);
+        let (plant, lines) = slidewire(&args, zenoh_runtime);
+        let ep = endpoint(&lines);
+        let mut args = vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep];
+        args.extend_from_slice(controller_args);
+        let (controller, _) = slidewire(&args, zenoh_runtime);
+        Self { plant, controller, json }
+    }
+
+    /// The plant's report, once it has exited (successfully).
+    fn report(mut self) -> serde_json::Value {
+        let status = self.plant.0.wait().unwrap();
+        assert!(status.success(), "plant failed");
+        let v = serde_json::from_slice(&std::fs::read(&self.json).unwrap()).unwrap();
+        let _ = std::fs::remove_file(&self.json);
+        v
+    }
+}
+
 /// [`run_loop`] with both agents' `ZENOH_RUNTIME` set to `zenoh_runtime` (`None`: theirs).
 fn run_loop_on(
     plant_args: &[&str],
     controller_args: &[&str],
     zenoh_runtime: Option<&str>,
 ) -> serde_json::Value {
-    let json = std::env::temp_dir().join(format!("slidewire-bench-{}.json", std::process::id()));
-    let json_s = json.to_string_lossy().into_owned();
-    let robot = format!("bench{}", std::process::id());
-    let mut args =
-        vec!["plant", "--robot", &robot, "--listen", "tcp/127.0.0.1:0", "--json", &json_s];
-    args.extend_from_slice(plant_args);
-    let (mut plant, lines) = slidewire(&args, zenoh_runtime);
-    let ep = endpoint(&lines);
-    let mut args = vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep];
-    args.extend_from_slice(controller_args);
-    let _controller = slidewire(&args, zenoh_runtime);
-    let status = plant.0.wait().unwrap();
-    assert!(status.success(), "plant failed");
-    let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    let _ = std::fs::remove_file(json);
-    v
+    StartedLoop::start(plant_args, controller_args, zenoh_runtime, "").report()
 }
 
 /// A loop run with the CPU its two agents burned: the plant's report, and each agent's share of
 /// a core (CPU time over wall time, both from `/proc/<pid>/stat`, sampled every 10 ms from 1 s
 /// after the start, when the sessions are open, to the plant's last sample before it exits).
 fn run_loop_cpu(plant_args: &[&str], controller_args: &[&str]) -> (serde_json::Value, f64, f64) {
-    let json =
-        std::env::temp_dir().join(format!("slidewire-bench-cpu-{}.json", std::process::id()));
-    let json_s = json.to_string_lossy().into_owned();
-    let robot = format!("benchcpu{}", std::process::id());
-    let mut args =
-        vec!["plant", "--robot", &robot, "--listen", "tcp/127.0.0.1:0", "--json", &json_s];
-    args.extend_from_slice(plant_args);
-    let (mut plant, lines) = slidewire(&args, None);
-    let ep = endpoint(&lines);
-    let mut args = vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep];
-    args.extend_from_slice(controller_args);
-    let (controller, _) = slidewire(&args, None);
-    let (plant_pid, controller_pid) = (plant.0.id(), controller.0.id());
+    let mut run = StartedLoop::start(plant_args, controller_args, None, "cpu");
+    let (plant_pid, controller_pid) = (run.plant.0.id(), run.controller.0.id());
     let sample = || {
         let (p, c) = (proc_stat(plant_pid)?, proc_stat(controller_pid)?);
         Some((Instant::now(), p.0, c.0))
@@ -374,14 +389,13 @@ fn run_loop_cpu(plant_args: &[&str], controller_args: &[&str]) -> (serde_json::V
     std::thread::sleep(Duration::from_secs(1));
     let first = sample();
     let mut last = first;
-    while plant.0.try_wait().unwrap().is_none() {
+    while run.plant.0.try_wait().unwrap().is_none() {
         if let Some(s) = sample() {
             last = Some(s);
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    let v = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    let _ = std::fs::remove_file(json);
+    let v = run.report();
     match (first, last) {
         (Some((t0, p0, c0)), Some((t1, p1, c1))) if t1 > t0 => {
             let wall = (t1 - t0).as_secs_f64();
