@@ -247,6 +247,7 @@ fn assert_nothing_got_through(a: &Attacked) {
     // (It forged for nearly every state: a state the plant's publisher dropped towards it,
     // it could not answer.)
     assert!(sent.commands > (FORGED.end - FORGED.start) * 9 / 10, "{sent:?}");
+    assert!(sent.naive > 0, "{sent:?}");
     // Every forged command was refused as unauthenticated, and nothing else was refused.
     let network = &report["network"];
     assert_eq!(network["rejected"]["unauthenticated"], sent.commands, "{network}");

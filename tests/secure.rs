@@ -239,6 +239,12 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         let cmd = forged_answer(&s, [40.0, 40.0], 7);
         publisher.put(encode(&cmd).unwrap()).await.unwrap();
         forged += 1;
+        // And the naive forger: made-up run and controller ids, every tenth state.
+        if s.k % 10 == 0 {
+            let naive = Command { run_id: fresh_id(), controller_id: fresh_id(), ..cmd };
+            publisher.put(encode(&naive).unwrap()).await.unwrap();
+            forged += 1;
+        }
         if s.k + 1 == samples as u64 || Instant::now() > deadline {
             break;
         }
@@ -516,9 +522,15 @@ async fn secure_init_keeps_every_login_to_its_own_robot() {
     {
         let s: StateSample = decode(&sample.payload().to_bytes()).unwrap();
         let cmd = forged_answer(&s, [40.0, 40.0], 7);
+        // And the naive forger's made-up run and controller ids, every tenth state.
+        let naive = Command { run_id: fresh_id(), controller_id: fresh_id(), ..cmd.clone() };
         for p in &forgers {
             p.put(encode(&cmd).unwrap()).await.unwrap();
             forged += 1;
+            if s.k % 10 == 0 {
+                p.put(encode(&naive).unwrap()).await.unwrap();
+                forged += 1;
+            }
         }
         let mut next = StateSample { k: s.k + 1, ..s.clone() };
         next.q_rad[0] += 0.5;

@@ -1,8 +1,9 @@
 //! The forger of the attack tests (issue 18): written from PROTOCOL.md, it reads the live states
 //! of a robot and forges, for every state from 1 s to 4 s of the run, a command answering it
 //! (copying its run id, sample number and bound controller) and the next state with the arm
-//! 0.5 rad off, and once a state 10⁸ samples ahead. Its attachments cycle through none, a tag
-//! of another key, and the real tag copied off the bus with the live state.
+//! 0.5 rad off, and once a state 10⁸ samples ahead; for every tenth state also a naive command
+//! with a made-up run id and controller id. Its attachments cycle through none, a tag of
+//! another key, and the real tag copied off the bus with the live state.
 //!
 //! It runs inside a test ([`forge`]) or as a process of its own on another network host
 //! ([`main`], the `forger_process` entry of `tests/authenticated.rs`).
@@ -11,7 +12,7 @@ use std::time::Duration;
 
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{
-    AuthKey, ControllerTelemetry, Keys, PlantTelemetry, StateSample, decode, encode,
+    AuthKey, Command, ControllerTelemetry, Keys, PlantTelemetry, StateSample, decode, encode,
 };
 use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
@@ -26,9 +27,15 @@ pub const FAR_AHEAD_AT: u64 = 2_000;
 /// What the forger sent.
 #[derive(Debug, Default)]
 pub struct Forged {
+    /// Commands, the naive ones included.
     pub commands: u64,
+    /// Of those, naive: made-up run and controller ids.
+    pub naive: u64,
     pub states: u64,
 }
+
+/// States between two naive commands.
+pub const NAIVE_EVERY: u64 = 10;
 
 /// The attachment of forgery number `n`: none, a tag of a key the forger holds (another
 /// robot's, say), or the real tag it just read off the bus with the live state.
@@ -112,6 +119,13 @@ pub async fn forge(
         let command = forged_answer(&s, [50.0, -50.0], 0x5eed);
         put(&commands, forged(&commands, sent.commands, encode(&command).unwrap(), copied)).await;
         sent.commands += 1;
+        if s.k.is_multiple_of(NAIVE_EVERY) {
+            let ids = (slidewire_protocol::fresh_id(), slidewire_protocol::fresh_id());
+            let naive = Command { run_id: ids.0, controller_id: ids.1, ..command };
+            put(&commands, forged(&commands, sent.commands, encode(&naive).unwrap(), copied)).await;
+            sent.commands += 1;
+            sent.naive += 1;
+        }
         let k = s.k + 1;
         let mut next = StateSample { k, t_s: k as f64 * 1e-3, ..s.clone() };
         next.q_rad[0] += 0.5;
@@ -169,7 +183,8 @@ async fn put(publisher: &zenoh::pubsub::Publisher<'_>, (bytes, tag): (Vec<u8>, O
 /// What [`main`] reads its orders from: `<robot>;<endpoint>,<endpoint>…;<keyed: 0 or 1>`.
 pub const ORDERS: &str = "SLIDEWIRE_FORGER";
 
-/// The line [`main`] prints when done: `forger sent <commands> commands and <states> states`.
+/// The line [`main`] prints when done: `forger sent <commands> commands (<naive> naive) and
+/// <states> states`.
 pub const DONE: &str = "forger sent ";
 
 /// The line [`main`] prints once it listens to the robot's states.
@@ -192,14 +207,15 @@ pub async fn main() {
     let endpoints = endpoints.split(',').map(str::to_owned).collect();
     let ready = || println!("{READY}");
     let sent = forge(keys, endpoints, keyed == "1", false, ready).await;
-    println!("{DONE}{} commands and {} states", sent.commands, sent.states);
+    println!("{DONE}{} commands ({} naive) and {} states", sent.commands, sent.naive, sent.states);
 }
 
 /// The counts of [`main`]'s [`DONE`] line.
 pub fn parse_done(line: &str) -> Forged {
-    let numbers: Vec<u64> = line.split_whitespace().filter_map(|w| w.parse().ok()).collect();
+    let numbers: Vec<u64> =
+        line.split_whitespace().filter_map(|w| w.trim_start_matches('(').parse().ok()).collect();
     match numbers[..] {
-        [commands, states] => Forged { commands, states },
+        [commands, naive, states] => Forged { commands, naive, states },
         _ => panic!("not a forger's count: {line}"),
     }
 }
