@@ -66,11 +66,6 @@ struct Attacked {
     rrd: Option<PathBuf>,
 }
 
-/// A shipped configuration file.
-fn config(rel: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("config").join(rel).to_string_lossy().into_owned()
-}
-
 /// A real-time run (6 s, ANFSMC-AS, ±50 N·m) of a plant and a controller as peers (the
 /// controller listens too, as in deployment (b)), both with the robot's key if `keyed`, attacked
 /// by the forger, at `place`.

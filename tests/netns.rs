@@ -19,13 +19,8 @@ use std::time::Duration;
 
 use common::hosts::{HOSTS, Hosts};
 use common::secure::{secure_config, write_certificates};
-use common::{applied_torques, assert_bit_identical, offline_torques, temp_dir};
+use common::{applied_torques, assert_bit_identical, config, offline_torques, temp_dir};
 use slidewire_controller::ControllerKind;
-
-/// A shipped configuration file.
-fn config(rel: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("config").join(rel).to_string_lossy().into_owned()
-}
 
 fn path(p: &Path) -> &str {
     p.to_str().expect("temporary paths are UTF-8")

@@ -12,10 +12,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use common::forger::NAIVE_EVERY;
 use common::secure::{secure_config, write_certificates};
 use common::{
-    Agent, applied_torques, assert_bit_identical, forged_answer, free_port, offline_torques,
-    temp_dir,
+    Agent, applied_torques, assert_bit_identical, forged_answer, free_port, naive_answer,
+    offline_torques, temp_dir,
 };
 use slidewire_controller::ControllerKind;
 use slidewire_protocol::{Command, Keys, StateSample, decode, encode, fresh_id, id_hex};
@@ -240,8 +241,8 @@ async fn the_secure_setup_runs_the_loop_and_no_intruder_command_is_ever_applied(
         publisher.put(encode(&cmd).unwrap()).await.unwrap();
         forged += 1;
         // And the naive forger: made-up run and controller ids, every tenth state.
-        if s.k % 10 == 0 {
-            let naive = Command { run_id: fresh_id(), controller_id: fresh_id(), ..cmd };
+        if s.k.is_multiple_of(NAIVE_EVERY) {
+            let naive = naive_answer(&s, [40.0, 40.0]);
             publisher.put(encode(&naive).unwrap()).await.unwrap();
             forged += 1;
         }
@@ -522,13 +523,12 @@ async fn secure_init_keeps_every_login_to_its_own_robot() {
     {
         let s: StateSample = decode(&sample.payload().to_bytes()).unwrap();
         let cmd = forged_answer(&s, [40.0, 40.0], 7);
-        // And the naive forger's made-up run and controller ids, every tenth state.
-        let naive = Command { run_id: fresh_id(), controller_id: fresh_id(), ..cmd.clone() };
         for p in &forgers {
             p.put(encode(&cmd).unwrap()).await.unwrap();
             forged += 1;
-            if s.k % 10 == 0 {
-                p.put(encode(&naive).unwrap()).await.unwrap();
+            // And the naive forger's made-up run and controller ids, every tenth state.
+            if s.k.is_multiple_of(NAIVE_EVERY) {
+                p.put(encode(&naive_answer(&s, [40.0, 40.0])).unwrap()).await.unwrap();
                 forged += 1;
             }
         }

@@ -12,12 +12,12 @@ use std::time::Duration;
 
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::{
-    AuthKey, Command, ControllerTelemetry, Keys, PlantTelemetry, StateSample, decode, encode,
+    AuthKey, ControllerTelemetry, Keys, PlantTelemetry, StateSample, decode, encode,
 };
 use zenoh::qos::CongestionControl;
 use zenoh::sample::Locality;
 
-use super::forged_answer;
+use super::{forged_answer, naive_answer};
 
 /// States answered with forgeries: from 1 s to 4 s of the run.
 pub const FORGED: std::ops::Range<u64> = 1_000..4_000;
@@ -120,8 +120,7 @@ pub async fn forge(
         put(&commands, forged(&commands, sent.commands, encode(&command).unwrap(), copied)).await;
         sent.commands += 1;
         if s.k.is_multiple_of(NAIVE_EVERY) {
-            let ids = (slidewire_protocol::fresh_id(), slidewire_protocol::fresh_id());
-            let naive = Command { run_id: ids.0, controller_id: ids.1, ..command };
+            let naive = naive_answer(&s, [50.0, -50.0]);
             put(&commands, forged(&commands, sent.commands, encode(&naive).unwrap(), copied)).await;
             sent.commands += 1;
             sent.naive += 1;

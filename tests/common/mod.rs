@@ -41,6 +41,15 @@ pub fn inspect(rrd: &std::path::Path, robots: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
+/// A shipped configuration file (`config/<rel>`).
+pub fn config(rel: &str) -> String {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("config")
+        .join(rel)
+        .to_string_lossy()
+        .into_owned()
+}
+
 /// What a forger who reads the bus sends for the live state `s`: a command answering it with
 /// `torque`, copying its robot, run, sample number and bound controller (or `fallback_id` when
 /// nobody is bound yet), as PROTOCOL.md lets anyone build one.
@@ -59,6 +68,20 @@ pub fn forged_answer(
         state_send_time_ns: s.send_time_ns,
         recv_time_ns: s.send_time_ns,
         send_time_ns: s.send_time_ns,
+    }
+}
+
+/// What a naive forger sends for the live state `s`: [`forged_answer`] with a made-up run id
+/// and controller id.
+pub fn naive_answer(
+    s: &slidewire_protocol::StateSample,
+    torque: [f64; 2],
+) -> slidewire_protocol::Command {
+    let ids = (slidewire_protocol::fresh_id(), slidewire_protocol::fresh_id());
+    slidewire_protocol::Command {
+        run_id: ids.0,
+        controller_id: ids.1,
+        ..forged_answer(s, torque, 0)
     }
 }
 
