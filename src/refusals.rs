@@ -91,7 +91,13 @@ enum Refusal {
     Message { zid: String, subject: Option<String>, action: String, key: String },
     /// A session's login failed, for `reason`: the login of `user` (as zenoh quotes it), from
     /// `from` (the remote locator), each when zenoh's message names it.
-    Login { reason: String, user: Option<String>, known_user: bool, from: Option<String> },
+    Login { reason: String, user: Option<String>, from: Option<String> },
+}
+
+/// Whether a login refused for `reason` was of a user the router knows (a wrong password; an
+/// unknown user's name is the network's to choose).
+fn known_user(reason: &str) -> bool {
+    reason.contains("Invalid password")
 }
 
 /// Reads zenoh's `"{zid} on {subject} is unauthorized to {action} on {key}"` and its cached
@@ -132,14 +138,13 @@ fn parse(target: &str, message: &str) -> Option<Refusal> {
             _ => error,
         };
         let error = error.trim_end_matches('.');
-        let known_user = error.contains("Invalid password");
         let (reason, user) = match error.split_once(" for user ").or_else(|| {
             error.find("Invalid user ").map(|at| error.split_at(at + "Invalid user".len()))
         }) {
             Some((reason, user)) => (reason.trim_end(), Some(user.trim().to_owned())),
             None => (error, None),
         };
-        return Some(Refusal::Login { reason: format!("{reason}."), user, known_user, from });
+        return Some(Refusal::Login { reason: format!("{reason}."), user, from });
     }
     None
 }
@@ -161,12 +166,13 @@ impl<S: Subscriber> Layer<S> for Refusals {
                 let who = if subject.is_empty() { zid } else { format!("{zid} ({subject})") };
                 Kind::Message { who, action, key }
             }
-            Refusal::Login { reason, user, known_user, from } => {
+            Refusal::Login { reason, user, from } => {
                 let shown = user.as_deref().unwrap_or("(not named)");
                 let from = from.as_deref().unwrap_or("(not named)");
                 told_login = Some(format!("user {shown} from {from}"));
                 // Only known users count apart (see the module's doc).
-                let user = if known_user { user.unwrap_or_default() } else { String::new() };
+                let user =
+                    if known_user(&reason) { user.unwrap_or_default() } else { String::new() };
                 Kind::Login { reason, user }
             }
         };
@@ -229,15 +235,8 @@ mod tests {
             "UsrPwd extension - Recv OpenSyn. Invalid password. at /root/.cargo/x/usrpwd.rs:424.",
         );
         let reason = "UsrPwd extension - Recv OpenSyn. Invalid password.".to_owned();
-        assert_eq!(
-            login,
-            Some(Refusal::Login {
-                reason: reason.clone(),
-                user: None,
-                known_user: true,
-                from: None
-            })
-        );
+        assert_eq!(login, Some(Refusal::Login { reason: reason.clone(), user: None, from: None }));
+        assert!(known_user(&reason));
         // Ours (third_party/zenoh-transport): the address and the user.
         let login = parse(
             "zenoh_transport::unicast::establishment::accept",
@@ -247,7 +246,6 @@ mod tests {
         let expected = Refusal::Login {
             reason,
             user: Some("\"dashboard\"".into()),
-            known_user: true,
             from: Some("tls/10.0.0.7:50122".into()),
         };
         assert_eq!(login, Some(expected));
@@ -259,9 +257,9 @@ mod tests {
         let expected = Refusal::Login {
             reason: "UsrPwd extension - Recv OpenSyn. Invalid user.".into(),
             user: Some("\"mallory\\n\"".into()),
-            known_user: false,
             from: Some("tcp/[::1]:4000".into()),
         };
         assert_eq!(unknown, Some(expected));
+        assert!(!known_user("UsrPwd extension - Recv OpenSyn. Invalid user."));
     }
 }
