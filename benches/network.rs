@@ -693,7 +693,7 @@ fn bench_auth(pairs: usize, size: usize) {
         "", "p50", "p90", "p99", "max", "per s", "steal %"
     );
     // (p50, p99, per s) of: raw without, raw with, loop without, loop with.
-    let mut runs: [Vec<(f64, f64, f64)>; 4] = Default::default();
+    let mut runs: [Vec<[f64; 3]>; 4] = Default::default();
     for i in 0..pairs * 2 {
         // A B B A A B B A …
         let authenticated = matches!(i % 4, 1 | 2);
@@ -702,7 +702,7 @@ fn bench_auth(pairs: usize, size: usize) {
         let p = percentiles(&raw);
         let name = format!("raw zenoh, ping spins, pong blocking, {tag} B attachment");
         row(&name, p, raw.per_s(), st);
-        runs[usize::from(authenticated)].push((p.0, p.2, raw.per_s()));
+        runs[usize::from(authenticated)].push([p.0, p.2, raw.per_s()]);
         let args: &[&str] = if authenticated { &keyed } else { &[] };
         let (v, st) = with_steal(|| run_loop(args, args));
         let rtt = summary(&v["network"]["rtt_us"]);
@@ -710,32 +710,31 @@ fn bench_auth(pairs: usize, size: usize) {
         let name =
             if authenticated { "default loop, with the key" } else { "default loop, no key" };
         row(name, rtt, steps, st);
-        runs[2 + usize::from(authenticated)].push((rtt.0, rtt.2, steps));
+        runs[2 + usize::from(authenticated)].push([rtt.0, rtt.2, steps]);
     }
     let _ = std::fs::remove_file(&key);
-    let median = |runs: &[(f64, f64, f64)], f: fn(&(f64, f64, f64)) -> f64| {
-        let mut v: Vec<f64> = runs.iter().map(f).collect();
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+    // The median of each of (p50, p99, per s) over a kind's runs.
+    let medians = |runs: &[[f64; 3]]| {
+        [0, 1, 2].map(|i| {
+            let mut v: Vec<f64> = runs.iter().map(|r| r[i]).collect();
+            v.sort_by(f64::total_cmp);
+            let n = v.len();
+            if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+        })
     };
-    let ratios = |what: &str,
-                  without: &[(f64, f64, f64)],
-                  with: &[(f64, f64, f64)],
-                  target: &str| {
-        let (p50, p99, rate) =
-            (|r: &(f64, f64, f64)| r.0, |r: &(f64, f64, f64)| r.1, |r: &(f64, f64, f64)| r.2);
+    let ratios = |what: &str, without: &[[f64; 3]], with: &[[f64; 3]], target: &str| {
+        let (a, b) = (medians(with), medians(without));
         println!(
             "{what}, with vs without (medians of {pairs} each): p50 {:.1} / {:.1} µs = {:.3}×, p99 {:.1} / {:.1} µs = {:.3}×, per s {:.0} / {:.0} = {:.3}×{target}",
-            median(with, p50),
-            median(without, p50),
-            median(with, p50) / median(without, p50),
-            median(with, p99),
-            median(without, p99),
-            median(with, p99) / median(without, p99),
-            median(with, rate),
-            median(without, rate),
-            median(with, rate) / median(without, rate),
+            a[0],
+            b[0],
+            a[0] / b[0],
+            a[1],
+            b[1],
+            a[1] / b[1],
+            a[2],
+            b[2],
+            a[2] / b[2],
         );
     };
     ratios("raw zenoh, a tag-sized attachment", &runs[0], &runs[1], "");
