@@ -15,15 +15,20 @@
 //!    robot-second, memory over time;
 //! 7. (`cpu`, only when named) the CPU each agent burns: lockstep at the default and with the
 //!    plant parked (per step and percent of a core), real time at 1 kHz per timing strategy;
-//! 8. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
+//! 8. (`lab`) a lab on one host: 8 robots at 1 kHz with their controllers and a dashboard, from
+//!    one plant process (`--robots`, spinning; then sleeping in `SCHED_FIFO`) and one
+//!    controller process, beside a plant and a controller process per robot: deadline misses,
+//!    late commands and round trips per robot, CPU per kind of agent, the recording's gaps;
+//! 9. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
 //!    default lockstep loop without and with the robot's key, in alternating pairs (ABBA), and
 //!    the ratio of their medians (target: within 5 %).
 //!
 //! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
-//! Filters: `cargo bench --bench network -- raw loop realtime dashboard cpu auth` (any subset;
+//! Filters: `cargo bench --bench network -- raw loop realtime lab dashboard cpu auth` (any subset;
 //! `cpu` and `auth` run only when named; `SLIDEWIRE_BENCH_AUTH_PAIRS` pairs, default 4).
 //! Durations: `SLIDEWIRE_BENCH_RT_S` (real time, default 60), `SLIDEWIRE_BENCH_DASH_S`
-//! (dashboard, default 60). `SLIDEWIRE_BENCH_LOW_LATENCY=1` runs the raw ping/pongs and the
+//! (dashboard, default 60), `SLIDEWIRE_BENCH_LAB_S` (lab, default 10) and
+//! `SLIDEWIRE_BENCH_LAB_ROBOTS` (default 8). `SLIDEWIRE_BENCH_LOW_LATENCY=1` runs the raw ping/pongs and the
 //! closed loop on zenoh's experimental low-latency transport; `SLIDEWIRE_BENCH_NO_FOOTER=1`
 //! records the dashboard run without the RRD footer.
 
@@ -675,6 +680,194 @@ fn bench_dashboard(robots: usize, seconds: u64) {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+// ---------------------------------------------------------------- a lab on one host
+
+/// The CPU time of `pid` in seconds (user + system, `/proc/<pid>/stat`), if it still runs.
+fn cpu_s(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+    let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks / 100.0)
+}
+
+/// One lab run: `robots` simulated robots at 1 kHz for `seconds`, the plant side `plant_args`
+/// (one process serving all with `--robots`, or one process each), the controllers in one
+/// process (`--robots`) or one each, and a dashboard recording them all. Prints each robot's
+/// deadline misses, late commands and round trip, each kind of agent's CPU (percent of one
+/// core, from 1 s after the start to the end), and the recording's gaps.
+fn bench_lab_run(name: &str, robots: usize, seconds: u64, plant_args: &[&str], one_process: bool) {
+    let tag = format!("lab{}", std::process::id());
+    let dir = std::env::temp_dir().join(format!("slidewire-bench-{tag}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ids: Vec<String> = (1..=robots).map(|i| format!("r{i}")).collect();
+    let list = ids.join(",");
+    let rrd = dir.join("lab.rrd");
+    let (dash, dash_lines) = slidewire(
+        &[
+            "dashboard",
+            "--prefix",
+            &tag,
+            "--rrd",
+            rrd.to_str().unwrap(),
+            "--listen",
+            "tcp/127.0.0.1:0",
+        ],
+        None,
+    );
+    let dash_ep = endpoint(&dash_lines);
+    let duration = seconds.to_string();
+    let common = ["--prefix", &tag, "--realtime", "--duration", &duration, "--wait-for-dashboard"];
+    let mut plants = Vec::new();
+    let mut jsons = Vec::new();
+    let mut plant_eps = Vec::new();
+    let groups: Vec<(String, String)> = if one_process {
+        vec![("robots".into(), list.clone())]
+    } else {
+        ids.iter().map(|r| ("robot".into(), r.clone())).collect()
+    };
+    for (i, (flag, who)) in groups.iter().enumerate() {
+        let json = dir.join(format!("plant{i}.json"));
+        let json_s = json.to_string_lossy().into_owned();
+        let flag = format!("--{flag}");
+        let mut args = vec!["plant", &flag, who, "--listen", "tcp/127.0.0.1:0"];
+        args.extend_from_slice(&["--connect", &dash_ep, "--json", &json_s]);
+        args.extend_from_slice(&common);
+        args.extend_from_slice(plant_args);
+        let (plant, lines) = slidewire(&args, None);
+        plant_eps.push(endpoint(&lines));
+        plants.push(plant);
+        jsons.push(json);
+    }
+    let mut controllers = Vec::new();
+    for (i, (flag, who)) in groups.iter().enumerate() {
+        let flag = format!("--{flag}");
+        let args = [
+            "controller",
+            &flag,
+            who,
+            "--prefix",
+            &tag,
+            "-c",
+            "anfsmc-as",
+            "--connect",
+            &plant_eps[i],
+            "--connect",
+            &dash_ep,
+        ];
+        controllers.push(slidewire(&args, None).0);
+    }
+    let pids = |agents: &[Agent]| agents.iter().map(|a| a.0.id()).collect::<Vec<_>>();
+    let (plant_pids, controller_pids, dash_pid) = (pids(&plants), pids(&controllers), dash.0.id());
+    let cpu = |pids: &[u32]| pids.iter().filter_map(|p| cpu_s(*p)).sum::<f64>();
+    std::thread::sleep(Duration::from_secs(1));
+    let t0 = Instant::now();
+    let first = (cpu(&plant_pids), cpu(&controller_pids), cpu(&[dash_pid]));
+    let mut last = (first, t0);
+    while plants.iter_mut().any(|p| p.0.try_wait().unwrap().is_none()) {
+        let now = (cpu(&plant_pids), cpu(&controller_pids), cpu(&[dash_pid]));
+        // Only while every plant still runs: the sum must cover the same processes.
+        if plants.iter_mut().all(|p| p.0.try_wait().unwrap().is_none()) {
+            last = (now, Instant::now());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let wall = (last.1 - t0).as_secs_f64();
+    let pct = |a: f64, b: f64| 100.0 * (b - a) / wall;
+    let (plant_cpu, controller_cpu) = (pct(first.0, last.0.0), pct(first.1, last.0.1));
+    for c in &mut controllers {
+        let _ = c.0.wait();
+    }
+    let _ = Command::new("kill").args(["-INT", &dash_pid.to_string()]).status();
+    let mut dash = dash;
+    let _ = dash.0.wait();
+    let dash_cpu = pct(first.2, last.0.2);
+    let (mut gaps, mut recorded) = (0u64, 0u64);
+    while let Ok(l) = dash_lines.try_recv() {
+        let field = |i: usize, suffix: &str| {
+            l.split(": ").nth(1)?.split(", ").nth(i)?.strip_suffix(suffix)?.parse::<u64>().ok()
+        };
+        gaps += field(1, " gaps").unwrap_or(0);
+        recorded += field(0, " samples").unwrap_or(0);
+    }
+    // Each robot's network figures, from its plant's report.
+    let mut rows = Vec::new();
+    for json in &jsons {
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(json).unwrap()).unwrap();
+        match v["robots"].as_array() {
+            Some(robots) => {
+                rows.extend(robots.iter().map(|r| (r["robot"].clone(), r["network"].clone())))
+            }
+            None => rows.push((serde_json::Value::Null, v["network"].clone())),
+        }
+    }
+    println!("\n### {name}");
+    println!(
+        "{:<8} {:>8} {:>9} {:>9} {:>10} {:>10} {:>13}",
+        "robot", "periods", "misses", "late", "rtt p50", "rtt p99", "lateness p99"
+    );
+    let (mut worst_miss, mut worst_late) = (0.0f64, 0.0f64);
+    for (i, (robot, n)) in rows.iter().enumerate() {
+        let periods = n["samples_run"].as_f64().unwrap_or(0.0).max(1.0);
+        let miss = 100.0 * n["deadline_misses"].as_f64().unwrap_or(f64::NAN) / periods;
+        let late = 100.0 * n["late_commands"].as_f64().unwrap_or(f64::NAN) / periods;
+        worst_miss = worst_miss.max(miss);
+        worst_late = worst_late.max(late);
+        println!(
+            "{:<8} {:>8} {:>8.2}% {:>8.2}% {:>8.0}µs {:>8.0}µs {:>11.0}µs",
+            robot.as_str().map_or_else(|| ids[i].clone(), str::to_owned),
+            periods,
+            miss,
+            late,
+            n["rtt_us"]["p50_us"].as_f64().unwrap_or(f64::NAN),
+            n["rtt_us"]["p99_us"].as_f64().unwrap_or(f64::NAN),
+            n["period_lateness_us"]["p99_us"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    let target = |ok: bool| if ok { "met" } else { "NOT met" };
+    println!(
+        "worst robot: {worst_miss:.2} % deadline misses (target ≤ 0.1 %: {}), {worst_late:.2} % late commands (target ≤ 0.5 %: {})",
+        target(worst_miss <= 0.1),
+        target(worst_late <= 0.5)
+    );
+    println!(
+        "CPU (percent of one core): plants {plant_cpu:.0} %, controllers {controller_cpu:.0} %, dashboard {dash_cpu:.0} % ({} plant and {} controller process(es))",
+        plant_pids.len(),
+        controller_pids.len()
+    );
+    println!(
+        "dashboard: {recorded} messages recorded of {} sent, {gaps} sequence gaps",
+        robots as u64 * 4 * seconds * 1000
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// `robots` robots at 1 kHz on this host: one plant process serving all (spinning to its
+/// deadlines, the default; and sleeping in `SCHED_FIFO`, which saves the core), one controller
+/// process for all, beside one plant and one controller process per robot.
+fn bench_lab(robots: usize, seconds: u64) {
+    println!(
+        "\n## a lab on one host: {robots} robots at 1 kHz for {seconds} s with their controllers (ANFSMC-AS) and a dashboard recording them all"
+    );
+    let runs: [(&str, &[&str], bool); 3] = [
+        ("one plant process (--timing spin), one controller process", &[], true),
+        (
+            "one plant process (--timing hybrid --rt-priority 50), one controller process",
+            &["--timing", "hybrid", "--rt-priority", "50"],
+            true,
+        ),
+        (
+            "a plant and a controller process per robot (--timing hybrid)",
+            &["--timing", "hybrid"],
+            false,
+        ),
+    ];
+    for (name, plant_args, one_process) in runs {
+        let ((), steal) =
+            with_steal(|| bench_lab_run(name, robots, seconds, plant_args, one_process));
+        println!("host steal during the run: {steal:.1} %");
+    }
+}
+
 /// The default lockstep loop without and with the robot's key, `pairs` times in ABBA order
 /// (so a drift of the machine over the run weighs on both alike), each beside a raw zenoh
 /// ping/pong (ping spinning, pong blocking) without and with an attachment of a tag's size;
@@ -923,6 +1116,12 @@ fn main() {
     }
     if filters.contains(&"auth") {
         bench_auth(env_secs("SLIDEWIRE_BENCH_AUTH_PAIRS", 4) as usize, size);
+    }
+    if wanted("lab") {
+        bench_lab(
+            env_secs("SLIDEWIRE_BENCH_LAB_ROBOTS", 8) as usize,
+            env_secs("SLIDEWIRE_BENCH_LAB_S", 10),
+        );
     }
     if wanted("dashboard") {
         let ((), steal) =

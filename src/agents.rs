@@ -7,110 +7,200 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
 use slidewire_controller::Registry;
-use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controller};
+use slidewire_controller::agent::{ControllerAgentConfig, ControllerRunReport, run_controllers};
 use slidewire_harness::session::{
     learn_controller_name, locators, open_session, run_blocking_until_signal, shutdown_signal,
 };
 use slidewire_harness::sink::PlantSink;
 use slidewire_plant::agent::{
-    PlantAgentConfig, PlantRunFailed, PlantRunReport, RecordSink, run_plant_into,
+    PlantAgentConfig, PlantRunFailed, PlantRunReport, RecordSink, run_plants,
 };
 use slidewire_protocol::plausible::is_signal_name;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_sim::scenario::Scenario;
 use tracing::info;
 
-use crate::report::{Report, ReportCommand, RunEntry, metrics_lines, network_table};
+use crate::report::{Report, ReportCommand, RobotEntry, RunEntry, metrics_lines, network_table};
 
-/// `slidewire plant`: runs the plant agent until the scenario ends or a signal arrives. The
-/// `--json` report has one run, measured from the plant's samples; the controller's kind is
-/// asked of the controller while the plant runs.
+/// `slidewire plant`: runs the plant agent of each robot in `configs` (one, or a lab of them
+/// from one process: [`run_plants`]) until the scenario ends or a signal arrives. The `--json`
+/// report has one run per robot, measured from the plant's samples; each controller's kind is
+/// asked of the controller while the plant runs. `trace` is for a plant of one robot.
 pub async fn plant(
     session_opts: &SessionOptions,
-    config: PlantAgentConfig,
+    configs: Vec<PlantAgentConfig>,
     scenario: &Scenario,
     json: Option<PathBuf>,
     trace: Option<PathBuf>,
     laws: &Registry,
-) -> anyhow::Result<PlantRunReport> {
+) -> anyhow::Result<Vec<PlantRunReport>> {
+    anyhow::ensure!(!configs.is_empty(), "no robot to serve");
+    anyhow::ensure!(
+        configs.len() == 1 || trace.is_none(),
+        "--trace writes one robot's samples: give it to a plant of one robot"
+    );
     let session = open_session(session_opts).await?;
+    let names: Vec<String> = configs.iter().map(|c| c.keys.robot().to_owned()).collect();
     for l in locators(&session).await {
-        println!("plant {} listening on {l}", config.keys.robot());
+        println!("plant {} listening on {l}", names.join(","));
     }
-    let plant_name = config.model.name().to_owned();
-    // Metrics and trace are streamed: a run of any length keeps no per-sample records.
-    let mut config = config;
-    config.record = false;
-    let sink = Arc::new(std::sync::Mutex::new(PlantSink::new(
-        scenario.reference.clone(),
-        scenario.settling_tolerance_rad,
-        trace.as_deref(),
-    )?));
+    let plant_name = configs[0].model.name().to_owned();
     let plant_done = Arc::new(AtomicBool::new(false));
-    let controller_kind = json.is_some().then(|| {
-        let (s, keys, done) = (session.clone(), config.keys.clone(), plant_done.clone());
-        tokio::task::spawn_blocking(move || learn_controller_name(&s, &keys, &done))
-    });
+    let mut sinks = Vec::with_capacity(configs.len());
+    let mut kinds = Vec::with_capacity(configs.len());
+    let mut robots: Vec<(PlantAgentConfig, Option<Box<dyn RecordSink>>)> = Vec::new();
+    for mut config in configs {
+        // Metrics and trace are streamed: a run of any length keeps no per-sample records.
+        config.record = false;
+        let sink = Arc::new(std::sync::Mutex::new(PlantSink::new(
+            scenario.reference.clone(),
+            scenario.settling_tolerance_rad,
+            trace.as_deref(),
+        )?));
+        kinds.push(json.is_some().then(|| {
+            let (s, keys, done) = (session.clone(), config.keys.clone(), plant_done.clone());
+            tokio::task::spawn_blocking(move || learn_controller_name(&s, &keys, &done))
+        }));
+        let into: Box<dyn RecordSink> = Box::new(sink.clone());
+        sinks.push(sink);
+        robots.push((config, Some(into)));
+    }
     let stop = Arc::new(AtomicBool::new(false));
     let s = session.clone();
-    let into: Box<dyn RecordSink> = Box::new(sink.clone());
-    let result = run_blocking_until_signal("plant", stop, move |stop| {
-        run_plant_into(&s, &config, stop, Some(into))
-    })
-    .await;
+    let result =
+        run_blocking_until_signal("plant", stop, move |stop| run_plants(&s, robots, stop)).await;
     plant_done.store(true, Ordering::Relaxed);
-    // However the run ended (done, a signal, the controller gone, a zenoh error, a panic), its
+    // However a run ended (done, a signal, the controller gone, a zenoh error, a panic), its
     // record is kept: the trace is closed with every row, the summary printed, the report
-    // written with the error in it; the error then makes the exit status non-zero.
-    let (report, error) = match result {
-        Ok(Ok(report)) => (Some(report), None),
-        Ok(Err(PlantRunFailed { error, report })) => {
-            (report.map(|r| *r), Some(anyhow::Error::new(error)))
+    // written with the error in it; an error then makes the exit status non-zero.
+    let ended: Vec<(Option<PlantRunReport>, Option<anyhow::Error>)> = match result {
+        Ok(runs) => runs
+            .into_iter()
+            .map(|run| match run {
+                Ok(report) => (Some(report), None),
+                Err(PlantRunFailed { error, report }) => {
+                    (report.map(|r| *r), Some(anyhow::Error::new(error)))
+                }
+            })
+            .collect(),
+        Err(died) => {
+            let why = format!("{died:#}");
+            names.iter().map(|_| (None, Some(anyhow::anyhow!("{why}")))).collect()
         }
-        Err(died) => (None, Some(died)),
     };
-    let (metrics, rows, trace_drops, ran) = {
-        // Poisoned only by a panic in the sink itself: what it holds is still the run's.
-        let mut sink = sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let (metrics, rows) = sink.finish()?;
-        (metrics, rows, sink.trace_drops, sink.last_k.is_some())
-    };
-    if ran {
-        print!("{}", metrics_lines(&metrics, "plant"));
-    }
-    if let Some(report) = &report {
-        print!("{}", network_table(&report.network));
-    }
-    if let (Some(path), Some(rows)) = (&trace, rows) {
-        println!("wrote {} ({rows} samples, {trace_drops} dropped by the writer)", path.display());
-    }
-    if let (Some(path), Some(kind)) = (&json, controller_kind) {
-        // The task only fails if it panicked: then the kind is as unknown as if nobody answered.
-        let controller = kind.await.ok().flatten();
-        let runs = if ran {
-            vec![RunEntry::measured_at_plant(
+    let lab = names.len() > 1;
+    let mut runs = Vec::new();
+    let mut entries = Vec::new();
+    for (((robot, (report, error)), sink), kind) in names.iter().zip(&ended).zip(&sinks).zip(kinds)
+    {
+        let (metrics, rows, trace_drops, ran) = {
+            // Poisoned only by a panic in the sink itself: what it holds is still the run's.
+            let mut sink = sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            let (metrics, rows) = sink.finish()?;
+            (metrics, rows, sink.trace_drops, sink.last_k.is_some())
+        };
+        if ran {
+            print!("{}", metrics_lines(&metrics, if lab { robot } else { "plant" }));
+        }
+        if let (false, Some(report)) = (lab, report) {
+            print!("{}", network_table(&report.network));
+        }
+        if let (Some(path), Some(rows)) = (&trace, rows) {
+            println!(
+                "wrote {} ({rows} samples, {trace_drops} dropped by the writer)",
+                path.display()
+            );
+        }
+        let run = if ran && json.is_some() {
+            // The task only fails if it panicked: then the kind is as unknown as if nobody
+            // answered.
+            let controller = match kind {
+                Some(kind) => kind.await.ok().flatten(),
+                None => None,
+            };
+            runs.push(RunEntry::measured_at_plant(
                 &plant_name,
                 controller,
                 laws,
                 scenario.plant.torque_limit_nm,
                 metrics,
-            )]
+            ));
+            Some(runs.len() - 1)
         } else {
-            Vec::new()
+            None
         };
+        entries.push(RobotEntry {
+            robot: robot.clone(),
+            run,
+            network: report.as_ref().map(|r| r.network.clone()),
+            error: error.as_ref().map(|e| format!("{e:#}")),
+        });
+    }
+    if lab {
+        print!("{}", lab_table(&entries));
+    }
+    let failed: Vec<String> = entries
+        .iter()
+        .filter_map(|e| e.error.as_ref().map(|why| format!("robot `{}`: {why}", e.robot)))
+        .collect();
+    if let Some(path) = &json {
         let mut doc = Report::new(ReportCommand::Plant, scenario, None, runs);
-        doc.network = report.as_ref().map(|r| r.network.clone());
-        doc.interrupted = report.as_ref().is_some_and(|r| r.interrupted);
-        doc.error = error.as_ref().map(|e| format!("{e:#}"));
+        doc.interrupted = ended.iter().any(|(r, _)| r.as_ref().is_some_and(|r| r.interrupted));
+        if lab {
+            doc.error = (!failed.is_empty()).then(|| failed.join("; "));
+            doc.robots = Some(entries);
+        } else {
+            doc.network = entries.pop().and_then(|e| e.network);
+            doc.error = ended[0].1.as_ref().map(|e| format!("{e:#}"));
+        }
         doc.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
         println!("wrote {}", path.display());
     }
     let _ = session.close().await;
-    match (report, error) {
-        (Some(report), None) => Ok(report),
-        (_, Some(error)) => Err(error),
-        (None, None) => anyhow::bail!("the plant's run left no report"),
+    let mut reports = Vec::with_capacity(ended.len());
+    for (report, error) in ended {
+        match (report, error) {
+            (_, Some(error)) if !lab => return Err(error),
+            (Some(report), None) => reports.push(report),
+            (None, None) => anyhow::bail!("the plant's run left no report"),
+            (_, Some(_)) => {}
+        }
     }
+    if !failed.is_empty() {
+        anyhow::bail!("{} of {} robots failed: {}", failed.len(), names.len(), failed.join("; "));
+    }
+    Ok(reports)
+}
+
+/// One line per robot of a plant serving several: what a lab's operator checks first.
+fn lab_table(entries: &[RobotEntry<slidewire_plant::agent::NetworkReport>]) -> String {
+    let mut out = format!(
+        "{:<12} {:>8} {:>9} {:>9} {:>9} {:>10} {:>10} {:>9}\n",
+        "robot", "samples", "misses", "late", "safe", "rtt p50", "rtt p99", "rejected"
+    );
+    for e in entries {
+        match &e.network {
+            Some(n) => {
+                let pct = |x: u64| 100.0 * x as f64 / n.samples_run.max(1) as f64;
+                out += &format!(
+                    "{:<12} {:>8} {:>8.2}% {:>8.2}% {:>9} {:>8.0}µs {:>8.0}µs {:>9}\n",
+                    e.robot,
+                    n.samples_run,
+                    pct(n.deadline_misses),
+                    pct(n.late_commands),
+                    n.safe_torque_periods,
+                    n.rtt_us.p50_us,
+                    n.rtt_us.p99_us,
+                    n.messages_rejected
+                );
+            }
+            None => out += &format!("{:<12} (did not run)\n", e.robot),
+        }
+        if let Some(why) = &e.error {
+            out += &format!("{:<12} failed: {why}\n", "");
+        }
+    }
+    out
 }
 
 /// `slidewire router`: a router-mode session until SIGINT/SIGTERM. Without a configuration
@@ -142,41 +232,67 @@ pub async fn router(
     Ok(())
 }
 
-/// `slidewire controller`: runs the controller agent until the plant leaves or a signal arrives.
+/// `slidewire controller`: runs the controller agent of each robot in `configs` (one, or one
+/// per robot of a lab from one process: [`run_controllers`]) until its plant leaves or a
+/// signal arrives, and prints each one's counts.
 pub async fn controller(
     session_opts: &SessionOptions,
-    config: ControllerAgentConfig,
-) -> anyhow::Result<ControllerRunReport> {
+    configs: Vec<ControllerAgentConfig>,
+) -> anyhow::Result<Vec<ControllerRunReport>> {
     let session = open_session(session_opts).await?;
+    let names: Vec<String> = configs.iter().map(|c| c.keys.robot().to_owned()).collect();
     for l in locators(&session).await {
-        println!("controller {} listening on {l}", config.keys.robot());
+        println!("controller {} listening on {l}", names.join(","));
     }
     let stop = Arc::new(AtomicBool::new(false));
     let s = session.clone();
-    let report = run_blocking_until_signal("controller", stop, move |stop| {
-        run_controller(&s, &config, stop)
+    let runs = run_blocking_until_signal("controller", stop, move |stop| {
+        run_controllers(&s, &configs, stop)
     })
-    .await??;
-    println!(
-        "controller {}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} memory adoptions, {} runs; refused as not this run's: {} jumping ahead, {} impossible motions, {} from a second source; {} unauthenticated",
-        report.controller_id,
-        report.states_received,
-        report.states_rejected,
-        report.states_missed,
-        report.steps,
-        report.shadow_steps,
-        report.commands_sent,
-        report.injected_drops,
-        report.takeovers,
-        report.memory_adoptions,
-        report.runs,
-        report.states_jumping_ahead,
-        report.states_impossible_motion,
-        report.states_second_source,
-        report.states_unauthenticated
-    );
+    .await?;
+    let mut reports = Vec::with_capacity(runs.len());
+    let mut failed = Vec::new();
+    for (robot, run) in names.iter().zip(runs) {
+        match run {
+            Ok(report) => {
+                let who = if names.len() > 1 { format!(" of {robot}") } else { String::new() };
+                println!(
+                    "controller {}{who}: {} states received, {} rejected, {} missed, {} law steps ({} shadow), {} commands sent, {} dropped by injection, {} takeovers, {} memory adoptions, {} runs; refused as not this run's: {} jumping ahead, {} impossible motions, {} from a second source; {} unauthenticated",
+                    report.controller_id,
+                    report.states_received,
+                    report.states_rejected,
+                    report.states_missed,
+                    report.steps,
+                    report.shadow_steps,
+                    report.commands_sent,
+                    report.injected_drops,
+                    report.takeovers,
+                    report.memory_adoptions,
+                    report.runs,
+                    report.states_jumping_ahead,
+                    report.states_impossible_motion,
+                    report.states_second_source,
+                    report.states_unauthenticated
+                );
+                reports.push(report);
+            }
+            Err(e) if names.len() == 1 => {
+                let _ = session.close().await;
+                return Err(e.into());
+            }
+            Err(e) => failed.push(format!("robot `{robot}`: {e}")),
+        }
+    }
     let _ = session.close().await;
-    Ok(report)
+    if !failed.is_empty() {
+        anyhow::bail!(
+            "{} of {} controllers failed: {}",
+            failed.len(),
+            names.len(),
+            failed.join("; ")
+        );
+    }
+    Ok(reports)
 }
 
 /// Where `slidewire dashboard` records: `--rrd`, `--viewer`, and whether the file gets its

@@ -170,6 +170,17 @@ enum Command {
         /// Hybrid timing: how long to spin before each deadline.
         #[arg(long, value_name = "DURATION", default_value = "200us", value_parser = parse_duration)]
         spin_margin: Duration,
+        /// Real time: run the pacing thread in SCHED_FIFO at this priority (1-99; ros2_control
+        /// uses 50), so no ordinary thread delays its wake-ups. Needs root, CAP_SYS_NICE or
+        /// `ulimit -r`; refused, the plant says so and runs in the ordinary class.
+        #[arg(long, value_name = "PRIORITY", requires = "realtime", value_parser = clap::value_parser!(u8).range(1..=99))]
+        rt_priority: Option<u8>,
+        /// Serve several robots from this one process (comma-separated ids, e.g.
+        /// arm1,arm2,arm3), instead of --robot: a lab on one host. Each robot has its own keys,
+        /// run, controller and counts; in real time one pacing thread runs them all. Not with
+        /// --trace or --auth-key (one robot's file each: run one plant per robot for those).
+        #[arg(long, value_name = "ID,...", value_delimiter = ',', num_args = 1.., conflicts_with_all = ["robot", "trace", "auth_key"])]
+        robots: Vec<String>,
         /// Lockstep: how long to wait for each command before applying the safe torque.
         #[arg(long, value_name = "DURATION", default_value = "500ms", value_parser = parse_duration)]
         lockstep_timeout: Duration,
@@ -263,6 +274,12 @@ enum Command {
         /// controller's own that waits adaptive, spin or park (see `slidewire plant --help`).
         #[arg(long, value_enum, default_value = "callback")]
         wait: WaitArg,
+        /// Serve several robots from this one process (comma-separated ids, e.g.
+        /// arm1,arm2,arm3), instead of --robot: one controller per robot, each with its own id,
+        /// law state and counts, on one session (the lab of `plant --robots`). Not with
+        /// --auth-key (one robot's key: run one controller per robot for that).
+        #[arg(long, value_name = "ID,...", value_delimiter = ',', num_args = 1.., conflicts_with_all = ["robot", "auth_key"])]
+        robots: Vec<String>,
         #[command(flatten)]
         auth: AuthArgs,
         #[command(flatten)]
@@ -779,6 +796,8 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             realtime,
             timing,
             spin_margin,
+            rt_priority,
+            robots,
             lockstep_timeout,
             give_up,
             wait,
@@ -809,7 +828,8 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
                 };
             }
             scenario.validate()?;
-            let keys = Keys::new(&names.prefix, &names.robot)?;
+            let robots = if robots.is_empty() { vec![names.robot.clone()] } else { robots };
+            let keys = Keys::new(&names.prefix, &robots[0])?;
             let mode = if realtime { LoopMode::RealTime } else { LoopMode::Lockstep };
             let (mut config, _) = slidewire_harness::pair::agent_configs(
                 &scenario,
@@ -821,6 +841,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             config.model = plant(plants, &plant_name)?;
             config.timing = timing.into();
             config.spin_margin = spin_margin;
+            config.rt_priority = rt_priority;
             config.lockstep_timeout = lockstep_timeout;
             config.lockstep_give_up = give_up;
             config.lockstep_wait = if busy_poll { LoopWait::Spin } else { wait.into() };
@@ -847,7 +868,8 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
                 );
                 config.inject_in_trace = Some(trace);
             }
-            crate::agents::plant(&zenoh.into(), config, &scenario, json, trace, laws)
+            let configs = per_robot(&robots, &names.prefix, &config, |c, keys| c.keys = keys)?;
+            crate::agents::plant(&zenoh.into(), configs, &scenario, json, trace, laws)
                 .await
                 .map(drop)
         }
@@ -861,13 +883,15 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             takeover_after,
             wait_for_dashboard,
             wait,
+            robots,
             auth,
             zenoh,
             inject,
             names,
         } => {
             inject.validate()?;
-            let keys = Keys::new(&names.prefix, &names.robot)?;
+            let robots = if robots.is_empty() { vec![names.robot.clone()] } else { robots };
+            let keys = Keys::new(&names.prefix, &robots[0])?;
             let mut config = ControllerAgentConfig::new(keys, law(laws, &controller)?);
             config.params = load_params(params.as_deref(), laws)?;
             config.wait_for_plant = wait_for_plant;
@@ -881,9 +905,31 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             config.inject_out = inject.outbound();
             config.seed = inject.seed;
             config.auth = auth.load(&names.robot)?;
-            crate::agents::controller(&zenoh.into(), config).await.map(drop)
+            let configs = per_robot(&robots, &names.prefix, &config, |c, keys| c.keys = keys)?;
+            crate::agents::controller(&zenoh.into(), configs).await.map(drop)
         }
     }
+}
+
+/// One copy of `config` per robot of `--robots` (`set` gives it the robot's keys), each robot
+/// named once.
+fn per_robot<C: Clone>(
+    robots: &[String],
+    prefix: &str,
+    config: &C,
+    set: impl Fn(&mut C, Keys),
+) -> anyhow::Result<Vec<C>> {
+    let mut configs = Vec::with_capacity(robots.len());
+    for (i, robot) in robots.iter().enumerate() {
+        anyhow::ensure!(
+            !robots[..i].contains(robot),
+            "--robots names `{robot}` twice: give each robot once"
+        );
+        let mut c = config.clone();
+        set(&mut c, Keys::new(prefix, robot)?);
+        configs.push(c);
+    }
+    Ok(configs)
 }
 
 /// Runs the `slidewire` command line with the laws of `laws`: every command (`simulate`,
@@ -917,13 +963,15 @@ pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
         let refusals = matches!(cli.command, Command::Router { .. }).then(crate::refusals::layer);
         tracing_subscriber::registry().with(print).with(refusals).try_init().ok();
     }
-    // The loop agents' zenoh runtime (slidewire_protocol::session::LOOP_RUNTIME), unless the
-    // user set ZENOH_RUNTIME: zenoh reads it once, at its first use, from the environment.
-    if matches!(
-        cli.command,
-        Command::Plant { .. } | Command::Controller { .. } | Command::Demo { .. }
-    ) && let Some(runtime) = slidewire_protocol::session::loop_runtime()
-    {
+    // The loop agents' zenoh runtime (slidewire_protocol::session::LOOP_RUNTIME, or
+    // BURST_RUNTIME for a controller of several robots), unless the user set ZENOH_RUNTIME:
+    // zenoh reads it once, at its first use, from the environment.
+    let loop_agent = match &cli.command {
+        Command::Plant { .. } | Command::Demo { .. } => Some(false),
+        Command::Controller { robots, .. } => Some(robots.len() > 1),
+        _ => None,
+    };
+    if let Some(runtime) = loop_agent.and_then(slidewire_protocol::session::loop_runtime) {
         // SAFETY: nothing but this thread runs yet (the command line is parsed and the log
         // set up, no runtime or session started), so no thread reads the environment meanwhile.
         #[allow(unsafe_code)]

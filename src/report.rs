@@ -8,7 +8,7 @@ use slidewire_sim::metrics::Metrics;
 use slidewire_sim::studies::RunReport;
 
 pub use slidewire_sweep::report::{
-    CellEntry, ReportCommand, RunEntry, SCHEMA, ScenarioReport, UNKNOWN_RUN_NAME,
+    CellEntry, ReportCommand, RobotEntry, RunEntry, SCHEMA, ScenarioReport, UNKNOWN_RUN_NAME,
 };
 
 /// A whole report (the one shape of every command's `--json`), with the dashboard's recording

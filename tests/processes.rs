@@ -127,6 +127,129 @@ fn two_processes_in_real_time_track_and_measure_the_delay() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// A lab from two processes: one plant serving three robots (`--robots`) and one controller
+/// process answering all three. In lockstep every robot's run is the offline run to the bit
+/// (its metrics, computed from the plant's samples, equal the offline ones exactly); each robot
+/// has its own run, controller and counts in the report.
+#[test]
+fn one_plant_and_one_controller_process_serve_a_lab_in_lockstep_to_the_bit() {
+    let dir = temp_dir("proc-lab-lockstep");
+    let tag = robot("lab");
+    let ids: Vec<String> = (0..3).map(|i| format!("{tag}-{i}")).collect();
+    let list = ids.join(",");
+    let json = dir.join("plant.json");
+    let json_s = json.to_string_lossy().into_owned();
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robots",
+        &list,
+        "--duration",
+        "2",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--json",
+        &json_s,
+    ]);
+    let endpoint = plant.endpoint();
+    let mut controllers =
+        Agent::spawn(&["controller", "--robots", &list, "-c", "anfsmc-as", "--connect", &endpoint]);
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
+    assert!(controllers.wait(Duration::from_secs(60)), "the controller process failed");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    check_report_shape(&v);
+    assert!(v["network"].is_null() && v["error"].is_null(), "{v}");
+    let offline = slidewire::sim::studies::run_offline(
+        &slidewire::sim::studies::RunSpec::new(ControllerKind::AnfsmcAs.law(), None),
+        &slidewire::sim::scenario::Scenario::paper().with_duration(2.0),
+        &slidewire_controller::ParamSet::defaults(),
+        0,
+        &mut |_| {},
+    )
+    .unwrap();
+    let robots = v["robots"].as_array().expect("one entry per robot");
+    assert_eq!(robots.len(), 3);
+    let mut controller_ids = BTreeSet::new();
+    for (i, r) in robots.iter().enumerate() {
+        assert_eq!(r["robot"], ids[i].as_str());
+        assert!(r["error"].is_null(), "{r}");
+        let n = &r["network"];
+        assert_eq!(n["mode"], "lockstep");
+        assert_eq!(n["samples_run"], 2000);
+        assert_eq!(n["controller_bindings"], 1, "{n}");
+        assert_eq!((n["timeouts"].as_u64(), n["messages_rejected"].as_u64()), (Some(0), Some(0)));
+        controller_ids.insert(n["bound_controller"].as_str().unwrap().to_owned());
+        let run = &v["runs"][r["run"].as_u64().unwrap() as usize];
+        assert_eq!(run["controller"], "anfsmc-as");
+        for (key, offline) in [("iae", offline.iae), ("eci", offline.eci), ("aice", offline.aice)] {
+            let got: Vec<f64> =
+                run[key].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            assert_eq!(got, offline.to_vec(), "robot {}: {key}", ids[i]);
+        }
+    }
+    assert_eq!(controller_ids.len(), 3, "each robot has a controller of its own");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// The same lab in real time: one pacing thread serves the three robots, each tracks, each is
+/// measured on its own (delay, deadline misses), and the controller process answers all three.
+#[test]
+fn one_plant_process_paces_a_lab_in_real_time() {
+    let dir = temp_dir("proc-lab-realtime");
+    let tag = robot("labrt");
+    let ids: Vec<String> = (0..3).map(|i| format!("{tag}-{i}")).collect();
+    let list = ids.join(",");
+    let json = dir.join("plant.json");
+    let json_s = json.to_string_lossy().into_owned();
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robots",
+        &list,
+        "--realtime",
+        "--timing",
+        "hybrid",
+        "--duration",
+        "3",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--json",
+        &json_s,
+    ]);
+    let endpoint = plant.endpoint();
+    let _controllers =
+        Agent::spawn(&["controller", "--robots", &list, "-c", "anfsmc", "--connect", &endpoint]);
+    assert!(plant.wait(Duration::from_secs(60)), "the plant failed");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    check_report_shape(&v);
+    let robots = v["robots"].as_array().expect("one entry per robot");
+    assert_eq!(robots.len(), 3);
+    for (i, r) in robots.iter().enumerate() {
+        assert_eq!(r["robot"], ids[i].as_str());
+        let n = &r["network"];
+        assert_eq!(n["mode"], "real_time");
+        assert_eq!(n["samples_run"], 3000);
+        assert_eq!(n["period_lateness_us"]["count"], 3000, "each period of each robot measured");
+        assert!(n["rtt_us"]["count"].as_u64().unwrap() > 2500, "robot {}: {n}", ids[i]);
+        let run = &v["runs"][r["run"].as_u64().unwrap() as usize];
+        for j in 0..2 {
+            let e = run["max_abs_e_after_2s"][j].as_f64().unwrap();
+            assert!(e < 0.02, "robot {} joint {j}: max |e| after 2 s = {e}", ids[i]);
+        }
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A robot named twice is refused before anything starts, with what to fix.
+#[test]
+fn a_lab_names_each_robot_once() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_slidewire"))
+        .args(["plant", "--robots", "a,b,a", "--listen", "tcp/127.0.0.1:0"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--robots names `a` twice"), "{err}");
+}
+
 /// A real-time plant that ran its whole scenario without ever applying a command did not run
 /// the experiment it was asked for: it exits non-zero, and still writes its report (every period
 /// counted as safe torque) and its trace.

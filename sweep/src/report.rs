@@ -267,6 +267,19 @@ impl RunEntry {
     }
 }
 
+/// One robot of a plant process serving several (`slidewire plant --robots`).
+#[derive(Clone, Debug, Serialize)]
+pub struct RobotEntry<N: Serialize> {
+    /// The robot's id.
+    pub robot: String,
+    /// Its index in `runs`, `None` if it ran no sample.
+    pub run: Option<usize>,
+    /// Its network figures (`None` if its loop never started).
+    pub network: Option<N>,
+    /// Why its run failed, `None` if it did not.
+    pub error: Option<String>,
+}
+
 /// A whole report: the one shape of every command's `--json` (module docs).
 #[derive(Clone, Debug, Serialize)]
 pub struct Report<N: Serialize = (), R: Serialize = ()> {
@@ -278,8 +291,13 @@ pub struct Report<N: Serialize = (), R: Serialize = ()> {
     pub scenario: ScenarioReport,
     /// One entry per run.
     pub runs: Vec<RunEntry>,
-    /// Network figures of a networked run, else `None`.
+    /// Network figures of a networked run, else `None` (and `None` from a plant serving several
+    /// robots: each robot's are in `robots`).
     pub network: Option<N>,
+    /// A plant serving several robots (`plant --robots`): each robot's id, its run's index in
+    /// `runs` (`None`: it ran no sample), network figures and error, in the order the robots
+    /// were given. `None` for every other command (and for a plant of one robot).
+    pub robots: Option<Vec<RobotEntry<N>>>,
     /// The dashboard's recording, when one was made (`R`: the harness's `RecordingReport`).
     pub recording: Option<R>,
     /// The robustness sweep's criterion and margins (`sweep` only).
@@ -308,6 +326,7 @@ impl<N: Serialize, R: Serialize> Report<N, R> {
             },
             runs,
             network: None,
+            robots: None,
             recording: None,
             sweep: None,
             interrupted: false,
@@ -411,6 +430,7 @@ mod tests {
                 "interrupted",
                 "network",
                 "recording",
+                "robots",
                 "runs",
                 "scenario",
                 "schema",
@@ -420,5 +440,6 @@ mod tests {
         assert_eq!(v["schema"], SCHEMA);
         assert_eq!(v["command"], "plant");
         assert!(v["scenario"]["parameters"].is_null() && v["network"].is_null());
+        assert!(v["robots"].is_null());
     }
 }

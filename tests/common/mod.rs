@@ -109,12 +109,13 @@ pub fn offline_torques(
 // The shape of every `--json` report (README, "JSON reports"), shared by the tests that check it.
 
 /// The top-level keys of every report.
-pub const REPORT_KEYS: [&str; 9] = [
+pub const REPORT_KEYS: [&str; 10] = [
     "schema",
     "command",
     "scenario",
     "runs",
     "network",
+    "robots",
     "recording",
     "sweep",
     "interrupted",

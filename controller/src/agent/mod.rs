@@ -120,6 +120,14 @@ pub enum ControllerAgentError {
         /// What the controller's session reached, and which side to check.
         reach: String,
     },
+    /// The controller's thread panicked (a user's law, or a bug).
+    #[error("the controller of robot `{robot}` panicked: {why}")]
+    Panicked {
+        /// Robot id.
+        robot: String,
+        /// The panic's message.
+        why: String,
+    },
 }
 
 // A law may produce exactly as many signals as the wire carries.
@@ -189,6 +197,39 @@ const LIVELINESS_POLL: Duration = Duration::from_millis(20);
 
 pub(super) fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
     ControllerAgentError::Zenoh(e.to_string())
+}
+
+/// Runs one controller per configuration on `session`, every robot's controller from one
+/// process (`slidewire controller --robots`), each on a thread of its own, and returns each
+/// run in the order given (as [`run_controller`] returns it). One session serves them all:
+/// in a lab whose robots share a plant process, the states of a tick arrive together and one
+/// zenoh wake-up answers them all. Each controller has its own id, law, counts and telemetry.
+pub fn run_controllers(
+    session: &zenoh::Session,
+    configs: &[ControllerAgentConfig],
+    stop: &AtomicBool,
+) -> Vec<Result<ControllerRunReport, ControllerAgentError>> {
+    std::thread::scope(|scope| {
+        let runs: Vec<_> = configs
+            .iter()
+            .map(|config| (config, scope.spawn(move || run_controller(session, config, stop))))
+            .collect();
+        runs.into_iter()
+            .map(|(config, run)| {
+                run.join().unwrap_or_else(|payload| {
+                    let why = payload
+                        .downcast_ref::<&str>()
+                        .map(|s| (*s).to_owned())
+                        .or_else(|| payload.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "(a panic without a message)".to_owned());
+                    Err(ControllerAgentError::Panicked {
+                        robot: config.keys.robot().to_owned(),
+                        why,
+                    })
+                })
+            })
+            .collect()
+    })
 }
 
 /// Runs the controller agent on `session` until `stop` is set or (with

@@ -60,6 +60,11 @@ pub struct PlantAgentConfig {
     pub timing: Timing,
     /// Real time, hybrid timing: spin this long before each deadline.
     pub spin_margin: Duration,
+    /// Real time: run the pacing thread in `SCHED_FIFO` at this priority (1–99), as a robot's
+    /// control loop runs (ros2_control's default is 50), so ordinary threads cannot delay its
+    /// wake-ups. Needs root, `CAP_SYS_NICE` or `ulimit -r`; refused, the loop says so and runs
+    /// in the ordinary class. `None` (the default): the ordinary class.
+    pub rt_priority: Option<u8>,
     /// Wait this long for a controller before starting (then start anyway in real time, fail
     /// in lockstep).
     pub wait_for_controller: Duration,
@@ -111,6 +116,7 @@ impl PlantAgentConfig {
             deadline_tolerance: Duration::from_micros(100),
             timing: Timing::Spin,
             spin_margin: Duration::from_micros(200),
+            rt_priority: None,
             wait_for_controller: Duration::from_secs(30),
             wait_for_dashboard: false,
             inject_out: LinkSpec::default(),

@@ -48,6 +48,12 @@ pub(super) fn declare_publishers(
     Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256), state_sealer })
 }
 
+/// A period integrated, its telemetry not yet told.
+pub(super) struct Integrated {
+    pub(super) record: PlantRecord,
+    pub(super) watchdog: WatchdogState,
+}
+
 /// The controllers' liveliness tokens, as the plant follows them.
 pub(super) type ControllerTokens = zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>;
 
@@ -295,8 +301,15 @@ impl LoopState {
         now: u64,
         tau_prev: Vec2,
     ) -> Result<Option<u64>, PlantAgentError> {
+        let msg = self.current_state(tau_prev);
+        self.offer_state(now, msg)
+    }
+
+    /// The message of the current state, stamped now (its production: an emulated delay, or a
+    /// wait before it is sent, counts as network delay).
+    pub(super) fn current_state(&self, tau_prev: Vec2) -> StateSample {
         let s = self.plant.state();
-        let msg = StateSample {
+        StateSample {
             robot: self.config.keys.robot().to_owned(),
             run_id: self.run_id,
             k: s.k,
@@ -305,9 +318,17 @@ impl LoopState {
             qdot_rad_s: s.qdot.into(),
             tau_applied_prev_nm: tau_prev.into(),
             bound_controller: self.gate.bound().unwrap_or(0),
-            // Stamped when the state is produced: an emulated delay counts as network delay.
             send_time_ns: now_unix_ns(),
-        };
+        }
+    }
+
+    /// Offers `msg` to the outbound emulator (or sends it at once on an ideal link) and sends
+    /// whatever is due at `now`; returns the last `k` sent, if any.
+    pub(super) fn offer_state(
+        &mut self,
+        now: u64,
+        msg: StateSample,
+    ) -> Result<Option<u64>, PlantAgentError> {
         let sent = if self.out_link.is_ideal() {
             let k = msg.k;
             self.send_state(msg)?;
@@ -354,6 +375,19 @@ impl LoopState {
         watchdog: WatchdogState,
         lateness_us: Option<f64>,
     ) -> Result<Vec2, PlantAgentError> {
+        let done = self.integrate(command, watchdog)?;
+        self.tell(&done, lateness_us)?;
+        Ok(done.record.tau_applied_nm)
+    }
+
+    /// Integrates the current period with the command's torque (or the safe torque) and
+    /// records the sample (the report's records, the sink): what a period must do before the
+    /// next state can be sent. Its telemetry is [`Self::tell`]'s.
+    pub(super) fn integrate(
+        &mut self,
+        command: Option<&ValidCommand>,
+        watchdog: WatchdogState,
+    ) -> Result<Integrated, PlantAgentError> {
         let s = self.plant.state();
         let (tau_cmd, from_k, from_controller) = match command
             .and_then(|c| c.torque_nm.map(|t| (t, c.computed_from_k, c.controller_id)))
@@ -382,18 +416,29 @@ impl LoopState {
             self.records.push(record);
         }
         self.plant.step(tau_applied)?;
+        Ok(Integrated { record, watchdog })
+    }
+
+    /// Publishes the telemetry of the period [`Self::integrate`] ran (through the telemetry
+    /// thread: never in front of the next state) and logs progress.
+    pub(super) fn tell(
+        &mut self,
+        done: &Integrated,
+        lateness_us: Option<f64>,
+    ) -> Result<(), PlantAgentError> {
+        let r = &done.record;
         if self.config.telemetry {
-            let summary_due = (s.k + 1).is_multiple_of(1000);
+            let summary_due = (r.k + 1).is_multiple_of(1000);
             let x = self.last_exchange.take();
             let msg = PlantTelemetry {
                 robot: self.config.keys.robot().to_owned(),
                 run_id: self.run_id,
-                k: s.k,
-                t_s: s.t_s,
-                tau_cmd_nm: tau_cmd.into(),
-                tau_applied_nm: tau_applied.into(),
-                command_from_k: from_k,
-                watchdog,
+                k: r.k,
+                t_s: r.t_s,
+                tau_cmd_nm: r.tau_cmd_nm.into(),
+                tau_applied_nm: r.tau_applied_nm.into(),
+                command_from_k: r.command_from_k,
+                watchdog: done.watchdog,
                 rtt_us: x.map(|x| x.rtt_ns / 1e3),
                 one_way_state_us: x.map(|x| x.one_way_state_ns / 1e3),
                 one_way_cmd_us: x.map(|x| x.one_way_cmd_ns / 1e3),
@@ -409,7 +454,6 @@ impl LoopState {
                 command_queue_drops: self.queue_drops.load(Ordering::Relaxed),
                 rtt_summary: summary_due.then(|| self.rtt.summary()),
             };
-            // Published by the telemetry thread: never in front of the next state.
             self.pubs.telemetry.send(encode(&msg)?);
         }
         if Instant::now() >= self.progress_at {
@@ -418,7 +462,7 @@ impl LoopState {
             info!(
                 robot = self.config.keys.robot(),
                 "t = {:.1} s / {:.1} s, rtt p50 {:.0} µs p99 {:.0} µs, rejected {}, safe-torque periods {}",
-                s.t_s,
+                done.record.t_s,
                 self.config.samples as f64 * self.config.plant.control_period_s,
                 r.p50_us,
                 r.p99_us,
@@ -426,7 +470,7 @@ impl LoopState {
                 self.net.safe_torque_periods
             );
         }
-        Ok(tau_applied)
+        Ok(())
     }
 
     /// Starts the loop's clock (the report's wall time and steps/s count from here, not from

@@ -215,114 +215,323 @@ pub fn run_plant_into(
     stop: &AtomicBool,
     sink: Option<Box<dyn RecordSink>>,
 ) -> Result<PlantRunReport, PlantRunFailed> {
-    let keys = &config.keys;
-    let run_id = fresh_id();
-    check_config(config, run_id)?;
-    info!(robot = keys.robot(), "run {}", id_hex(run_id));
-    let pubs = declare_publishers(session, keys, config.auth.as_ref())?;
-    let received = Arc::new(AtomicU64::new(0));
-    // zenoh's callback only stamps and queues (or, with `LoopWait::Callback` in lockstep, runs
-    // the loop itself); the queue's drops are counted in the report.
-    let policy = match config.mode {
-        LoopMode::Lockstep => config.lockstep_wait.policy(),
-        // The real-time loop drains the queue once per period: it never waits on it.
-        LoopMode::RealTime => Some(WaitPolicy::Park),
-    };
-    let (tx, mut inbox) = Inbox::<Arrival>::bounded(COMMAND_QUEUE, policy.unwrap_or_default());
-    let controllers = session
-        .liveliness()
-        .declare_subscriber(keys.alive_controllers())
-        .history(true)
-        .wait()
-        .map_err(zerr)?;
-    let state = LoopState::new(
-        config.clone(),
-        pubs,
-        received.clone(),
-        run_id,
-        controllers,
-        inbox.drop_counter(),
-    )?;
-    let mut state = state;
-    state.sink = sink;
-    let driver = Arc::new(Mutex::new(Lockstep::new(state)));
-    let sub = {
-        let driver = driver.clone();
-        let in_callback = policy.is_none();
-        session
-            .declare_subscriber(keys.command())
-            .callback(move |sample| {
-                let arrival = now_unix_ns();
-                received.fetch_add(1, Ordering::Relaxed);
-                if !in_callback {
-                    tx.offer((sample, arrival));
-                } else if let Ok(mut d) = driver.lock() {
-                    d.on_command(&sample, arrival);
-                }
-            })
-            .wait()
-            .map_err(zerr)?
-    };
-    let _announced = announce(session, config, run_id)?;
-    let matching = || driver.lock().ok().and_then(|d| d.matching()).unwrap_or(false);
-    let found = wait_for_controller(session, config, &matching, stop)?;
+    let mut robot = Robot::declare(session, config, sink)?;
+    let found = wait_for_controller(session, config, &|| robot.matching(), stop)?;
     if !found && config.mode == LoopMode::Lockstep {
         if stop.load(Ordering::Relaxed) {
-            return Ok(take_state(&driver)?.finish(true, inbox.dropped()));
+            return Ok(take_state(&robot.driver)?.finish(true, robot.inbox.dropped()));
         }
         return Err(PlantRunFailed::from(PlantAgentError::NoController {
-            robot: keys.robot().to_owned(),
+            robot: config.keys.robot().to_owned(),
             waited: config.wait_for_controller,
             reach: slidewire_protocol::session::StartupWait::diagnosis(session),
         }));
     }
-    if !found && !stop.load(Ordering::Relaxed) {
-        warn!(robot = keys.robot(), "no controller yet; starting with the safe torque");
-    }
-    info!(
-        robot = keys.robot(),
-        mode = ?config.mode,
-        samples = config.samples,
-        lockstep_wait = config.lockstep_wait.as_str(),
-        "plant running"
-    );
+    robot.starting(found, stop);
     // A panic in the loop (a user's plant model or sink) must not take the run's figures with
     // it: the state is taken back from the (then poisoned) driver below.
     let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match config.mode {
         LoopMode::Lockstep => {
-            let inbox = policy.is_some().then_some(&mut inbox);
-            run_lockstep(&driver, config, inbox, stop)
+            let inbox = robot.policy.is_some().then_some(&mut robot.inbox);
+            run_lockstep(&robot.driver, config, inbox, stop)
         }
         LoopMode::RealTime => {
-            let mut guard = driver.lock().map_err(|_| {
-                PlantAgentError::Panicked("the plant state was poisoned before the loop".into())
-            })?;
-            let state = guard
-                .state
-                .as_mut()
-                .ok_or_else(|| PlantAgentError::Zenoh("the plant state was lost".into()))?;
-            Ok(stop.load(Ordering::Relaxed) || run_real_time(state, &inbox, stop)?)
+            let robots = std::slice::from_mut(&mut robot);
+            let mut ended = run_robots_real_time(robots, stop);
+            ended.pop().unwrap_or(Ok(true))
         }
     }))
     .unwrap_or_else(|payload| Err(PlantAgentError::Panicked(panic_message(&*payload))));
-    drop(sub);
-    let report = take_state(&driver)?.finish(*ended.as_ref().unwrap_or(&false), inbox.dropped());
-    let error = match ended {
-        Err(error) => Some(error),
-        Ok(interrupted) => {
-            let periods = report.network.samples_run;
-            let applied = periods - report.network.safe_torque_periods.min(periods);
-            (config.mode == LoopMode::RealTime && !interrupted && periods > 0 && applied == 0).then(
-                || PlantAgentError::NoCommandApplied {
-                    robot: keys.robot().to_owned(),
-                    periods,
-                    reach: slidewire_protocol::session::StartupWait::diagnosis(session),
-                },
-            )
-        }
-    };
-    match error {
-        None => Ok(report),
-        Some(error) => Err(PlantRunFailed { error, report: Some(Box::new(report)) }),
+    robot.finish(session, ended)
+}
+
+/// Runs one plant per configuration on `session`, every robot of a lab from one process, and
+/// returns each robot's run in the order given (each as [`run_plant_into`] returns it).
+///
+/// In real time one pacing thread (the calling one) runs them all, closing each robot's period
+/// in turn at every tick: one sleep and one spin per period for the whole lab. Every robot
+/// must then have the same control period and timing (those of the first; a robot that
+/// differs is refused, the others run). In lockstep each robot's loop has a thread of its own.
+/// Robots of one process must be of one mode. Each robot has its own keys, run id,
+/// controller, command queue, watchdog, counts and sink; a robot whose plant fails ends alone.
+pub fn run_plants(
+    session: &zenoh::Session,
+    robots: Vec<(PlantAgentConfig, Option<Box<dyn RecordSink>>)>,
+    stop: &AtomicBool,
+) -> Vec<Result<PlantRunReport, PlantRunFailed>> {
+    let Some(mode) = robots.first().map(|(c, _)| c.mode) else { return Vec::new() };
+    if robots.iter().any(|(c, _)| c.mode != mode) {
+        return robots
+            .iter()
+            .map(|_| {
+                Err(PlantRunFailed::from(PlantAgentError::Scenario(
+                    "the robots of one plant process run in one mode (all lockstep or all real \
+                     time)"
+                        .into(),
+                )))
+            })
+            .collect();
     }
+    if mode == LoopMode::Lockstep || robots.len() == 1 {
+        return std::thread::scope(|scope| {
+            let runs: Vec<_> = robots
+                .into_iter()
+                .map(|(config, sink)| {
+                    scope.spawn(move || run_plant_into(session, &config, stop, sink))
+                })
+                .collect();
+            runs.into_iter()
+                .map(|run| {
+                    run.join().unwrap_or_else(|payload| {
+                        Err(PlantAgentError::Panicked(panic_message(&*payload)).into())
+                    })
+                })
+                .collect()
+        });
+    }
+    let (period, timing) = (robots[0].0.period(), robots[0].0.timing);
+    // Each robot declared (or refused), in the given order.
+    let mut declared: Vec<Result<Robot, PlantRunFailed>> = robots
+        .into_iter()
+        .map(|(config, sink)| {
+            if config.period() != period || config.timing != timing {
+                return Err(PlantAgentError::Scenario(format!(
+                    "robot `{}` runs at {:?} with {:?} timing, the first robot of this plant \
+                     process at {period:?} with {timing:?}: one pacing thread paces them all",
+                    config.keys.robot(),
+                    config.period(),
+                    config.timing
+                ))
+                .into());
+            }
+            Robot::declare(session, &config, sink)
+        })
+        .collect();
+    for robot in declared.iter_mut().filter_map(|r| r.as_mut().ok()) {
+        let config = robot.config.clone();
+        let found = wait_for_controller(session, &config, &|| robot.matching(), stop);
+        match found {
+            Ok(found) => robot.starting(found, stop),
+            Err(e) => robot.refused = Some(e),
+        }
+    }
+    let (mut ready, mut positions) = (Vec::new(), Vec::new());
+    for (i, robot) in declared.iter_mut().enumerate() {
+        if let Ok(robot) = robot
+            && robot.refused.is_none()
+        {
+            positions.push(i);
+            ready.push(robot);
+        }
+    }
+    let mut ended: Vec<Result<bool, PlantAgentError>> =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            let mut robots: Vec<&mut Robot> = ready;
+            run_robots_real_time_refs(&mut robots, stop)
+        }))
+        .unwrap_or_else(|payload| {
+            let why = panic_message(&*payload);
+            positions.iter().map(|_| Err(PlantAgentError::Panicked(why.clone()))).collect()
+        });
+    ended.reverse();
+    declared
+        .into_iter()
+        .enumerate()
+        .map(|(i, robot)| {
+            let mut robot = robot?;
+            let end = match robot.refused.take() {
+                Some(e) => Err(e),
+                None if positions.contains(&i) => ended.pop().unwrap_or(Ok(true)),
+                None => Ok(true),
+            };
+            robot.finish(session, end)
+        })
+        .collect()
+}
+
+/// One robot of a plant process, declared on the session: its loop state (behind the lockstep
+/// driver), command subscription and queue, liveliness token and run description.
+struct Robot {
+    config: PlantAgentConfig,
+    driver: Arc<Mutex<Lockstep>>,
+    inbox: Inbox<Arrival>,
+    /// How the loop waits on the queue; `None`: zenoh's callback runs the loop (lockstep).
+    policy: Option<WaitPolicy>,
+    subscription: Option<zenoh::pubsub::Subscriber<()>>,
+    _announced: (zenoh::liveliness::LivelinessToken, zenoh::query::Queryable<()>),
+    /// Why the robot did not start (its wait for a controller failed).
+    refused: Option<PlantAgentError>,
+}
+
+impl Robot {
+    /// Checks `config`, declares the robot's publishers, subscription, token and description.
+    fn declare(
+        session: &zenoh::Session,
+        config: &PlantAgentConfig,
+        sink: Option<Box<dyn RecordSink>>,
+    ) -> Result<Self, PlantRunFailed> {
+        let keys = &config.keys;
+        let run_id = fresh_id();
+        check_config(config, run_id)?;
+        info!(robot = keys.robot(), "run {}", id_hex(run_id));
+        let pubs = declare_publishers(session, keys, config.auth.as_ref())?;
+        let received = Arc::new(AtomicU64::new(0));
+        // zenoh's callback only stamps and queues (or, with `LoopWait::Callback` in lockstep,
+        // runs the loop itself); the queue's drops are counted in the report.
+        let policy = match config.mode {
+            LoopMode::Lockstep => config.lockstep_wait.policy(),
+            // The real-time loop drains the queue once per period: it never waits on it.
+            LoopMode::RealTime => Some(WaitPolicy::Park),
+        };
+        let (tx, inbox) = Inbox::<Arrival>::bounded(COMMAND_QUEUE, policy.unwrap_or_default());
+        let controllers = session
+            .liveliness()
+            .declare_subscriber(keys.alive_controllers())
+            .history(true)
+            .wait()
+            .map_err(zerr)?;
+        let mut state = LoopState::new(
+            config.clone(),
+            pubs,
+            received.clone(),
+            run_id,
+            controllers,
+            inbox.drop_counter(),
+        )?;
+        state.sink = sink;
+        let driver = Arc::new(Mutex::new(Lockstep::new(state)));
+        let subscription = {
+            let driver = driver.clone();
+            let in_callback = policy.is_none();
+            session
+                .declare_subscriber(keys.command())
+                .callback(move |sample| {
+                    let arrival = now_unix_ns();
+                    received.fetch_add(1, Ordering::Relaxed);
+                    if !in_callback {
+                        tx.offer((sample, arrival));
+                    } else if let Ok(mut d) = driver.lock() {
+                        d.on_command(&sample, arrival);
+                    }
+                })
+                .wait()
+                .map_err(zerr)?
+        };
+        let announced = announce(session, config, run_id)?;
+        Ok(Self {
+            config: config.clone(),
+            driver,
+            inbox,
+            policy,
+            subscription: Some(subscription),
+            _announced: announced,
+            refused: None,
+        })
+    }
+
+    /// Whether the robot's state publisher has a matching subscriber.
+    fn matching(&self) -> bool {
+        self.driver.lock().ok().and_then(|d| d.matching()).unwrap_or(false)
+    }
+
+    /// Says the loop starts (with the safe torque, in real time, if no controller is there).
+    fn starting(&self, found: bool, stop: &AtomicBool) {
+        let config = &self.config;
+        if !found && !stop.load(Ordering::Relaxed) {
+            warn!(robot = config.keys.robot(), "no controller yet; starting with the safe torque");
+        }
+        info!(
+            robot = config.keys.robot(),
+            mode = ?config.mode,
+            samples = config.samples,
+            lockstep_wait = config.lockstep_wait.as_str(),
+            "plant running"
+        );
+    }
+
+    /// Ends the robot's run as its loop `ended` (interrupted or not, or failed): the report up
+    /// to its last sample, with the error if any.
+    fn finish(
+        mut self,
+        session: &zenoh::Session,
+        ended: Result<bool, PlantAgentError>,
+    ) -> Result<PlantRunReport, PlantRunFailed> {
+        drop(self.subscription.take());
+        let interrupted = *ended.as_ref().unwrap_or(&false);
+        let report = take_state(&self.driver)?.finish(interrupted, self.inbox.dropped());
+        let config = &self.config;
+        let error = match ended {
+            Err(error) => Some(error),
+            Ok(interrupted) => {
+                let periods = report.network.samples_run;
+                let applied = periods - report.network.safe_torque_periods.min(periods);
+                (config.mode == LoopMode::RealTime && !interrupted && periods > 0 && applied == 0)
+                    .then(|| PlantAgentError::NoCommandApplied {
+                        robot: config.keys.robot().to_owned(),
+                        periods,
+                        reach: slidewire_protocol::session::StartupWait::diagnosis(session),
+                    })
+            }
+        };
+        match error {
+            None => Ok(report),
+            Some(error) => Err(PlantRunFailed { error, report: Some(Box::new(report)) }),
+        }
+    }
+}
+
+/// The real-time loop of `robots` on this thread; each robot's end in their order.
+fn run_robots_real_time(
+    robots: &mut [Robot],
+    stop: &AtomicBool,
+) -> Vec<Result<bool, PlantAgentError>> {
+    let mut refs: Vec<&mut Robot> = robots.iter_mut().collect();
+    run_robots_real_time_refs(&mut refs, stop)
+}
+
+fn run_robots_real_time_refs(
+    robots: &mut [&mut Robot],
+    stop: &AtomicBool,
+) -> Vec<Result<bool, PlantAgentError>> {
+    if stop.load(Ordering::Relaxed) {
+        return robots.iter().map(|_| Ok(true)).collect();
+    }
+    let mut guards = Vec::with_capacity(robots.len());
+    for robot in robots.iter() {
+        match robot.driver.lock() {
+            Ok(guard) => guards.push(guard),
+            Err(_) => {
+                let poisoned = "the plant state was poisoned before the loop";
+                return robots
+                    .iter()
+                    .map(|_| Err(PlantAgentError::Panicked(poisoned.into())))
+                    .collect();
+            }
+        }
+    }
+    let mut states = Vec::with_capacity(guards.len());
+    for guard in guards.iter_mut() {
+        match guard.state.as_mut() {
+            Some(state) => states.push(state),
+            None => {
+                return robots
+                    .iter()
+                    .map(|_| Err(PlantAgentError::Zenoh("the plant state was lost".into())))
+                    .collect();
+            }
+        }
+    }
+    let mut looped: Vec<realtime::Robot> = states
+        .into_iter()
+        .zip(robots.iter())
+        .map(|(state, robot)| realtime::Robot::new(state, &robot.inbox))
+        .collect();
+    let interrupted = run_real_time(&mut looped, stop);
+    looped
+        .into_iter()
+        .map(|r| match r.failed {
+            Some(e) => Err(e),
+            None => Ok(interrupted),
+        })
+        .collect()
 }

@@ -1,6 +1,14 @@
 //! The real-time loop: every control period of wall clock, integrate the period that just
 //! ended with the newest valid command (zero-order hold), then publish the next state. Late
 //! commands are held and counted; no valid command for `watchdog_timeout` trips the watchdog.
+//!
+//! One pacing thread runs every robot of the plant process ([`run_real_time`] takes a slice):
+//! at each tick it closes each robot's period in turn, so a lab of robots costs one sleep and
+//! one spin per period, not one per robot. Each robot's lateness (and so its deadline misses)
+//! is measured when its own period is closed, not when the tick began. A tick does what the
+//! deadline waits for first, for every robot (take the commands, integrate, build the next
+//! state), then sends the states, then the telemetry: one robot's send (a zenoh put, tens of
+//! µs at its tail here) never makes the next robot's period late.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -11,31 +19,173 @@ use tracing::{info, warn};
 use super::PlantAgentError;
 use super::config::Timing;
 use super::lockstep::Arrival;
-use super::loop_state::LoopState;
+use super::loop_state::{Integrated, LoopState};
 use crate::Vec2;
 use crate::supervisor::{Watchdog, WatchdogEvent};
+use slidewire_protocol::StateSample;
+
+/// One robot of the pacing thread: its loop state, its command queue, and what the loop
+/// carries from one period to the next.
+pub(super) struct Robot<'a> {
+    pub(super) state: &'a mut LoopState,
+    pub(super) commands: &'a Inbox<Arrival>,
+    watchdog: Watchdog,
+    tau_prev: Vec2,
+    /// Why this robot's loop stopped early (its plant failed, or zenoh refused a state); the
+    /// other robots go on.
+    pub(super) failed: Option<PlantAgentError>,
+    pending: Option<Pending>,
+}
+
+impl<'a> Robot<'a> {
+    pub(super) fn new(state: &'a mut LoopState, commands: &'a Inbox<Arrival>) -> Self {
+        let watchdog_ns =
+            u64::try_from(state.config.watchdog_timeout.as_nanos()).unwrap_or(u64::MAX);
+        Self {
+            state,
+            commands,
+            watchdog: Watchdog::new(watchdog_ns, 0),
+            tau_prev: Vec2::zeros(),
+            failed: None,
+            pending: None,
+        }
+    }
+
+    fn running(&self, k: u64) -> bool {
+        self.failed.is_none() && k < self.state.config.samples
+    }
+
+    /// Closes period `k` (its deadline was `deadline`): takes the commands that arrived,
+    /// integrates the period, builds state `k + 1` (sent by [`Self::send`]).
+    fn close_period(
+        &mut self,
+        k: u64,
+        deadline: Instant,
+        origin: Instant,
+        origin_unix_ns: u64,
+    ) -> Result<(), PlantAgentError> {
+        let state = &mut *self.state;
+        let late = Instant::now().saturating_duration_since(deadline);
+        state.lateness.record_ns(late.as_nanos() as f64);
+        if late > state.config.deadline_tolerance {
+            state.net.deadline_misses += 1;
+        }
+        let now = nanos_since(origin);
+        let robot = state.config.keys.robot().to_owned();
+        // Every command that arrived during the period that just ended.
+        while let Some((sample, arrival)) = self.commands.try_recv() {
+            let tag = attachment_of(&sample);
+            let Some(cmd) = state.admit(&sample.payload().to_bytes(), tag.as_deref()) else {
+                continue;
+            };
+            if state.in_link.is_ideal() {
+                state.account(&cmd, arrival);
+                // Only a fresh command with a torque feeds the watchdog: "no command yet"
+                // answers prove a controller is alive, not that the arm is controlled.
+                if cmd.torque_nm.is_some()
+                    && self.watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
+                {
+                    info!(robot, k, "commands are back: watchdog recovered");
+                }
+                if cmd.torque_nm.is_some() {
+                    state.held = Some(cmd);
+                }
+            } else {
+                let _ = state.in_link.push(arrival.saturating_sub(origin_unix_ns), cmd);
+            }
+        }
+        let released_ns = now_unix_ns();
+        while let Some(cmd) = state.in_link.pop_due(now) {
+            state.account(&cmd, released_ns);
+            if cmd.torque_nm.is_some()
+                && self.watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
+            {
+                info!(robot, k, "commands are back: watchdog recovered");
+            }
+            if cmd.torque_nm.is_some()
+                && state.held.is_none_or(|h| cmd.computed_from_k >= h.computed_from_k)
+            {
+                state.held = Some(cmd);
+            }
+        }
+        // The command for period k answers state k; anything older is late (held).
+        if state.held.is_some_and(|h| h.k != k) {
+            state.net.late_commands += 1;
+        }
+        if self.watchdog.check(now) == Some(WatchdogEvent::Tripped) {
+            state.net.watchdog_trips += 1;
+            warn!(
+                robot,
+                k,
+                "no valid command for {:?}: watchdog tripped, safe torque",
+                state.config.watchdog_timeout
+            );
+            state.unbind("the watchdog tripped");
+        }
+        state.watch_controllers();
+        let held = state.held;
+        let done = state.integrate(held.as_ref(), self.watchdog.state())?;
+        self.tau_prev = done.record.tau_applied_nm;
+        let next =
+            (k + 1 < state.config.samples).then(|| (now, state.current_state(self.tau_prev)));
+        self.pending = Some(Pending { done, lateness_us: late.as_secs_f64() * 1e6, next });
+        Ok(())
+    }
+
+    /// Sends the state [`Self::close_period`] built (the tick's second pass).
+    fn send(&mut self) -> Result<(), PlantAgentError> {
+        if let Some((now, msg)) = self.pending.as_mut().and_then(|p| p.next.take()) {
+            self.state.offer_state(now, msg)?;
+        }
+        Ok(())
+    }
+
+    /// Publishes the telemetry of the period just closed (the tick's last pass).
+    fn tell(&mut self) -> Result<(), PlantAgentError> {
+        match self.pending.take() {
+            Some(p) => self.state.tell(&p.done, Some(p.lateness_us)),
+            None => Ok(()),
+        }
+    }
+}
+
+/// What a tick's first pass leaves for the next ones.
+struct Pending {
+    done: Integrated,
+    lateness_us: f64,
+    /// The next state and the emulator time it was built at, `None` after the last period.
+    next: Option<(u64, StateSample)>,
+}
 
 /// Waits for `deadline` with the configured timing, sending emulated states as they fall due.
 fn wait_until(
-    state: &mut LoopState,
+    robots: &mut [Robot<'_>],
     deadline: Instant,
     origin: Instant,
-) -> Result<(), PlantAgentError> {
-    let (timing, margin) = (state.config.timing, state.config.spin_margin);
+    (timing, margin): (Timing, Duration),
+) {
     loop {
         let now = Instant::now();
         if now >= deadline {
-            return Ok(());
+            return;
         }
         let mut until = deadline;
-        if let Some(due_ns) = state.out_link.next_due() {
-            let due = origin + Duration::from_nanos(due_ns);
-            if due <= now {
-                let now_ns = nanos_since(origin);
-                state.release_states(now_ns)?;
-                continue;
+        let mut released = false;
+        for robot in robots.iter_mut().filter(|r| r.failed.is_none()) {
+            if let Some(due_ns) = robot.state.out_link.next_due() {
+                let due = origin + Duration::from_nanos(due_ns);
+                if due <= now {
+                    if let Err(e) = robot.state.release_states(nanos_since(origin)) {
+                        robot.failed = Some(e);
+                    }
+                    released = true;
+                } else {
+                    until = until.min(due);
+                }
             }
-            until = until.min(due);
+        }
+        if released {
+            continue;
         }
         let left = until - now;
         match timing {
@@ -50,95 +200,82 @@ fn nanos_since(origin: Instant) -> u64 {
     u64::try_from(origin.elapsed().as_nanos()).unwrap_or(u64::MAX)
 }
 
-pub(super) fn run_real_time(
-    state: &mut LoopState,
-    commands: &Inbox<Arrival>,
-    stop: &AtomicBool,
-) -> Result<bool, PlantAgentError> {
-    state.start_clock();
-    let config = state.config.clone();
-    let period = config.period();
-    let watchdog_ns = u64::try_from(config.watchdog_timeout.as_nanos()).unwrap_or(u64::MAX);
-    let tolerance = config.deadline_tolerance;
+/// Runs the real-time loop of every robot in `robots` on the calling thread, one tick per
+/// control period (every robot has the same period and timing: `run_plants` checks it). Returns
+/// whether `stop` ended the run early; a robot that fails keeps its error in
+/// [`Robot::failed`] and the others go on.
+pub(super) fn run_real_time(robots: &mut [Robot<'_>], stop: &AtomicBool) -> bool {
+    let Some(first) = robots.first() else { return false };
+    let config = &first.state.config;
+    let (period, pacing) = (config.period(), (config.timing, config.spin_margin));
+    if let Some(priority) = config.rt_priority {
+        apply_rt_priority(priority);
+    }
+    let samples = robots.iter().map(|r| r.state.config.samples).max().unwrap_or(0);
+    for robot in robots.iter_mut() {
+        robot.state.start_clock();
+    }
     // Emulator time: ns since `origin`; arrival stamps are Unix ns, so keep both origins.
     let origin = Instant::now();
     let origin_unix_ns = now_unix_ns();
     let start = origin + Duration::from_millis(1);
-    let mut watchdog = Watchdog::new(watchdog_ns, 0);
-    // Tick 0: the initial state.
-    wait_until(state, start, origin)?;
-    let mut tau_prev = Vec2::zeros();
-    state.publish_state(nanos_since(origin), tau_prev)?;
-    for k in 0..config.samples {
-        // Tick k + 1 closes period k.
-        let deadline = start + period.mul_f64((k + 1) as f64);
-        wait_until(state, deadline, origin)?;
-        if stop.load(Ordering::Relaxed) {
-            return Ok(true);
-        }
-        let late = Instant::now().saturating_duration_since(deadline);
-        state.lateness.record_ns(late.as_nanos() as f64);
-        if late > tolerance {
-            state.net.deadline_misses += 1;
-        }
-        let now = nanos_since(origin);
-        // Every command that arrived during the period that just ended.
-        while let Some((sample, arrival)) = commands.try_recv() {
-            let tag = attachment_of(&sample);
-            let Some(cmd) = state.admit(&sample.payload().to_bytes(), tag.as_deref()) else {
-                continue;
-            };
-            if state.in_link.is_ideal() {
-                state.account(&cmd, arrival);
-                // Only a fresh command with a torque feeds the watchdog: "no command yet"
-                // answers prove a controller is alive, not that the arm is controlled.
-                if cmd.torque_nm.is_some()
-                    && watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
-                {
-                    info!(robot = config.keys.robot(), k, "commands are back: watchdog recovered");
-                }
-                if cmd.torque_nm.is_some() {
-                    state.held = Some(cmd);
-                }
-            } else {
-                let _ = state.in_link.push(arrival.saturating_sub(origin_unix_ns), cmd);
-            }
-        }
-        let released_ns = now_unix_ns();
-        while let Some(cmd) = state.in_link.pop_due(now) {
-            state.account(&cmd, released_ns);
-            if cmd.torque_nm.is_some()
-                && watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
-            {
-                info!(robot = config.keys.robot(), k, "commands are back: watchdog recovered");
-            }
-            if cmd.torque_nm.is_some()
-                && state.held.is_none_or(|h| cmd.computed_from_k >= h.computed_from_k)
-            {
-                state.held = Some(cmd);
-            }
-        }
-        // The command for period k answers state k; anything older is late (held).
-        if state.held.is_some_and(|h| h.k != k) {
-            state.net.late_commands += 1;
-        }
-        if watchdog.check(now) == Some(WatchdogEvent::Tripped) {
-            state.net.watchdog_trips += 1;
-            warn!(
-                robot = config.keys.robot(),
-                k,
-                "no valid command for {:?}: watchdog tripped, safe torque",
-                config.watchdog_timeout
-            );
-            state.unbind("the watchdog tripped");
-        }
-        state.watch_controllers();
-        let held = state.held;
-        let lateness_us = late.as_secs_f64() * 1e6;
-        tau_prev = state.step(held.as_ref(), watchdog.state(), Some(lateness_us))?;
-        if k + 1 < config.samples {
-            state.publish_state(now, tau_prev)?;
+    // Tick 0: the initial states.
+    wait_until(robots, start, origin, pacing);
+    for robot in robots.iter_mut() {
+        if let Err(e) = robot.state.publish_state(nanos_since(origin), robot.tau_prev) {
+            robot.failed = Some(e);
         }
     }
-    Ok(false)
+    for k in 0..samples {
+        // Tick k + 1 closes period k.
+        let deadline = start + period.mul_f64((k + 1) as f64);
+        wait_until(robots, deadline, origin, pacing);
+        if stop.load(Ordering::Relaxed) {
+            return true;
+        }
+        for robot in robots.iter_mut().filter(|r| r.running(k)) {
+            if let Err(e) = robot.close_period(k, deadline, origin, origin_unix_ns) {
+                robot.failed = Some(e);
+            }
+        }
+        for pass in [Robot::send, Robot::tell] {
+            for robot in robots.iter_mut().filter(|r| r.failed.is_none()) {
+                if let Err(e) = pass(robot) {
+                    robot.failed = Some(e);
+                }
+            }
+        }
+    }
+    false
+}
+
+/// Puts the calling (pacing) thread in the `SCHED_FIFO` class at `priority` (1–99), so that no
+/// ordinary thread (a zenoh worker, a controller on the same core) delays its wake-up. Refused
+/// without the right (root, `CAP_SYS_NICE`, or `ulimit -r` at least `priority`): then it says
+/// so and the loop runs in the ordinary class.
+fn apply_rt_priority(priority: u8) {
+    match set_fifo_priority(priority) {
+        Ok(()) => info!(priority, "pacing thread in SCHED_FIFO"),
+        Err(e) => warn!(
+            priority,
+            "could not put the pacing thread in SCHED_FIFO ({e}); running in the ordinary \
+             class. Run as root, give the binary CAP_SYS_NICE (setcap cap_sys_nice+ep), or raise \
+             the real-time priority limit (ulimit -r {priority})"
+        ),
+    }
+}
+
+#[cfg(target_os = "linux")]
+fn set_fifo_priority(priority: u8) -> std::io::Result<()> {
+    let param = libc::sched_param { sched_priority: i32::from(priority) };
+    // SAFETY: `sched_setscheduler` reads `param` (a valid, initialised struct that outlives the
+    // call) and changes only the scheduling class of the calling thread (pid 0).
+    #[allow(unsafe_code)]
+    let r = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn set_fifo_priority(_priority: u8) -> std::io::Result<()> {
+    Err(std::io::Error::new(std::io::ErrorKind::Unsupported, "SCHED_FIFO is Linux's"))
 }

@@ -159,13 +159,26 @@ impl SessionOptions {
 pub const LOOP_RUNTIME: &str =
     "(rx: (worker_threads: 1), acc: (handover: rx), net: (handover: rx), tx: (handover: rx))";
 
+/// The zenoh runtime of a controller process answering several robots (`controller --robots`):
+/// [`LOOP_RUNTIME`] with the transmit pool on a thread of its own. One worker that also
+/// transmits cannot free a batch while it runs the callbacks of a burst (a tick's states of every
+/// robot): when a link's queue filled, each command waited zenoh's `wait_before_drop` (1 ms)
+/// for a batch only that same thread could free, and was then dropped. Measured with 8 robots
+/// and a dashboard on this 2-core VM: the dashboard missed 1 000 commands per robot in 10 s on
+/// [`LOOP_RUNTIME`], 52 on this one (docs/performance.md, "A lab on one host").
+pub const BURST_RUNTIME: &str =
+    "(rx: (worker_threads: 1), acc: (handover: rx), net: (handover: rx))";
+
 /// The environment variable zenoh reads its runtime configuration from (once, at its first use).
 pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
 
 /// The `ZENOH_RUNTIME` a loop agent should run with: `None` when the user set one (it is kept),
-/// else [`LOOP_RUNTIME`]. The caller sets it before zenoh or any other thread starts.
-pub fn loop_runtime() -> Option<&'static str> {
-    std::env::var_os(ZENOH_RUNTIME_ENV).is_none().then_some(LOOP_RUNTIME)
+/// else [`LOOP_RUNTIME`], or [`BURST_RUNTIME`] for an agent that answers bursts of messages
+/// in its callbacks (a controller of several robots). The caller sets it before zenoh or any
+/// other thread starts.
+pub fn loop_runtime(answers_bursts: bool) -> Option<&'static str> {
+    let runtime = if answers_bursts { BURST_RUNTIME } else { LOOP_RUNTIME };
+    std::env::var_os(ZENOH_RUNTIME_ENV).is_none().then_some(runtime)
 }
 
 /// A publisher for the loop's own messages (states, commands): sent at once (`express`), at the
