@@ -19,12 +19,14 @@
 //!    one plant process (`--robots`, spinning; then sleeping in `SCHED_FIFO`) and one
 //!    controller process, beside a plant and a controller process per robot: deadline misses,
 //!    late commands and round trips per robot, CPU per kind of agent, the recording's gaps;
-//! 9. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
+//! 9. (`router`) deployment (c): the default loop with both agents clients of `slidewire
+//!    router`, beside raw zenoh ping/pongs through the same router, and the ratios;
+//! 10. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
 //!    default lockstep loop without and with the robot's key, in alternating pairs (ABBA), and
 //!    the ratio of their medians (target: within 5 %).
 //!
 //! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
-//! Filters: `cargo bench --bench network -- raw loop realtime lab dashboard cpu auth` (any subset;
+//! Filters: `cargo bench --bench network -- raw loop realtime lab router dashboard cpu auth` (any subset;
 //! `cpu` and `auth` run only when named; `SLIDEWIRE_BENCH_AUTH_PAIRS` pairs, default 4).
 //! Durations: `SLIDEWIRE_BENCH_RT_S` (real time, default 60), `SLIDEWIRE_BENCH_DASH_S`
 //! (dashboard, default 60), `SLIDEWIRE_BENCH_LAB_S` (lab, default 10) and
@@ -86,11 +88,17 @@ fn self_exe() -> std::path::PathBuf {
 /// A raw ping/pong with both processes on the loop agents' zenoh runtime
 /// (`slidewire_protocol::session::LOOP_RUNTIME`): the ping runs in a child of its own, since zenoh
 /// reads its runtime configuration once per process.
-fn zenoh_ping_on_loop_runtime(size: usize, spin: bool, pong_callback: bool) -> RoundTrips {
+fn zenoh_ping_on_loop_runtime(
+    size: usize,
+    spin: bool,
+    pong_callback: bool,
+    via: Option<&str>,
+) -> RoundTrips {
     let mut child = Command::new(self_exe())
         .args(["__role", "zenoh-ping", &size.to_string()])
         .arg(if spin { "spin" } else { "block" })
         .arg(if pong_callback { "callback" } else { "block" })
+        .args(via)
         .env(
             slidewire_protocol::session::ZENOH_RUNTIME_ENV,
             slidewire_protocol::session::LOOP_RUNTIME,
@@ -167,10 +175,24 @@ fn low_latency() -> bool {
     std::env::var("SLIDEWIRE_BENCH_LOW_LATENCY").is_ok_and(|v| v == "1")
 }
 
+/// The session of a raw ping or pong: `via` a router's endpoint, a client of it (as the agents
+/// of a routed deployment are); else a peer that connects to `endpoint` (or listens, `None`).
+fn raw_session(endpoint: Option<&str>, via: Option<&str>) -> zenoh::Session {
+    let opts = match (via, endpoint) {
+        (Some(router), _) => SessionOptions {
+            mode: Some(slidewire_protocol::session::Mode::Client),
+            ..SessionOptions::connecting([router.to_owned()])
+        },
+        (None, Some(endpoint)) => SessionOptions::connecting([endpoint.to_owned()]),
+        (None, None) => SessionOptions::listening("tcp/127.0.0.1:0"),
+    };
+    zenoh_session(&opts)
+}
+
 /// Pong: answers every ping, in zenoh's callback (`callback`) or from a blocking receive, with
-/// the ping's attachment if it has one.
-fn zenoh_pong(endpoint: &str, id: &str, callback: bool) {
-    let session = zenoh_session(&SessionOptions::connecting([endpoint.to_owned()]));
+/// the ping's attachment if it has one; `via`: through that router.
+fn zenoh_pong(endpoint: &str, id: &str, callback: bool, via: Option<&str>) {
+    let session = raw_session(Some(endpoint), via);
     let publisher = session
         .declare_publisher(format!("bench/{id}/pong"))
         .express(true)
@@ -206,9 +228,19 @@ fn answer(publisher: &zenoh::pubsub::Publisher<'_>, s: &zenoh::sample::Sample) {
 /// Ping: `spin` polls a channel fed by zenoh's callback; otherwise blocks on the subscriber.
 /// With `attachment`, every ping carries a zenoh attachment of that many bytes (an
 /// authentication tag's place), which the pong sends back.
-fn zenoh_ping(size: usize, spin: bool, pong_callback: bool, attachment: usize) -> RoundTrips {
-    let session = zenoh_session(&SessionOptions::listening("tcp/127.0.0.1:0"));
-    let endpoint = session.info().locators().wait()[0].to_string();
+/// `via`: ping and pong are clients of that router (four TCP hops a round trip).
+fn zenoh_ping(
+    size: usize,
+    spin: bool,
+    pong_callback: bool,
+    attachment: usize,
+    via: Option<&str>,
+) -> RoundTrips {
+    let session = raw_session(None, via);
+    let endpoint = match via {
+        Some(router) => router.to_owned(),
+        None => session.info().locators().wait()[0].to_string(),
+    };
     let id = format!("{}-{spin}-{pong_callback}-{attachment}", std::process::id());
     let publisher = session
         .declare_publisher(format!("bench/{id}/ping"))
@@ -231,12 +263,10 @@ fn zenoh_ping(size: usize, spin: bool, pong_callback: bool, attachment: usize) -
     } else {
         Some(session.declare_subscriber(format!("bench/{id}/pong")).wait().unwrap())
     };
-    let mut child = spawn_role(&[
-        "zenoh-pong",
-        &endpoint,
-        &id,
-        if pong_callback { "callback" } else { "block" },
-    ]);
+    let mut args =
+        vec!["zenoh-pong", &endpoint, &id, if pong_callback { "callback" } else { "block" }];
+    args.extend(via);
+    let mut child = spawn_role(&args);
     assert_eq!(first_line(&mut child), "ready");
     while !publisher.matching_status().wait().unwrap().matching() {
         std::thread::sleep(Duration::from_millis(5));
@@ -347,16 +377,38 @@ impl StartedLoop {
         zenoh_runtime: Option<&str>,
         tag: &str,
     ) -> Self {
+        Self::start_via(plant_args, controller_args, zenoh_runtime, tag, None)
+    }
+
+    /// [`Self::start`]; `via` a router's endpoint: both agents are its clients (deployment (c)),
+    /// else the controller connects to the plant.
+    fn start_via(
+        plant_args: &[&str],
+        controller_args: &[&str],
+        zenoh_runtime: Option<&str>,
+        tag: &str,
+        via: Option<&str>,
+    ) -> Self {
         let json =
             std::env::temp_dir().join(format!("slidewire-bench-{tag}{}.json", std::process::id()));
         let json_s = json.to_string_lossy().into_owned();
         let robot = format!("bench{tag}{}", std::process::id());
-        let mut args =
-            vec!["plant", "--robot", &robot, "--listen", "tcp/127.0.0.1:0", "--json", &json_s];
+        let session: Vec<&str> = match via {
+            Some(router) => vec!["--mode", "client", "--connect", router],
+            None => vec!["--listen", "tcp/127.0.0.1:0"],
+        };
+        let mut args = vec!["plant", "--robot", &robot, "--json", &json_s];
+        args.extend_from_slice(&session);
         args.extend_from_slice(plant_args);
         let (plant, lines) = slidewire(&args, zenoh_runtime);
-        let ep = endpoint(&lines);
+        let ep = match via {
+            Some(router) => router.to_owned(),
+            None => endpoint(&lines),
+        };
         let mut args = vec!["controller", "--robot", &robot, "-c", "anfsmc-as", "--connect", &ep];
+        if via.is_some() {
+            args.extend_from_slice(&["--mode", "client"]);
+        }
         args.extend_from_slice(controller_args);
         let (controller, _) = slidewire(&args, zenoh_runtime);
         Self { plant, controller, json }
@@ -868,6 +920,59 @@ fn bench_lab(robots: usize, seconds: u64) {
     }
 }
 
+// ---------------------------------------------------------------- through a router
+
+/// Deployment (c): the default lockstep loop with both agents clients of `slidewire router`
+/// (four TCP hops a round trip), beside raw zenoh ping/pongs whose two sides are clients of the
+/// same router, in the same run; the ratios to the best raw row (targets as on loopback).
+fn bench_router(size: usize) {
+    println!(
+        "\n## through `slidewire router` on loopback: both sides its clients, {ROUND_TRIPS} round trips after {WARM_UP} (µs)"
+    );
+    let (router, lines) = slidewire(&["router", "--listen", "tcp/127.0.0.1:0"], None);
+    let via = endpoint(&lines);
+    println!(
+        "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}",
+        "", "p50", "p90", "p99", "max", "per s", "steal %"
+    );
+    let mut raws = Vec::new();
+    for (name, spin, pong_callback, tuned) in [
+        ("raw zenoh via router, both sides blocking", false, false, false),
+        ("raw zenoh via router, ping spins, pong blocking", true, false, false),
+        ("raw zenoh via router, ping spins, pong in callback, one-worker", true, true, true),
+        ("raw zenoh via router, ping spins, pong blocking, one-worker", true, false, true),
+    ] {
+        let (r, st) = with_steal(|| {
+            if tuned {
+                zenoh_ping_on_loop_runtime(size, spin, pong_callback, Some(&via))
+            } else {
+                zenoh_ping(size, spin, pong_callback, 0, Some(&via))
+            }
+        });
+        row(name, percentiles(&r), r.per_s(), st);
+        raws.push((percentiles(&r), r.per_s()));
+    }
+    let best_p50 = raws.iter().map(|r| r.0.0).fold(f64::INFINITY, f64::min);
+    let best_p99 = raws.iter().map(|r| r.0.2).fold(f64::INFINITY, f64::min);
+    let best_rate = raws.iter().map(|r| r.1).fold(0.0, f64::max);
+    let name = "slidewire lockstep via router, default";
+    let (v, st) =
+        with_steal(|| StartedLoop::start_via(&[], &[], None, "router", Some(&via)).report());
+    let rtt = summary(&v["network"]["rtt_us"]);
+    let steps = v["network"]["steps_per_s"].as_f64().unwrap();
+    row(name, rtt, steps, st);
+    println!(
+        "best raw zenoh via router: p50 {best_p50:.1} µs, p99 {best_p99:.1} µs, {best_rate:.0} round trips/s"
+    );
+    println!(
+        "{name}: vs best raw p50 {:.2}×, p99 {:.2}× (targets ≤ 1.2×, ≤ 1.5×); steps/s {:.2}× its round trips/s (target ≥ 0.8)",
+        rtt.0 / best_p50,
+        rtt.2 / best_p99,
+        steps / best_rate
+    );
+    drop(router);
+}
+
 /// The default lockstep loop without and with the robot's key, `pairs` times in ABBA order
 /// (so a drift of the machine over the run weighs on both alike), each beside a raw zenoh
 /// ping/pong (ping spinning, pong blocking) without and with an attachment of a tag's size;
@@ -891,7 +996,7 @@ fn bench_auth(pairs: usize, size: usize) {
         // A B B A A B B A …
         let authenticated = matches!(i % 4, 1 | 2);
         let tag = if authenticated { slidewire_protocol::auth::TAG_LEN } else { 0 };
-        let (raw, st) = with_steal(|| zenoh_ping(size, true, false, tag));
+        let (raw, st) = with_steal(|| zenoh_ping(size, true, false, tag, None));
         let p = percentiles(&raw);
         let name = format!("raw zenoh, ping spins, pong blocking, {tag} B attachment");
         row(&name, p, raw.per_s(), st);
@@ -948,13 +1053,19 @@ fn main() {
     if args.first().map(String::as_str) == Some("__role") {
         match args[1].as_str() {
             "tcp-pong" => tcp_pong(args[2].parse().unwrap(), args[3].parse().unwrap()),
-            "zenoh-pong" => zenoh_pong(&args[2], &args[3], args[4] == "callback"),
+            "zenoh-pong" => zenoh_pong(
+                &args[2],
+                &args[3],
+                args[4] == "callback",
+                args.get(5).map(String::as_str),
+            ),
             "zenoh-ping" => {
                 let r = zenoh_ping(
                     args[2].parse().unwrap(),
                     args[3] == "spin",
                     args[4] == "callback",
                     0,
+                    args.get(5).map(String::as_str),
                 );
                 let rtts: Vec<String> = r.rtt_us.iter().map(|v| format!("{v:.3}")).collect();
                 println!("{} {}", r.wall.as_nanos(), rtts.join(" "));
@@ -992,9 +1103,9 @@ fn main() {
         ] {
             let (r, st) = with_steal(|| {
                 if tuned {
-                    zenoh_ping_on_loop_runtime(size, spin, pong_callback)
+                    zenoh_ping_on_loop_runtime(size, spin, pong_callback, None)
                 } else {
-                    zenoh_ping(size, spin, pong_callback, 0)
+                    zenoh_ping(size, spin, pong_callback, 0, None)
                 }
             });
             row(name, percentiles(&r), r.per_s(), st);
@@ -1116,6 +1227,9 @@ fn main() {
     }
     if filters.contains(&"auth") {
         bench_auth(env_secs("SLIDEWIRE_BENCH_AUTH_PAIRS", 4) as usize, size);
+    }
+    if wanted("router") {
+        bench_router(size);
     }
     if wanted("lab") {
         bench_lab(
