@@ -204,11 +204,22 @@ pub(super) fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
 /// run in the order given (as [`run_controller`] returns it). One session serves them all:
 /// in a lab whose robots share a plant process, the states of a tick arrive together and one
 /// zenoh wake-up answers them all. Each controller has its own id, law, counts and telemetry.
+/// Several robots' commands share the process's links, so they go out batched, not express
+/// ([`ControllerAgentConfig::express`]).
 pub fn run_controllers(
     session: &zenoh::Session,
     configs: &[ControllerAgentConfig],
     stop: &AtomicBool,
 ) -> Vec<Result<ControllerRunReport, ControllerAgentError>> {
+    // The robots' commands share this process's links: batched, not express.
+    let batched: Vec<ControllerAgentConfig>;
+    let configs = if configs.len() > 1 {
+        batched =
+            configs.iter().map(|c| ControllerAgentConfig { express: false, ..c.clone() }).collect();
+        &batched[..]
+    } else {
+        configs
+    };
     std::thread::scope(|scope| {
         let runs: Vec<_> = configs
             .iter()
@@ -282,8 +293,8 @@ pub fn run_controller(
         limit_nm = ?scenario.torque_limit_nm,
         "controller running"
     );
-    let cmd_pub =
-        declare_loop_publisher(session, keys.command()).map_err(ControllerAgentError::Zenoh)?;
+    let cmd_pub = declare_loop_publisher(session, keys.command(), config.express)
+        .map_err(ControllerAgentError::Zenoh)?;
     let telemetry_pub = declare_telemetry_publisher(session, keys.controller_telemetry())
         .map_err(ControllerAgentError::Zenoh)?;
     if config.wait_for_dashboard && !wait_for_dashboard(session, config, stop)? {

@@ -65,6 +65,10 @@ pub struct PlantAgentConfig {
     /// wake-ups. Needs root, `CAP_SYS_NICE` or `ulimit -r`; refused, the loop says so and runs
     /// in the ordinary class. `None` (the default): the ordinary class.
     pub rt_priority: Option<u8>,
+    /// Send each state at once in a zenoh batch of its own (express): the lowest latency for
+    /// one robot. [`run_plants`](super::run_plants) of several robots turns it off (see
+    /// [`declare_loop_publisher`](slidewire_protocol::session::declare_loop_publisher)).
+    pub express: bool,
     /// Wait this long for a controller before starting (then start anyway in real time, fail
     /// in lockstep).
     pub wait_for_controller: Duration,
@@ -117,6 +121,7 @@ impl PlantAgentConfig {
             timing: Timing::Spin,
             spin_margin: Duration::from_micros(200),
             rt_priority: None,
+            express: true,
             wait_for_controller: Duration::from_secs(30),
             wait_for_dashboard: false,
             inject_out: LinkSpec::default(),

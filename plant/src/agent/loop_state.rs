@@ -39,8 +39,10 @@ pub(super) fn declare_publishers(
     session: &zenoh::Session,
     keys: &Keys,
     auth: Option<&AuthKey>,
+    express: bool,
 ) -> Result<Publishers, PlantAgentError> {
-    let state = declare_loop_publisher(session, keys.state()).map_err(PlantAgentError::Zenoh)?;
+    let state =
+        declare_loop_publisher(session, keys.state(), express).map_err(PlantAgentError::Zenoh)?;
     let telemetry = declare_telemetry_publisher(session, keys.plant_telemetry())
         .map_err(PlantAgentError::Zenoh)?;
     let telemetry = TelemetryQueue::spawn("plant", telemetry, auth).map_err(zerr)?;

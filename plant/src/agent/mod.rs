@@ -254,12 +254,21 @@ pub fn run_plant_into(
 /// differs is refused, the others run). In lockstep each robot's loop has a thread of its own.
 /// Robots of one process must be of one mode. Each robot has its own keys, run id,
 /// controller, command queue, watchdog, counts and sink; a robot whose plant fails ends alone.
+/// Several robots' states share the process's links, so they go out batched, not express
+/// ([`PlantAgentConfig::express`]).
 pub fn run_plants(
     session: &zenoh::Session,
     robots: Vec<(PlantAgentConfig, Option<Box<dyn RecordSink>>)>,
     stop: &AtomicBool,
 ) -> Vec<Result<PlantRunReport, PlantRunFailed>> {
     let Some(mode) = robots.first().map(|(c, _)| c.mode) else { return Vec::new() };
+    let mut robots = robots;
+    if robots.len() > 1 {
+        // The robots' states share this process's links: batched, not express.
+        for (config, _) in &mut robots {
+            config.express = false;
+        }
+    }
     if robots.iter().any(|(c, _)| c.mode != mode) {
         return robots
             .iter()
@@ -374,7 +383,7 @@ impl Robot {
         let run_id = fresh_id();
         check_config(config, run_id)?;
         info!(robot = keys.robot(), "run {}", id_hex(run_id));
-        let pubs = declare_publishers(session, keys, config.auth.as_ref())?;
+        let pubs = declare_publishers(session, keys, config.auth.as_ref(), config.express)?;
         let received = Arc::new(AtomicU64::new(0));
         // zenoh's callback only stamps and queues (or, with `LoopWait::Callback` in lockstep,
         // runs the loop itself); the queue's drops are counted in the report.

@@ -181,16 +181,23 @@ pub fn loop_runtime(answers_bursts: bool) -> Option<&'static str> {
     std::env::var_os(ZENOH_RUNTIME_ENV).is_none().then_some(runtime)
 }
 
-/// A publisher for the loop's own messages (states, commands): sent at once (`express`), at the
-/// real-time priority, dropped rather than blocking the loop when a link is congested.
+/// A publisher for the loop's own messages (states, commands): at the real-time priority,
+/// dropped rather than blocking the loop when a link is congested. `express`: each message is
+/// sent at once in a batch of its own, the lowest latency for one robot's stream (lockstep p50
+/// 43–45 µs against 44–51 µs batched, here). A process serving several robots batches instead:
+/// its messages share a link, and with express messages taking a batch each, a link's 16
+/// batches held only two ticks of 8 robots, so every stall of a few milliseconds dropped
+/// samples on the way to a dashboard (about 500 of 320 000 in a 10 s run of 8 robots at 1 kHz;
+/// none batched).
 pub fn declare_loop_publisher(
     session: &zenoh::Session,
     key: String,
+    express: bool,
 ) -> Result<zenoh::pubsub::Publisher<'static>, String> {
     use zenoh::Wait as _;
     session
         .declare_publisher(key)
-        .express(true)
+        .express(express)
         .priority(zenoh::qos::Priority::RealTime)
         .congestion_control(zenoh::qos::CongestionControl::Drop)
         .wait()
