@@ -22,8 +22,8 @@
 //! 9. (`router`) deployment (c): the default loop with both agents clients of `slidewire
 //!    router`, beside raw zenoh ping/pongs through the same router, and the ratios;
 //! 10. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
-//!    default lockstep loop without and with the robot's key, in alternating pairs (ABBA), and
-//!    the ratio of their medians (target: within 5 %).
+//!     default lockstep loop without and with the robot's key, in alternating pairs (ABBA), and
+//!     the ratio of their medians (target: within 5 %).
 //!
 //! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
 //! Filters: `cargo bench --bench network -- raw loop realtime lab router dashboard cpu auth` (any subset;
