@@ -653,3 +653,53 @@ async fn forged_poses_one_period_ahead_never_reach_the_law() {
     assert_bit_identical(&networked_torques(&outcome), &offline, "with forged poses");
     let _ = forger.close().await;
 }
+
+/// A plant process's robots share one pacing thread in real time: a robot at another period
+/// is refused with the reason, before anything of it is declared, and the others still run
+/// (here to their end on the safe torque, since no controller runs: each fails alone, with its
+/// record); robots of two modes are refused together.
+#[test]
+fn a_lab_refuses_a_robot_it_cannot_pace_and_runs_the_others() {
+    use slidewire_plant::agent::{PlantAgentError, run_plants};
+    let session = zenoh::Wait::wait(zenoh::open(
+        SessionOptions::listening("tcp/127.0.0.1:0").to_config().unwrap(),
+    ))
+    .unwrap();
+    let scenario = Scenario::paper().with_duration(0.05);
+    let robot = |tag: &str, period_s: f64, mode: LoopMode| {
+        let (mut plant, _) = configs(tag, ControllerKind::Anfsmc, &scenario, mode);
+        plant.plant.control_period_s = period_s;
+        plant.wait_for_controller = Duration::from_millis(10);
+        (plant, None)
+    };
+    let stop = AtomicBool::new(false);
+    let runs = run_plants(
+        &session,
+        vec![
+            robot("lab-a", 1e-3, LoopMode::RealTime),
+            robot("lab-b", 2e-3, LoopMode::RealTime),
+            robot("lab-c", 1e-3, LoopMode::RealTime),
+        ],
+        &stop,
+    );
+    assert_eq!(runs.len(), 3);
+    for i in [0, 2] {
+        let failed = runs[i].as_ref().expect_err("no controller: no command applied");
+        assert!(matches!(failed.error, PlantAgentError::NoCommandApplied { .. }), "{failed}");
+        let report = failed.report.as_ref().expect("its record is kept");
+        assert_eq!(report.network.samples_run, 50);
+        assert_eq!(report.network.safe_torque_periods, 50);
+    }
+    let refused = runs[1].as_ref().expect_err("another period");
+    assert!(refused.report.is_none());
+    assert!(refused.to_string().contains("one pacing thread paces them all"), "{refused}");
+    let mixed = run_plants(
+        &session,
+        vec![robot("lab-d", 1e-3, LoopMode::RealTime), robot("lab-e", 1e-3, LoopMode::Lockstep)],
+        &stop,
+    );
+    for run in &mixed {
+        let e = run.as_ref().expect_err("two modes");
+        assert!(e.to_string().contains("in one mode"), "{e}");
+    }
+}
