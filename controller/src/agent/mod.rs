@@ -228,11 +228,7 @@ pub fn run_controllers(
         runs.into_iter()
             .map(|(config, run)| {
                 run.join().unwrap_or_else(|payload| {
-                    let why = payload
-                        .downcast_ref::<&str>()
-                        .map(|s| (*s).to_owned())
-                        .or_else(|| payload.downcast_ref::<String>().cloned())
-                        .unwrap_or_else(|| "(a panic without a message)".to_owned());
+                    let why = slidewire_protocol::session::panic_message(&*payload);
                     Err(ControllerAgentError::Panicked {
                         robot: config.keys.robot().to_owned(),
                         why,

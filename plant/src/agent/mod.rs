@@ -53,7 +53,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use slidewire_protocol::session::{Inbox, WaitPolicy, now_unix_ns};
+use slidewire_protocol::session::{Inbox, WaitPolicy, now_unix_ns, panic_message};
 use slidewire_protocol::{AgentKind, LoopMode, fresh_id, id_hex};
 use tracing::{info, warn};
 use zenoh::Wait as _;
@@ -145,15 +145,6 @@ impl From<PlantAgentError> for PlantRunFailed {
     fn from(error: PlantAgentError) -> Self {
         Self { error, report: None }
     }
-}
-
-/// The text of a caught panic's payload.
-fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
-    payload
-        .downcast_ref::<&str>()
-        .map(|s| (*s).to_owned())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "(a panic without a message)".to_owned())
 }
 
 pub(super) fn zerr(e: impl std::fmt::Display) -> PlantAgentError {

@@ -242,6 +242,16 @@ pub fn attachment_of(sample: &zenoh::sample::Sample) -> Option<std::borrow::Cow<
 
 pub use crate::now_unix_ns;
 
+/// The text of a caught panic's payload (an agent's thread, a user's law or plant model), for
+/// the error that reports it.
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(a panic without a message)".to_owned())
+}
+
 /// Answers queries on `key` with `info` (a late joiner's `get` of the run description), tagged
 /// with `auth` (the robot's key) if given.
 pub fn declare_info_queryable(
