@@ -35,13 +35,17 @@ pub(super) struct Robot<'a> {
     /// other robots go on.
     pub(super) failed: Option<PlantAgentError>,
     pending: Option<Pending>,
+    /// The robot's id, for the log.
+    name: String,
 }
 
 impl<'a> Robot<'a> {
     pub(super) fn new(state: &'a mut LoopState, commands: &'a Inbox<Arrival>) -> Self {
         let watchdog_ns =
             u64::try_from(state.config.watchdog_timeout.as_nanos()).unwrap_or(u64::MAX);
+        let name = state.config.keys.robot().to_owned();
         Self {
+            name,
             state,
             commands,
             watchdog: Watchdog::new(watchdog_ns, 0),
@@ -71,7 +75,7 @@ impl<'a> Robot<'a> {
             state.net.deadline_misses += 1;
         }
         let now = nanos_since(origin);
-        let robot = state.config.keys.robot().to_owned();
+        let robot = self.name.as_str();
         // Every command that arrived during the period that just ended.
         while let Some((sample, arrival)) = self.commands.try_recv() {
             let tag = attachment_of(&sample);
