@@ -61,6 +61,7 @@
 //! | `parse.rs` | endpoints, times, rates and stalls from the command line |
 //! | `command.rs` | `slidewire link`: [`LinkArgs`] and [`run`] |
 
+mod arrival;
 mod command;
 mod config;
 mod handle;

@@ -21,6 +21,7 @@ use slidewire_protocol::inject::stream_seed;
 use tokio::net::TcpListener;
 use tracing::{debug, info, trace, warn};
 
+use crate::arrival::StampedReader;
 use crate::config::{LinkConfig, READ_CHUNK_BYTES};
 use crate::schedule::Schedule;
 use crate::stats::{Counters, DirectionCounters};
@@ -304,7 +305,7 @@ impl Backlog {
 /// chunk before it has been released.
 #[allow(clippy::too_many_arguments)]
 fn pipe(
-    mut from: &TcpStream,
+    from: &TcpStream,
     to: TcpStream,
     mut schedule: Schedule,
     config: &LinkConfig,
@@ -317,7 +318,7 @@ fn pipe(
     if schedule.is_ideal() {
         let mut to = to;
         loop {
-            let n = from.read(&mut buf)?;
+            let n = (&mut &*from).read(&mut buf)?;
             if n == 0 {
                 return to.shutdown(Shutdown::Write);
             }
@@ -342,7 +343,7 @@ fn pipe(
                 backlog.close();
                 r
             })?;
-        let read = read_loop(&mut from, &mut buf, &tx, &mut schedule, origin, backlog, counters);
+        let read = read_loop(from, &mut buf, &tx, &mut schedule, origin, backlog, counters);
         // The release thread ends at `None` (end of stream) or when the channel closes.
         drop(tx);
         let released =
@@ -352,7 +353,7 @@ fn pipe(
 }
 
 fn read_loop(
-    from: &mut &TcpStream,
+    from: &TcpStream,
     buf: &mut [u8],
     tx: &Sender<Option<Chunk>>,
     schedule: &mut Schedule,
@@ -360,19 +361,28 @@ fn read_loop(
     backlog: &Backlog,
     counters: &DirectionCounters,
 ) -> io::Result<()> {
+    // Each chunk is due its delay after its bytes arrived (the kernel's stamp), not after this
+    // thread woke up to read them.
+    let reader = StampedReader::new(from);
+    if !reader.kernel_stamps() {
+        debug!("no kernel receive stamps: chunks are stamped when read");
+    }
+    // Arrival stamps never go back (the kernel's follow the wall clock, which may step).
+    let mut last = origin;
     loop {
         if !backlog.reserve() {
             // The release side closed (its socket failed): nothing more can be delivered.
             return Ok(());
         }
-        let n = match from.read(buf) {
-            Ok(n) => n,
+        let (n, now) = match reader.read(from, buf) {
+            Ok(read) => read,
             Err(e) => {
                 backlog.give_back(READ_CHUNK_BYTES);
                 return Err(e);
             }
         };
-        let now = Instant::now();
+        let now = now.max(last);
+        last = now;
         // The reader is between reads: what stays reserved is what is held, this chunk included.
         let in_flight = backlog.give_back(READ_CHUNK_BYTES - n);
         if n == 0 {
