@@ -70,16 +70,12 @@ fn two_processes_in_lockstep_give_exactly_the_offline_torques() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-#[test]
-fn two_processes_in_real_time_track_and_measure_the_delay() {
-    let dir = temp_dir("proc-realtime");
-    let robot = robot("rt");
-    let json = dir.join("plant.json");
-    let json_s = json.to_string_lossy().into_owned();
-    let mut plant = Agent::spawn(&[
-        "plant",
-        "--robot",
-        &robot,
+/// A real-time plant (hybrid timing, 3 s) of `robots` (`--robot ID` or `--robots IDS`) that
+/// listens on a free port and writes its report to `json`.
+fn real_time_plant(robots: &[&str], json: &str) -> Agent {
+    let mut args = vec!["plant"];
+    args.extend_from_slice(robots);
+    args.extend([
         "--realtime",
         "--timing",
         "hybrid",
@@ -88,8 +84,18 @@ fn two_processes_in_real_time_track_and_measure_the_delay() {
         "--listen",
         "tcp/127.0.0.1:0",
         "--json",
-        &json_s,
+        json,
     ]);
+    Agent::spawn(&args)
+}
+
+#[test]
+fn two_processes_in_real_time_track_and_measure_the_delay() {
+    let dir = temp_dir("proc-realtime");
+    let robot = robot("rt");
+    let json = dir.join("plant.json");
+    let json_s = json.to_string_lossy().into_owned();
+    let mut plant = real_time_plant(&["--robot", &robot], &json_s);
     let endpoint = plant.endpoint();
     let _controller =
         Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
@@ -200,20 +206,7 @@ fn one_plant_process_paces_a_lab_in_real_time() {
     let list = ids.join(",");
     let json = dir.join("plant.json");
     let json_s = json.to_string_lossy().into_owned();
-    let mut plant = Agent::spawn(&[
-        "plant",
-        "--robots",
-        &list,
-        "--realtime",
-        "--timing",
-        "hybrid",
-        "--duration",
-        "3",
-        "--listen",
-        "tcp/127.0.0.1:0",
-        "--json",
-        &json_s,
-    ]);
+    let mut plant = real_time_plant(&["--robots", &list], &json_s);
     let endpoint = plant.endpoint();
     let _controllers =
         Agent::spawn(&["controller", "--robots", &list, "-c", "anfsmc", "--connect", &endpoint]);
