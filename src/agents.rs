@@ -149,9 +149,8 @@ pub async fn plant(
         if lab {
             doc.error = (!failed.is_empty()).then(|| failed.join("; "));
             doc.robots = Some(entries);
-        } else {
-            doc.network = entries.pop().and_then(|e| e.network);
-            doc.error = ended[0].1.as_ref().map(|e| format!("{e:#}"));
+        } else if let Some(only) = entries.pop() {
+            (doc.network, doc.error) = (only.network, only.error);
         }
         doc.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
         println!("wrote {}", path.display());

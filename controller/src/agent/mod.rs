@@ -211,15 +211,12 @@ pub fn run_controllers(
     configs: &[ControllerAgentConfig],
     stop: &AtomicBool,
 ) -> Vec<Result<ControllerRunReport, ControllerAgentError>> {
-    // The robots' commands share this process's links: batched, not express.
-    let batched: Vec<ControllerAgentConfig>;
-    let configs = if configs.len() > 1 {
-        batched =
-            configs.iter().map(|c| ControllerAgentConfig { express: false, ..c.clone() }).collect();
-        &batched[..]
-    } else {
-        configs
-    };
+    // Several robots' commands share this process's links: batched, not express.
+    let lab = configs.len() > 1;
+    let configs: Vec<ControllerAgentConfig> = configs
+        .iter()
+        .map(|c| ControllerAgentConfig { express: c.express && !lab, ..c.clone() })
+        .collect();
     std::thread::scope(|scope| {
         let runs: Vec<_> = configs
             .iter()

@@ -227,9 +227,7 @@ pub fn run_plant_into(
             run_lockstep(&robot.driver, config, inbox, stop)
         }
         LoopMode::RealTime => {
-            let robots = std::slice::from_mut(&mut robot);
-            let mut ended = run_robots_real_time(robots, stop);
-            ended.pop().unwrap_or(Ok(true))
+            run_robots_real_time(&mut [&mut robot], stop).pop().unwrap_or(Ok(true))
         }
     }))
     .unwrap_or_else(|payload| Err(PlantAgentError::Panicked(panic_message(&*payload))));
@@ -249,11 +247,10 @@ pub fn run_plant_into(
 /// ([`PlantAgentConfig::express`]).
 pub fn run_plants(
     session: &zenoh::Session,
-    robots: Vec<(PlantAgentConfig, Option<Box<dyn RecordSink>>)>,
+    mut robots: Vec<(PlantAgentConfig, Option<Box<dyn RecordSink>>)>,
     stop: &AtomicBool,
 ) -> Vec<Result<PlantRunReport, PlantRunFailed>> {
     let Some(mode) = robots.first().map(|(c, _)| c.mode) else { return Vec::new() };
-    let mut robots = robots;
     if robots.len() > 1 {
         // The robots' states share this process's links: batched, not express.
         for (config, _) in &mut robots {
@@ -272,7 +269,12 @@ pub fn run_plants(
             })
             .collect();
     }
-    if mode == LoopMode::Lockstep || robots.len() == 1 {
+    if robots.len() == 1
+        && let Some((config, sink)) = robots.pop()
+    {
+        return vec![run_plant_into(session, &config, stop, sink)];
+    }
+    if mode == LoopMode::Lockstep {
         return std::thread::scope(|scope| {
             let runs: Vec<_> = robots
                 .into_iter()
@@ -308,41 +310,34 @@ pub fn run_plants(
         })
         .collect();
     for robot in declared.iter_mut().filter_map(|r| r.as_mut().ok()) {
-        let config = robot.config.clone();
-        let found = wait_for_controller(session, &config, &|| robot.matching(), stop);
+        let found = wait_for_controller(session, &robot.config, &|| robot.matching(), stop);
         match found {
             Ok(found) => robot.starting(found, stop),
             Err(e) => robot.refused = Some(e),
         }
     }
-    let (mut ready, mut positions) = (Vec::new(), Vec::new());
-    for (i, robot) in declared.iter_mut().enumerate() {
-        if let Ok(robot) = robot
-            && robot.refused.is_none()
-        {
-            positions.push(i);
-            ready.push(robot);
-        }
-    }
-    let mut ended: Vec<Result<bool, PlantAgentError>> =
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            let mut robots: Vec<&mut Robot> = ready;
-            run_robots_real_time_refs(&mut robots, stop)
-        }))
-        .unwrap_or_else(|payload| {
-            let why = panic_message(&*payload);
-            positions.iter().map(|_| Err(PlantAgentError::Panicked(why.clone()))).collect()
-        });
-    ended.reverse();
+    // The robots that start, in their order; the loop's ends come back in the same order.
+    let mut ready: Vec<&mut Robot> = declared
+        .iter_mut()
+        .filter_map(|r| r.as_mut().ok())
+        .filter(|r| r.refused.is_none())
+        .collect();
+    let count = ready.len();
+    let ended = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_robots_real_time(&mut ready, stop)
+    }))
+    .unwrap_or_else(|payload| {
+        let why = panic_message(&*payload);
+        (0..count).map(|_| Err(PlantAgentError::Panicked(why.clone()))).collect()
+    });
+    let mut ended = ended.into_iter();
     declared
         .into_iter()
-        .enumerate()
-        .map(|(i, robot)| {
+        .map(|robot| {
             let mut robot = robot?;
             let end = match robot.refused.take() {
                 Some(e) => Err(e),
-                None if positions.contains(&i) => ended.pop().unwrap_or(Ok(true)),
-                None => Ok(true),
+                None => ended.next().unwrap_or(Ok(true)),
             };
             robot.finish(session, end)
         })
@@ -482,14 +477,6 @@ impl Robot {
 
 /// The real-time loop of `robots` on this thread; each robot's end in their order.
 fn run_robots_real_time(
-    robots: &mut [Robot],
-    stop: &AtomicBool,
-) -> Vec<Result<bool, PlantAgentError>> {
-    let mut refs: Vec<&mut Robot> = robots.iter_mut().collect();
-    run_robots_real_time_refs(&mut refs, stop)
-}
-
-fn run_robots_real_time_refs(
     robots: &mut [&mut Robot],
     stop: &AtomicBool,
 ) -> Vec<Result<bool, PlantAgentError>> {

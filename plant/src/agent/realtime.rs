@@ -35,17 +35,13 @@ pub(super) struct Robot<'a> {
     /// other robots go on.
     pub(super) failed: Option<PlantAgentError>,
     pending: Option<Pending>,
-    /// The robot's id, for the log.
-    name: String,
 }
 
 impl<'a> Robot<'a> {
     pub(super) fn new(state: &'a mut LoopState, commands: &'a Inbox<Arrival>) -> Self {
         let watchdog_ns =
             u64::try_from(state.config.watchdog_timeout.as_nanos()).unwrap_or(u64::MAX);
-        let name = state.config.keys.robot().to_owned();
         Self {
-            name,
             state,
             commands,
             watchdog: Watchdog::new(watchdog_ns, 0),
@@ -75,7 +71,6 @@ impl<'a> Robot<'a> {
             state.net.deadline_misses += 1;
         }
         let now = nanos_since(origin);
-        let robot = self.name.as_str();
         // Every command that arrived during the period that just ended.
         while let Some((sample, arrival)) = self.commands.try_recv() {
             let tag = attachment_of(&sample);
@@ -89,7 +84,10 @@ impl<'a> Robot<'a> {
                 if cmd.torque_nm.is_some()
                     && self.watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
                 {
-                    info!(robot, k, "commands are back: watchdog recovered");
+                    info!(
+                        robot = state.config.keys.robot(),
+                        k, "commands are back: watchdog recovered"
+                    );
                 }
                 if cmd.torque_nm.is_some() {
                     state.held = Some(cmd);
@@ -104,7 +102,10 @@ impl<'a> Robot<'a> {
             if cmd.torque_nm.is_some()
                 && self.watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
             {
-                info!(robot, k, "commands are back: watchdog recovered");
+                info!(
+                    robot = state.config.keys.robot(),
+                    k, "commands are back: watchdog recovered"
+                );
             }
             if cmd.torque_nm.is_some()
                 && state.held.is_none_or(|h| cmd.computed_from_k >= h.computed_from_k)
@@ -119,7 +120,7 @@ impl<'a> Robot<'a> {
         if self.watchdog.check(now) == Some(WatchdogEvent::Tripped) {
             state.net.watchdog_trips += 1;
             warn!(
-                robot,
+                robot = state.config.keys.robot(),
                 k,
                 "no valid command for {:?}: watchdog tripped, safe torque",
                 state.config.watchdog_timeout
