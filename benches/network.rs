@@ -81,6 +81,54 @@ fn row(name: &str, rtt_us: (f64, f64, f64, f64), per_s: f64, steal: f64) {
     );
 }
 
+/// The header of [`row`]'s table.
+fn header() {
+    println!(
+        "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}",
+        "", "p50", "p90", "p99", "max", "per s", "steal %"
+    );
+}
+
+/// The best raw zenoh figures of a run, each taken from whichever raw row is best at it (the
+/// strictest reference): the lowest p50, the lowest p99, the highest rate.
+struct BestRaw {
+    p50: f64,
+    p99: f64,
+    rate: f64,
+}
+
+/// Runs and prints the raw zenoh ping/pongs `rows` (name, ping spins, pong in callback, on the
+/// one-worker runtime), `via` a router or peer to peer, and returns their best figures.
+fn raw_zenoh_rows(size: usize, rows: &[(&str, bool, bool, bool)], via: Option<&str>) -> BestRaw {
+    let mut best = BestRaw { p50: f64::INFINITY, p99: f64::INFINITY, rate: 0.0 };
+    for &(name, spin, pong_callback, tuned) in rows {
+        let (r, st) = with_steal(|| {
+            if tuned {
+                zenoh_ping_on_loop_runtime(size, spin, pong_callback, via)
+            } else {
+                zenoh_ping(size, spin, pong_callback, 0, via)
+            }
+        });
+        let p = percentiles(&r);
+        row(name, p, r.per_s(), st);
+        best.p50 = best.p50.min(p.0);
+        best.p99 = best.p99.min(p.2);
+        best.rate = best.rate.max(r.per_s());
+    }
+    best
+}
+
+/// The received samples and the sequence gaps over every stream of a dashboard's accounting
+/// (its lines `<robot>/<stream>: N samples, G gaps, …`).
+fn accounting_totals(accounting: &str) -> (u64, u64) {
+    let field = |l: &str, i: usize, suffix: &str| {
+        l.split(": ").nth(1)?.split(", ").nth(i)?.strip_suffix(suffix)?.parse::<u64>().ok()
+    };
+    let received = accounting.lines().filter_map(|l| field(l, 0, " samples")).sum();
+    let gaps = accounting.lines().filter_map(|l| field(l, 1, " gaps")).sum();
+    (received, gaps)
+}
+
 fn self_exe() -> std::path::PathBuf {
     std::env::current_exe().unwrap()
 }
@@ -705,11 +753,7 @@ fn bench_dashboard(robots: usize, seconds: u64) {
         accounting.push_str(&l);
         accounting.push('\n');
     }
-    let field = |l: &str, i: usize, suffix: &str| {
-        l.split(": ").nth(1)?.split(", ").nth(i)?.strip_suffix(suffix)?.parse::<u64>().ok()
-    };
-    let gaps: u64 = accounting.lines().filter_map(|l| field(l, 1, " gaps")).sum();
-    let received: u64 = accounting.lines().filter_map(|l| field(l, 0, " samples")).sum();
+    let (received, gaps) = accounting_totals(&accounting);
     let bytes = std::fs::metadata(&rrd).map_or(0, |m| m.len());
     println!("load generator: {}", done.trim());
     println!("messages recorded: {received} of {}", robots as u64 * 4 * seconds * 1000);
@@ -833,14 +877,8 @@ fn bench_lab_run(name: &str, robots: usize, seconds: u64, plant_args: &[&str], o
     let mut dash = dash;
     let _ = dash.0.wait();
     let dash_cpu = pct(first.2, last.0.2);
-    let (mut gaps, mut recorded) = (0u64, 0u64);
-    while let Ok(l) = dash_lines.try_recv() {
-        let field = |i: usize, suffix: &str| {
-            l.split(": ").nth(1)?.split(", ").nth(i)?.strip_suffix(suffix)?.parse::<u64>().ok()
-        };
-        gaps += field(1, " gaps").unwrap_or(0);
-        recorded += field(0, " samples").unwrap_or(0);
-    }
+    let accounting: Vec<String> = dash_lines.try_iter().collect();
+    let (recorded, gaps) = accounting_totals(&accounting.join("\n"));
     // Each robot's network figures, from its plant's report.
     let mut rows = Vec::new();
     for json in &jsons {
@@ -931,30 +969,17 @@ fn bench_router(size: usize) {
     );
     let (router, lines) = slidewire(&["router", "--listen", "tcp/127.0.0.1:0"], None);
     let via = endpoint(&lines);
-    println!(
-        "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}",
-        "", "p50", "p90", "p99", "max", "per s", "steal %"
+    header();
+    let best = raw_zenoh_rows(
+        size,
+        &[
+            ("raw zenoh via router, both sides blocking", false, false, false),
+            ("raw zenoh via router, ping spins, pong blocking", true, false, false),
+            ("raw zenoh via router, ping spins, pong in callback, one-worker", true, true, true),
+            ("raw zenoh via router, ping spins, pong blocking, one-worker", true, false, true),
+        ],
+        Some(&via),
     );
-    let mut raws = Vec::new();
-    for (name, spin, pong_callback, tuned) in [
-        ("raw zenoh via router, both sides blocking", false, false, false),
-        ("raw zenoh via router, ping spins, pong blocking", true, false, false),
-        ("raw zenoh via router, ping spins, pong in callback, one-worker", true, true, true),
-        ("raw zenoh via router, ping spins, pong blocking, one-worker", true, false, true),
-    ] {
-        let (r, st) = with_steal(|| {
-            if tuned {
-                zenoh_ping_on_loop_runtime(size, spin, pong_callback, Some(&via))
-            } else {
-                zenoh_ping(size, spin, pong_callback, 0, Some(&via))
-            }
-        });
-        row(name, percentiles(&r), r.per_s(), st);
-        raws.push((percentiles(&r), r.per_s()));
-    }
-    let best_p50 = raws.iter().map(|r| r.0.0).fold(f64::INFINITY, f64::min);
-    let best_p99 = raws.iter().map(|r| r.0.2).fold(f64::INFINITY, f64::min);
-    let best_rate = raws.iter().map(|r| r.1).fold(0.0, f64::max);
     let name = "slidewire lockstep via router, default";
     let (v, st) =
         with_steal(|| StartedLoop::start_via(&[], &[], None, "router", Some(&via)).report());
@@ -962,13 +987,14 @@ fn bench_router(size: usize) {
     let steps = v["network"]["steps_per_s"].as_f64().unwrap();
     row(name, rtt, steps, st);
     println!(
-        "best raw zenoh via router: p50 {best_p50:.1} µs, p99 {best_p99:.1} µs, {best_rate:.0} round trips/s"
+        "best raw zenoh via router: p50 {:.1} µs, p99 {:.1} µs, {:.0} round trips/s",
+        best.p50, best.p99, best.rate
     );
     println!(
         "{name}: vs best raw p50 {:.2}×, p99 {:.2}× (targets ≤ 1.2×, ≤ 1.5×); steps/s {:.2}× its round trips/s (target ≥ 0.8)",
-        rtt.0 / best_p50,
-        rtt.2 / best_p99,
-        steps / best_rate
+        rtt.0 / best.p50,
+        rtt.2 / best.p99,
+        steps / best.rate
     );
     drop(router);
 }
@@ -986,10 +1012,7 @@ fn bench_auth(pairs: usize, size: usize) {
     println!(
         "\n## end-to-end authentication: without / with --auth-key, {pairs} ABBA pairs (µs; payload {size} B)"
     );
-    println!(
-        "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}",
-        "", "p50", "p90", "p99", "max", "per s", "steal %"
-    );
+    header();
     // (p50, p99, per s) of: raw without, raw with, loop without, loop with.
     let mut runs: [Vec<[f64; 3]>; 4] = Default::default();
     for i in 0..pairs * 2 {
@@ -1086,36 +1109,22 @@ fn main() {
         println!(
             "## round trips on loopback, {ROUND_TRIPS} each after {WARM_UP} warm-up, payload {size} B (µs, one HDR estimator for every row)"
         );
-        println!(
-            "{:<58} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}",
-            "", "p50", "p90", "p99", "max", "per s", "steal %"
-        );
+        header();
         let (tcp, st) = with_steal(|| tcp_ping(size));
         row("raw TCP ping/pong (the machine's wake-up floor)", percentiles(&tcp), tcp.per_s(), st);
-        let mut raws = Vec::new();
-        for (name, spin, pong_callback, tuned) in [
-            ("raw zenoh, both sides blocking", false, false, false),
-            ("raw zenoh, ping spins, pong in callback", true, true, false),
-            ("raw zenoh, ping spins, pong blocking", true, false, false),
-            ("raw zenoh, both blocking, one-worker runtime", false, false, true),
-            ("raw zenoh, ping spins, pong in callback, one-worker runtime", true, true, true),
-            ("raw zenoh, ping spins, pong blocking, one-worker runtime", true, false, true),
-        ] {
-            let (r, st) = with_steal(|| {
-                if tuned {
-                    zenoh_ping_on_loop_runtime(size, spin, pong_callback, None)
-                } else {
-                    zenoh_ping(size, spin, pong_callback, 0, None)
-                }
-            });
-            row(name, percentiles(&r), r.per_s(), st);
-            raws.push((name, percentiles(&r), r.per_s()));
-        }
-        // The best raw zenoh figures, each taken from whichever raw row is best at it (the
-        // strictest reference): the lowest p50, the lowest p99, the highest rate.
-        let best_p50 = raws.iter().map(|r| r.1.0).fold(f64::INFINITY, f64::min);
-        let best_p99 = raws.iter().map(|r| r.1.2).fold(f64::INFINITY, f64::min);
-        let best_rate = raws.iter().map(|r| r.2).fold(0.0, f64::max);
+        let best = raw_zenoh_rows(
+            size,
+            &[
+                ("raw zenoh, both sides blocking", false, false, false),
+                ("raw zenoh, ping spins, pong in callback", true, true, false),
+                ("raw zenoh, ping spins, pong blocking", true, false, false),
+                ("raw zenoh, both blocking, one-worker runtime", false, false, true),
+                ("raw zenoh, ping spins, pong in callback, one-worker runtime", true, true, true),
+                ("raw zenoh, ping spins, pong blocking, one-worker runtime", true, false, true),
+            ],
+            None,
+        );
+        let (best_p50, best_p99, best_rate) = (best.p50, best.p99, best.rate);
         println!(
             "best raw zenoh: p50 {best_p50:.1} µs, p99 {best_p99:.1} µs, {best_rate:.0} round trips/s (each the best of the raw zenoh rows)"
         );
