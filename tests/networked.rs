@@ -476,8 +476,23 @@ async fn commands_missed_never_goes_down_in_real_time() {
         .unwrap();
     assert!(seen > 2000, "{seen} telemetry messages");
     let n = &outcome.plant.network;
-    // On loopback every command arrives; only the last state's may come after the run ended.
-    assert!(n.commands_missed <= 1, "{n:?} (late commands {late})");
+    assert!(last <= n.commands_missed, "the telemetry said {last}, the report {n:?}");
+    // The books balance: every state sent is answered (a late or stale command too) or missed,
+    // once. Nothing else is missed, however late the commands came on a loaded machine (its
+    // lateness is not luck to bet on: a stall of a few ms makes zenoh drop commands, which
+    // its loop publishers do rather than block, and those are missed, rightly).
+    assert_eq!(n.states_republished, 0, "{n:?}");
+    // (Received counts a sample as it arrives: the last state's command can come after the
+    // loop's end, received and missed both.)
+    let answered =
+        n.messages_received - n.command_queue_drops - (n.messages_rejected - n.rejected.stale);
+    let books = n.commands_missed + answered;
+    assert!(
+        (n.messages_sent..=n.messages_sent + 1).contains(&books),
+        "{n:?} (late commands {late})"
+    );
+    let c = &outcome.controller;
+    assert!(c.commands_sent <= n.messages_sent && c.commands_sent >= answered, "{c:?} vs {n:?}");
     let _ = reader.close().await;
 }
 
