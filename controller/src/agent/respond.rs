@@ -451,7 +451,6 @@ impl Responder {
             out.cmd.send_time_ns = now_unix_ns();
         }
         self.publish(&out.cmd);
-        self.counts.last_command_k = Some(out.cmd.k);
         self.last_cmd = Some(out.cmd);
         // Published by the telemetry thread: never in front of the next command.
         if let Some(t) = out.telemetry
@@ -462,9 +461,12 @@ impl Responder {
         }
     }
 
+    /// Publishes `cmd`; the one place that does (a first answer or one sent again, at a
+    /// takeover or for a republished state), so `sent` and `last_command_k` count them all.
     fn publish(&mut self, cmd: &Command) {
         if self.out.command(cmd) {
             self.counts.sent += 1;
+            self.counts.last_command_k = Some(cmd.k);
         }
     }
 
@@ -1092,6 +1094,8 @@ mod tests {
         assert_eq!(cmds.len(), 1);
         assert_eq!((standby.role, standby.counts.takeovers), (Role::Active, 1));
         assert_eq!((cmds[0].k, cmds[0].controller_id), (19, ME));
+        // Its report names the command it published (before, only a first answer counted).
+        assert_eq!((standby.counts.sent, standby.counts.last_command_k), (1, Some(19)));
         assert_eq!(torque(&cmds[0]), torque(&active_sent.commands()[19]));
         // From then on it answers.
         standby.on_state(&state(20, 0), 501);
@@ -1110,6 +1114,7 @@ mod tests {
         standby.bound_controller_left(OTHER);
         let cmds = sent.commands();
         assert_eq!((cmds.len(), cmds[0].k), (1, 4), "the last state's command, at once");
+        assert_eq!(standby.counts.last_command_k, Some(4));
         assert_eq!(cmds[0].recv_time_ns, 4, "with the state's original times");
         assert_eq!(standby.role, Role::Active);
     }
