@@ -45,8 +45,8 @@ use slidewire_protocol::session::{
 };
 use slidewire_protocol::throttle::Throttle;
 use slidewire_protocol::{
-    Command, ControllerTelemetry, MessageKind, ScenarioInfo, Sealer, Signal, StateSample, decode,
-    encode, encode_into, id_hex,
+    Command, ControllerTelemetry, MessageKind, ScenarioInfo, Sealer, Signal, StateSample, Unread,
+    decode, encode, encode_into, id_hex,
 };
 use tracing::{debug, info, warn};
 
@@ -527,7 +527,15 @@ impl Responder {
     /// never decoded. Without a key, every state passes.
     pub(super) fn authenticate(&mut self, bytes: &[u8], tag: Option<&[u8]>) -> bool {
         let Some(sealer) = &self.auth else { return true };
-        let Err(why) = sealer.check(MessageKind::State, bytes, tag) else { return true };
+        let why = match sealer.check(MessageKind::State, bytes, tag) {
+            Ok(()) => return true,
+            // Longer than any state: malformed (as decoding says), not a missing tag.
+            Err(Unread::TooLong(e)) => {
+                self.refuse(format_args!("{e}"));
+                return false;
+            }
+            Err(Unread::Unauthenticated(why)) => why,
+        };
         self.refuse(format_args!("unauthenticated: {why}"));
         if self.alarms.unauthenticated.raise() {
             warn!(
@@ -1133,6 +1141,26 @@ mod tests {
         primary.on_state(&state(0, ME), 0);
         assert!(primary_sent.commands().is_empty());
         assert_eq!((primary.role, primary.counts.stand_downs), (Role::Standby, 1));
+    }
+
+    #[test]
+    fn an_over_long_state_is_malformed_not_unauthenticated() {
+        let key = slidewire_protocol::AuthKey::from_bytes([7; slidewire_protocol::auth::KEY_LEN]);
+        let sealer = Sealer::new(key, "slidewire/arm1/state");
+        let (mut r, sent) = responder(ME, false);
+        r.auth = Some(sealer.clone());
+        let long = vec![0u8; MessageKind::State.max_len() + 1];
+        let tag = sealer.tag(&long);
+        assert!(!r.authenticate(&long, Some(&tag)));
+        assert!(!r.authenticate(&long, None));
+        assert_eq!((r.counts.rejected, r.alarms.unauthenticated.count), (2, 0));
+        let real = state(0, 0);
+        assert!(!r.authenticate(&real, None), "untagged");
+        assert_eq!((r.counts.rejected, r.alarms.unauthenticated.count), (3, 1));
+        let tag = sealer.tag(&real);
+        assert!(r.authenticate(&real, Some(&tag)));
+        r.on_state(&real, 1);
+        assert_eq!(sent.commands().len(), 1, "a tagged state is answered");
     }
 
     /// State `k` of [`state`]'s trajectory with `q` moved by `dq` (a forgery).
