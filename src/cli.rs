@@ -546,7 +546,8 @@ struct InjectArgs {
     /// Probability that a received message is dropped.
     #[arg(long, value_name = "P", default_value_t = 0.0)]
     inject_in_loss: f64,
-    /// Seed of the injected jitter and loss.
+    /// Seed of the injected jitter and loss. With --robots, each robot draws from a stream of
+    /// its own derived from this seed and its id (`slidewire::cli::lab_seed`).
     #[arg(long, default_value_t = 0)]
     seed: u64,
 }
@@ -868,7 +869,11 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
                 );
                 config.inject_in_trace = Some(trace);
             }
-            let configs = per_robot(&robots, &names.prefix, &config, |c, keys| c.keys = keys)?;
+            let configs =
+                per_robot(&robots, &names.prefix, inject.seed, &config, |c, keys, seed| {
+                    c.keys = keys;
+                    c.seed = seed;
+                })?;
             crate::agents::plant(&zenoh.into(), configs, &scenario, json, trace, laws)
                 .await
                 .map(drop)
@@ -905,19 +910,25 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             config.inject_out = inject.outbound();
             config.seed = inject.seed;
             config.auth = auth.load(&names.robot)?;
-            let configs = per_robot(&robots, &names.prefix, &config, |c, keys| c.keys = keys)?;
+            let configs =
+                per_robot(&robots, &names.prefix, inject.seed, &config, |c, keys, seed| {
+                    c.keys = keys;
+                    c.seed = seed;
+                })?;
             crate::agents::controller(&zenoh.into(), configs).await.map(drop)
         }
     }
 }
 
-/// One copy of `config` per robot of `--robots` (`set` gives it the robot's keys), each robot
-/// named once.
+/// One copy of `config` per robot of `--robots`, each robot named once; `set` gives it the
+/// robot's keys and its injection seed: `seed` itself for one robot, and in a lab of several
+/// [`lab_seed`]`(seed, robot)`, so that no two robots draw the same jitter and losses.
 fn per_robot<C: Clone>(
     robots: &[String],
     prefix: &str,
+    seed: u64,
     config: &C,
-    set: impl Fn(&mut C, Keys),
+    set: impl Fn(&mut C, Keys, u64),
 ) -> anyhow::Result<Vec<C>> {
     let mut configs = Vec::with_capacity(robots.len());
     for (i, robot) in robots.iter().enumerate() {
@@ -926,10 +937,18 @@ fn per_robot<C: Clone>(
             "--robots names `{robot}` twice: give each robot once"
         );
         let mut c = config.clone();
-        set(&mut c, Keys::new(prefix, robot)?);
+        let seed = if robots.len() > 1 { lab_seed(seed, robot) } else { seed };
+        set(&mut c, Keys::new(prefix, robot)?, seed);
         configs.push(c);
     }
     Ok(configs)
+}
+
+/// The injection seed of `robot` in a lab (`--robots`) run with `--seed seed`: a stream of
+/// its own, named by the robot (not by its place in the list, so reordering `--robots` keeps
+/// every robot's draws), the same on the plant's and the controller's side.
+pub fn lab_seed(seed: u64, robot: &str) -> u64 {
+    slidewire_protocol::inject::stream_seed(seed, &format!("robot/{robot}"))
 }
 
 /// Runs the `slidewire` command line with the laws of `laws`: every command (`simulate`,
@@ -993,5 +1012,36 @@ pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seeds(robots: &[&str], seed: u64) -> Vec<(String, u64)> {
+        let robots: Vec<String> = robots.iter().map(|r| (*r).to_owned()).collect();
+        per_robot(&robots, "slidewire", seed, &(String::new(), 0), |c, keys, seed| {
+            *c = (keys.robot().to_owned(), seed);
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn each_robot_of_a_lab_draws_its_own_injection_and_one_robot_the_seed_given() {
+        assert_eq!(seeds(&["arm1"], 7), [("arm1".to_owned(), 7)]);
+        let lab = seeds(&["arm1", "arm2", "arm3"], 7);
+        let mut distinct: Vec<u64> = lab.iter().map(|(_, s)| *s).collect();
+        distinct.sort_unstable();
+        distinct.dedup();
+        assert_eq!(distinct.len(), 3, "{lab:?}");
+        assert!(lab.iter().all(|(r, s)| *s == lab_seed(7, r) && *s != 7), "{lab:?}");
+        // Named by the robot: reordering --robots keeps every robot's draws; another seed moves them.
+        let reordered = seeds(&["arm3", "arm1", "arm2"], 7);
+        assert!(reordered.iter().all(|e| lab.contains(e)), "{reordered:?}");
+        assert_ne!(seeds(&["arm1", "arm2"], 8)[0].1, lab[0].1);
+        // Twice the same robot is refused.
+        let twice = vec!["arm1".to_owned(), "arm1".to_owned()];
+        assert!(per_robot(&twice, "slidewire", 0, &0u64, |_, _, _| {}).is_err());
     }
 }
