@@ -443,6 +443,12 @@ async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
     let refusals =
         events.iter().filter(|e| e.as_str().unwrap().contains("refused 1 message")).count();
     assert_eq!(refusals as u64, FORGED, "each forged run noted in the recording: {events:?}");
+    // Asked whenever an agent appears, and answered over every route of this peer-to-peer bus,
+    // each agent is still introduced once.
+    for agent in ["plant joined", "controller joined"] {
+        let n = events.iter().filter(|e| e.as_str().unwrap().starts_with(agent)).count();
+        assert_eq!(n, 1, "{agent}: {events:?}");
+    }
     let _ = forger.close().await;
     let _ = std::fs::remove_dir_all(dir);
 }

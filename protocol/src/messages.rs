@@ -277,7 +277,7 @@ pub enum LoopMode {
 }
 
 /// Which agent published a [`RunInfo`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum AgentKind {
     /// The plant agent.
     Plant,

@@ -115,6 +115,8 @@ struct RobotLog {
     cut_short: bool,
     status: events::StatusWatch,
     refusals: events::RefusalWatch,
+    /// The agents described so far.
+    introductions: run_info::Introductions,
 }
 
 impl RobotLog {
@@ -130,6 +132,7 @@ impl RobotLog {
             cut_short: false,
             status: events::StatusWatch::default(),
             refusals: events::RefusalWatch::default(),
+            introductions: run_info::Introductions::default(),
         }
     }
 

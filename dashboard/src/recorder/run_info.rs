@@ -14,6 +14,8 @@
 //! parse the arm keeps [`DEFAULT_LINKS_M`](super::DEFAULT_LINKS_M) and `scenario_json` carries
 //! the text as a JSON string instead of an object.
 
+use std::collections::BTreeSet;
+
 use serde::Serialize;
 use serde_json::Value;
 use slidewire_protocol::messages::ScenarioInfo;
@@ -73,14 +75,39 @@ fn links_from_details(details: &Value) -> Option<[f64; 2]> {
     Some([details.pointer("/arm/l1_m")?.as_f64()?, details.pointer("/arm/l2_m")?.as_f64()?])
 }
 
+/// The agents one robot's recording has described: a description is recorded (its properties
+/// and its "joined" event) once per agent instance and run, however often it is answered. The
+/// dashboard asks every agent of a robot whenever one of them appears, and on a peer-to-peer
+/// bus an answer can come once per route: before, every agent "joined" two or more times.
+/// At most [`Introductions::MAX`] are held (then it starts afresh: a forger's flood of made-up
+/// instances cannot grow it).
+#[derive(Debug, Default)]
+pub(super) struct Introductions(BTreeSet<(AgentKind, u64, u64)>);
+
+impl Introductions {
+    const MAX: usize = 256;
+
+    /// Whether `info` describes an agent instance and run not described before.
+    fn first(&mut self, info: &RunInfo) -> bool {
+        if self.0.len() >= Self::MAX {
+            self.0.clear();
+        }
+        self.0.insert((info.agent, info.instance_id, info.run_id))
+    }
+}
+
 impl Recorder {
-    /// A run description: static recording properties, and the arm geometry for drawing.
+    /// A run description: static recording properties, and the arm geometry for drawing; an
+    /// agent instance's repeated description of the same run is recorded once.
     pub fn run_info(&mut self, info: &RunInfo) -> Result<(), RecordError> {
         let robot = info.robot.as_str();
         let agent = agent_name(info.agent);
         let details = info.scenario.as_ref().map(|s| details_value(&s.details_json));
         let law = info.controller.as_ref().map(|c| self.laws.get(c).map_err(|e| e.to_string()));
         let log = self.robot(robot)?;
+        if !log.introductions.first(info) {
+            return Ok(());
+        }
         if let Some(links) = details.as_ref().and_then(links_from_details) {
             log.links_m = links;
         }
@@ -179,6 +206,34 @@ mod tests {
     fn scenario_json(s: &ScenarioInfo) -> String {
         let details = details_value(&s.details_json);
         serde_json::to_string(&ScenarioJson::new(s, &details)).unwrap()
+    }
+
+    #[test]
+    fn an_agent_described_twice_is_introduced_once_per_run() {
+        let plant = RunInfo {
+            agent: AgentKind::Plant,
+            robot: "arm1".into(),
+            instance_id: 0xaa,
+            run_id: 0x11,
+            protocol_version: slidewire_protocol::PROTOCOL_VERSION,
+            software_version: String::new(),
+            controller: None,
+            parameters_toml: String::new(),
+            scenario: Some(scenario("")),
+            started_time_ns: 1,
+        };
+        let mut seen = Introductions::default();
+        assert!(seen.first(&plant));
+        assert!(!seen.first(&plant), "the same answer again (another route, another query)");
+        let controller =
+            RunInfo { agent: AgentKind::Controller, instance_id: 0xbb, ..plant.clone() };
+        assert!(seen.first(&controller));
+        assert!(seen.first(&RunInfo { instance_id: 0xcc, ..controller.clone() }), "a standby");
+        assert!(seen.first(&RunInfo { run_id: 0x12, ..plant.clone() }), "the plant's next run");
+        for i in 0..Introductions::MAX as u64 {
+            seen.first(&RunInfo { instance_id: 1000 + i, ..controller.clone() });
+        }
+        assert!(seen.0.len() <= Introductions::MAX);
     }
 
     #[test]
