@@ -419,6 +419,12 @@ async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
         let forged = StateSample { run_id: fresh_id(), ..live.clone() };
         publisher.put(encode(&forged).unwrap()).await.unwrap();
     }
+    // States of the live run no run reaches (one at k = u64::MAX wrapped the dashboard's count
+    // round and it counted for ever): refused, counted, recorded nowhere.
+    const BEYOND: u64 = 2;
+    for k in [u64::MAX, slidewire_protocol::sequence::MAX_INDEX + 1] {
+        publisher.put(encode(&StateSample { k, ..live.clone() }).unwrap()).await.unwrap();
+    }
     let outcome =
         tokio::time::timeout(Duration::from_secs(120), handle.join()).await.unwrap().unwrap();
     assert_eq!(outcome.controller.steps, 2_000);
@@ -434,6 +440,7 @@ async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
         .unwrap();
     assert!(report.earlier_recordings.is_empty(), "a forged run id started a new recording");
     assert_eq!(report.unconfirmed_run_messages, FORGED, "every forged state refused and counted");
+    assert_eq!(report.malformed, BEYOND, "{report:?}");
     let acc = &recording.accounting[robot.as_str()];
     assert_eq!((acc.state.received, acc.gaps()), (2000, 0));
     assert!(rerun_cli(&["rrd", "verify", rrd.to_str().unwrap()]).status.success());

@@ -185,18 +185,22 @@ impl std::fmt::Display for RejectCounts {
 }
 
 impl RejectCounts {
-    /// All rejected messages.
+    /// All rejected messages (saturating: counts read from the network can be anything).
     pub fn total(&self) -> u64 {
-        self.malformed
-            + self.wrong_version
-            + self.wrong_robot
-            + self.non_finite
-            + self.implausible
-            + self.stale
-            + self.future
-            + self.foreign_controller
-            + self.wrong_run
-            + self.unauthenticated
+        [
+            self.malformed,
+            self.wrong_version,
+            self.wrong_robot,
+            self.non_finite,
+            self.implausible,
+            self.stale,
+            self.future,
+            self.foreign_controller,
+            self.wrong_run,
+            self.unauthenticated,
+        ]
+        .into_iter()
+        .fold(0u64, u64::saturating_add)
     }
 }
 
@@ -368,4 +372,17 @@ pub fn fresh_id() -> u64 {
 /// An id as it appears in logs and key expressions: 16 lowercase hex digits.
 pub fn id_hex(id: u64) -> String {
     format!("{id:016x}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_total_of_counts_read_from_the_wire_saturates() {
+        let c = RejectCounts { malformed: 2, stale: 3, ..RejectCounts::default() };
+        assert_eq!(c.total(), 5);
+        let forged = RejectCounts { malformed: u64::MAX, wrong_run: 7, ..RejectCounts::default() };
+        assert_eq!(forged.total(), u64::MAX);
+    }
 }

@@ -26,6 +26,14 @@ use std::collections::BTreeSet;
 
 /// How far the stream moves past an index before a missing index counts as lost.
 pub const WINDOW: u64 = 1024;
+
+/// The highest index a stream counts: 2^62, beyond any run (146 000 years at 1 MHz) and far
+/// enough below `u64::MAX` that the window's arithmetic cannot overflow. [`Sequence::see`]
+/// refuses a higher index ([`Arrival::Beyond`], counted nowhere: the caller counts it where its
+/// user sees it), and [`expect_through`](Sequence::expect_through) and
+/// [`excuse`](Sequence::excuse) ignore one. (Before, one forged `k = u64::MAX` wrapped the
+/// window round and its receiver counted for ever.)
+pub const MAX_INDEX: u64 = 1 << 62;
 const WORDS: usize = (WINDOW / 64) as usize;
 
 /// What a stream's receiver counted (see the [module docs](self) for the definitions).
@@ -54,6 +62,8 @@ pub enum Arrival {
     Duplicate,
     /// An index already counted lost.
     Expired,
+    /// An index above [`MAX_INDEX`]: no stream gets there (a forgery); not counted.
+    Beyond,
 }
 
 /// A receiver's view of one numbered stream (module docs).
@@ -166,7 +176,7 @@ impl Sequence {
     /// that knows what was sent, like the plant for the states it published, decides loss
     /// relative to that instead of to what came back).
     pub fn expect_through(&mut self, k: u64) {
-        if self.floor.is_some() {
+        if self.floor.is_some() && k <= MAX_INDEX {
             self.advance(k);
         }
     }
@@ -175,6 +185,7 @@ impl Sequence {
     /// lost. Indices already decided are left as counted.
     pub fn excuse(&mut self, k: u64) {
         match self.floor {
+            _ if k > MAX_INDEX => {}
             Some(floor) if k < floor => {}
             Some(_) if k >= self.next => {
                 self.excused.insert(k);
@@ -189,6 +200,9 @@ impl Sequence {
 
     /// Counts an arrival of index `k`.
     pub fn see(&mut self, k: u64) -> Arrival {
+        if k > MAX_INDEX {
+            return Arrival::Beyond;
+        }
         if self.floor.is_none() {
             self.floor = Some(k);
             self.next = k;
@@ -227,7 +241,7 @@ impl Sequence {
     /// one it reached. Returns the final counts; the sequence can go on being fed (a late
     /// arrival after the close is expired).
     pub fn close(&mut self, last: Option<u64>) -> SequenceCounts {
-        if let Some(last) = last {
+        if let Some(last) = last.map(|l| l.min(MAX_INDEX)) {
             if self.floor.is_none() {
                 return self.counts;
             }
@@ -245,6 +259,32 @@ mod tests {
 
     fn feed(seq: &mut Sequence, ks: impl IntoIterator<Item = u64>) -> Vec<Arrival> {
         ks.into_iter().map(|k| seq.see(k)).collect()
+    }
+
+    #[test]
+    fn an_index_no_stream_reaches_is_refused_and_counts_nothing() {
+        for mut s in [Sequence::starting_at(0), Sequence::from_first()] {
+            feed(&mut s, 0..10);
+            let before = s.counts();
+            for k in [u64::MAX, u64::MAX - 1, u64::MAX - WINDOW, MAX_INDEX + 1] {
+                assert_eq!(s.see(k), Arrival::Beyond, "{k}");
+                s.expect_through(k);
+                s.excuse(k);
+            }
+            assert_eq!((s.counts(), s.newest()), (before, Some(9)));
+            // The stream goes on as if nothing had come.
+            assert!(feed(&mut s, 10..20).iter().all(|a| *a == Arrival::InOrder));
+            assert_eq!(s.close(Some(u64::MAX)).lost, MAX_INDEX - 19);
+        }
+        // The highest index counted still counts, without overflow.
+        let mut s = Sequence::from_first();
+        assert_eq!(s.see(MAX_INDEX), Arrival::InOrder);
+        assert_eq!(s.see(MAX_INDEX - 1), Arrival::Late);
+        assert_eq!(s.close(Some(MAX_INDEX)).received, 2);
+        let mut s = Sequence::starting_at(0);
+        s.see(0);
+        assert_eq!(s.see(MAX_INDEX), Arrival::InOrder);
+        assert_eq!(s.counts().lost, MAX_INDEX - 1 - (WINDOW - 1));
     }
 
     #[test]

@@ -154,13 +154,15 @@ impl Sequence {
         Self(Stream::from_first())
     }
 
-    /// Counts an arrival of `k`: `"in_order"`, `"late"`, `"duplicate"` or `"expired"`.
+    /// Counts an arrival of `k`: `"in_order"`, `"late"`, `"duplicate"`, `"expired"`, or
+    /// `"beyond"` (above 2^62, which no run reaches: a forgery, not counted).
     fn see(&mut self, k: u64) -> &'static str {
         match self.0.see(k) {
             Arrival::InOrder => "in_order",
             Arrival::Late => "late",
             Arrival::Duplicate => "duplicate",
             Arrival::Expired => "expired",
+            Arrival::Beyond => "beyond",
         }
     }
 

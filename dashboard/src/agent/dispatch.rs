@@ -19,7 +19,8 @@ use slidewire_protocol::keys::{self, Topic};
 use slidewire_protocol::plausible::check_run_info;
 use slidewire_protocol::session::fetch_run_info;
 use slidewire_protocol::{
-    AgentKind, Command, ControllerTelemetry, PlantTelemetry, RunInfo, StateSample, decode, id_hex,
+    AgentKind, Command, ControllerTelemetry, DecodeError, MessageKind, PlantTelemetry, RunInfo,
+    StateSample, decode, id_hex,
 };
 use tracing::{debug, info, warn};
 
@@ -147,6 +148,29 @@ impl Decoded {
             Self::Controller(m) => m.run_id,
             Self::Plant(m) => m.run_id,
         }
+    }
+
+    fn k(&self) -> u64 {
+        match self {
+            Self::State(m) => m.k,
+            Self::Command(m) => m.k,
+            Self::Controller(m) => m.k,
+            Self::Plant(m) => m.k,
+        }
+    }
+
+    fn kind(&self) -> MessageKind {
+        match self {
+            Self::State(_) => MessageKind::State,
+            Self::Command(_) => MessageKind::Command,
+            Self::Controller(_) => MessageKind::ControllerTelemetry,
+            Self::Plant(_) => MessageKind::PlantTelemetry,
+        }
+    }
+
+    /// Refused as malformed, for `reason`.
+    fn refused(&self, reason: String) -> DecodeError {
+        DecodeError::Malformed { kind: self.kind(), reason }
     }
 }
 
@@ -371,27 +395,18 @@ impl<'a> Dispatch<'a> {
                     Topic::Info(_) | Topic::Alive(_) => return Handled::Done,
                 };
                 // The robot of the body must be the robot of the key: a message is recorded
-                // under the key it came on, never moved into another robot's tree.
+                // under the key it came on, never moved into another robot's tree. Its sample
+                // index must be one its run can have: one forged `k` far ahead would count every
+                // sample up to it as missing.
                 let decoded = decoded.and_then(|m| {
-                    if m.robot() == robot {
-                        Ok(m)
-                    } else {
-                        Err(slidewire_protocol::DecodeError::Malformed {
-                            kind: match m {
-                                Decoded::State(_) => slidewire_protocol::MessageKind::State,
-                                Decoded::Command(_) => slidewire_protocol::MessageKind::Command,
-                                Decoded::Controller(_) => {
-                                    slidewire_protocol::MessageKind::ControllerTelemetry
-                                }
-                                Decoded::Plant(_) => {
-                                    slidewire_protocol::MessageKind::PlantTelemetry
-                                }
-                            },
-                            reason: format!(
-                                "robot `{}` in the body of a message on {key}",
-                                m.robot()
-                            ),
-                        })
+                    if m.robot() != robot {
+                        let why =
+                            format!("robot `{}` in the body of a message on {key}", m.robot());
+                        return Err(m.refused(why));
+                    }
+                    match recorder.check_k(&robot, m.k()) {
+                        Ok(()) => Ok(m),
+                        Err(why) => Err(m.refused(why)),
                     }
                 });
                 if let Ok(m) = &decoded {

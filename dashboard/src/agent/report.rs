@@ -20,7 +20,8 @@ pub struct DashboardReport {
     pub accounting: BTreeMap<String, RobotAccounting>,
     /// Samples dropped because the queue was full (the recorder could not keep up).
     pub queue_drops: u64,
-    /// Payloads that did not decode.
+    /// Payloads refused as malformed: they did not decode, named another robot than their key,
+    /// or could not be their run's (a sample index beyond its length, or beyond 2^62).
     pub malformed: u64,
     /// The most messages ever waiting in the queue at a flush (how far behind the recorder was).
     pub max_queue_depth: u64,

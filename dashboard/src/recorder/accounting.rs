@@ -116,6 +116,20 @@ impl Default for RobotAccounting {
 }
 
 impl RobotAccounting {
+    /// Whether a message of sample index `k` can be this run's: below the run's length where
+    /// the plant described it, and below [`MAX_INDEX`](slidewire_protocol::sequence::MAX_INDEX)
+    /// always. A message that cannot is refused before anything of it is recorded or counted
+    /// (a forged `k` far ahead would otherwise count every sample up to it as a gap).
+    pub fn check_k(&self, k: u64) -> Result<(), String> {
+        match self.run_samples {
+            Some(n) if k >= n => Err(format!("k = {k} beyond the run's {n} samples")),
+            _ if k > slidewire_protocol::sequence::MAX_INDEX => {
+                Err(format!("k = {k} beyond any run (2^62 samples)"))
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// Gaps over all streams.
     pub fn gaps(&self) -> u64 {
         self.state.gaps
@@ -202,6 +216,15 @@ mod tests {
         // A run cut short by a new one: its unrun tail is not a gap, its missed head is.
         cut.close(false);
         assert_eq!(cut.state.gaps, 10);
+    }
+
+    #[test]
+    fn a_sample_beyond_the_run_is_refused() {
+        let mut a = RobotAccounting::default();
+        assert!(a.check_k(u64::MAX).is_err() && a.check_k(1 << 40).is_ok());
+        a.run_samples = Some(2000);
+        assert!(a.check_k(1999).is_ok());
+        assert_eq!(a.check_k(2000).unwrap_err(), "k = 2000 beyond the run's 2000 samples");
     }
 
     #[test]

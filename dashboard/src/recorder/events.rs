@@ -47,7 +47,7 @@ impl Tally {
     /// the refusals since then and the sample they are counted from (0 for the first), and
     /// remembers this event.
     fn due(&mut self, total: u64, k: u64) -> Option<(u64, u64)> {
-        let due = self.at.is_none_or(|at| k >= at + REFUSAL_EVENT_EVERY || k < at);
+        let due = self.at.is_none_or(|at| k >= at.saturating_add(REFUSAL_EVENT_EVERY) || k < at);
         if total <= self.told || !due {
             return None;
         }
