@@ -551,6 +551,66 @@ async fn a_controller_that_only_answers_without_a_torque_binds_nothing_and_the_p
     let _ = session.close().await;
 }
 
+/// In real time a period either applies a command (late if it answered an older state) or runs
+/// the safe torque: never both. A controller that answers the first 200 states and then falls
+/// silent leaves the rest of the run on the safe torque, and those periods are not also late
+/// commands (before, every period after the silence counted as both).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_period_on_the_safe_torque_is_not_also_a_late_command() {
+    use slidewire::harness::session::{locators, open_session};
+    use slidewire_plant::agent::run_plant;
+    use slidewire_protocol::StateSample;
+    use slidewire_protocol::session::now_unix_ns;
+    use zenoh::Wait as _;
+    const ANSWERED: u64 = 200;
+    let scenario = Scenario::paper().with_duration(2.0);
+    let (mut plant, _) = configs("silent", ControllerKind::Anfsmc, &scenario, LoopMode::RealTime);
+    plant.record = false;
+    let keys = plant.keys.clone();
+    let session = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await.unwrap();
+    let other = open_session(&SessionOptions::connecting(locators(&session).await)).await.unwrap();
+    let publisher = other.declare_publisher(keys.command()).await.unwrap();
+    let _alive = other.liveliness().declare_token(keys.alive_controller(0x51e7)).await.unwrap();
+    let _states = other
+        .declare_subscriber(keys.state())
+        .callback(move |s| {
+            let Ok(state) = decode::<StateSample>(&s.payload().to_bytes()) else { return };
+            if state.k >= ANSWERED {
+                return;
+            }
+            let now = now_unix_ns();
+            let answer = Command {
+                robot: state.robot,
+                run_id: state.run_id,
+                controller_id: 0x51e7,
+                k: state.k,
+                computed_from_k: state.k,
+                torque_nm: Some([0.0, 0.0]),
+                state_send_time_ns: state.send_time_ns,
+                recv_time_ns: now,
+                send_time_ns: now,
+            };
+            let _ = publisher.put(encode(&answer).unwrap()).wait();
+        })
+        .await
+        .unwrap();
+    let s = session.clone();
+    let run = tokio::task::spawn_blocking(move || run_plant(&s, &plant, &AtomicBool::new(false)));
+    let report = tokio::time::timeout(Duration::from_secs(60), run)
+        .await
+        .expect("the run did not end")
+        .unwrap()
+        .expect("the run failed");
+    let n = &report.network;
+    assert_eq!((n.samples_run, n.watchdog_trips), (2000, 1), "{n:?}");
+    // The silence runs on the safe torque from the watchdog's trip (20 ms after it began) on.
+    assert!(n.safe_torque_periods >= 2000 - ANSWERED - 100, "{n:?}");
+    // Disjoint: a period applied a command or ran the safe torque.
+    assert!(n.late_commands + n.safe_torque_periods <= n.samples_run, "{n:?}");
+    let _ = other.close().await;
+    let _ = session.close().await;
+}
+
 /// A state is evidence, not an order: one forged state far ahead of the run (a copy of a live
 /// state with `k + 10⁸`, as a forger on the bus would send) is refused, counted and warned
 /// about, and the controller goes on answering the real states: the lockstep run stays the

@@ -22,7 +22,7 @@ use super::lockstep::Arrival;
 use super::loop_state::{Integrated, LoopState};
 use crate::Vec2;
 use crate::supervisor::{Watchdog, WatchdogEvent};
-use slidewire_protocol::StateSample;
+use slidewire_protocol::{StateSample, WatchdogState};
 
 /// One robot of the pacing thread: its loop state, its command queue, and what the loop
 /// carries from one period to the next.
@@ -113,10 +113,6 @@ impl<'a> Robot<'a> {
                 state.held = Some(cmd);
             }
         }
-        // The command for period k answers state k; anything older is late (held).
-        if state.held.is_some_and(|h| h.k != k) {
-            state.net.late_commands += 1;
-        }
         if self.watchdog.check(now) == Some(WatchdogEvent::Tripped) {
             state.net.watchdog_trips += 1;
             warn!(
@@ -126,6 +122,12 @@ impl<'a> Robot<'a> {
                 state.config.watchdog_timeout
             );
             state.unbind("the watchdog tripped");
+        }
+        // The command for period k answers state k; an older one applied (held) is late. A
+        // period on the safe torque applies none: it is a safe-torque period, not also a late
+        // command (before, every period after a controller died counted as both).
+        if self.watchdog.state() == WatchdogState::Ok && state.held.is_some_and(|h| h.k != k) {
+            state.net.late_commands += 1;
         }
         state.watch_controllers();
         let held = state.held;
