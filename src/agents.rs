@@ -89,6 +89,8 @@ pub async fn plant(
         }
     };
     let lab = names.len() > 1;
+    // Only a plant of one robot writes a trace.
+    let mut trace_failed: Option<anyhow::Error> = None;
     let mut runs = Vec::new();
     let mut entries = Vec::new();
     for (((robot, (report, error)), sink), kind) in names.iter().zip(&ended).zip(&sinks).zip(kinds)
@@ -96,8 +98,21 @@ pub async fn plant(
         let (metrics, rows, trace_drops, ran) = {
             // Poisoned only by a panic in the sink itself: what it holds is still the run's.
             let mut sink = sink.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-            let (metrics, rows) = sink.finish()?;
+            let (metrics, rows) = sink.finish();
             (metrics, rows, sink.trace_drops, sink.last_k.is_some())
+        };
+        // A trace that could not be written fails the command, after the report is written
+        // with the failure in it (and the run's own error, if it had one, first).
+        let rows = rows.unwrap_or_else(|e| {
+            tracing::error!("{e:#}");
+            trace_failed = Some(e);
+            None
+        });
+        let error = match (error, &trace_failed) {
+            (Some(run), Some(trace)) => Some(format!("{run:#}; {trace:#}")),
+            (Some(run), None) => Some(format!("{run:#}")),
+            (None, Some(trace)) => Some(format!("{trace:#}")),
+            (None, None) => None,
         };
         if ran {
             print!("{}", metrics_lines(&metrics, if lab { robot } else { "plant" }));
@@ -133,7 +148,7 @@ pub async fn plant(
             robot: robot.clone(),
             run,
             network: report.as_ref().map(|r| r.network.clone()),
-            error: error.as_ref().map(|e| format!("{e:#}")),
+            error,
         });
     }
     if lab {
@@ -164,6 +179,9 @@ pub async fn plant(
             (None, None) => anyhow::bail!("the plant's run left no report"),
             (_, Some(_)) => {}
         }
+    }
+    if let Some(e) = trace_failed {
+        return Err(e);
     }
     if !failed.is_empty() {
         anyhow::bail!("{} of {} robots failed: {}", failed.len(), names.len(), failed.join("; "));

@@ -170,7 +170,8 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     let spec = RunSpec::new(opts.law.clone(), opts.saturation_nm).on(opts.plant.clone());
     let (metrics, digest) = {
         let mut s = sink.lock().map_err(|_| anyhow::anyhow!("the plant's sink was poisoned"))?;
-        (s.finish()?.0, s.digest)
+        // The demo writes no trace.
+        (s.finish().0, s.digest)
     };
     let last = outcome.controller.last_output;
     let run = RunReport::new(

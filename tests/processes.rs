@@ -285,6 +285,44 @@ fn a_real_time_plant_that_never_applied_a_command_fails_with_its_record() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// A trace that cannot be written (a full disk: `/dev/full`) fails the plant, but its report is
+/// still written, with every figure of the run and the failure in `error` (before, the failure
+/// ended the command before the report, and the run's figures were lost).
+#[test]
+fn a_trace_the_disk_refuses_fails_the_plant_after_its_report() {
+    let dir = temp_dir("proc-fulltrace");
+    let json = dir.join("plant.json");
+    let json_s = json.to_string_lossy();
+    let robot = robot("fulltrace");
+    let mut plant = Agent::spawn(&[
+        "plant",
+        "--robot",
+        &robot,
+        "--duration",
+        "0.5",
+        "--listen",
+        "tcp/127.0.0.1:0",
+        "--json",
+        &json_s,
+        "--trace",
+        "/dev/full",
+    ]);
+    let endpoint = plant.endpoint();
+    let _controller =
+        Agent::spawn(&["controller", "--robot", &robot, "-c", "anfsmc", "--connect", &endpoint]);
+    assert!(!plant.wait(Duration::from_secs(120)), "a run whose trace was lost exited 0");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    check_report_shape(&v);
+    let error = v["error"].as_str().unwrap_or_default();
+    assert!(error.starts_with("writing --trace /dev/full"), "{v}");
+    assert_eq!(
+        (v["runs"][0]["samples"].as_u64(), v["network"]["samples_run"].as_u64()),
+        (Some(500), Some(500))
+    );
+    assert!(v["runs"][0]["iae"][0].as_f64().is_some_and(f64::is_finite), "{v}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// A controller that joins a real-time run at k ≈ 500 has missed nothing before it: its
 /// `states_missed` counts the states of the run it should have had since its first one (it
 /// reported the whole head as missed before).

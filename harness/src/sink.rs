@@ -147,10 +147,12 @@ impl PlantSink {
         })
     }
 
-    /// The run's metrics, and the trace rows written (closing the file).
-    pub fn finish(&mut self) -> anyhow::Result<(Metrics, Option<u64>)> {
-        let rows = self.trace.as_mut().map(TraceWriter::finish).transpose()?;
-        Ok((self.metrics.clone().finish(), rows))
+    /// The run's metrics, and what became of the trace: the rows written (closing the file), or
+    /// why writing it failed. The metrics are the run's either way, so a full disk under the
+    /// trace does not cost the run's report.
+    pub fn finish(&mut self) -> (Metrics, anyhow::Result<Option<u64>>) {
+        let rows = self.trace.as_mut().map(TraceWriter::finish).transpose();
+        (self.metrics.clone().finish(), rows)
     }
 }
 
