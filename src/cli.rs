@@ -50,7 +50,7 @@ enum Command {
         controller: String,
         /// Symmetric actuator limit in N·m (eq. 3). Default: 50 (the paper's Section 4.4) for
         /// anfsmc-as, whose compensator exists for a saturated actuator; none for the others.
-        #[arg(long, value_name = "NM", conflicts_with = "no_saturation")]
+        #[arg(long, value_name = "NM", conflicts_with = "no_saturation", value_parser = parse_limit)]
         saturation: Option<f64>,
         /// An ideal actuator, also for anfsmc-as.
         #[arg(long)]
@@ -96,7 +96,7 @@ enum Command {
         #[arg(long, default_value = DEFAULT_PREFIX)]
         prefix: String,
         /// Flush the recording at least this often.
-        #[arg(long, value_name = "DURATION", default_value = "1s", value_parser = parse_duration)]
+        #[arg(long, value_name = "DURATION", default_value = "1s", value_parser = parse_flush_every)]
         flush_every: Duration,
         /// Write no RRD footer: memory stays flat on long runs (the footer's chunk index grows
         /// by ≈ 60 MB per robot-hour); add it afterwards with `rerun rrd optimize`.
@@ -112,7 +112,7 @@ enum Command {
         #[arg(long, short)]
         controller: String,
         /// Symmetric actuator limit in N·m (eq. 3); the paper's saturation study uses 50.
-        #[arg(long, value_name = "NM")]
+        #[arg(long, value_name = "NM", value_parser = parse_limit)]
         saturation: Option<f64>,
         /// Delay the command by this many control samples (the plant applies u(k − d)).
         #[arg(long, value_name = "SAMPLES", default_value_t = 0)]
@@ -157,7 +157,7 @@ enum Command {
         plant: String,
         /// Symmetric actuator limit in N·m, over the scenario's (the plant owns it; the
         /// controller learns it).
-        #[arg(long, value_name = "NM")]
+        #[arg(long, value_name = "NM", value_parser = parse_limit)]
         saturation: Option<f64>,
         /// Pace on the wall clock instead of lockstep.
         #[arg(long)]
@@ -644,6 +644,27 @@ const SCENARIO_HEADER: &str = "\
 
 use slidewire_protocol::inject::parse_time as parse_duration;
 
+/// `--saturation NM`: an actuator limit, finite and above zero (0 does not mean "no limit").
+fn parse_limit(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        Ok(_) => Err(format!(
+            "{text}: give a limit above 0 in N·m (the paper's is 50); for an ideal actuator leave --saturation out (or give --no-saturation to the demo)"
+        )),
+        Err(e) => Err(format!("{text}: {e}: give a limit in N·m, e.g. 50")),
+    }
+}
+
+/// The dashboard's `--flush-every`: 10 ms at least (each flush writes every stream's buffers;
+/// 0 would flush on every message and spin a core).
+fn parse_flush_every(text: &str) -> Result<Duration, String> {
+    let every = parse_duration(text)?;
+    if every < Duration::from_millis(10) {
+        return Err(format!("{text}: flush at most every 10ms (e.g. 1s, the default)"));
+    }
+    Ok(every)
+}
+
 fn offline(
     common: CommonArgs,
     plots: Option<PathBuf>,
@@ -1025,6 +1046,18 @@ mod tests {
             *c = (keys.robot().to_owned(), seed);
         })
         .unwrap()
+    }
+
+    #[test]
+    fn a_limit_of_zero_or_a_flush_on_every_message_is_refused_with_what_to_give() {
+        assert_eq!(parse_limit("50"), Ok(50.0));
+        for bad in ["0", "-5", "nan", "inf"] {
+            assert!(parse_limit(bad).unwrap_err().contains("leave --saturation out"), "{bad}");
+        }
+        assert!(parse_limit("fifty").unwrap_err().contains("e.g. 50"));
+        assert_eq!(parse_flush_every("1s"), Ok(Duration::from_secs(1)));
+        assert!(parse_flush_every("0").unwrap_err().contains("at most every 10ms"));
+        assert!(parse_flush_every("5ms").is_err() && parse_flush_every("10ms").is_ok());
     }
 
     #[test]

@@ -42,6 +42,24 @@ fn absurd_values_are_refused_with_an_error_not_a_panic() {
     }
 }
 
+/// `--saturation 0` (or below, or not finite) is refused where it is typed, saying how to ask
+/// for an ideal actuator (before, a message about a scenario field the user never wrote).
+#[test]
+fn a_limit_of_zero_says_how_to_ask_for_an_ideal_actuator() {
+    for args in [
+        &["simulate", "-c", "anfsmc", "--saturation", "0"][..],
+        &["demo", "--saturation=-1"],
+        &["plant", "--saturation", "nan"],
+        &["dashboard", "--flush-every", "0"],
+    ] {
+        let (code, stderr) = run(args);
+        assert!(code.is_some_and(|c| c != 0), "{args:?}: {code:?} {stderr}");
+        let hint =
+            if args[0] == "dashboard" { "at most every 10ms" } else { "leave --saturation out" };
+        assert!(stderr.contains(hint), "{args:?}: {stderr}");
+    }
+}
+
 /// A command delay as long as the run or longer is refused: no command would reach the plant,
 /// which would spend the run on the safe torque while an adaptive law winds up. One sample
 /// shorter runs.
