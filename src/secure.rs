@@ -83,8 +83,15 @@ fn private_dir(path: &Path) -> anyhow::Result<()> {
         use std::os::unix::fs::DirBuilderExt as _;
         builder.mode(0o700);
     }
-    builder.create(path).with_context(|| {
-        format!("cannot create {} (it must not exist yet: nothing is overwritten)", path.display())
+    builder.create(path).map_err(|e| {
+        let why = match e.kind() {
+            std::io::ErrorKind::AlreadyExists => {
+                "it exists: nothing is overwritten, give a new one"
+            }
+            std::io::ErrorKind::NotFound => "its parent directory does not exist: create it first",
+            _ => "check the path and its permissions",
+        };
+        anyhow::anyhow!("cannot create {} ({why}): {e}", path.display())
     })
 }
 

@@ -418,6 +418,14 @@ async fn secure_init_keeps_every_login_to_its_own_robot() {
     let again = init(&out);
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("nothing is overwritten"));
+    // A directory whose parent is missing is told as such (not "it must not exist yet").
+    let orphan = init(&out.join("no-such-parent").join("d"));
+    assert!(!orphan.status.success());
+    assert!(
+        String::from_utf8_lossy(&orphan.stderr).contains("its parent directory does not exist"),
+        "{}",
+        String::from_utf8_lossy(&orphan.stderr)
+    );
     // Every secret is its owner's alone.
     #[cfg(unix)]
     {
