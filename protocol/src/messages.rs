@@ -258,7 +258,10 @@ pub struct PlantTelemetry {
     pub watchdog_trips: u64,
     /// Rejected messages by reason (cumulative).
     pub rejected: RejectCounts,
-    /// The controller whose commands are applied (0: none).
+    /// The controller the plant is bound to: the only one whose commands it accepts (0: none).
+    /// Not always the one whose torque this period applied: an unbound controller's last
+    /// command is held until the watchdog trips, and a command through an emulated link can
+    /// come from the controller bound before.
     pub bound_controller: u64,
     /// Published states whose command never arrived: gaps in the `k` of accepted commands
     /// (cumulative).

@@ -55,7 +55,9 @@ pub struct NetworkReport {
     pub run_id: String,
     /// The controller bound at the end (16 hex digits), if any.
     pub bound_controller: Option<String>,
-    /// Controllers bound during the run (1 without failover; each takeover adds one).
+    /// Bindings during the run: 1 for a run without a break; every unbinding (a takeover, the
+    /// bound controller's token gone, a watchdog trip, a lockstep timeout) is followed by one
+    /// more when a controller (the same one, or another) is bound again.
     pub controller_bindings: u64,
     /// Times the bound controller was declared gone (token vanished, watchdog, timeout).
     pub unbindings: u64,
