@@ -140,8 +140,9 @@ pub(super) struct Responder {
 pub(super) trait Outbox: Send {
     /// Publishes `cmd`; whether it went out.
     fn command(&mut self, cmd: &Command) -> bool;
-    /// Hands encoded telemetry on (never in front of the next command).
-    fn telemetry(&mut self, bytes: Vec<u8>);
+    /// Hands encoded telemetry on (never in front of the next command); whether it was taken
+    /// (a full queue drops it).
+    fn telemetry(&mut self, bytes: Vec<u8>) -> bool;
     /// The run is over: what the telemetry path sent and dropped.
     fn finish(&mut self) -> TelemetryCounts;
 }
@@ -169,8 +170,8 @@ impl Outbox for ZenohOutbox {
         }
     }
 
-    fn telemetry(&mut self, bytes: Vec<u8>) {
-        self.telemetry.send(bytes);
+    fn telemetry(&mut self, bytes: Vec<u8>) -> bool {
+        self.telemetry.send(bytes)
     }
 
     fn finish(&mut self) -> TelemetryCounts {
@@ -453,11 +454,12 @@ impl Responder {
         self.publish(&out.cmd);
         self.last_cmd = Some(out.cmd);
         // Published by the telemetry thread: never in front of the next command.
+        // `last_telemetry_k` is the last one queued: a dropped one is not awaited by a recording.
         if let Some(t) = out.telemetry
             && let Ok(bytes) = encode(&t)
+            && self.out.telemetry(bytes)
         {
             self.counts.last_telemetry_k = Some(t.k);
-            self.out.telemetry(bytes);
         }
     }
 
@@ -951,9 +953,9 @@ mod tests {
     const ME: u64 = 0xaaaa;
     const OTHER: u64 = 0xbbbb;
 
-    /// What a responder sent.
+    /// What a responder sent; with `full` set, its telemetry queue is full (drops everything).
     #[derive(Clone, Default)]
-    struct Sent(Arc<Mutex<(Vec<Command>, Vec<ControllerTelemetry>)>>);
+    struct Sent(Arc<Mutex<(Vec<Command>, Vec<ControllerTelemetry>)>>, Arc<AtomicBool>);
 
     impl Sent {
         fn commands(&self) -> Vec<Command> {
@@ -969,8 +971,12 @@ mod tests {
             self.0.lock().unwrap().0.push(cmd.clone());
             true
         }
-        fn telemetry(&mut self, bytes: Vec<u8>) {
+        fn telemetry(&mut self, bytes: Vec<u8>) -> bool {
+            if self.1.load(Ordering::Relaxed) {
+                return false;
+            }
             self.0.lock().unwrap().1.push(decode(&bytes).unwrap());
+            true
         }
         fn finish(&mut self) -> TelemetryCounts {
             TelemetryCounts::default()
@@ -1141,6 +1147,17 @@ mod tests {
         primary.on_state(&state(0, ME), 0);
         assert!(primary_sent.commands().is_empty());
         assert_eq!((primary.role, primary.counts.stand_downs), (Role::Standby, 1));
+    }
+
+    #[test]
+    fn the_last_telemetry_is_the_last_one_queued_not_one_dropped() {
+        let (mut r, sent) = responder(ME, false);
+        r.on_state(&state(0, 0), 1);
+        assert_eq!(r.counts.last_telemetry_k, Some(0));
+        sent.1.store(true, Ordering::Relaxed);
+        r.on_state(&state(1, ME), 2);
+        assert_eq!((sent.commands().len(), sent.telemetry().len()), (2, 1));
+        assert_eq!(r.counts.last_telemetry_k, Some(0), "k = 1's telemetry was dropped");
     }
 
     #[test]

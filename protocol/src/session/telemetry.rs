@@ -55,8 +55,9 @@ impl TelemetryQueue {
         Ok(Self { tx: Some(tx), dropped: Arc::new(AtomicU64::new(0)), thread: Some(thread) })
     }
 
-    /// Queues one encoded message; never blocks.
-    pub fn send(&self, bytes: Vec<u8>) {
+    /// Queues one encoded message; never blocks. Whether it was queued (else it was dropped,
+    /// and counted).
+    pub fn send(&self, bytes: Vec<u8>) -> bool {
         let queued = match &self.tx {
             Some(tx) => tx.try_send(bytes).is_ok(),
             None => false,
@@ -64,6 +65,7 @@ impl TelemetryQueue {
         if !queued {
             self.dropped.fetch_add(1, Ordering::Relaxed);
         }
+        queued
     }
 
     /// Messages dropped so far.
