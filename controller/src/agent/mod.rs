@@ -38,7 +38,6 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use slidewire_protocol::inject::LinkEmulator;
 use slidewire_protocol::keys::controller_id_of;
 use slidewire_protocol::plausible::check_signals;
 use slidewire_protocol::session::{
@@ -465,7 +464,7 @@ pub fn run_controller(
     drop(watch);
     let mut core =
         core.lock().map_err(|_| ControllerAgentError::Zenoh("controller state poisoned".into()))?;
-    drops += core.lockstep_line.as_ref().map_or(0, LinkEmulator::dropped);
+    drops += core.lockstep_drops();
     let telemetry = core.out.finish();
     // The run is over: its states still missing are missed.
     core.states.close(None);

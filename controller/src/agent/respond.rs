@@ -279,6 +279,8 @@ pub(super) struct ResponderCounts {
     pub(super) rejected: u64,
     /// States missed in earlier runs (this run's are in [`Responder::states`]).
     pub(super) missed_before: u64,
+    /// States the lockstep delay lines of earlier runs dropped (this run's line counts its own).
+    pub(super) injected_drops_before: u64,
     pub(super) sent: u64,
     pub(super) repeats: u64,
     pub(super) shadow_steps: u64,
@@ -348,6 +350,12 @@ impl Responder {
 
     /// States of every run so far that never arrived (a running total: a missing state counts
     /// once the run's states have moved a window past it, or when the run ends).
+    /// States the lockstep delay lines dropped, over every run served.
+    pub(super) fn lockstep_drops(&self) -> u64 {
+        self.counts.injected_drops_before
+            + self.lockstep_line.as_ref().map_or(0, LinkEmulator::dropped)
+    }
+
     pub(super) fn states_missed(&self) -> u64 {
         self.counts.missed_before + self.states.counts().lost
     }
@@ -874,7 +882,8 @@ impl Responder {
         self.signal_names = served.signal_names;
         self.reference = served.reference;
         self.dt_s = dt_s;
-        self.lockstep_line = lockstep_line;
+        let ended_line = std::mem::replace(&mut self.lockstep_line, lockstep_line);
+        self.counts.injected_drops_before += ended_line.as_ref().map_or(0, LinkEmulator::dropped);
         self.last_k = None;
         self.last_state = None;
         self.last_cmd = None;
@@ -1147,6 +1156,24 @@ mod tests {
         primary.on_state(&state(0, ME), 0);
         assert!(primary_sent.commands().is_empty());
         assert_eq!((primary.role, primary.counts.stand_downs), (Role::Standby, 1));
+    }
+
+    #[test]
+    fn the_lockstep_line_s_drops_are_counted_over_every_run() {
+        let (mut r, _) = responder(ME, false);
+        r.lockstep_line = Some(LinkEmulator::new(0, 0, 1.0, 7));
+        for k in 0..5 {
+            r.on_state(&state(k, 0), 10 + k);
+        }
+        assert_eq!(r.lockstep_drops(), 5);
+        let config = ControllerAgentConfig::new(
+            Keys::new("slidewire", "arm1").unwrap(),
+            ControllerKind::AnfsmcAs.law(),
+        );
+        let served = super::super::serve(&config, &scenario()).unwrap();
+        r.start_run(0x333, served, &scenario(), Some(LinkEmulator::new(0, 0, 1.0, 7)));
+        r.on_state(&state_of(0x333, 0), 20);
+        assert_eq!(r.lockstep_drops(), 6, "the first run's five are not forgotten");
     }
 
     #[test]
