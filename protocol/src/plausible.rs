@@ -67,6 +67,30 @@ pub enum Implausible {
         /// The bound.
         limit: f64,
     },
+    /// A field is outside its interval (a bound below as well as above).
+    #[error("{field} = {value:e} outside the plausible [{min:e}, {max:e}]")]
+    OutsideInterval {
+        /// Which field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The lowest plausible value.
+        min: f64,
+        /// The highest.
+        max: f64,
+    },
+    /// A text longer than a message may carry.
+    #[error("{field} is {len} bytes, more than the {max} a run description carries{hint}")]
+    TooLong {
+        /// Which field.
+        field: &'static str,
+        /// Its length, bytes.
+        len: usize,
+        /// The most it may have.
+        max: usize,
+        /// What to do about it.
+        hint: &'static str,
+    },
     /// A state moved further since the previous one than any plausible acceleration allows.
     #[error(
         "joint {joint}: {what} changed by {change:e} in {dt_s:e} s, {limit:e} at most at ±{MAX_ABS_QDDOT_RAD_S2:e} rad/s²"
@@ -195,36 +219,40 @@ pub fn check_run_info(
 fn check_scenario(s: &crate::ScenarioInfo) -> Result<(), Implausible> {
     let period = s.control_period_s;
     if !(MIN_CONTROL_PERIOD_S..=MAX_CONTROL_PERIOD_S).contains(&period) {
-        return Err(Implausible::OutOfRange {
+        return Err(Implausible::OutsideInterval {
             field: "control_period_s",
             value: period,
-            limit: MAX_CONTROL_PERIOD_S,
+            min: MIN_CONTROL_PERIOD_S,
+            max: MAX_CONTROL_PERIOD_S,
         });
     }
     if !(1..=MAX_SUBSTEPS).contains(&s.substeps) {
-        return Err(Implausible::OutOfRange {
+        return Err(Implausible::OutsideInterval {
             field: "substeps",
             value: f64::from(s.substeps),
-            limit: f64::from(MAX_SUBSTEPS),
+            min: 1.0,
+            max: f64::from(MAX_SUBSTEPS),
         });
     }
     if let Some(limit) = s.torque_limit_nm {
         bounded("torque_limit_nm", &[limit], MAX_ABS_TORQUE_NM)?;
         if limit <= 0.0 {
-            return Err(Implausible::OutOfRange {
+            return Err(Implausible::OutsideInterval {
                 field: "torque_limit_nm",
                 value: limit,
-                limit: MAX_ABS_TORQUE_NM,
+                min: f64::MIN_POSITIVE,
+                max: MAX_ABS_TORQUE_NM,
             });
         }
     }
     bounded("q0_rad", &s.q0_rad, MAX_ABS_Q_RAD)?;
     bounded("qdot0_rad_s", &s.qdot0_rad_s, MAX_ABS_QDOT_RAD_S)?;
     if s.scenario_toml.len() > MAX_SCENARIO_TOML {
-        return Err(Implausible::OutOfRange {
+        return Err(Implausible::TooLong {
             field: "scenario_toml",
-            value: s.scenario_toml.len() as f64,
-            limit: MAX_SCENARIO_TOML as f64,
+            len: s.scenario_toml.len(),
+            max: MAX_SCENARIO_TOML,
+            hint: " (the scenario file as the controller reads it, a CSV reference included: shorten it)",
         });
     }
     bounded("duration_s", &[s.duration_s], 1e9)
@@ -412,6 +440,11 @@ mod tests {
         assert!(with(&|s| s.torque_limit_nm = Some(-50.0)).is_err());
         assert!(with(&|s| s.q0_rad = [1e300, 0.0]).is_err());
         assert_eq!(with(&|s| s.torque_limit_nm = None), Ok(()));
+        // A bound below is told as such, not as "beyond ±max".
+        let short = with(&|s| s.control_period_s = 5e-6).unwrap_err().to_string();
+        assert_eq!(short, "control_period_s = 5e-6 outside the plausible [1e-5, 1e0]");
+        let long = with(&|s| s.scenario_toml = "#".repeat(MAX_SCENARIO_TOML + 1));
+        assert!(long.unwrap_err().to_string().starts_with("scenario_toml is 16777217 bytes"));
         let mut no_run = plant_info();
         no_run.run_id = 0;
         assert_eq!(
