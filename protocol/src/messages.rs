@@ -167,26 +167,30 @@ pub struct RejectCounts {
 /// `0 malformed, 0 other version, …`: every reason, in the order of the fields.
 impl std::fmt::Display for RejectCounts {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "{} malformed, {} other version, {} other robot, {} non-finite, {} implausible, {} stale, {} future, {} foreign controller, {} other run, {} unauthenticated",
-            self.malformed,
-            self.wrong_version,
-            self.wrong_robot,
-            self.non_finite,
-            self.implausible,
-            self.stale,
-            self.future,
-            self.foreign_controller,
-            self.wrong_run,
-            self.unauthenticated
-        )
+        for (i, (n, label)) in self.by_reason().into_iter().zip(Self::LABELS).enumerate() {
+            write!(f, "{}{n} {label}", if i == 0 { "" } else { ", " })?;
+        }
+        Ok(())
     }
 }
 
 impl RejectCounts {
-    /// All rejected messages (saturating: counts read from the network can be anything).
-    pub fn total(&self) -> u64 {
+    /// The reasons as [`Display`](std::fmt::Display) names them, in the order of the fields.
+    const LABELS: [&'static str; 10] = [
+        "malformed",
+        "other version",
+        "other robot",
+        "non-finite",
+        "implausible",
+        "stale",
+        "future",
+        "foreign controller",
+        "other run",
+        "unauthenticated",
+    ];
+
+    /// The counts, in the order of the fields.
+    fn by_reason(&self) -> [u64; 10] {
         [
             self.malformed,
             self.wrong_version,
@@ -199,8 +203,11 @@ impl RejectCounts {
             self.wrong_run,
             self.unauthenticated,
         ]
-        .into_iter()
-        .fold(0u64, u64::saturating_add)
+    }
+
+    /// All rejected messages (saturating: counts read from the network can be anything).
+    pub fn total(&self) -> u64 {
+        self.by_reason().into_iter().fold(0u64, u64::saturating_add)
     }
 }
 
@@ -387,5 +394,9 @@ mod tests {
         assert_eq!(c.total(), 5);
         let forged = RejectCounts { malformed: u64::MAX, wrong_run: 7, ..RejectCounts::default() };
         assert_eq!(forged.total(), u64::MAX);
+        assert_eq!(
+            c.to_string(),
+            "2 malformed, 0 other version, 0 other robot, 0 non-finite, 0 implausible, 3 stale, 0 future, 0 foreign controller, 0 other run, 0 unauthenticated"
+        );
     }
 }
