@@ -59,7 +59,10 @@ pub async fn plant(
         )?));
         kinds.push(json.is_some().then(|| {
             let (s, keys, done) = (session.clone(), config.keys.clone(), plant_done.clone());
-            tokio::task::spawn_blocking(move || learn_controller_name(&s, &keys, &done))
+            let auth = config.auth.clone();
+            tokio::task::spawn_blocking(move || {
+                learn_controller_name(&s, &keys, auth.as_ref(), &done)
+            })
         }));
         let into: Box<dyn RecordSink> = Box::new(sink.clone());
         sinks.push(sink);

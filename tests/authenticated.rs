@@ -243,6 +243,8 @@ fn assert_nothing_got_through(a: &Attacked) {
     // it could not answer.)
     assert!(sent.commands > (FORGED.end - FORGED.start) * 9 / 10, "{sent:?}");
     assert!(sent.naive > 0, "{sent:?}");
+    // The report names the law of the robot's controller, learned from its tagged answer.
+    assert_eq!(report["runs"][0]["controller"], "anfsmc-as", "{report}");
     // Every forged command was refused as unauthenticated, and nothing else was refused.
     let network = &report["network"];
     assert_eq!(network["rejected"]["unauthenticated"], sent.commands, "{network}");

@@ -778,3 +778,56 @@ fn a_lab_refuses_a_robot_it_cannot_pace_and_runs_the_others() {
         assert!(e.to_string().contains("in one mode"), "{e}");
     }
 }
+
+/// A plant under `--auth-key` names in its report only the law its robot's controller tells
+/// with the robot's key: a forger answering the controller's run-description query with a law
+/// of its own (untagged) is not believed (before, the first answer with a name was taken).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_keyed_plant_learns_its_controller_s_law_only_from_a_tagged_answer() {
+    use slidewire::harness::session::{learn_controller_name, locators, open_session};
+    use slidewire_protocol::session::declare_info_queryable;
+    use slidewire_protocol::{AgentKind, AuthKey, Keys, RunInfo};
+    let keys = Keys::new("slidewire", &format!("lawname-{}", std::process::id())).unwrap();
+    let key = AuthKey::from_bytes([9; slidewire_protocol::auth::KEY_LEN]);
+    let info = |law: &str, id: u64| RunInfo {
+        protocol_version: PROTOCOL_VERSION,
+        robot: keys.robot().to_owned(),
+        agent: AgentKind::Controller,
+        run_id: 0,
+        instance_id: id,
+        scenario: None,
+        controller: Some(law.to_owned()),
+        parameters_toml: String::new(),
+        started_time_ns: 1,
+        software_version: String::new(),
+    };
+    let plant = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await.unwrap();
+    let other = open_session(&SessionOptions::connecting(locators(&plant).await)).await.unwrap();
+    let forged = info("forged-law", 0xf0);
+    let _forger =
+        declare_info_queryable(&other, keys.info(AgentKind::Controller), &forged, None).unwrap();
+    // `once`: one try; else asked again until an answer is believed (bounded by the timeout).
+    let ask = |auth: Option<AuthKey>, once: bool| {
+        let (s, keys) = (plant.clone(), keys.clone());
+        let asked = tokio::task::spawn_blocking(move || {
+            learn_controller_name(&s, &keys, auth.as_ref(), &AtomicBool::new(once))
+        });
+        async move {
+            tokio::time::timeout(Duration::from_secs(30), asked)
+                .await
+                .expect("no answer was believed")
+                .unwrap()
+        }
+    };
+    // Only the forger answers: an unkeyed plant believes it (so its answer is heard), a keyed
+    // one names no law.
+    assert_eq!(ask(None, false).await.as_deref(), Some("forged-law"));
+    assert_eq!(ask(Some(key.clone()), true).await, None);
+    let real = info("anfsmc", 0xc0);
+    let _controller =
+        declare_info_queryable(&other, keys.info(AgentKind::Controller), &real, Some(&key))
+            .unwrap();
+    assert_eq!(ask(Some(key), false).await.as_deref(), Some("anfsmc"));
+    let _ = other.close().await;
+    let _ = plant.close().await;
+}

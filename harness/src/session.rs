@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
-use slidewire_protocol::plausible::is_signal_name;
+use slidewire_protocol::plausible::{check_run_info, is_signal_name};
 use slidewire_protocol::session::{SessionOptions, fetch_run_info};
 use slidewire_protocol::{AgentKind, Keys};
 use tracing::{debug, info};
@@ -103,20 +103,27 @@ where
 /// Asks the controller of `keys`' robot which law it runs (its run description on
 /// `<prefix>/<robot>/info/controller`), again and again until it answers or `done` is set (one
 /// last try after that); `None` if no controller answered with a name that can be a law's
-/// (1 to 32 characters of `[A-Za-z0-9_-]`: it goes into reports and file names).
+/// (1 to 32 characters of `[A-Za-z0-9_-]`: it goes into reports and file names). With `auth`
+/// (the robot's key), only an answer carrying its tag counts, and only a plausible description
+/// of this robot's controller ever does: a report never names a forger's law.
 pub fn learn_controller_name(
     session: &zenoh::Session,
     keys: &Keys,
+    auth: Option<&slidewire_protocol::AuthKey>,
     done: &AtomicBool,
 ) -> Option<String> {
     let selector = keys.info(AgentKind::Controller);
     loop {
         let last_try = done.load(Ordering::Relaxed);
-        match fetch_run_info(session, &selector, CONTROLLER_INFO_TIMEOUT, None) {
+        match fetch_run_info(session, &selector, CONTROLLER_INFO_TIMEOUT, auth) {
             Ok(replies) => {
                 let name = replies
                     .into_iter()
-                    .find_map(|r| r.ok().and_then(|info| info.controller))
+                    .filter_map(Result::ok)
+                    .filter(|info| {
+                        check_run_info(info, keys.robot(), AgentKind::Controller).is_ok()
+                    })
+                    .find_map(|info| info.controller)
                     .filter(|name| is_signal_name(name));
                 if name.is_some() {
                     return name;
