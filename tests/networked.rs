@@ -496,16 +496,66 @@ async fn commands_missed_never_goes_down_in_real_time() {
     let _ = reader.close().await;
 }
 
+/// A controller made by hand for the plant on `session`: alive on `keys` as `id`, it answers
+/// each state for which `torque` gives an answer with a command of that torque (`None`: "no
+/// command yet"), on a session of its own connected to the plant's. It answers while it lives.
+struct ScriptedController {
+    session: zenoh::Session,
+    _alive: zenoh::liveliness::LivelinessToken,
+    _states: zenoh::pubsub::Subscriber<()>,
+}
+
+impl ScriptedController {
+    async fn start(
+        session: &zenoh::Session,
+        keys: &slidewire_protocol::Keys,
+        id: u64,
+        torque: impl Fn(&slidewire_protocol::StateSample) -> Option<Option<[f64; 2]>>
+        + Send
+        + Sync
+        + 'static,
+    ) -> Self {
+        use slidewire::harness::session::{locators, open_session};
+        use slidewire_protocol::StateSample;
+        use slidewire_protocol::session::now_unix_ns;
+        use zenoh::Wait as _;
+        let other =
+            open_session(&SessionOptions::connecting(locators(session).await)).await.unwrap();
+        let publisher = other.declare_publisher(keys.command()).await.unwrap();
+        let _alive = other.liveliness().declare_token(keys.alive_controller(id)).await.unwrap();
+        let _states = other
+            .declare_subscriber(keys.state())
+            .callback(move |s| {
+                let Ok(state) = decode::<StateSample>(&s.payload().to_bytes()) else { return };
+                let Some(torque_nm) = torque(&state) else { return };
+                let now = now_unix_ns();
+                let answer = Command {
+                    robot: state.robot,
+                    run_id: state.run_id,
+                    controller_id: id,
+                    k: state.k,
+                    computed_from_k: state.k,
+                    torque_nm,
+                    state_send_time_ns: state.send_time_ns,
+                    recv_time_ns: now,
+                    send_time_ns: now,
+                };
+                let _ = publisher.put(encode(&answer).unwrap()).wait();
+            })
+            .await
+            .unwrap();
+        Self { session: other, _alive, _states }
+    }
+}
+
 /// A "controller" that answers every state without a torque ("no command yet", forever) binds
 /// nothing, feeds no clock and is never applied: the lockstep plant runs the safe torque, and
 /// gives up after `lockstep_give_up` as if nobody answered (before, it bound the plant and held
 /// the arm on the safe torque for the whole run, and a standby could never take over).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_controller_that_only_answers_without_a_torque_binds_nothing_and_the_plant_gives_up() {
-    use slidewire::harness::session::{locators, open_session};
+    use slidewire::harness::session::open_session;
     use slidewire_plant::agent::{PlantAgentError, run_plant};
-    use slidewire_protocol::StateSample;
-    use zenoh::Wait as _;
     let scenario = Scenario::paper().with_duration(600.0);
     let (mut plant, _) = configs("notorque", ControllerKind::Anfsmc, &scenario, LoopMode::Lockstep);
     plant.lockstep_timeout = Duration::from_millis(100);
@@ -513,28 +563,7 @@ async fn a_controller_that_only_answers_without_a_torque_binds_nothing_and_the_p
     plant.record = false;
     let keys = plant.keys.clone();
     let session = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await.unwrap();
-    let forger = open_session(&SessionOptions::connecting(locators(&session).await)).await.unwrap();
-    let publisher = forger.declare_publisher(keys.command()).await.unwrap();
-    let _alive = forger.liveliness().declare_token(keys.alive_controller(0x5eed)).await.unwrap();
-    let _states = forger
-        .declare_subscriber(keys.state())
-        .callback(move |s| {
-            let Ok(state) = decode::<StateSample>(&s.payload().to_bytes()) else { return };
-            let answer = Command {
-                robot: state.robot,
-                run_id: state.run_id,
-                controller_id: 0x5eed,
-                k: state.k,
-                computed_from_k: state.k,
-                torque_nm: None,
-                state_send_time_ns: state.send_time_ns,
-                recv_time_ns: 1,
-                send_time_ns: 2,
-            };
-            let _ = publisher.put(encode(&answer).unwrap()).wait();
-        })
-        .await
-        .unwrap();
+    let forger = ScriptedController::start(&session, &keys, 0x5eed, |_| Some(None)).await;
     let s = session.clone();
     let run = tokio::task::spawn_blocking(move || run_plant(&s, &plant, &AtomicBool::new(false)));
     let failed = tokio::time::timeout(Duration::from_secs(120), run)
@@ -547,7 +576,7 @@ async fn a_controller_that_only_answers_without_a_torque_binds_nothing_and_the_p
     assert_eq!((n.controller_bindings, n.bound_controller.as_deref()), (0, None), "{n:?}");
     assert!(n.samples_run > 10, "{n:?}");
     assert_eq!(n.safe_torque_periods, n.samples_run, "{n:?}");
-    let _ = forger.close().await;
+    let _ = forger.session.close().await;
     let _ = session.close().await;
 }
 
@@ -557,43 +586,18 @@ async fn a_controller_that_only_answers_without_a_torque_binds_nothing_and_the_p
 /// commands (before, every period after the silence counted as both).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_period_on_the_safe_torque_is_not_also_a_late_command() {
-    use slidewire::harness::session::{locators, open_session};
+    use slidewire::harness::session::open_session;
     use slidewire_plant::agent::run_plant;
-    use slidewire_protocol::StateSample;
-    use slidewire_protocol::session::now_unix_ns;
-    use zenoh::Wait as _;
     const ANSWERED: u64 = 200;
     let scenario = Scenario::paper().with_duration(2.0);
     let (mut plant, _) = configs("silent", ControllerKind::Anfsmc, &scenario, LoopMode::RealTime);
     plant.record = false;
     let keys = plant.keys.clone();
     let session = open_session(&SessionOptions::listening("tcp/127.0.0.1:0")).await.unwrap();
-    let other = open_session(&SessionOptions::connecting(locators(&session).await)).await.unwrap();
-    let publisher = other.declare_publisher(keys.command()).await.unwrap();
-    let _alive = other.liveliness().declare_token(keys.alive_controller(0x51e7)).await.unwrap();
-    let _states = other
-        .declare_subscriber(keys.state())
-        .callback(move |s| {
-            let Ok(state) = decode::<StateSample>(&s.payload().to_bytes()) else { return };
-            if state.k >= ANSWERED {
-                return;
-            }
-            let now = now_unix_ns();
-            let answer = Command {
-                robot: state.robot,
-                run_id: state.run_id,
-                controller_id: 0x51e7,
-                k: state.k,
-                computed_from_k: state.k,
-                torque_nm: Some([0.0, 0.0]),
-                state_send_time_ns: state.send_time_ns,
-                recv_time_ns: now,
-                send_time_ns: now,
-            };
-            let _ = publisher.put(encode(&answer).unwrap()).wait();
-        })
-        .await
-        .unwrap();
+    let other = ScriptedController::start(&session, &keys, 0x51e7, |state| {
+        (state.k < ANSWERED).then_some(Some([0.0, 0.0]))
+    })
+    .await;
     let s = session.clone();
     let run = tokio::task::spawn_blocking(move || run_plant(&s, &plant, &AtomicBool::new(false)));
     let report = tokio::time::timeout(Duration::from_secs(60), run)
@@ -607,7 +611,7 @@ async fn a_period_on_the_safe_torque_is_not_also_a_late_command() {
     assert!(n.safe_torque_periods >= 2000 - ANSWERED - 100, "{n:?}");
     // Disjoint: a period applied a command or ran the safe torque.
     assert!(n.late_commands + n.safe_torque_periods <= n.samples_run, "{n:?}");
-    let _ = other.close().await;
+    let _ = other.session.close().await;
     let _ = session.close().await;
 }
 

@@ -962,7 +962,7 @@ mod tests {
     const ME: u64 = 0xaaaa;
     const OTHER: u64 = 0xbbbb;
 
-    /// What a responder sent; with `full` set, its telemetry queue is full (drops everything).
+    /// What a responder sent; with the flag set, its telemetry queue is full (drops everything).
     #[derive(Clone, Default)]
     struct Sent(Arc<Mutex<(Vec<Command>, Vec<ControllerTelemetry>)>>, Arc<AtomicBool>);
 

@@ -115,21 +115,22 @@ impl Default for RobotAccounting {
     }
 }
 
-impl RobotAccounting {
-    /// Whether a message of sample index `k` can be this run's: below the run's length where
-    /// the plant described it, and below [`MAX_INDEX`](slidewire_protocol::sequence::MAX_INDEX)
-    /// always. A message that cannot is refused before anything of it is recorded or counted
-    /// (a forged `k` far ahead would otherwise count every sample up to it as a gap).
-    pub fn check_k(&self, k: u64) -> Result<(), String> {
-        match self.run_samples {
-            Some(n) if k >= n => Err(format!("k = {k} beyond the run's {n} samples")),
-            _ if k > slidewire_protocol::sequence::MAX_INDEX => {
-                Err(format!("k = {k} beyond any run (2^62 samples)"))
-            }
-            _ => Ok(()),
+/// Whether a message of sample index `k` can be a run's of `run_samples` samples (`None`: not
+/// described): below the run's length where the plant described it, and below
+/// [`MAX_INDEX`](slidewire_protocol::sequence::MAX_INDEX) always. A message that cannot is
+/// refused before anything of it is recorded or counted (a forged `k` far ahead would otherwise
+/// count every sample up to it as a gap).
+pub fn check_k(run_samples: Option<u64>, k: u64) -> Result<(), String> {
+    match run_samples {
+        Some(n) if k >= n => Err(format!("k = {k} beyond the run's {n} samples")),
+        _ if k > slidewire_protocol::sequence::MAX_INDEX => {
+            Err(format!("k = {k} beyond any run (2^62 samples)"))
         }
+        _ => Ok(()),
     }
+}
 
+impl RobotAccounting {
     /// Gaps over all streams.
     pub fn gaps(&self) -> u64 {
         self.state.gaps
@@ -220,11 +221,12 @@ mod tests {
 
     #[test]
     fn a_sample_beyond_the_run_is_refused() {
-        let mut a = RobotAccounting::default();
-        assert!(a.check_k(u64::MAX).is_err() && a.check_k(1 << 40).is_ok());
-        a.run_samples = Some(2000);
-        assert!(a.check_k(1999).is_ok());
-        assert_eq!(a.check_k(2000).unwrap_err(), "k = 2000 beyond the run's 2000 samples");
+        assert!(check_k(None, u64::MAX).is_err() && check_k(None, 1 << 40).is_ok());
+        assert!(check_k(Some(2000), 1999).is_ok());
+        assert_eq!(
+            check_k(Some(2000), 2000).unwrap_err(),
+            "k = 2000 beyond the run's 2000 samples"
+        );
     }
 
     #[test]

@@ -185,12 +185,9 @@ impl Recorder {
 
     /// The log of `robot`; a new robot gets its series styles and the blueprint is re-sent.
     /// Whether a message of `robot` with sample index `k` can be its run's
-    /// ([`RobotAccounting::check_k`]; a robot not recorded yet: below 2^62).
+    /// ([`accounting::check_k`]; a robot not recorded yet: below 2^62).
     pub fn check_k(&self, robot: &str, k: u64) -> Result<(), String> {
-        match self.robots.get(robot) {
-            Some(log) => log.accounting.check_k(k),
-            None => RobotAccounting::default().check_k(k),
-        }
+        accounting::check_k(self.robots.get(robot).and_then(|l| l.accounting.run_samples), k)
     }
 
     fn robot(&mut self, robot: &str) -> Result<&mut RobotLog, RecordError> {

@@ -21,8 +21,17 @@ use super::config::Timing;
 use super::lockstep::Arrival;
 use super::loop_state::{Integrated, LoopState};
 use crate::Vec2;
-use crate::supervisor::{Watchdog, WatchdogEvent};
+use crate::supervisor::{ValidCommand, Watchdog, WatchdogEvent};
 use slidewire_protocol::{StateSample, WatchdogState};
+
+/// Feeds `watchdog` with `cmd`, taken in period `k` at `now` (ns since the loop's origin), and
+/// logs a recovery. Only a command with a torque feeds it: "no command yet" answers prove a
+/// controller is alive, not that the arm is controlled.
+fn feed(watchdog: &mut Watchdog, state: &LoopState, cmd: &ValidCommand, k: u64, now: u64) {
+    if cmd.torque_nm.is_some() && watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered) {
+        info!(robot = state.config.keys.robot(), k, "commands are back: watchdog recovered");
+    }
+}
 
 /// One robot of the pacing thread: its loop state, its command queue, and what the loop
 /// carries from one period to the next.
@@ -79,16 +88,7 @@ impl<'a> Robot<'a> {
             };
             if state.in_link.is_ideal() {
                 state.account(&cmd, arrival);
-                // Only a fresh command with a torque feeds the watchdog: "no command yet"
-                // answers prove a controller is alive, not that the arm is controlled.
-                if cmd.torque_nm.is_some()
-                    && self.watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
-                {
-                    info!(
-                        robot = state.config.keys.robot(),
-                        k, "commands are back: watchdog recovered"
-                    );
-                }
+                feed(&mut self.watchdog, state, &cmd, k, now);
                 if cmd.torque_nm.is_some() {
                     state.held = Some(cmd);
                 }
@@ -99,14 +99,7 @@ impl<'a> Robot<'a> {
         let released_ns = now_unix_ns();
         while let Some(cmd) = state.in_link.pop_due(now) {
             state.account(&cmd, released_ns);
-            if cmd.torque_nm.is_some()
-                && self.watchdog.feed(cmd.k, now) == Some(WatchdogEvent::Recovered)
-            {
-                info!(
-                    robot = state.config.keys.robot(),
-                    k, "commands are back: watchdog recovered"
-                );
-            }
+            feed(&mut self.watchdog, state, &cmd, k, now);
             if cmd.torque_nm.is_some()
                 && state.held.is_none_or(|h| cmd.computed_from_k >= h.computed_from_k)
             {
