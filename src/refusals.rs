@@ -14,7 +14,10 @@
 //! debug message, `Refused a link from <locator>: … Invalid password for user "<name>".`.
 //! Counts are kept per (reason, user) for known users (a bounded set: the router's dictionary)
 //! and per reason alone for unknown ones (their names come from the network and could grow the
-//! book without bound); the address is the one of the refusal told.
+//! book without bound); the address is the one of the refusal told. The keys and session ids of
+//! refused messages come from the network too: the book holds [`MOST_KINDS`] kinds and
+//! [`MOST_SUBJECTS`] sessions' subjects at most, and counts every refusal of a kind beyond them
+//! under one "other" line.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -38,7 +41,15 @@ enum Kind {
     /// A login refused for `reason`; `user` for a user the router knows (a wrong password),
     /// empty for an unknown one.
     Login { reason: String, user: String },
+    /// Any refusal of a kind the full book had no room for.
+    Other,
 }
+
+/// Most kinds of refusal the book counts apart (a client refused on made-up keys, or from many
+/// sessions, cannot grow the router's memory without bound); the others count as [`Kind::Other`].
+const MOST_KINDS: usize = 4096;
+/// Most sessions whose ACL subject the book remembers (a session beyond them is told by its id).
+const MOST_SUBJECTS: usize = 4096;
 
 impl fmt::Display for Kind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -46,6 +57,10 @@ impl fmt::Display for Kind {
             Self::Message { who, action, key } => write!(f, "{who} may not {action} on {key}"),
             Self::Login { reason, user } if user.is_empty() => write!(f, "a login: {reason}"),
             Self::Login { reason, user } => write!(f, "a login of user {user}: {reason}"),
+            Self::Other => write!(
+                f,
+                "a refusal of another kind (more than {MOST_KINDS} kinds: the rest are counted here)"
+            ),
         }
     }
 }
@@ -57,7 +72,55 @@ struct Book {
     subjects: BTreeMap<String, String>,
 }
 
-static BOOK: Mutex<Book> = Mutex::new(Book { counts: BTreeMap::new(), subjects: BTreeMap::new() });
+static BOOK: Mutex<Book> = Mutex::new(Book::new());
+
+impl Book {
+    const fn new() -> Self {
+        Self { counts: BTreeMap::new(), subjects: BTreeMap::new() }
+    }
+
+    /// Counts one refusal: its kind (as told), its count so far, whether it is due to be told,
+    /// and for a login, whose it was and from where.
+    fn count(&mut self, refusal: Refusal) -> (Kind, u64, bool, Option<String>) {
+        let mut told_login = None;
+        let kind = match refusal {
+            Refusal::Message { zid, subject, action, key } => {
+                // zenoh names the subject on a decision's first computation, not when cached.
+                let subject = match subject {
+                    Some(s)
+                        if self.subjects.len() < MOST_SUBJECTS
+                            || self.subjects.contains_key(&zid) =>
+                    {
+                        self.subjects.insert(zid.clone(), s.clone());
+                        s
+                    }
+                    Some(s) => s,
+                    None => self.subjects.get(&zid).cloned().unwrap_or_default(),
+                };
+                let who = if subject.is_empty() { zid } else { format!("{zid} ({subject})") };
+                Kind::Message { who, action, key }
+            }
+            Refusal::Login { reason, user, from } => {
+                let shown = user.as_deref().unwrap_or("(not named)");
+                let from = from.as_deref().unwrap_or("(not named)");
+                told_login = Some(format!("user {shown} from {from}"));
+                // Only known users count apart (see the module's doc).
+                let user =
+                    if known_user(&reason) { user.unwrap_or_default() } else { String::new() };
+                Kind::Login { reason, user }
+            }
+        };
+        let kind = if self.counts.len() >= MOST_KINDS && !self.counts.contains_key(&kind) {
+            Kind::Other
+        } else {
+            kind
+        };
+        let (count, told) = self.counts.entry(kind.clone()).or_default();
+        *count += 1;
+        let (n, due) = (*count, told.due(*count));
+        (kind, n, due, told_login)
+    }
+}
 
 /// The layer, with the filter that feeds it zenoh's two targets and nothing else.
 pub fn layer<S>() -> impl Layer<S>
@@ -155,34 +218,11 @@ impl<S: Subscriber> Layer<S> for Refusals {
         event.record(&mut message);
         let Some(refusal) = parse(event.metadata().target(), &message.0) else { return };
         let mut book = BOOK.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-        let mut told_login = None;
-        let kind = match refusal {
-            Refusal::Message { zid, subject, action, key } => {
-                // zenoh names the subject on a decision's first computation, not when cached.
-                let subject = match subject {
-                    Some(s) => book.subjects.entry(zid.clone()).insert_entry(s).get().clone(),
-                    None => book.subjects.get(&zid).cloned().unwrap_or_default(),
-                };
-                let who = if subject.is_empty() { zid } else { format!("{zid} ({subject})") };
-                Kind::Message { who, action, key }
-            }
-            Refusal::Login { reason, user, from } => {
-                let shown = user.as_deref().unwrap_or("(not named)");
-                let from = from.as_deref().unwrap_or("(not named)");
-                told_login = Some(format!("user {shown} from {from}"));
-                // Only known users count apart (see the module's doc).
-                let user =
-                    if known_user(&reason) { user.unwrap_or_default() } else { String::new() };
-                Kind::Login { reason, user }
-            }
-        };
-        let (count, told) = book.counts.entry(kind.clone()).or_default();
-        *count += 1;
-        let (n, due) = (*count, told.due(*count));
+        let (kind, n, due, told_login) = book.count(refusal);
         drop(book);
         match kind {
             _ if !due => {}
-            Kind::Message { .. } => {
+            Kind::Message { .. } | Kind::Other => {
                 tracing::warn!(target: "slidewire::router", "refused: {kind} ({n} refused so far)")
             }
             Kind::Login { reason, .. } => {
@@ -204,6 +244,34 @@ pub fn log_summary() {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A client refused on ever new keys from ever new sessions fills the book to its bound,
+    /// and then every refusal is still counted, under "other".
+    #[test]
+    fn the_book_of_refusals_is_bounded_and_still_counts_everything() {
+        let mut book = Book::new();
+        let refusal = |i: usize| Refusal::Message {
+            zid: format!("{i:x}"),
+            subject: Some("username=dashboard".into()),
+            action: "Put (ingress)".into(),
+            key: format!("slidewire/arm1/x{i}"),
+        };
+        let n = MOST_KINDS + 1000;
+        for i in 0..n {
+            book.count(refusal(i));
+        }
+        assert_eq!(book.counts.len(), MOST_KINDS + 1);
+        assert_eq!(book.subjects.len(), MOST_SUBJECTS);
+        assert_eq!(book.counts.values().map(|(c, _)| c).sum::<u64>(), n as u64);
+        assert_eq!(book.counts[&Kind::Other].0, 1000);
+        // A kind already in the book is still counted apart.
+        let (kind, count, _, _) = book.count(refusal(0));
+        assert!(matches!(kind, Kind::Message { .. }) && count == 2, "{kind} {count}");
+        // Others are told as any kind is (the first, then every 1000th), saying what they are.
+        let (kind, count, due, _) = book.count(refusal(n));
+        assert_eq!((kind.clone(), count, due), (Kind::Other, 1001, true));
+        assert!(kind.to_string().contains("more than 4096 kinds"), "{kind}");
+    }
 
     #[test]
     fn zenohs_refusals_are_read_with_who_what_and_key() {
