@@ -148,19 +148,22 @@ pub async fn demo(opts: &DemoOptions) -> anyhow::Result<Report<DemoNetwork>> {
     let outcome = handle.join().await;
     let recording = match dashboard {
         Some(d) => {
-            // Every stream, up to what its agent says it sent last.
+            // Every stream, up to what its agent says it sent last, and the run's end (an
+            // interrupted run's too: its streams end where the plant says).
             let expect = match &outcome {
-                Ok(o) if !o.plant.interrupted => {
+                Ok(o) => {
                     let last = sink.lock().ok().and_then(|s| s.last_k);
+                    let complete = (!o.plant.interrupted).then(|| samples.saturating_sub(1));
                     vec![Expected {
                         robot: opts.robot.clone(),
                         state: o.plant.network.last_state_k,
                         command: o.controller.last_command_k,
                         controller_telemetry: o.controller.last_telemetry_k,
-                        plant_telemetry: last.or(Some(samples.saturating_sub(1))),
+                        plant_telemetry: last.or(complete),
+                        run_end: true,
                     }]
                 }
-                _ => Vec::new(),
+                Err(_) => Vec::new(),
             };
             Some(d.finish(expect).await?)
         }

@@ -339,6 +339,7 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
         command: Some(2999),
         controller_telemetry: Some(2999),
         plant_telemetry: Some(2999),
+        run_end: true,
     };
     let (recording, _) = dashboard.finish(vec![all(&a), all(&b)]).await.unwrap();
     for robot in [&a, &b] {
@@ -435,6 +436,7 @@ async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
             command: Some(1999),
             controller_telemetry: Some(1999),
             plant_telemetry: Some(1999),
+            run_end: true,
         }])
         .await
         .unwrap();
@@ -457,6 +459,94 @@ async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
         assert_eq!(n, 1, "{agent}: {events:?}");
     }
     let _ = forger.close().await;
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+/// A run stopped early (Ctrl-C) has no missing tail: the plant ends its telemetry with its
+/// run's end, and the dashboard counts each of the plant's streams up to where the plant says
+/// it ended, not to the run's described length (it counted the 8 000 unrun samples of each as
+/// gaps), and notes the end in the recording's events.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_run_stopped_early_is_recorded_without_a_missing_tail() {
+    let dir = temp_dir("rec-stopped");
+    let rrd = dir.join("stopped.rrd");
+    let scenario = Scenario::paper().with_duration(10.0);
+    let robot = format!("stopped-{}", NEXT.fetch_add(1, Ordering::Relaxed));
+    let prefix = format!("slidewire-stopped-{}", std::process::id());
+    let keys = Keys::new(&prefix, &robot).unwrap();
+    let (mut plant, mut controller) = agent_configs(
+        &scenario,
+        &keys,
+        ControllerKind::Anfsmc.law(),
+        ParamSet::defaults(),
+        LoopMode::Lockstep,
+    );
+    plant.wait_for_dashboard = true;
+    controller.wait_for_dashboard = true;
+    let stop = Arc::new(AtomicBool::new(false));
+    let handle = start_pair(plant, controller, stop.clone()).await.unwrap();
+    let mut endpoints = handle.plant_endpoints.clone();
+    endpoints.extend(handle.controller_endpoints.iter().cloned());
+    let dashboard = start_dashboard(
+        endpoints,
+        &prefix,
+        Output::File(rrd.clone()),
+        "stopped",
+        &Registry::paper(),
+    )
+    .await
+    .unwrap();
+    // Stop the plant (as its Ctrl-C does) once its own telemetry passed k = 2000.
+    let observer = slidewire::harness::session::open_session(&SessionOptions::connecting(
+        handle.plant_endpoints.clone(),
+    ))
+    .await
+    .unwrap();
+    let telemetry = observer.declare_subscriber(keys.plant_telemetry()).await.unwrap();
+    loop {
+        let s =
+            telemetry.recv_timeout(Duration::from_secs(30)).unwrap().expect("no plant telemetry");
+        if decode::<PlantTelemetry>(&s.payload().to_bytes()).is_ok_and(|t| t.k >= 2000) {
+            break;
+        }
+    }
+    stop.store(true, Ordering::Relaxed);
+    let outcome =
+        tokio::time::timeout(Duration::from_secs(120), handle.join()).await.unwrap().unwrap();
+    let net = &outcome.plant.network;
+    assert!(outcome.plant.interrupted);
+    let samples = net.samples_run;
+    assert!((2000..10_000).contains(&samples), "stopped at {samples}");
+    let states = net.last_state_k.unwrap() + 1;
+    let (recording, report) = dashboard
+        .finish(vec![Expected {
+            robot: robot.clone(),
+            state: net.last_state_k,
+            plant_telemetry: Some(samples - 1),
+            run_end: true,
+            ..Expected::default()
+        }])
+        .await
+        .unwrap();
+    let acc = &recording.accounting[robot.as_str()];
+    assert_eq!(acc.run_samples, Some(10_000));
+    assert_eq!(
+        acc.run_end,
+        Some(slidewire_dashboard::recorder::RunEndCounts {
+            states,
+            samples,
+            reason: slidewire_protocol::EndReason::Interrupted
+        })
+    );
+    assert_eq!((acc.state.received, acc.state.gaps), (states, 0), "{report:?}");
+    assert_eq!((acc.plant_telemetry.received, acc.plant_telemetry.gaps), (samples, 0));
+    assert_eq!(acc.gaps(), 0, "{acc:?}");
+    assert_eq!(report.malformed, 0);
+    let seen = inspect(&rrd, &[&robot]);
+    let events = seen["robots"][robot.as_str()]["events"].as_array().unwrap();
+    let said = format!("the plant's run interrupted after {samples} of 10000 samples");
+    assert!(events.iter().any(|e| e.as_str().unwrap().starts_with(&said)), "{said}: {events:?}");
+    let _ = observer.close().await;
     let _ = std::fs::remove_dir_all(dir);
 }
 

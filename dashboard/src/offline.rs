@@ -9,8 +9,8 @@ use anyhow::Context as _;
 use slidewire_controller::{ParamSet, Reference, Registry};
 use slidewire_protocol::messages::ScenarioInfo;
 use slidewire_protocol::{
-    AgentKind, ControllerTelemetry, LoopMode, PROTOCOL_VERSION, PlantTelemetry, RejectCounts,
-    RunInfo, Signal, StateSample, WatchdogState,
+    AgentKind, ControllerTelemetry, EndReason, LoopMode, PROTOCOL_VERSION, PlantTelemetry,
+    RejectCounts, RunEnd, RunInfo, Signal, StateSample, WatchdogState,
 };
 
 use slidewire_sim::offline::LoopSample;
@@ -156,12 +156,9 @@ pub fn write_offline_rrd(
             .with_laws(laws.clone());
     for run in runs {
         let robot = run.report.name.as_str();
-        recorder.run_info(&plant_info(
-            robot,
-            scenario,
-            run.report.saturation,
-            LoopMode::Lockstep,
-        ))?;
+        let described = plant_info(robot, scenario, run.report.saturation, LoopMode::Lockstep);
+        let run_samples = described.scenario.as_ref().map(ScenarioInfo::samples);
+        recorder.run_info(&described)?;
         recorder.run_info(&RunInfo {
             agent: AgentKind::Controller,
             scenario: None,
@@ -178,6 +175,19 @@ pub fn write_offline_rrd(
             recorder.plant_telemetry(&plant, None)?;
             prev = s.tau_applied_nm.into();
         }
+        // Where the run ended: a run that diverged stopped short of the scenario.
+        let samples = run.trace.len() as u64;
+        recorder.run_end(&RunEnd {
+            robot: robot.to_owned(),
+            run_id: OFFLINE_ID,
+            states: samples,
+            samples,
+            reason: if Some(samples) == run_samples {
+                EndReason::Completed
+            } else {
+                EndReason::Failed
+            },
+        })?;
         recorder.flush()?;
     }
     recorder.finish("offline runs\n")?;

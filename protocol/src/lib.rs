@@ -29,8 +29,9 @@ pub mod wire;
 pub use auth::{AuthError, AuthKey, Sealer, Unread};
 pub use keys::{KeyError, Keys};
 pub use messages::{
-    AgentKind, Command, ControllerTelemetry, DelaySummary, LoopMode, PlantTelemetry, RejectCounts,
-    RunInfo, ScenarioInfo, Signal, StateSample, WatchdogState, fresh_id, id_hex,
+    AgentKind, Command, ControllerTelemetry, DelaySummary, EndReason, LoopMode, PlantTelemetry,
+    RejectCounts, RunEnd, RunInfo, ScenarioInfo, Signal, StateSample, WatchdogState, fresh_id,
+    id_hex,
 };
 pub use wire::{
     DecodeError, MessageKind, PROTOCOL_VERSION, WireMessage, decode, encode, encode_into,

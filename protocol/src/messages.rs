@@ -280,6 +280,36 @@ pub struct PlantTelemetry {
     pub rtt_summary: Option<DelaySummary>,
 }
 
+/// Why a plant's run ended (a [`RunEnd`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EndReason {
+    /// Every sample of the scenario ran.
+    Completed,
+    /// Stopped early on request (a signal: Ctrl-C, SIGTERM).
+    Interrupted,
+    /// Stopped early by a fault (the controller gone, a non-finite state, a failed publish).
+    Failed,
+}
+
+/// The end of a plant's run: the last message on `<prefix>/<robot>/telemetry/plant`, after the
+/// run's last [`PlantTelemetry`], so that a receiver knows where each of the plant's streams
+/// ended. A run cut short (Ctrl-C) then has no "missing" tail: its samples were never run. A
+/// plant that dies without sending it (SIGKILL, a crash) leaves its receivers to guess.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunEnd {
+    /// Robot id.
+    pub robot: String,
+    /// The run that ended.
+    pub run_id: u64,
+    /// States published: `…/state` carried `k = 0 … states − 1` (a state an emulated link
+    /// still held at the end was never sent; one the emulator dropped was).
+    pub states: u64,
+    /// Periods run: `…/telemetry/plant` carried `k = 0 … samples − 1`.
+    pub samples: u64,
+    /// Why it ended.
+    pub reason: EndReason,
+}
+
 /// How the plant paces the loop.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LoopMode {

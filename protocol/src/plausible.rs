@@ -258,6 +258,38 @@ fn check_scenario(s: &crate::ScenarioInfo) -> Result<(), Implausible> {
     bounded("duration_s", &[s.duration_s], 1e9)
 }
 
+/// Checks a run's end for `robot`, whose run has `run_samples` samples (`None`: not described):
+/// the robot of the key, a run id, at most the run's samples run (and below
+/// [`MAX_INDEX`](crate::sequence::MAX_INDEX)), and at most one state more than the periods run
+/// (the state of the period a stop interrupted).
+pub fn check_run_end(
+    end: &crate::RunEnd,
+    robot: &str,
+    run_samples: Option<u64>,
+) -> Result<(), Implausible> {
+    if end.robot != robot {
+        return Err(Implausible::WrongRobot { found: end.robot.clone(), expected: robot.into() });
+    }
+    if end.run_id == 0 {
+        return Err(Implausible::ZeroId { field: "run_id" });
+    }
+    let most = run_samples.unwrap_or(crate::sequence::MAX_INDEX).min(crate::sequence::MAX_INDEX);
+    let interval = |field, value: u64, max: u64| Implausible::OutsideInterval {
+        field,
+        value: value as f64,
+        min: 0.0,
+        max: max as f64,
+    };
+    if end.samples > most {
+        return Err(interval("samples", end.samples, most));
+    }
+    let states_most = most.min(end.samples + 1);
+    if end.states > states_most {
+        return Err(interval("states", end.states, states_most));
+    }
+    Ok(())
+}
+
 /// Checks a law's own signals (they become entity paths of the recording): at most
 /// [`MAX_SIGNALS`], each name 1 to [`MAX_SIGNAL_NAME`] bytes of `[A-Za-z0-9_-]`, names
 /// distinct, values finite.
@@ -342,6 +374,42 @@ pub fn check_motion(
 mod tests {
     use super::*;
     use crate::StateSample;
+
+    #[test]
+    fn a_run_end_claims_no_more_than_its_run_and_one_state_past_its_periods() {
+        let end = |states, samples| crate::RunEnd {
+            robot: "arm1".into(),
+            run_id: 7,
+            states,
+            samples,
+            reason: crate::EndReason::Interrupted,
+        };
+        assert_eq!(check_run_end(&end(3_001, 3_000), "arm1", Some(10_000)), Ok(()));
+        assert_eq!(check_run_end(&end(10_000, 10_000), "arm1", Some(10_000)), Ok(()));
+        // A delay line holds states back: fewer states than periods is a real run's.
+        assert_eq!(check_run_end(&end(2_980, 3_000), "arm1", None), Ok(()));
+        assert!(matches!(
+            check_run_end(&end(10_001, 10_001), "arm1", Some(10_000)),
+            Err(Implausible::OutsideInterval { field: "samples", .. })
+        ));
+        assert!(matches!(
+            check_run_end(&end(3_002, 3_000), "arm1", Some(10_000)),
+            Err(Implausible::OutsideInterval { field: "states", .. })
+        ));
+        assert!(matches!(
+            check_run_end(&end(0, u64::MAX), "arm1", None),
+            Err(Implausible::OutsideInterval { field: "samples", .. })
+        ));
+        assert!(matches!(
+            check_run_end(&end(1, 1), "arm2", None),
+            Err(Implausible::WrongRobot { .. })
+        ));
+        let zero = crate::RunEnd { run_id: 0, ..end(1, 1) };
+        assert_eq!(
+            check_run_end(&zero, "arm1", None),
+            Err(Implausible::ZeroId { field: "run_id" })
+        );
+    }
 
     fn state(k: u64) -> StateSample {
         StateSample {

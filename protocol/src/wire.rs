@@ -21,12 +21,12 @@
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::messages::{Command, ControllerTelemetry, PlantTelemetry, RunInfo, StateSample};
+use crate::messages::{Command, ControllerTelemetry, PlantTelemetry, RunEnd, RunInfo, StateSample};
 
 /// The envelope's magic bytes.
 pub const MAGIC: [u8; 2] = *b"SW";
 /// The protocol version this crate speaks. Bumped on any incompatible change of a message.
-pub const PROTOCOL_VERSION: u8 = 4;
+pub const PROTOCOL_VERSION: u8 = 5;
 /// Length of the envelope header, bytes.
 pub const HEADER_LEN: usize = 4;
 
@@ -44,9 +44,11 @@ pub enum MessageKind {
     PlantTelemetry = 4,
     /// [`RunInfo`].
     RunInfo = 5,
+    /// [`RunEnd`].
+    RunEnd = 6,
 }
 
-/// Longest loop message (kinds 1–4), bytes with the envelope. The largest a valid one can be is
+/// Longest loop message (kinds 1–4 and 6), bytes with the envelope. The largest a valid one can be is
 /// a `ControllerTelemetry` with a 64-byte robot id and eight 32-byte signals, about 650 bytes.
 pub const MAX_LOOP_MESSAGE_LEN: usize = 1024;
 /// Longest `RunInfo`, bytes with the envelope: a scenario of
@@ -69,6 +71,7 @@ impl MessageKind {
             3 => Self::ControllerTelemetry,
             4 => Self::PlantTelemetry,
             5 => Self::RunInfo,
+            6 => Self::RunEnd,
             _ => return None,
         })
     }
@@ -94,6 +97,9 @@ impl WireMessage for PlantTelemetry {
 }
 impl WireMessage for RunInfo {
     const KIND: MessageKind = MessageKind::RunInfo;
+}
+impl WireMessage for RunEnd {
+    const KIND: MessageKind = MessageKind::RunEnd;
 }
 
 /// Bytes that are not a valid message of the expected kind and version.
@@ -401,6 +407,17 @@ mod tests {
             agent: AgentKind::Plant,
             ..run_info()
         });
+        round_trip(&run_end());
+    }
+
+    fn run_end() -> RunEnd {
+        RunEnd {
+            robot: "arm1".into(),
+            run_id: 9,
+            states: 3_001,
+            samples: 3_000,
+            reason: EndReason::Interrupted,
+        }
     }
 
     #[test]
@@ -431,6 +448,7 @@ mod tests {
 
     #[test]
     fn every_truncation_is_an_error() {
+        assert_truncations_fail(&run_end());
         assert_truncations_fail(&state());
         assert_truncations_fail(&command());
         assert_truncations_fail(&controller_telemetry());

@@ -12,7 +12,7 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, FileFailurePersistence};
-use slidewire_protocol::plausible::{check_run_info, check_state, check_torque};
+use slidewire_protocol::plausible::{check_run_end, check_run_info, check_state, check_torque};
 use slidewire_protocol::wire::{HEADER_LEN, MAGIC};
 use slidewire_protocol::*;
 
@@ -165,6 +165,9 @@ proptest! {
         decodes_only_canonically::<PlantTelemetry>(&bytes(MessageKind::PlantTelemetry))?;
         if let Some(i) = decodes_only_canonically::<RunInfo>(&bytes(MessageKind::RunInfo))? {
             let _ = check_run_info(&i, "arm1", AgentKind::Plant);
+        }
+        if let Some(e) = decodes_only_canonically::<RunEnd>(&bytes(MessageKind::RunEnd))? {
+            let _ = check_run_end(&e, "arm1", Some(10_000));
         }
     }
 

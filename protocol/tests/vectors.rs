@@ -1,4 +1,4 @@
-//! The test vectors of PROTOCOL.md: `protocol/vectors/v4.json` holds, for every message kind, payloads
+//! The test vectors of PROTOCOL.md: `protocol/vectors/v5.json` holds, for every message kind, payloads
 //! with what they decode to, and payloads a receiver must refuse with the reason it refuses them.
 //! This test checks the committed file against the Rust codec (every valid vector decodes to its
 //! message and re-encodes to its bytes; every invalid one is refused for its reason), checks
@@ -26,7 +26,7 @@ fn root() -> PathBuf {
 }
 
 fn vectors_path() -> PathBuf {
-    root().join("vectors/v4.json")
+    root().join("vectors/v5.json")
 }
 
 fn hex(bytes: &[u8]) -> String {
@@ -189,6 +189,7 @@ fn kind_name(kind: MessageKind) -> &'static str {
         MessageKind::ControllerTelemetry => "ControllerTelemetry",
         MessageKind::PlantTelemetry => "PlantTelemetry",
         MessageKind::RunInfo => "RunInfo",
+        MessageKind::RunEnd => "RunEnd",
     }
 }
 
@@ -250,7 +251,7 @@ fn build() -> Value {
     let mut bad_magic = state_bytes.clone();
     bad_magic[1] = b'X';
     let mut old_version = state_bytes.clone();
-    old_version[2] = 3;
+    old_version[2] = PROTOCOL_VERSION - 1;
     let mut trailing = state_bytes.clone();
     trailing.push(0);
     let long_robot = "a".repeat(MAX_LOOP_MESSAGE_LEN);
@@ -279,6 +280,7 @@ fn build() -> Value {
             }),
             valid("run-info-plant", &plant_info()),
             valid("run-info-controller", &controller_info()),
+            valid("run-end", &RunEnd { robot: "arm1".into(), run_id: 0x0123_4567_89ab_cdef, states: 3_001, samples: 3_000, reason: EndReason::Interrupted }),
         ],
         "auth": [
             auth("state-sample-tag", &[0x42; 32], "slidewire/arm1/state", &state_bytes),
@@ -288,7 +290,7 @@ fn build() -> Value {
         "invalid": [
             invalid("too-short", MessageKind::State, &state_bytes[..3], "too_short", "3 bytes: shorter than the envelope"),
             invalid("bad-magic", MessageKind::State, &bad_magic, "bad_magic", "\"SX\" instead of \"SW\""),
-            invalid("version-3", MessageKind::State, &old_version, "version_mismatch", "a version 3 envelope"),
+            invalid("version-4", MessageKind::State, &old_version, "version_mismatch", "a version 4 envelope"),
             invalid("unknown-kind", MessageKind::State, &[b'S', b'W', PROTOCOL_VERSION, 9], "unknown_kind", "kind 9"),
             invalid("command-on-the-state-key", MessageKind::State, &command_bytes, "wrong_kind", "a Command where a StateSample is expected"),
             invalid("state-too-long", MessageKind::State, &too_long, "too_long", "a 1024-byte robot id makes it longer than any loop message may be (checked before the body is read)"),
@@ -333,6 +335,7 @@ fn decode_as(kind: &str, bytes: &[u8]) -> Result<(Value, Vec<u8>), DecodeError> 
         "ControllerTelemetry" => go::<ControllerTelemetry>(bytes),
         "PlantTelemetry" => go::<PlantTelemetry>(bytes),
         "RunInfo" => go::<RunInfo>(bytes),
+        "RunEnd" => go::<RunEnd>(bytes),
         other => panic!("unknown kind {other} in the vectors"),
     }
 }
@@ -361,7 +364,7 @@ fn every_vector_is_what_the_rust_codec_reads_and_writes() {
     let valid = v["valid"].as_array().unwrap();
     let kinds: std::collections::BTreeSet<_> =
         valid.iter().map(|x| x["kind"].as_str().unwrap()).collect();
-    assert_eq!(kinds.len(), 5, "a vector for every message kind: {kinds:?}");
+    assert_eq!(kinds.len(), 6, "a vector for every message kind: {kinds:?}");
     for x in valid {
         let bytes = unhex(x["hex"].as_str().unwrap());
         let (msg, again) = decode_as(x["kind"].as_str().unwrap(), &bytes)

@@ -4,7 +4,7 @@
 
 ``--law MODULE:NAME`` names a class (built with no arguments), a factory function or an object
 with the ``step`` of :class:`slidewire.Law` (the same law ``slidewire.simulate`` runs). The
-agent speaks protocol version 4 (protocol/PROTOCOL.md) with the package's own codec
+agent speaks protocol version 5 (protocol/PROTOCOL.md) with the package's own codec
 (:mod:`slidewire.wire`) over ``eclipse-zenoh`` 1.10.2 (``pip install "./python[agent]"``), and
 follows PROTOCOL.md's controller rules as the Rust ``slidewire controller`` does:
 
@@ -889,7 +889,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m slidewire.controller",
         description="A controller agent whose law is Python: answers a `slidewire plant`'s states "
-                    "with torques over Zenoh (protocol version 4, PROTOCOL.md).",
+                    "with torques over Zenoh (protocol version 5, PROTOCOL.md).",
         epilog="Example: python -m slidewire.controller --law mylaws:Pd --connect "
                "tcp/127.0.0.1:7447 (with `slidewire plant --listen tcp/127.0.0.1:7447`).")
     p.add_argument("--law", required=True, metavar="MODULE:NAME",

@@ -1,8 +1,8 @@
-"""A dependency-free codec of the slidewire wire protocol, version 4 (protocol/PROTOCOL.md).
+"""A dependency-free codec of the slidewire wire protocol, version 5 (protocol/PROTOCOL.md).
 
 Written from PROTOCOL.md: every message is a table of fields (``SCHEMAS`` below, the same tables
 as the spec's), and one generic reader and one generic writer walk them. The suite checks both
-against the test vectors of ``protocol/vectors/v4.json``, which the Rust codec checks too
+against the test vectors of ``protocol/vectors/v5.json``, which the Rust codec checks too
 (``python/tests/test_wire.py``, run by ``protocol/tests/vectors.rs``). The Python controller agent
 (``slidewire.controller``) speaks the protocol through this module.
 
@@ -26,7 +26,7 @@ import struct
 import sys
 
 MAGIC = b"SW"
-PROTOCOL_VERSION = 4
+PROTOCOL_VERSION = 5
 HEADER_LEN = 4
 # Longest payload a receiver decodes, envelope included (PROTOCOL.md, "Limits").
 MAX_LOOP_MESSAGE_LEN = 1024
@@ -101,6 +101,9 @@ SCHEMAS = {
         ("agent", enum("Plant", "Controller", "Dashboard")), ("run_id", U64),
         ("instance_id", U64), ("scenario", option(SCENARIO_INFO)), ("controller", option(STRING)),
         ("parameters_toml", STRING), ("started_time_ns", U64), ("software_version", STRING))),
+    6: ("RunEnd", struct_of(
+        ("robot", STRING), ("run_id", U64), ("states", U64), ("samples", U64),
+        ("reason", enum("Completed", "Interrupted", "Failed")))),
 }
 KIND_BYTES = {name: byte for byte, (name, _) in SCHEMAS.items()}
 # Bits of each integer width; varints of a width take at most ceil(bits / 7) bytes.

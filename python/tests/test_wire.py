@@ -1,5 +1,5 @@
 """The Python codec (python/slidewire/wire.py) against the protocol's test vectors
-(protocol/vectors/v4.json), which the Rust codec is checked against too
+(protocol/vectors/v5.json), which the Rust codec is checked against too
 (protocol/tests/vectors.rs runs this file).
 
 Standard library only, and the codec is loaded from its file, not from an installed package:
@@ -18,7 +18,7 @@ _spec = importlib.util.spec_from_file_location(
     "slidewire_wire", os.path.join(HERE, "..", "slidewire", "wire.py"))
 wire = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(wire)
-with open(os.path.join(HERE, "..", "..", "protocol", "vectors", "v4.json")) as f:
+with open(os.path.join(HERE, "..", "..", "protocol", "vectors", "v5.json")) as f:
     VECTORS = json.load(f)
 
 

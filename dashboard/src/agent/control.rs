@@ -24,6 +24,9 @@ pub struct Expected {
     pub controller_telemetry: Option<u64>,
     /// `…/telemetry/plant`.
     pub plant_telemetry: Option<u64>,
+    /// The plant's end of the run ([`RunEnd`](slidewire_protocol::RunEnd)), which it sends
+    /// after its last telemetry.
+    pub run_end: bool,
 }
 
 /// How a dashboard is told to stop.
@@ -66,6 +69,7 @@ impl DashboardControl {
                     && reached(&a.command, e.command)
                     && reached(&a.controller_telemetry, e.controller_telemetry)
                     && reached(&a.plant_telemetry, e.plant_telemetry)
+                    && (!e.run_end || a.run_end.is_some())
             })
         })
     }

@@ -19,8 +19,8 @@ use slidewire_protocol::keys::{self, Topic};
 use slidewire_protocol::plausible::check_run_info;
 use slidewire_protocol::session::fetch_run_info;
 use slidewire_protocol::{
-    AgentKind, Command, ControllerTelemetry, DecodeError, MessageKind, PlantTelemetry, RunInfo,
-    StateSample, decode, id_hex,
+    AgentKind, Command, ControllerTelemetry, DecodeError, MessageKind, PlantTelemetry, RunEnd,
+    RunInfo, StateSample, decode, id_hex, wire::peek_kind,
 };
 use tracing::{debug, info, warn};
 
@@ -129,6 +129,8 @@ enum Decoded {
     Command(Command),
     Controller(ControllerTelemetry),
     Plant(PlantTelemetry),
+    /// The end of the plant's run, on its telemetry key.
+    End(RunEnd),
 }
 
 impl Decoded {
@@ -138,6 +140,7 @@ impl Decoded {
             Self::Command(m) => &m.robot,
             Self::Controller(m) => &m.robot,
             Self::Plant(m) => &m.robot,
+            Self::End(m) => &m.robot,
         }
     }
 
@@ -147,16 +150,21 @@ impl Decoded {
             Self::Command(m) => m.run_id,
             Self::Controller(m) => m.run_id,
             Self::Plant(m) => m.run_id,
+            Self::End(m) => m.run_id,
         }
     }
 
-    fn k(&self) -> u64 {
-        match self {
+    /// Whether it can be its run's, by the recording so far: a sampled message's `k`
+    /// ([`Recorder::check_k`]), a run end's counts ([`Recorder::check_end`]).
+    fn check(&self, recorder: &Recorder) -> Result<(), String> {
+        let k = match self {
             Self::State(m) => m.k,
             Self::Command(m) => m.k,
             Self::Controller(m) => m.k,
             Self::Plant(m) => m.k,
-        }
+            Self::End(m) => return recorder.check_end(&m.robot, m),
+        };
+        recorder.check_k(self.robot(), k)
     }
 
     fn kind(&self) -> MessageKind {
@@ -165,6 +173,7 @@ impl Decoded {
             Self::Command(_) => MessageKind::Command,
             Self::Controller(_) => MessageKind::ControllerTelemetry,
             Self::Plant(_) => MessageKind::PlantTelemetry,
+            Self::End(_) => MessageKind::RunEnd,
         }
     }
 
@@ -391,6 +400,10 @@ impl<'a> Dispatch<'a> {
                     Topic::ControllerTelemetry => {
                         decode::<ControllerTelemetry>(&bytes).map(Decoded::Controller)
                     }
+                    // The plant's telemetry stream ends with its run's end.
+                    Topic::PlantTelemetry if peek_kind(&bytes) == Ok(MessageKind::RunEnd) => {
+                        decode::<RunEnd>(&bytes).map(Decoded::End)
+                    }
                     Topic::PlantTelemetry => decode::<PlantTelemetry>(&bytes).map(Decoded::Plant),
                     Topic::Info(_) | Topic::Alive(_) => return Handled::Done,
                 };
@@ -404,7 +417,7 @@ impl<'a> Dispatch<'a> {
                             format!("robot `{}` in the body of a message on {key}", m.robot());
                         return Err(m.refused(why));
                     }
-                    match recorder.check_k(&robot, m.k()) {
+                    match m.check(recorder) {
                         Ok(()) => Ok(m),
                         Err(why) => Err(m.refused(why)),
                     }
@@ -438,6 +451,7 @@ impl<'a> Dispatch<'a> {
                     Decoded::Command(m) => recorder.command(&m),
                     Decoded::Controller(m) => recorder.controller_telemetry(&m, wall),
                     Decoded::Plant(m) => recorder.plant_telemetry(&m, wall),
+                    Decoded::End(m) => recorder.run_end(&m),
                 });
                 match r {
                     Ok(r) => r,

@@ -200,11 +200,11 @@ pub fn run_dashboard(
                         slidewire_protocol::id_hex(run_id)
                     );
                     let name = format!("{} (run {recordings})", config.recording_name);
-                    recorder.run_cut_short(&robot);
-                    let old = std::mem::replace(
-                        &mut recorder,
-                        Recorder::create(&next, &name, true)?.with_laws(config.laws.clone()),
-                    );
+                    let mut fresh =
+                        Recorder::create(&next, &name, true)?.with_laws(config.laws.clone());
+                    // The lab's other robots go on in the new file.
+                    recorder.hand_over(&robot, &mut fresh)?;
+                    let old = std::mem::replace(&mut recorder, fresh);
                     let line =
                         format!("{robot}: run ended, a new one continues in {}\n", next.describe());
                     closed.push((closing, old.finish(&line)?));

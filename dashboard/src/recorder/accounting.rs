@@ -7,15 +7,17 @@
 //! plant republishing a state for a controller taking over), never disorder.
 //!
 //! The plant's streams (`state`, `telemetry/plant`) start at `k = 0`, so a dashboard that joined
-//! late counts the head it missed; when the plant's run description gave the run's length, the
-//! recording's end counts the tail it missed too (unless a new run of the robot cut this one
-//! short). The controller's streams (`cmd`, `telemetry/controller`) start at the first sample
+//! late counts the head it missed. Where their tail ends: where the plant's [`RunEnd`] says its
+//! run ended (a run stopped early has no missing tail); without it, at the run's length when
+//! the plant's run description gave it (unless a new run of the robot cut this one short), else
+//! at the highest sample recorded. The controller's streams (`cmd`, `telemetry/controller`) start at the first sample
 //! received (a controller may join at any `k`). The text of [`accounting_text`] is what the
 //! dashboard prints at the end and logs on `dashboard/accounting`.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
+use slidewire_protocol::RunEnd;
 use slidewire_protocol::sequence::{Sequence, SequenceCounts};
 
 /// Samples, losses and disorder of one stream.
@@ -40,7 +42,12 @@ pub struct StreamCount {
 impl StreamCount {
     /// A stream whose samples start at `k = 0`.
     pub fn from_zero() -> Self {
-        Self::with(Sequence::starting_at(0))
+        Self::starting_at(0)
+    }
+
+    /// A stream whose samples start at `first` (a run that goes on from an earlier recording).
+    pub fn starting_at(first: u64) -> Self {
+        Self::with(Sequence::starting_at(first))
     }
 
     /// A stream counted from its first sample received.
@@ -100,6 +107,19 @@ pub struct RobotAccounting {
     pub refused_signals: u64,
     /// The run's samples, from the plant's run description (`None`: not described).
     pub run_samples: Option<u64>,
+    /// Where the plant said its run ended (`None`: not said, or not yet).
+    pub run_end: Option<RunEndCounts>,
+}
+
+/// What a plant's [`RunEnd`] said of its streams.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct RunEndCounts {
+    /// States published (`k = 0 … states − 1`).
+    pub states: u64,
+    /// Periods run: plant telemetry `k = 0 … samples − 1`.
+    pub samples: u64,
+    /// Why the run ended.
+    pub reason: slidewire_protocol::EndReason,
 }
 
 impl Default for RobotAccounting {
@@ -111,6 +131,7 @@ impl Default for RobotAccounting {
             plant_telemetry: StreamCount::from_zero(),
             refused_signals: 0,
             run_samples: None,
+            run_end: None,
         }
     }
 }
@@ -139,12 +160,39 @@ impl RobotAccounting {
             + self.plant_telemetry.gaps
     }
 
+    /// Whether `end` can be the end of this robot's run: plausible for its described length
+    /// ([`check_run_end`](slidewire_protocol::plausible::check_run_end)), and claiming no fewer
+    /// states or periods than the recording already has.
+    pub fn check_end(&self, robot: &str, end: &RunEnd) -> Result<(), String> {
+        slidewire_protocol::plausible::check_run_end(end, robot, self.run_samples)
+            .map_err(|e| e.to_string())?;
+        for (what, told, stream) in
+            [("states", end.states, &self.state), ("samples", end.samples, &self.plant_telemetry)]
+        {
+            if let Some(k) = stream.last_k().filter(|&k| k >= told) {
+                return Err(format!("{what} = {told}, but k = {k} is recorded"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The plant said where its run ended (checked with [`check_end`](Self::check_end)).
+    pub(super) fn ended(&mut self, end: &RunEnd) {
+        self.run_end =
+            Some(RunEndCounts { states: end.states, samples: end.samples, reason: end.reason });
+    }
+
     /// The recording ends; `run_complete`: the run was not cut short by a new one, so the
-    /// plant's streams are expected to their last sample.
+    /// plant's streams are expected to their last sample: the last the plant said it sent,
+    /// else the described run's.
     pub(super) fn close(&mut self, run_complete: bool) {
-        let last = self.run_samples.filter(|_| run_complete).and_then(|n| n.checked_sub(1));
-        self.state.close(last);
-        self.plant_telemetry.close(last);
+        let described = self.run_samples.filter(|_| run_complete).and_then(|n| n.checked_sub(1));
+        let (state_last, telemetry_last) = match self.run_end {
+            Some(end) => (end.states.checked_sub(1), end.samples.checked_sub(1)),
+            None => (described, described),
+        };
+        self.state.close(state_last);
+        self.plant_telemetry.close(telemetry_last);
         self.command.close(None);
         self.controller_telemetry.close(None);
     }
@@ -172,6 +220,22 @@ pub fn accounting_text(accounting: &BTreeMap<String, RobotAccounting>, extra: &s
                 let _ = write!(out, ", {} after their gap was counted", s.expired);
             }
             out.push('\n');
+        }
+        if let Some(end) =
+            a.run_end.filter(|e| e.reason != slidewire_protocol::EndReason::Completed)
+        {
+            let of = a.run_samples.map_or_else(String::new, |n| format!(" of {n}"));
+            let _ = writeln!(
+                out,
+                "{robot}: run {} after {}{of} samples ({} states): its unrun tail is not counted",
+                if end.reason == slidewire_protocol::EndReason::Failed {
+                    "failed"
+                } else {
+                    "interrupted"
+                },
+                end.samples,
+                end.states
+            );
         }
         if a.refused_signals > 0 {
             let _ = writeln!(
@@ -217,6 +281,49 @@ mod tests {
         // A run cut short by a new one: its unrun tail is not a gap, its missed head is.
         cut.close(false);
         assert_eq!(cut.state.gaps, 10);
+    }
+
+    #[test]
+    fn a_run_the_plant_ended_early_has_no_missing_tail_but_its_lost_samples_are_gaps() {
+        let mut a = RobotAccounting { run_samples: Some(10_000), ..RobotAccounting::default() };
+        for k in (0..3_001).filter(|&k| k != 1_500) {
+            a.state.see(k);
+        }
+        for k in 0..2_990 {
+            a.plant_telemetry.see(k);
+        }
+        let end = |states, samples| RunEnd {
+            robot: "arm1".into(),
+            run_id: 3,
+            states,
+            samples,
+            reason: slidewire_protocol::EndReason::Interrupted,
+        };
+        // It cannot claim fewer than were recorded, nor more than its run.
+        assert_eq!(
+            a.check_end("arm1", &end(3_000, 3_000)).unwrap_err(),
+            "states = 3000, but k = 3000 is recorded"
+        );
+        assert!(a.check_end("arm1", &end(10_001, 10_000)).is_err());
+        assert!(a.check_end("arm2", &end(3_001, 3_000)).is_err());
+        let told = end(3_001, 3_000);
+        assert_eq!(a.check_end("arm1", &told), Ok(()));
+        a.ended(&told);
+        let mut without = a.clone();
+        without.run_end = None;
+        a.close(true);
+        // The state lost in the middle and the 10 telemetry samples lost at the end are gaps;
+        // the 7 000 samples never run are not.
+        assert_eq!((a.state.received, a.state.gaps), (3_000, 1));
+        assert_eq!((a.plant_telemetry.received, a.plant_telemetry.gaps), (2_990, 10));
+        let text = accounting_text(&BTreeMap::from([("arm1".to_owned(), a)]), "");
+        assert!(
+            text.contains("arm1: run interrupted after 3000 of 10000 samples (3001 states): its unrun tail is not counted"),
+            "{text}"
+        );
+        // Without the plant's word, the described run's tail is missing.
+        without.close(true);
+        assert_eq!(without.state.gaps, 1 + 6_999);
     }
 
     #[test]

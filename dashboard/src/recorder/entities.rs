@@ -1,8 +1,11 @@
 //! Which message field goes to which entity: the sampled messages (state, command, controller
-//! and plant telemetry) → rows of the scalar entities, the arm poses and the stream accounting.
+//! and plant telemetry) → rows of the scalar entities, the arm poses and the stream accounting;
+//! the run's end → an event and where the plant's streams end.
 //! The entity table is in the [`recorder`](super) module documentation.
 
-use slidewire_protocol::{Command, ControllerTelemetry, PlantTelemetry, StateSample};
+use slidewire_protocol::{
+    Command, ControllerTelemetry, EndReason, PlantTelemetry, RunEnd, StateSample,
+};
 
 use super::{RecordError, Recorder, Stamp};
 
@@ -17,6 +20,24 @@ impl Recorder {
         let links = log.links_m;
         log.arm.push(&at, m.q_rad, links);
         self.maybe_flush(&m.robot)
+    }
+
+    /// The plant's run ended (checked with [`check_end`](Self::check_end)): its streams end
+    /// where it says, and the recording's events say how.
+    pub fn run_end(&mut self, m: &RunEnd) -> Result<(), RecordError> {
+        let log = self.robot(&m.robot)?;
+        log.accounting.ended(m);
+        let of = log.accounting.run_samples.map_or_else(String::new, |n| format!(" of {n}"));
+        let (level, how) = match m.reason {
+            EndReason::Completed => ("INFO", "completed"),
+            EndReason::Interrupted => ("WARN", "interrupted"),
+            EndReason::Failed => ("ERROR", "failed"),
+        };
+        let text = format!(
+            "the plant's run {how} after {}{of} samples ({} states published)",
+            m.samples, m.states
+        );
+        self.event(&m.robot, None, level, &text)
     }
 
     /// A command (counted; its torque is recorded from the plant's telemetry, which says what

@@ -30,7 +30,7 @@
 //! | `<r>/arm/links`, `<r>/arm/reference` | the arm and the reference pose (ghost), line strips in the plane | m | state / controller telemetry |
 //! | `<r>/phase/joint1/trajectory`, `joint2/…` | the state (e_i, ė_i), one segment from the previous vertex per row, decimated (`phase.rs`) | rad, rad/s | controller telemetry |
 //! | `<r>/phase/joint1/surface`, `joint2/…` | the surface s_i = 0 as a curve ė_i(e_i) (static, redrawn when the run leaves its range) | rad, rad/s | controller run info + telemetry |
-//! | `<r>/events` | watchdog trips, rejections, agents joining and leaving | text | all |
+//! | `<r>/events` | watchdog trips, rejections, agents joining and leaving, the run's end | text | all |
 //! | `/__properties/<r>/plant`, `…/controller` | run description: scenario, controller, parameters, protocol version | text | run info |
 //! | `dashboard/accounting` | samples and sequence gaps per stream | text | the recorder |
 //!
@@ -65,7 +65,7 @@ use std::collections::BTreeMap;
 use rerun::RecordingStream;
 use slidewire_controller::Registry;
 
-pub use accounting::{RobotAccounting, StreamCount, accounting_text};
+pub use accounting::{RobotAccounting, RunEndCounts, StreamCount, accounting_text};
 pub use arm::{DEFAULT_LINKS_M, arm_points};
 pub use output::Output;
 #[cfg(feature = "agent")]
@@ -111,7 +111,8 @@ struct RobotLog {
     /// `phase/joint<i>/…`.
     phase: phase::PhasePlanes,
     accounting: RobotAccounting,
-    /// A new run of the robot ended this one early.
+    /// Its streams end here at the highest sample recorded: a new run of the robot ended this
+    /// one early, or (another robot's new run split the recording) it goes on in the next file.
     cut_short: bool,
     status: events::StatusWatch,
     refusals: events::RefusalWatch,
@@ -183,13 +184,21 @@ impl Recorder {
         self.robots.keys().map(String::as_str)
     }
 
-    /// The log of `robot`; a new robot gets its series styles and the blueprint is re-sent.
     /// Whether a message of `robot` with sample index `k` can be its run's
     /// ([`accounting::check_k`]; a robot not recorded yet: below 2^62).
     pub fn check_k(&self, robot: &str, k: u64) -> Result<(), String> {
         accounting::check_k(self.robots.get(robot).and_then(|l| l.accounting.run_samples), k)
     }
 
+    /// Whether `end` can be the end of `robot`'s run ([`RobotAccounting::check_end`]).
+    pub fn check_end(&self, robot: &str, end: &slidewire_protocol::RunEnd) -> Result<(), String> {
+        match self.robots.get(robot) {
+            Some(log) => log.accounting.check_end(robot, end),
+            None => RobotAccounting::default().check_end(robot, end),
+        }
+    }
+
+    /// The log of `robot`; a new robot gets its series styles and the blueprint is re-sent.
     fn robot(&mut self, robot: &str) -> Result<&mut RobotLog, RecordError> {
         if !self.robots.contains_key(robot) {
             blueprint::log_series_styles(&self.rec, robot).map_err(rerr)?;
@@ -234,6 +243,31 @@ impl Recorder {
         }
     }
 
+    /// A new run of `robot` goes on in the recording `next`: here, `robot`'s run was cut short
+    /// ([`run_cut_short`](Self::run_cut_short)); every other robot whose run has not ended
+    /// goes on in `next`, so its plant streams end here at the highest sample recorded (their
+    /// tail is in `next`) and `next` expects them from the sample after it (not from `k = 0`).
+    /// Without this, each of a lab's other robots showed a false tail gap in this file and a
+    /// false head gap in the next.
+    pub fn hand_over(&mut self, robot: &str, next: &mut Recorder) -> Result<(), RecordError> {
+        self.run_cut_short(robot);
+        for (other, log) in self.robots.iter_mut().filter(|(r, _)| r.as_str() != robot) {
+            if log.accounting.run_end.is_some() {
+                continue;
+            }
+            log.cut_short = true;
+            let from = |s: &StreamCount| s.last_k().map_or(0, |k| k + 1);
+            let (state, telemetry) =
+                (from(&log.accounting.state), from(&log.accounting.plant_telemetry));
+            let samples = log.accounting.run_samples;
+            let carried = &mut next.robot(other)?.accounting;
+            carried.state = StreamCount::starting_at(state);
+            carried.plant_telemetry = StreamCount::starting_at(telemetry);
+            carried.run_samples = samples;
+        }
+        Ok(())
+    }
+
     /// Flushes, logs the accounting into the recording, and closes it (the file gets its footer).
     /// The accounting is closed first: every sample of a stream missing from the recording is a
     /// gap, up to the run's last sample when the plant described the run (and no new run cut it
@@ -267,4 +301,99 @@ impl Recorder {
 /// Now, ns since the Unix epoch (saturating).
 fn now_ns() -> i64 {
     i64::try_from(slidewire_protocol::now_unix_ns()).unwrap_or(i64::MAX)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use slidewire_protocol::{LoopMode, PlantTelemetry, RejectCounts, StateSample, WatchdogState};
+
+    fn state(robot: &str, k: u64) -> StateSample {
+        StateSample {
+            robot: robot.into(),
+            run_id: 1,
+            k,
+            t_s: k as f64 * 1e-3,
+            q_rad: [0.1, 0.2],
+            qdot_rad_s: [0.0, 0.0],
+            tau_applied_prev_nm: [0.0, 0.0],
+            bound_controller: 2,
+            send_time_ns: 1,
+        }
+    }
+
+    fn telemetry(robot: &str, k: u64) -> PlantTelemetry {
+        PlantTelemetry {
+            robot: robot.into(),
+            run_id: 1,
+            k,
+            t_s: k as f64 * 1e-3,
+            tau_cmd_nm: [0.0, 0.0],
+            tau_applied_nm: [0.0, 0.0],
+            command_from_k: Some(k),
+            watchdog: WatchdogState::Ok,
+            rtt_us: None,
+            one_way_state_us: None,
+            one_way_cmd_us: None,
+            clock_offset_us: None,
+            period_lateness_us: None,
+            deadline_misses: 0,
+            late_commands: 0,
+            timeouts: 0,
+            watchdog_trips: 0,
+            rejected: RejectCounts::default(),
+            bound_controller: 2,
+            commands_missed: 0,
+            command_queue_drops: 0,
+            rtt_summary: None,
+        }
+    }
+
+    fn recorder(path: &std::path::Path) -> Recorder {
+        Recorder::create(&Output::File(path.to_owned()), "split", true).unwrap()
+    }
+
+    fn feed(r: &mut Recorder, robot: &str, ks: std::ops::Range<u64>) {
+        for k in ks {
+            r.state(&state(robot, k), None).unwrap();
+            r.plant_telemetry(&telemetry(robot, k), None).unwrap();
+        }
+    }
+
+    /// One robot of a lab restarts: its old run is cut short in the first file, and the other
+    /// robot's run, which goes on, is whole across the two files (it showed a false tail gap
+    /// in the first and a false head gap in the second).
+    #[test]
+    fn a_robot_s_restart_splits_the_recording_without_gaps_in_the_other_robots() {
+        let dir = std::env::temp_dir().join(format!("slidewire-split-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut first = recorder(&dir.join("a.rrd"));
+        for robot in ["arm1", "arm2"] {
+            let mut info = crate::offline::plant_info(
+                robot,
+                &slidewire_sim::scenario::Scenario::paper().with_duration(1.0),
+                None,
+                LoopMode::RealTime,
+            );
+            info.run_id = 1;
+            first.run_info(&info).unwrap();
+        }
+        feed(&mut first, "arm1", 0..300);
+        feed(&mut first, "arm2", 0..400);
+        let mut second = recorder(&dir.join("b.rrd"));
+        first.hand_over("arm1", &mut second).unwrap();
+        let before = first.finish("").unwrap();
+        feed(&mut second, "arm2", 400..1000);
+        let after = second.finish("").unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        // arm1's first run was cut short at 300: no tail gap.
+        assert_eq!((before["arm1"].state.received, before["arm1"].gaps()), (300, 0));
+        // arm2 goes on: 400 samples here, the other 600 of its 1000 in the next file.
+        assert_eq!((before["arm2"].state.received, before["arm2"].gaps()), (400, 0));
+        assert_eq!((after["arm2"].state.received, after["arm2"].gaps()), (600, 0));
+        assert_eq!(after["arm2"].plant_telemetry.received, 600);
+        assert_eq!(after["arm2"].run_samples, Some(1000));
+        // arm1's new run had not sent anything yet: it is not in the second file.
+        assert!(!after.contains_key("arm1"));
+    }
 }

@@ -12,8 +12,8 @@ use slidewire_protocol::session::{
 };
 use slidewire_protocol::throttle::Throttle;
 use slidewire_protocol::{
-    AuthKey, Keys, LoopMode, PlantTelemetry, Sealer, StateSample, WatchdogState, encode,
-    encode_into, id_hex, keys::controller_id_of,
+    AuthKey, EndReason, Keys, LoopMode, PlantTelemetry, RunEnd, Sealer, StateSample, WatchdogState,
+    encode, encode_into, id_hex, keys::controller_id_of,
 };
 use tracing::{debug, info, trace, warn};
 use zenoh::handlers::FifoChannelHandler;
@@ -482,13 +482,35 @@ impl LoopState {
         self.progress_at = self.started + self.config.progress_every;
     }
 
-    /// Publishes the telemetry still queued and sums the run up; `command_queue_drops`:
-    /// commands the hand-off queue dropped.
-    pub(super) fn finish(mut self, interrupted: bool, command_queue_drops: u64) -> PlantRunReport {
+    /// Publishes the telemetry still queued, then the run's end ([`RunEnd`], why: `reason`), and
+    /// sums the run up; `command_queue_drops`: commands the hand-off queue dropped.
+    pub(super) fn finish(mut self, reason: EndReason, command_queue_drops: u64) -> PlantRunReport {
         let wall = self.started.elapsed().as_secs_f64();
-        self.net.telemetry = self.pubs.telemetry.finish();
-        self.net.command_queue_drops = command_queue_drops;
         let steps = self.plant.state().k;
+        let end = RunEnd {
+            robot: self.config.keys.robot().to_owned(),
+            run_id: self.run_id,
+            states: self.last_published_k.map_or(0, |k| k + 1),
+            samples: steps,
+            reason,
+        };
+        self.net.telemetry = match encode(&end) {
+            Ok(bytes) => {
+                let (counts, told) = self.pubs.telemetry.finish_with(bytes);
+                if !told {
+                    warn!(
+                        robot = self.config.keys.robot(),
+                        "the run's end could not be published: a dashboard will count its unrun tail as lost"
+                    );
+                }
+                counts
+            }
+            Err(e) => {
+                warn!("the run's end could not be encoded: {e}");
+                self.pubs.telemetry.finish()
+            }
+        };
+        self.net.command_queue_drops = command_queue_drops;
         self.net.rtt_us = self.rtt.summary();
         self.net.one_way_state_us = self.one_way_state.summary();
         self.net.one_way_cmd_us = self.one_way_cmd.summary();
@@ -511,6 +533,7 @@ impl LoopState {
         self.net.samples_run = steps;
         self.net.wall_time_s = wall;
         self.net.steps_per_s = if wall > 0.0 { steps as f64 / wall } else { 0.0 };
+        let interrupted = reason == EndReason::Interrupted;
         PlantRunReport { records: self.records, network: self.net, interrupted }
     }
 }

@@ -54,7 +54,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use slidewire_protocol::session::{Inbox, WaitPolicy, now_unix_ns, panic_message};
-use slidewire_protocol::{AgentKind, LoopMode, fresh_id, id_hex};
+use slidewire_protocol::{AgentKind, EndReason, LoopMode, fresh_id, id_hex};
 use tracing::{info, warn};
 use zenoh::Wait as _;
 
@@ -210,7 +210,8 @@ pub fn run_plant_into(
     let found = wait_for_controller(session, config, &|| robot.matching(), stop)?;
     if !found && config.mode == LoopMode::Lockstep {
         if stop.load(Ordering::Relaxed) {
-            return Ok(take_state(&robot.driver)?.finish(true, robot.inbox.dropped()));
+            let dropped = robot.inbox.dropped();
+            return Ok(take_state(&robot.driver)?.finish(EndReason::Interrupted, dropped));
         }
         return Err(PlantRunFailed::from(PlantAgentError::NoController {
             robot: config.keys.robot().to_owned(),
@@ -452,8 +453,12 @@ impl Robot {
         ended: Result<bool, PlantAgentError>,
     ) -> Result<PlantRunReport, PlantRunFailed> {
         drop(self.subscription.take());
-        let interrupted = *ended.as_ref().unwrap_or(&false);
-        let report = take_state(&self.driver)?.finish(interrupted, self.inbox.dropped());
+        let reason = match ended {
+            Ok(true) => EndReason::Interrupted,
+            Ok(false) => EndReason::Completed,
+            Err(_) => EndReason::Failed,
+        };
+        let report = take_state(&self.driver)?.finish(reason, self.inbox.dropped());
         let config = &self.config;
         let error = match ended {
             Err(error) => Some(error),

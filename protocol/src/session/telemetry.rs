@@ -28,9 +28,9 @@ pub struct TelemetryCounts {
 /// A telemetry publisher running on its own thread.
 #[derive(Debug)]
 pub struct TelemetryQueue {
-    tx: Option<SyncSender<Vec<u8>>>,
+    tx: Option<SyncSender<Outgoing>>,
     dropped: Arc<AtomicU64>,
-    thread: Option<JoinHandle<TelemetryCounts>>,
+    thread: Option<JoinHandle<(TelemetryCounts, bool)>>,
 }
 
 impl TelemetryQueue {
@@ -59,7 +59,7 @@ impl TelemetryQueue {
     /// and counted).
     pub fn send(&self, bytes: Vec<u8>) -> bool {
         let queued = match &self.tx {
-            Some(tx) => tx.try_send(bytes).is_ok(),
+            Some(tx) => tx.try_send(Outgoing { bytes, last: false }).is_ok(),
             None => false,
         };
         if !queued {
@@ -76,10 +76,26 @@ impl TelemetryQueue {
     /// Publishes everything still queued, stops the thread and returns the counts; later
     /// [`send`](Self::send)s are dropped (and counted).
     pub fn finish(&mut self) -> TelemetryCounts {
+        self.close().0
+    }
+
+    /// Publishes everything still queued and then `last` (a stream's end: it waits for room
+    /// rather than be dropped), stops the thread and returns the counts (`last` not among
+    /// them) and whether `last` was published.
+    pub fn finish_with(&mut self, last: Vec<u8>) -> (TelemetryCounts, bool) {
+        if let Some(tx) = &self.tx {
+            // Blocks for one flush period at most when the queue is full; fails only if the
+            // thread is gone.
+            let _ = tx.send(Outgoing { bytes: last, last: true });
+        }
+        self.close()
+    }
+
+    fn close(&mut self) -> (TelemetryCounts, bool) {
         drop(self.tx.take());
-        let mut counts = self.thread.take().and_then(|t| t.join().ok()).unwrap_or_default();
+        let (mut counts, last) = self.thread.take().and_then(|t| t.join().ok()).unwrap_or_default();
         counts.dropped += self.dropped.load(Ordering::Relaxed);
-        counts
+        (counts, last)
     }
 }
 
@@ -91,26 +107,39 @@ impl Drop for TelemetryQueue {
     }
 }
 
+/// One message for the publisher thread; `last`: a stream's end, not counted as telemetry.
+struct Outgoing {
+    bytes: Vec<u8>,
+    last: bool,
+}
+
+/// Publishes what is queued every [`TelemetryQueue::FLUSH_EVERY`] until the queue closes: the
+/// counts, and whether a last message was published.
 fn publish_until_closed(
     publisher: &zenoh::pubsub::Publisher<'static>,
     sealer: Option<&crate::Sealer>,
-    rx: &Receiver<Vec<u8>>,
-) -> TelemetryCounts {
+    rx: &Receiver<Outgoing>,
+) -> (TelemetryCounts, bool) {
     let mut counts = TelemetryCounts::default();
+    let mut last_published = false;
     loop {
         // Sleep rather than block on the queue: a blocked receiver would be woken (a system
         // call on the loop's thread) by every message.
         std::thread::sleep(TelemetryQueue::FLUSH_EVERY);
         loop {
             match rx.try_recv() {
-                Ok(bytes) => match super::put_tagged(publisher, bytes, sealer) {
-                    Ok(()) => counts.published += 1,
-                    // Counted, not logged: the protocol crate does not log; the agents report
-                    // the count.
-                    Err(_) => counts.failed += 1,
-                },
+                Ok(Outgoing { bytes, last }) => {
+                    let put = super::put_tagged(publisher, bytes, sealer);
+                    match (last, put) {
+                        (true, put) => last_published = put.is_ok(),
+                        (false, Ok(())) => counts.published += 1,
+                        // Counted, not logged: the protocol crate does not log; the agents
+                        // report the count.
+                        (false, Err(_)) => counts.failed += 1,
+                    }
+                }
                 Err(TryRecvError::Empty) => break,
-                Err(TryRecvError::Disconnected) => return counts,
+                Err(TryRecvError::Disconnected) => return (counts, last_published),
             }
         }
     }
