@@ -93,3 +93,35 @@ fn a_plant_delay_longer_than_the_run_is_refused() {
         assert!(stderr.contains("not shorter than the run (200 samples)"), "{inject:?}: {stderr}");
     }
 }
+
+/// A scenario no plant agent would describe (a 5 µs period: the wire's bounds are 10 µs to 1 s)
+/// is refused by every command that reads it, offline too, with the bound (before, `scenario`
+/// and `simulate` ran it and only `plant` refused it).
+#[test]
+fn a_scenario_beyond_the_wire_s_bounds_is_refused_offline_too() {
+    let dir = std::env::temp_dir().join(format!("slidewire-wire-bounds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (code, paper) = {
+        let out = Command::new(env!("CARGO_BIN_EXE_slidewire")).arg("scenario").output().unwrap();
+        (out.status.code(), String::from_utf8(out.stdout).unwrap())
+    };
+    assert_eq!(code, Some(0));
+    let fast = paper.replace("control_period_s = 0.001", "control_period_s = 5e-6");
+    assert_ne!(fast, paper, "the paper's scenario names its period: {paper}");
+    let file = dir.join("fast.toml");
+    std::fs::write(&file, fast.replace("duration_s = 10.0", "duration_s = 0.01")).unwrap();
+    let file = file.to_str().unwrap();
+    for args in [
+        &["scenario", "--scenario", file][..],
+        &["simulate", "-c", "anfsmc", "--scenario", file],
+        &["plant", "--scenario", file],
+    ] {
+        let (code, stderr) = run(args);
+        assert!(code.is_some_and(|c| c != 0), "{args:?}: {code:?} {stderr}");
+        assert!(
+            stderr.contains("control_period_s = 5e-6 outside the plausible [1e-5, 1e0]"),
+            "{args:?}: {stderr}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}

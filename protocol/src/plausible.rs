@@ -216,7 +216,9 @@ pub fn check_run_info(
     }
 }
 
-fn check_scenario(s: &crate::ScenarioInfo) -> Result<(), Implausible> {
+/// Checks the scenario of a plant's run description (the bounds of [`check_run_info`]): what a
+/// scenario must be to be run by the agents, offline or not.
+pub fn check_scenario(s: &crate::ScenarioInfo) -> Result<(), Implausible> {
     let period = s.control_period_s;
     if !(MIN_CONTROL_PERIOD_S..=MAX_CONTROL_PERIOD_S).contains(&period) {
         return Err(Implausible::OutsideInterval {
