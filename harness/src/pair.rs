@@ -32,6 +32,8 @@ pub struct RecordingReport {
     pub accounting: std::collections::BTreeMap<String, slidewire_dashboard::RobotAccounting>,
     /// Samples the dashboard dropped because it could not keep up.
     pub queue_drops: u64,
+    /// Agent events (liveliness changes, run descriptions) it dropped for the same reason.
+    pub queue_event_drops: u64,
     /// Payloads it could not decode.
     pub malformed: u64,
 }
@@ -261,6 +263,7 @@ impl DashboardHandle {
                 bytes: report.file_bytes,
                 accounting: report.accounting.clone(),
                 queue_drops: report.queue_drops,
+                queue_event_drops: report.queue_event_drops,
                 malformed: report.malformed,
             },
             report,

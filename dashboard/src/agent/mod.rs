@@ -235,9 +235,9 @@ pub fn run_dashboard(
         let _ = dispatch.handle(&mut recorder, e);
     }
     dispatch.abandon_pending(&mut recorder);
-    let queue_drops = queue.dropped();
+    let (queue_drops, queue_event_drops) = (queue.dropped(), queue.dropped_events());
     let malformed = dispatch.malformed();
-    let line = report::dashboard_line(queue_drops, malformed, max_depth, None);
+    let line = report::dashboard_line(queue_drops, queue_event_drops, malformed, max_depth, None);
     let accounting = recorder.finish(&line)?;
     let output = run_output(&config.output, recordings);
     let file_bytes = output.path().and_then(file_size);
@@ -248,6 +248,7 @@ pub fn run_dashboard(
         unconfirmed_run_messages: dispatch.unconfirmed(),
         accounting,
         queue_drops,
+        queue_event_drops,
         malformed,
         max_queue_depth: max_depth,
         file_bytes,

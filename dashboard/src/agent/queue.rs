@@ -1,8 +1,9 @@
 //! The bounded queue between zenoh's receive callbacks and the recorder thread.
 //!
 //! Callbacks never block zenoh: [`QueueTx::push`] uses `try_send`, and a full queue drops the
-//! event and counts it. The counts of events queued and dropped tell the agent how far behind
-//! the recorder is.
+//! event and counts it: a sample ([`QueueTx::dropped`]) apart from an agent event, a liveliness
+//! change or a run description ([`QueueTx::dropped_events`]). The counts of events queued and
+//! dropped tell the agent how far behind the recorder is.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -27,11 +28,13 @@ pub(super) enum Event {
     },
 }
 
-/// Events that went through the queue, and those dropped because it was full.
+/// Events that went through the queue, and those dropped because it was full: samples, and
+/// agent events (liveliness, run descriptions).
 #[derive(Default)]
 struct Counts {
     queued: AtomicU64,
     dropped: AtomicU64,
+    dropped_events: AtomicU64,
 }
 
 /// The sending side of the queue; cheap to clone (one per callback and query thread).
@@ -54,8 +57,11 @@ impl QueueTx {
             Ok(()) => {
                 self.counts.queued.fetch_add(1, Ordering::Relaxed);
             }
-            Err(TrySendError::Full(_)) => {
+            Err(TrySendError::Full(Event::Sample { .. })) => {
                 self.counts.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+            Err(TrySendError::Full(_)) => {
+                self.counts.dropped_events.fetch_add(1, Ordering::Relaxed);
             }
             Err(TrySendError::Disconnected(_)) => {}
         }
@@ -66,9 +72,15 @@ impl QueueTx {
         self.counts.queued.load(Ordering::Relaxed)
     }
 
-    /// Events dropped so far because the queue was full.
+    /// Samples dropped so far because the queue was full.
     pub(super) fn dropped(&self) -> u64 {
         self.counts.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Agent events (liveliness changes, run descriptions) dropped so far because the queue was
+    /// full.
+    pub(super) fn dropped_events(&self) -> u64 {
+        self.counts.dropped_events.load(Ordering::Relaxed)
     }
 }
 
@@ -88,10 +100,16 @@ mod tests {
         for alive in [true, false, true] {
             tx.push(Event::Alive { key: "k".into(), alive });
         }
-        assert_eq!((tx.queued(), tx.dropped()), (2, 1));
+        tx.push(Event::Sample { key: "k".into(), bytes: vec![], arrival_ns: 0 });
+        // A dropped liveliness change is not a dropped sample.
+        assert_eq!((tx.queued(), tx.dropped(), tx.dropped_events()), (2, 1, 1));
         assert_eq!(rx.try_iter().count(), 2);
         drop(rx);
         tx.push(Event::Alive { key: "k".into(), alive: true });
-        assert_eq!((tx.queued(), tx.dropped()), (2, 1), "a closed queue counts nothing");
+        assert_eq!(
+            (tx.queued(), tx.dropped(), tx.dropped_events()),
+            (2, 1, 1),
+            "a closed queue counts nothing"
+        );
     }
 }
