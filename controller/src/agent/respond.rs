@@ -373,6 +373,9 @@ impl Responder {
         let out = self.law.step(&x, &r, self.dt_s);
         let compute_ns = u64::try_from(started.elapsed().as_nanos()).unwrap_or(u64::MAX);
         self.counts.steps += 1;
+        if self.role == Role::Standby {
+            self.shadow_step();
+        }
         self.last_output = Some(out);
         self.check_output(state.k, &out);
         if self.role == Role::Standby && self.lockstep_line.is_none() {
@@ -437,23 +440,28 @@ impl Responder {
         }
     }
 
+    /// A standby stepped its law (counted per law step: a lockstep delay line's filling answers
+    /// step no law, and one state can release several delayed ones).
+    fn shadow_step(&mut self) {
+        self.counts.shadow_steps += 1;
+        if self.counts.shadow_steps == SILENT_ACTIVE_STEPS
+            && !self.heard_active
+            && self.followed != 0
+            && self.telemetry
+        {
+            warn!(
+                robot = %self.robot,
+                "no telemetry of the active controller {} reached this standby in {SILENT_ACTIVE_STEPS} states: it keeps its own memory (b̂, ζ) and a takeover will not be bumpless; connect it to the active controller too (or run both through a router)",
+                id_hex(self.followed)
+            );
+        }
+    }
+
     /// Publishes `out` if this controller is active (a standby keeps it: it is the command it
     /// would send at a takeover).
     pub(super) fn send(&mut self, mut out: Outgoing) {
         if self.role == Role::Standby {
-            self.counts.shadow_steps += 1;
             self.last_cmd = Some(out.cmd);
-            if self.counts.shadow_steps == SILENT_ACTIVE_STEPS
-                && !self.heard_active
-                && self.followed != 0
-                && self.telemetry
-            {
-                warn!(
-                    robot = %self.robot,
-                    "no telemetry of the active controller {} reached this standby in {SILENT_ACTIVE_STEPS} states: it keeps its own memory (b̂, ζ) and a takeover will not be bumpless; connect it to the active controller too (or run both through a router)",
-                    id_hex(self.followed)
-                );
-            }
             return;
         }
         if out.cmd.send_time_ns == 0 {
@@ -1096,6 +1104,24 @@ mod tests {
         r.start_run(0x333, served, &scenario(), None);
         assert_eq!((r.pending_run(), r.counts.rejected), (None, 3));
         assert_eq!(sent.commands().len(), 1, "nothing of the waiting states was answered");
+    }
+
+    /// A standby counts the law steps it shadowed: behind a lockstep delay line of 3 samples,
+    /// 20 states step the law 17 times (it counted 20, one per answer, filling answers too).
+    #[test]
+    fn a_standby_behind_a_delay_line_counts_its_law_steps_not_its_answers() {
+        let (mut standby, sent) = responder(ME, true);
+        let spec = slidewire_protocol::inject::LinkSpec {
+            delay: slidewire_protocol::inject::Span::Samples(3),
+            ..Default::default()
+        };
+        standby.lockstep_line =
+            Some(LinkEmulator::in_samples(&spec, std::time::Duration::from_millis(1), 1));
+        for k in 0..20 {
+            standby.on_state(&state(k, OTHER), 10 + k);
+        }
+        assert!(sent.commands().is_empty());
+        assert_eq!((standby.counts.steps, standby.counts.shadow_steps), (17, 17));
     }
 
     #[test]
