@@ -481,6 +481,8 @@ impl<'a> Dispatch<'a> {
                 let robot = robot.to_owned();
                 if alive {
                     self.ask_info(&robot, true);
+                } else if agent == AgentKind::Plant {
+                    recorder.plant_left(&robot);
                 }
                 let text = format!(
                     "{} agent {}",

@@ -109,6 +109,9 @@ pub struct RobotAccounting {
     pub run_samples: Option<u64>,
     /// Where the plant said its run ended (`None`: not said, or not yet).
     pub run_end: Option<RunEndCounts>,
+    /// The plant's liveliness token went away before it said where its run ended (killed, or
+    /// cut off): the tail counted missing may be samples it never ran.
+    pub plant_left_without_end: bool,
 }
 
 /// What a plant's [`RunEnd`] said of its streams.
@@ -132,6 +135,7 @@ impl Default for RobotAccounting {
             refused_signals: 0,
             run_samples: None,
             run_end: None,
+            plant_left_without_end: false,
         }
     }
 }
@@ -237,6 +241,12 @@ pub fn accounting_text(accounting: &BTreeMap<String, RobotAccounting>, extra: &s
                 end.states
             );
         }
+        if a.plant_left_without_end && a.run_end.is_none() {
+            let _ = writeln!(
+                out,
+                "{robot}: the plant left without saying where its run ended (killed, or cut off): the tail counted in its gaps may never have run"
+            );
+        }
         if a.refused_signals > 0 {
             let _ = writeln!(
                 out,
@@ -321,9 +331,13 @@ mod tests {
             text.contains("arm1: run interrupted after 3000 of 10000 samples (3001 states): its unrun tail is not counted"),
             "{text}"
         );
-        // Without the plant's word, the described run's tail is missing.
+        // Without the plant's word, the described run's tail is missing; a plant that left
+        // without it is said to have left so.
+        without.plant_left_without_end = true;
         without.close(true);
         assert_eq!(without.state.gaps, 1 + 6_999);
+        let text = accounting_text(&BTreeMap::from([("arm1".to_owned(), without)]), "");
+        assert!(text.contains("arm1: the plant left without saying where its run ended"), "{text}");
     }
 
     #[test]

@@ -243,6 +243,14 @@ impl Recorder {
         }
     }
 
+    /// The plant of `robot` left (its liveliness token went away): if it has not said where its
+    /// run ended, the accounting says that its tail may never have run.
+    pub fn plant_left(&mut self, robot: &str) {
+        if let Some(log) = self.robots.get_mut(robot) {
+            log.accounting.plant_left_without_end |= log.accounting.run_end.is_none();
+        }
+    }
+
     /// A new run of `robot` goes on in the recording `next`: here, `robot`'s run was cut short
     /// ([`run_cut_short`](Self::run_cut_short)); every other robot whose run has not ended
     /// goes on in `next`, so its plant streams end here at the highest sample recorded (their
