@@ -167,9 +167,15 @@ fn finish(
 pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
     let slidewire_sweep::SweepRun { cells: results, report: mut sweep, scenario, params } =
         slidewire_sweep::run_sweep(opts)?;
+    let mut interrupted = false;
     if opts.realtime {
-        sweep.realtime =
+        let phase =
             slidewire_sweep::realtime_run::run_realtime_cells(&results, &scenario, &params)?;
+        // Each real cell: its real run and its two lockstep predictions.
+        sweep.runs += 3 * phase.cells.len() as u64;
+        sweep.wall_time_s += phase.wall_time_s;
+        sweep.realtime = phase.cells;
+        interrupted = phase.interrupted;
     }
     println!(
         "{} cells and {} margin searches: {} runs of {} samples in {:.1} s\n",
@@ -188,7 +194,8 @@ pub fn sweep(opts: &SweepOptions) -> anyhow::Result<Report> {
         println!();
         print!("{}", realtime::realtime_table(&sweep.realtime, scenario.plant.control_period_s));
     }
-    let out = Report::of_sweep(&results, sweep, &scenario, params.effective_all(&opts.laws));
+    let mut out = Report::of_sweep(&results, sweep, &scenario, params.effective_all(&opts.laws));
+    out.interrupted = interrupted;
     if let Some(path) = &opts.json {
         out.write_json(path).with_context(|| format!("writing --json {}", path.display()))?;
         println!("wrote {}", path.display());

@@ -380,3 +380,54 @@ fn real_time_cells_run_through_the_link_beside_their_lockstep_predictions() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A signal during `--realtime`'s real cells stops them and keeps everything else: the grid's
+/// lockstep cells are printed and written, the cell it cut short is left out (it said nothing
+/// of the cell), and the report says `interrupted` (before, the cut-short run's delays were
+/// replayed over the whole run, which failed with an error about `--duration`, and the whole
+/// sweep was lost).
+#[test]
+fn a_signal_during_the_real_cells_keeps_the_lockstep_sweep() {
+    let dir = common::temp_dir("sweep-realtime-signal");
+    let (json, log) = (dir.join("sweep.json"), dir.join("sweep.log"));
+    let json_arg = json.to_str().unwrap().to_owned();
+    let mut sweep = common::Agent::spawn_logging(
+        &[
+            "sweep",
+            "--controllers",
+            "anfsmc",
+            "--delays",
+            "0,5ms",
+            "--no-margins",
+            "--realtime",
+            "--duration",
+            "10",
+            "--json",
+            &json_arg,
+        ],
+        "info",
+        Some(&log),
+    );
+    // Readiness by message: the first real cell has started (bounded wait on the log).
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !std::fs::read_to_string(&log).unwrap_or_default().contains("real-time cell 1/2") {
+        assert!(std::time::Instant::now() < deadline, "no real cell started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    sweep.interrupt();
+    assert!(
+        sweep.wait(std::time::Duration::from_secs(60)),
+        "{}",
+        std::fs::read_to_string(&log).unwrap()
+    );
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["interrupted"], true);
+    assert_eq!(v["error"], serde_json::Value::Null);
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2, "the grid's two lockstep cells");
+    assert!(runs.iter().all(|r| r["cell"]["verdict"] == "bounded"), "{runs:?}");
+    assert!(v["sweep"]["realtime"].as_array().unwrap().len() < 2);
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.contains("real-time cells ran to their end"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

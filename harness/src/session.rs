@@ -47,6 +47,31 @@ pub async fn locators(session: &zenoh::Session) -> Vec<String> {
     session.info().locators().await.iter().map(ToString::to_string).collect()
 }
 
+/// [`shutdown_signal`] with its handlers installed now, not at its first poll: a signal from
+/// this call on is not missed (call it inside a tokio runtime).
+pub fn shutdown_signal_armed() -> impl std::future::Future<Output = ()> {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{SignalKind, signal};
+        let armed = (signal(SignalKind::interrupt()), signal(SignalKind::terminate()));
+        async move {
+            match armed {
+                (Ok(mut int), Ok(mut term)) => {
+                    tokio::select! {
+                        _ = int.recv() => {}
+                        _ = term.recv() => {}
+                    }
+                }
+                _ => shutdown_signal().await,
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        shutdown_signal()
+    }
+}
+
 /// Resolves when SIGINT or SIGTERM arrives.
 pub async fn shutdown_signal() {
     let ctrl_c = tokio::signal::ctrl_c();

@@ -6,7 +6,7 @@ use tracing::info;
 
 use crate::config::{DEFAULT_BACKLOG_BYTES, Direction, LinkConfig, LinkError, Rate, Stall};
 use crate::handle::spawn;
-use crate::parse::{parse_endpoint, parse_rate, parse_stall, parse_time};
+use crate::parse::{parse_endpoint, parse_rate, parse_spin, parse_stall, parse_time};
 use crate::stats::LinkStats;
 
 /// `--spin`'s default as written on the command line: [`DEFAULT_SPIN`] (a test checks).
@@ -71,8 +71,8 @@ pub struct LinkArgs {
           value_parser = clap::value_parser!(u32).range(64..=4_194_303))]
     backlog_kib: u32,
     /// How long before each release the link spins instead of sleeping: precision for CPU (one
-    /// core busy for this long per chunk and direction); 0 sleeps only.
-    #[arg(long, value_name = "TIME", default_value = SPIN_DEFAULT_TEXT, value_parser = parse_time)]
+    /// core busy for this long per chunk and direction); 0 sleeps only, at most 10ms.
+    #[arg(long, value_name = "TIME", default_value = SPIN_DEFAULT_TEXT, value_parser = parse_spin)]
     spin: Duration,
     /// Log the counters this often (0: only at the end).
     #[arg(long, value_name = "TIME", default_value = "10s", value_parser = parse_time)]
@@ -114,11 +114,19 @@ pub async fn run(
     info!("down: {}", config.down);
     let upstream = config.upstream.clone();
     let link = spawn(config).await?;
-    println!("link listening on tcp/{}", link.local_addr());
-    info!("relaying to tcp/{upstream}; SIGINT or SIGTERM stops it");
     let signal = shutdown;
     tokio::pin!(signal);
-    if args.stats_every.is_zero() {
+    // Polled once before the line that says the link is ready: its signal handlers are then
+    // installed (a script that sends SIGTERM on that line killed the link with the default
+    // action, without its counters).
+    let stopped =
+        std::future::poll_fn(|cx| std::task::Poll::Ready(signal.as_mut().poll(cx).is_ready()))
+            .await;
+    println!("link listening on tcp/{}", link.local_addr());
+    info!("relaying to tcp/{upstream}; SIGINT or SIGTERM stops it");
+    if stopped {
+        // Signalled before it was ready: stop at once.
+    } else if args.stats_every.is_zero() {
         signal.await;
     } else {
         let mut every = tokio::time::interval(args.stats_every);

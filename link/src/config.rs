@@ -15,6 +15,10 @@ pub const READ_CHUNK_BYTES: usize = 64 * 1024;
 /// core instead of 11 %.
 pub const DEFAULT_SPIN: Duration = Duration::from_micros(100);
 
+/// The longest [`LinkConfig::spin`]: 10 ms (a spin keeps a core busy; beyond a timer's
+/// precision it buys nothing).
+pub const MAX_SPIN: Duration = Duration::from_millis(10);
+
 /// Default [`LinkConfig::backlog_bytes`]: 4 MiB per direction.
 pub const DEFAULT_BACKLOG_BYTES: usize = 4 * 1024 * 1024;
 

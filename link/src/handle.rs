@@ -4,9 +4,10 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
-use crate::config::{LinkConfig, LinkError, READ_CHUNK_BYTES};
+use crate::config::{LinkConfig, LinkError, MAX_SPIN, READ_CHUNK_BYTES};
 use crate::relay;
 use crate::stats::{Counters, LinkStats};
+use slidewire_protocol::inject::MAX_SPAN;
 
 /// A running link; dropping it (or [`shutdown`](Self::shutdown)) closes the listener and every
 /// connection.
@@ -55,6 +56,11 @@ impl Drop for LinkHandle {
 
 /// Binds `config.listen` and relays every connection it accepts to `config.upstream`, on the
 /// current tokio runtime, until the handle is shut down or dropped.
+///
+/// Refuses (as the CLI's parsers do) a stall probability outside `[0, 1]`, a delay, jitter or
+/// stall longer than [`MAX_SPAN`] (an hour: longer ones overflowed the schedule's arithmetic
+/// and panicked a direction's thread), a spin longer than [`MAX_SPIN`], and a backlog outside
+/// its bounds.
 pub async fn spawn(config: LinkConfig) -> Result<LinkHandle, LinkError> {
     for (name, d) in [("up", &config.up), ("down", &config.down)] {
         if !(0.0..=1.0).contains(&d.stall.probability) {
@@ -63,6 +69,21 @@ pub async fn spawn(config: LinkConfig) -> Result<LinkHandle, LinkError> {
                 d.stall.probability
             )));
         }
+        for (what, span) in
+            [("delay", d.delay), ("jitter", d.jitter), ("stall duration", d.stall.duration)]
+        {
+            if span > MAX_SPAN {
+                return Err(LinkError::Config(format!(
+                    "{name}: {what} of {span:?} is longer than the {MAX_SPAN:?} a link may hold"
+                )));
+            }
+        }
+    }
+    if config.spin > MAX_SPIN {
+        return Err(LinkError::Config(format!(
+            "a spin of {:?} before each release: give at most {MAX_SPIN:?} (it keeps a core busy)",
+            config.spin
+        )));
     }
     if config.backlog_bytes < READ_CHUNK_BYTES || u32::try_from(config.backlog_bytes).is_err() {
         return Err(LinkError::Config(format!(

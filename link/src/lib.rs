@@ -72,9 +72,9 @@ mod stats;
 
 pub use command::{LinkArgs, run};
 pub use config::{
-    DEFAULT_BACKLOG_BYTES, DEFAULT_SPIN, Direction, LinkConfig, LinkError, READ_CHUNK_BYTES, Rate,
-    Stall,
+    DEFAULT_BACKLOG_BYTES, DEFAULT_SPIN, Direction, LinkConfig, LinkError, MAX_SPIN,
+    READ_CHUNK_BYTES, Rate, Stall,
 };
 pub use handle::{LinkHandle, spawn};
-pub use parse::{parse_endpoint, parse_rate, parse_stall, parse_time};
+pub use parse::{parse_endpoint, parse_rate, parse_spin, parse_stall, parse_time};
 pub use stats::{DirectionStats, Lateness, LinkStats};

@@ -80,6 +80,16 @@ pub fn parse_stall(text: &str) -> Result<Stall, String> {
     Ok(Stall { probability, duration })
 }
 
+/// `--spin`: a time (as [`parse_time`]) of at most [`MAX_SPIN`](crate::config::MAX_SPIN).
+pub fn parse_spin(text: &str) -> Result<std::time::Duration, String> {
+    let spin = parse_time(text)?;
+    let most = crate::config::MAX_SPIN;
+    if spin > most {
+        return Err(format!("`{text}`: give at most {most:?} (a spin keeps a core busy)"));
+    }
+    Ok(spin)
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -87,6 +97,12 @@ mod tests {
     use std::time::Duration;
 
     use super::*;
+
+    #[test]
+    fn a_spin_is_at_most_ten_milliseconds() {
+        assert_eq!(parse_spin("10ms"), Ok(Duration::from_millis(10)));
+        assert!(parse_spin("1s").unwrap_err().contains("at most 10ms"));
+    }
 
     #[test]
     fn endpoints() {

@@ -40,12 +40,14 @@ struct Open {
 }
 
 impl Open {
+    /// Sets `closing` and closes every socket registered; a connection registering its
+    /// sockets after this finds `closing` set under the same lock and does not start (see
+    /// [`connection`]), so none is left open.
     fn shutdown_all(&self) {
+        let sockets = self.sockets.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         self.closing.store(true, Ordering::Relaxed);
-        if let Ok(sockets) = self.sockets.lock() {
-            for (_, s) in sockets.iter() {
-                let _ = s.shutdown(Shutdown::Both);
-            }
+        for (_, s) in sockets.iter() {
+            let _ = s.shutdown(Shutdown::Both);
         }
     }
 
@@ -155,12 +157,22 @@ fn connection(
     }
     let clones = (|| {
         let mut sockets = open.sockets.lock().map_err(|_| io::Error::other("poisoned"))?;
+        // The link stopped while this connection was connecting upstream: its sockets would
+        // miss the shutdown (and an ideal direction has no other stop).
+        if open.closing.load(Ordering::Relaxed) {
+            return Err(io::Error::new(io::ErrorKind::Interrupted, "the link is closing"));
+        }
         sockets.push((index, downstream.try_clone()?));
         sockets.push((index, upstream.try_clone()?));
         Ok::<_, io::Error>((downstream.try_clone()?, upstream.try_clone()?))
     })();
     let (down_write, up_write) = match clones {
         Ok(c) => c,
+        Err(e) if e.kind() == io::ErrorKind::Interrupted => {
+            info!("connection {index} from {peer} not relayed: {e}");
+            open.forget(index);
+            return;
+        }
         Err(e) => {
             warn!("connection {index}: cannot share its sockets between threads: {e}");
             open.forget(index);
@@ -172,7 +184,11 @@ fn connection(
     let origin = Instant::now();
     let failed = AtomicBool::new(false);
     let stop = Stop { link: &open.closing, connection: &failed };
-    let close_all = || {
+    // Why the connection closed: the first direction to fail (the other then ends with "the
+    // link is closing", which is not why).
+    let first_error: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    let close_all = |why: &io::Error| {
+        let _ = first_error.set(format!("{why}"));
         failed.store(true, Ordering::Relaxed);
         let _ = downstream.shutdown(Shutdown::Both);
         let _ = upstream.shutdown(Shutdown::Both);
@@ -194,8 +210,8 @@ fn connection(
                 .spawn_scoped(scope, move || {
                     let release = format!("link-{index}-{name}-release");
                     let r = pipe(from, to, schedule, config, origin, c, release, stop);
-                    if r.is_err() {
-                        close_all();
+                    if let Err(e) = &r {
+                        close_all(e);
                     }
                     r
                 });
@@ -206,7 +222,7 @@ fn connection(
             .map(|h| match h {
                 Ok(h) => h.join().unwrap_or_else(|_| Err(io::Error::other("its thread panicked"))),
                 Err(e) => {
-                    close_all();
+                    close_all(&e);
                     Err(e)
                 }
             })
@@ -214,7 +230,11 @@ fn connection(
     });
     counters.open.fetch_sub(1, Ordering::Relaxed);
     open.forget(index);
-    match results.into_iter().find_map(Result::err) {
+    let why = first_error
+        .get()
+        .cloned()
+        .or_else(|| results.into_iter().find_map(Result::err).map(|e| e.to_string()));
+    match why {
         None => info!("connection {index} closed"),
         Some(e) => info!("connection {index} closed: {e}"),
     }
@@ -437,10 +457,10 @@ pub(crate) fn wait_until(due: Instant, spin: Duration, stopped: &dyn Fn() -> boo
         let Some(left) = due.checked_duration_since(now).filter(|l| !l.is_zero()) else {
             return true;
         };
+        if stopped() {
+            return false;
+        }
         if left > spin {
-            if stopped() {
-                return false;
-            }
             std::thread::sleep((left - spin).min(STOP_POLL));
         } else {
             std::hint::spin_loop();

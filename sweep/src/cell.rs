@@ -12,8 +12,9 @@ use slidewire_sim::offline::{CommandPath, LoopSample};
 use slidewire_sim::scenario::Scenario;
 use slidewire_sim::studies::{RunReport, RunSpec, StudyError, run_offline_with};
 
-/// Where a cell runs. Only in-process lockstep for now; a `--realtime` sweep through
-/// `slidewire link` would add a variant here (and keep the cell's keys).
+/// Where a grid cell runs: in-process lockstep (every cell of the grid and every probe). The
+/// real runs of `--realtime` are not grid cells: they are reported apart, in `sweep.realtime`
+/// ([`crate::realtime::RealtimeCell`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 #[non_exhaustive]

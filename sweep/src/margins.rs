@@ -182,6 +182,7 @@ impl MarginTask {
         let (search, note) = if self.kind == MarginKind::Jitter {
             // Undefined when not bounded at L itself.
             let at_l = known.iter().find(|(x, _)| *x == 0).map(|(_, b)| *b);
+            let probed = at_l.is_none();
             if at_l.unwrap_or_else(|| bounded(0)) {
                 (largest_holding(limit, &known, &mut bounded), None)
             } else {
@@ -191,8 +192,11 @@ impl MarginTask {
                         value: None,
                         limit,
                         at_limit: false,
-                        probes: vec![(0, false)],
-                        violations: Vec::new(),
+                        // Only a probe the search made (the grid may have told it).
+                        probes: if probed { vec![(0, false)] } else { Vec::new() },
+                        // As for any search that fails at 0: every known bounded fact
+                        // contradicts monotonicity.
+                        violations: known.iter().copied().filter(|(_, holds)| *holds).collect(),
                         checked: known.len(),
                     },
                     Some(note),

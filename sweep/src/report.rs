@@ -16,7 +16,7 @@
 //!               "initial", "arm", "nominal" (null: none), "disturbance", "reference";
 //!               "samples": N, "parameters": {every law's effective parameters} | null},
 //!  "runs": [{"name": "anfsmc", "controller": "anfsmc" | null, "saturation": 50.0 | null,
-//!            "samples": N, "iae": [j1, j2], "eci": [j1, j2], "aice": [j1, j2],
+//!            "plant": "arm", "samples": N, "iae": [j1, j2], "eci": [j1, j2], "aice": [j1, j2],
 //!            "settling_time": [j1 | null, j2 | null], "settling_tolerance_rad": 0.001,
 //!            "max_abs_e_after_1s": [j1 | null, j2 | null], "max_abs_e_after_2s": [..],
 //!            "max_abs_tau": [j1, j2],
@@ -28,14 +28,21 @@
 //!                     "bounded": bool, "verdict": "bounded" | "outside_bound" | "diverged"
 //!                     | "plant_failed", "max_error_rad", "at_s", "message"} | null}],
 //!  "network": {the plant's figures: "mode", "rtt_us", ...} | null,
-//!  "recording": {"output", "bytes", "accounting", "queue_drops", "malformed"} | null,
+//!  "robots": [{"robot", "run": i | null, "network": {...} | null, "error": null | "why"}]
+//!            | null,
+//!  "recording": {"output", "bytes", "accounting", "queue_drops", "queue_event_drops",
+//!                "malformed"} | null,
 //!  "sweep": {"criterion": {"text", "bound_rad", "window_s", "diverged_rad"}, "backend",
 //!            "period_s", "seeds", "jitter_at_samples", "miss_window", "limits",
 //!            "delay_trace", "runs", "wall_time_s",
 //!            "margins": [{"name", "controller", "saturation",
 //!                         "delay" | "jitter" | "misses": {"kind", "value": n | null, "limit",
 //!                             "at_limit", "probes", "violations", "checked", "runs",
-//!                             "note"}}]} | null,
+//!                             "note"}}],
+//!            "realtime": [{"name", "delay_samples", "jitter_samples",
+//!                          "measured": {"min", "p50", "p99"}, "real", "lockstep_at_median",
+//!                          "replay" (each {"iae", "verdict", ...}),
+//!                          "controller_states_missed"}]} | null,
 //!  "interrupted": false,
 //!  "error": null | "why the run failed"}
 //! ```
@@ -50,15 +57,18 @@
 //!   (`final_b_hat`, `final_zeta`) stay with the controller, so they are `null` there.
 //! - `network`: `null` offline; the plant's figures for `plant` and `demo`, the demo adding
 //!   `offline_bit_identical`, `controller_states_received` and `controller_states_rejected`.
+//! - `robots`: a plant serving several robots (`plant --robots`), else `null`.
 //! - `recording`: the dashboard's recording of a `demo`, else `null`.
 //! - `runs[].cell`: `sweep` only (one entry per grid cell; its metrics cover the samples run,
 //!   fewer than `scenario.samples` for a cell cut short by divergence): the perturbation, in
 //!   control samples, and the criterion's verdict; `null` for every other command.
 //! - `sweep`: `sweep` only: the criterion, the search settings and the margins per
 //!   controller, values in control samples (`value: null`: not bounded even at 0; `at_limit`:
-//!   still bounded at `limit`, the margin is `≥ limit`); `null` for every other command.
-//! - `interrupted`: the run was stopped early by SIGINT/SIGTERM (networked runs); `false`
-//!   offline.
+//!   still bounded at `limit`, the margin is `≥ limit`), and `realtime`: the cells run for
+//!   real (`--realtime`, else `[]`; a signal leaves out the cell it cut short and the ones after
+//!   it, and sets `interrupted`); `null` for every other command.
+//! - `interrupted`: the run was stopped early by SIGINT/SIGTERM (networked runs and the real
+//!   cells of `sweep --realtime`); `false` offline.
 //! - `error`: `null`, or why the run failed: a `plant` whose run fails (its controller gone,
 //!   no command applied in a real-time run, a zenoh error, a panic) still writes its report,
 //!   every figure up to its last sample (`runs` is empty if no sample ran, `network` `null` if

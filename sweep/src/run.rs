@@ -116,9 +116,10 @@ pub struct SweepReport {
     pub delay_trace: Option<String>,
     /// Per controller (empty without margins).
     pub margins: Vec<ControllerMargins>,
-    /// Runs made (grid cells and probes).
+    /// Runs made (grid cells and probes; with `--realtime`, three per real cell: its real run
+    /// and its two lockstep predictions).
     pub runs: u64,
-    /// Wall time, s.
+    /// Wall time, s (with `--realtime`, the real-time phase's included).
     pub wall_time_s: f64,
     /// `--realtime`: the cells run for real and their lockstep predictions (else empty).
     pub realtime: Vec<realtime::RealtimeCell>,
@@ -157,10 +158,18 @@ pub struct SweepRun {
 pub fn run_sweep(opts: &SweepOptions) -> anyhow::Result<SweepRun> {
     let params = load_params(opts.params.as_deref(), &opts.laws)?;
     let scenario = load_scenario(opts.scenario.as_deref(), opts.duration_s)?;
-    anyhow::ensure!(
-        scenario.duration_s > WINDOW_S,
-        "the criterion judges the last {WINDOW_S} s of a run: --duration must be longer"
-    );
+    if scenario.duration_s <= WINDOW_S {
+        let given = match (opts.duration_s, &opts.scenario) {
+            (Some(d), _) => format!("--duration {d}"),
+            (None, Some(file)) => {
+                format!("duration_s = {} of {}", scenario.duration_s, file.display())
+            }
+            (None, None) => format!("the scenario's {} s", scenario.duration_s),
+        };
+        anyhow::bail!(
+            "the criterion judges the last {WINDOW_S} s of a run: {given} must be longer (give a longer --duration)"
+        );
+    }
     anyhow::ensure!(opts.seeds >= 1, "--seeds must be at least 1");
     anyhow::ensure!(!opts.controllers.is_empty(), "--controllers is empty");
     let period_s = scenario.plant.control_period_s;
