@@ -133,7 +133,19 @@ class _Law:
     def __init__(self, law: Any):
         self.object = law
         self.name = str(getattr(law, "name", type(law).__name__.lower()))
-        self.signal_names = [str(n) for n in getattr(law, "signal_names", ())]
+        # The plant names its run (and its report's controller) by it, and believes only a
+        # name it could be: one of our own would pass the law off as the paper's.
+        if not _core.is_signal_name(self.name):
+            raise AgentError("the law's name %r: give it a `name` of 1-32 letters, digits, `_` "
+                             "or `-` (the plant names its run by it)" % self.name)
+        if self.name in dict(_core.laws()):
+            raise AgentError("the law's name %r is one of slidewire's own laws: give yours a "
+                             "`name` of its own" % self.name)
+        names = getattr(law, "signal_names", ())
+        if isinstance(names, (str, bytes)):
+            raise AgentError("%s.signal_names is %r: give a list of names, e.g. [%r]"
+                             % (self.name, names, names))
+        self.signal_names = [str(n) for n in names]
         if len(self.signal_names) > MAX_SIGNALS:
             raise AgentError("%s.signal_names has %d names: at most %d"
                              % (self.name, len(self.signal_names), MAX_SIGNALS))
@@ -182,12 +194,15 @@ class Outgoing:
     command never waits for its telemetry's encoding (the Rust agent hands telemetry to a
     thread of its own for the same reason)."""
 
-    __slots__ = ("key", "_payload", "_make", "_seal")
+    __slots__ = ("key", "k", "_payload", "_make", "_seal")
 
     def __init__(self, key: str, payload: Optional[bytes] = None, *,
                  make: Optional[Callable[[], bytes]] = None,
-                 seal: Optional[Callable[[bytes], Optional[bytes]]] = None):
+                 seal: Optional[Callable[[bytes], Optional[bytes]]] = None,
+                 k: Optional[int] = None):
         self.key, self._payload, self._make, self._seal = key, payload, make, seal
+        # The sample it answers or describes: the report's last_*_k once it is published.
+        self.k = k
 
     @property
     def payload(self) -> bytes:
@@ -221,7 +236,10 @@ class Counts:
     states_rejected: int = 0
     commands_sent: int = 0
     telemetry_sent: int = 0
-    telemetry_dropped: int = 0
+    # Telemetry not sent because a law's signal was not finite (the dashboard would refuse it).
+    telemetry_suppressed: int = 0
+    # Telemetry zenoh refused to publish (the Rust agent's telemetry `failed`).
+    telemetry_failed: int = 0
     publish_failures: int = 0
     missed_before: int = field(default=0, repr=False)
 
@@ -441,11 +459,10 @@ class Responder:
             }
             out.append(Outgoing(
                 "controller_telemetry", make=lambda: wire.encode("ControllerTelemetry", t),
-                seal=lambda p: self._tag("controller_telemetry", p)))
-            self.counts.last_telemetry_k = s["k"]
+                seal=lambda p: self._tag("controller_telemetry", p), k=s["k"]))
         elif self.telemetry:
             # A non-finite signal: the dashboard would refuse the whole message.
-            self.counts.telemetry_dropped += 1
+            self.counts.telemetry_suppressed += 1
         return out
 
     def _command(self, answers: dict, tau, recv_ns: int) -> dict:
@@ -463,8 +480,7 @@ class Responder:
     def _send(self, cmd: dict) -> Outgoing:
         cmd["send_time_ns"] = self.clock()
         payload = wire.encode("Command", cmd)
-        self.counts.last_command_k = cmd["k"]
-        return Outgoing("cmd", payload, seal=lambda p: self._tag("cmd", p))
+        return Outgoing("cmd", payload, seal=lambda p: self._tag("cmd", p), k=cmd["k"])
 
     def _resend_last(self, again: Optional[dict], recv_ns: int = 0) -> list[Outgoing]:
         """The command of the last state again, if active. ``again``: the state republished (the
@@ -550,7 +566,8 @@ class Responder:
             "last_command_k": c.last_command_k, "last_telemetry_k": c.last_telemetry_k,
             "states_received": c.states_received, "states_rejected": c.states_rejected,
             "commands_sent": c.commands_sent, "telemetry_sent": c.telemetry_sent,
-            "telemetry_dropped": c.telemetry_dropped, "publish_failures": c.publish_failures,
+            "telemetry_suppressed": c.telemetry_suppressed,
+            "telemetry_failed": c.telemetry_failed, "publish_failures": c.publish_failures,
             "role": self.role,
         }
 
@@ -607,6 +624,8 @@ class ControllerAgent:
         except ValueError as e:
             raise AgentError(str(e)) from None
         self.stop = threading.Event()
+        # A signal (Ctrl-C) ended the run: its counts are still logged and returned.
+        self.interrupted = False
         self._failure: Optional[BaseException] = None
         self._lock = threading.Lock()
         self.responder: Optional[Responder] = None
@@ -644,12 +663,15 @@ class ControllerAgent:
                         log.warning("robot %s: %d command publish(es) failed so far: %s",
                                     self.robot, counts.publish_failures, e)
                 else:
-                    counts.telemetry_dropped += 1
+                    counts.telemetry_failed += 1
                 continue
+            # As the Rust agent's: the last sample of each stream that went out.
             if command:
                 counts.commands_sent += 1
+                counts.last_command_k = o.k
             else:
                 counts.telemetry_sent += 1
+                counts.last_telemetry_k = o.k
 
     def _fetch_plan(self, session) -> Optional[Any]:
         """The plant's run description, checked (and authenticated, with a key); ``None``
@@ -780,7 +802,12 @@ class ControllerAgent:
             keys["alive_plant"], lambda s: events.put(s.kind == zenoh.SampleKind.PUT),
             history=True)
         log.info("robot %s: controller answering", self.robot)
-        self._watch(session, events)
+        try:
+            self._watch(session, events)
+        except KeyboardInterrupt:
+            self.stop.set()
+            self.interrupted = True
+            log.info("robot %s: interrupted", self.robot)
         _states.undeclare()
         with self._lock:
             self.responder.states.close()
@@ -947,13 +974,20 @@ def main(argv: Optional[list[str]] = None) -> int:
             agent.stop.set()
             log.info("interrupted")
             return 130
+        except Exception as e:
+            if e is not agent._failure:
+                raise
+            # The law's own error: its traceback is what the user needs.
+            log.error("the law %s raised %s; the controller stopped", agent.law.name,
+                      type(e).__name__, exc_info=e)
+            return 1
     except (AgentError, ValueError) as e:
         log.error("%s", e)
         return 1
-    except Exception:  # the law's own: its traceback is what the user needs
-        log.exception("the law raised; the controller stopped")
+    except Exception:
+        log.exception("the controller stopped on an unexpected error")
         return 1
-    return 0
+    return 130 if agent.interrupted else 0
 
 
 if __name__ == "__main__":

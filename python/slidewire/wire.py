@@ -22,6 +22,7 @@ Usage as a tool: ``python3 -m slidewire.wire FILE...`` (or ``python3 wire.py FIL
 import hashlib
 import hmac  # compare_digest: constant-time comparison of tags
 import json
+import math
 import struct
 import sys
 
@@ -257,7 +258,15 @@ def max_len(kind_byte):
 
 def decode(payload, expected=None):
     """Returns (kind name, message dict); raises DecodeError on anything a slidewire agent
-    refuses, in the order PROTOCOL.md gives. ``expected``: the kind the key carries."""
+    refuses, in the order PROTOCOL.md gives. ``expected``: the kind the key carries, or the
+    kinds (a tuple: ``…/telemetry/plant`` carries "PlantTelemetry" and "RunEnd"); a name that
+    is no kind is a ValueError (a caller's mistake, not a refusal)."""
+    if expected is not None:
+        expected = (expected,) if isinstance(expected, str) else tuple(expected)
+        unknown = [e for e in expected if e not in KIND_BYTES]
+        if unknown:
+            raise ValueError("expected=%r: no such message kind (the kinds: %s)"
+                             % (unknown, ", ".join(KIND_BYTES)))
     payload = bytes(payload)
     if len(payload) < HEADER_LEN:
         raise DecodeError("too_short", "%d bytes, the envelope alone is %d" % (len(payload), HEADER_LEN))
@@ -269,8 +278,8 @@ def decode(payload, expected=None):
     if payload[3] not in SCHEMAS:
         raise DecodeError("unknown_kind", "kind %d" % payload[3])
     name, schema = SCHEMAS[payload[3]]
-    if expected is not None and name != expected:
-        raise DecodeError("wrong_kind", "expected %s, got %s" % (expected, name))
+    if expected is not None and name not in expected:
+        raise DecodeError("wrong_kind", "expected %s, got %s" % (" or ".join(expected), name))
     if len(payload) > max_len(payload[3]):
         raise DecodeError("too_long", "%d bytes, at most %d" % (len(payload), max_len(payload[3])))
     r = Reader(payload[HEADER_LEN:])
@@ -329,5 +338,20 @@ def main(paths):
     return out
 
 
+def _json_safe(value):
+    """``value`` with every non-finite float written as a string ("NaN", "inf", "-inf"):
+    every f64 bit pattern decodes, and JSON has no such numbers."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value).replace("nan", "NaN")
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    return value
+
+
 if __name__ == "__main__":
-    print(json.dumps(main(sys.argv[1:])))
+    results = main(sys.argv[1:])
+    print(json.dumps(_json_safe(results), allow_nan=False))
+    # Non-zero when any file was refused.
+    sys.exit(1 if any("error" in r for r in results) else 0)

@@ -49,14 +49,9 @@ pub(crate) struct RunPlan {
     scenario_toml: String,
 }
 
-#[pymethods]
 impl RunPlan {
-    /// The run of `payload`, an encoded `RunInfo` the plant of `robot` answered (authenticated
-    /// by the caller where the robot has a key). Raises `ValueError` with the reason when it is
-    /// not a plausible plant run description, [`UnservableScenario`] (a `ValueError`) when its
-    /// scenario cannot be run.
-    #[new]
-    fn new(payload: &[u8], robot: &str) -> PyResult<Self> {
+    /// [`RunPlan::new`]'s work, without Python.
+    fn build(payload: &[u8], robot: &str) -> PyResult<Self> {
         let refuse = |why: String| PyValueError::new_err(why);
         let info: RunInfo = decode(payload).map_err(|e| refuse(format!("run description: {e}")))?;
         check_run_info(&info, robot, AgentKind::Plant)
@@ -86,6 +81,21 @@ impl RunPlan {
             scenario_toml: scenario.to_toml_string(),
             reference: scenario.reference,
         })
+    }
+}
+
+#[pymethods]
+impl RunPlan {
+    /// The run of `payload`, an encoded `RunInfo` the plant of `robot` answered (authenticated
+    /// by the caller where the robot has a key). Raises `ValueError` with the reason when it is
+    /// not a plausible plant run description, [`UnservableScenario`] (a `ValueError`) when its
+    /// scenario cannot be run.
+    ///
+    /// Decoding, checking and parsing (up to 16 MiB of scenario) run without the GIL, so the
+    /// agent's other threads (its state callback) go on answering meanwhile.
+    #[new]
+    fn new(py: Python<'_>, payload: &[u8], robot: &str) -> PyResult<Self> {
+        py.detach(|| Self::build(payload, robot))
     }
 
     /// The reference at `t_s`: `(q_d, qd_dot, qd_ddot)`, pairs of floats (what the offline

@@ -229,6 +229,16 @@ fn resolve_law(
             signal_names.len()
         )));
     }
+    // As the agent and the recording check them (`Run.signals` is keyed by name: a repeated
+    // one lost a column without a word, and a recording refused them all).
+    let distinct: std::collections::BTreeSet<&String> = signal_names.iter().collect();
+    let bad: Vec<&String> = signal_names.iter().filter(|n| !agent::is_signal_name(n)).collect();
+    if !bad.is_empty() || distinct.len() != signal_names.len() {
+        return Err(PyValueError::new_err(format!(
+            "{name}.signal_names {:?}: give at most {MAX_SIGNALS} distinct names of 1-32 letters, digits, `_` or `-`",
+            if bad.is_empty() { signal_names.iter().collect() } else { bad }
+        )));
+    }
     let spec = PyLawSpec {
         name: name.clone(),
         object: law.clone().unbind(),

@@ -225,12 +225,55 @@ def test_a_laws_signals_are_checked_as_the_dashboard_checks_them():
     # A non-finite value: the command goes out, the telemetry (which would be refused) does not.
     r = responder(Signals([1.0, float("nan")]))
     assert [o.key for o in r.on_state(state(0), None, 0)] == ["cmd"]
-    assert r.counts.telemetry_dropped == 1
+    assert r.counts.telemetry_suppressed == 1
     for names in (["a b"], ["x" * 33], ["same", "same"], [""]):
         law = Signals([0.0] * len(names))
         law.signal_names = names
         with pytest.raises(Exception, match="signal_names"):
             responder(law)
+
+
+def test_a_laws_name_is_one_the_plant_believes_and_not_one_of_ours():
+    for name in ("PD gravity", "pd.v2", "", "x" * 33):
+        law = Signals([0.0, 0.0])
+        law.name = name
+        with pytest.raises(Exception, match="the law's name"):
+            responder(law)
+    law = Signals([0.0, 0.0])
+    law.name = "anfsmc"
+    with pytest.raises(Exception, match="one of slidewire's own laws"):
+        responder(law)
+    law = Signals([0.0])
+    law.signal_names = "gain"
+    with pytest.raises(Exception, match="give a list of names"):
+        responder(law)
+
+
+class Publisher:
+    """A zenoh publisher stand-in that fails when told to."""
+
+    def __init__(self, fails=False):
+        self.fails, self.put_count = fails, 0
+
+    def put(self, payload, attachment=None):
+        if self.fails:
+            raise RuntimeError("refused")
+        self.put_count += 1
+
+
+def test_the_last_k_of_each_stream_is_the_last_one_published():
+    agent = ControllerAgent(Signals([1.0, 2.0]))
+    agent.responder = responder(Signals([1.0, 2.0]))
+    agent._cmd_pub, agent._telemetry_pub = Publisher(fails=True), Publisher(fails=True)
+    agent._publish(agent.responder.on_state(state(0), None, 0))
+    c = agent.responder.counts
+    # Nothing went out: nothing is reported as the last sent.
+    assert (c.last_command_k, c.last_telemetry_k) == (None, None)
+    assert (c.publish_failures, c.telemetry_failed, c.telemetry_suppressed) == (1, 1, 0)
+    agent._cmd_pub, agent._telemetry_pub = Publisher(), Publisher()
+    agent._publish(agent.responder.on_state(state(1), None, 0))
+    assert (c.last_command_k, c.last_telemetry_k) == (1, 1)
+    assert (c.commands_sent, c.telemetry_sent) == (1, 1)
 
 
 def test_a_scenario_the_agent_cannot_serve_is_told_apart_from_an_implausible_description():

@@ -144,6 +144,12 @@ def test_bad_laws_and_arguments_say_what_to_fix():
         slidewire.simulate(TooManySignals())
     with pytest.raises(ValueError, match="built-in law's name"):
         slidewire.simulate(Named())
+    # Signal names as the agent and the recording check them (a repeated one lost a column).
+    for names in (["a", "a"], ["a b"], ["x" * 33]):
+        law = TooManySignals()
+        law.signal_names = names
+        with pytest.raises(ValueError, match="distinct names"):
+            slidewire.simulate(law)
     with pytest.raises(ValueError, match="unknown controller `nope`"):
         slidewire.simulate("nope")
     with pytest.raises(TypeError, match="an object with"):

@@ -59,6 +59,29 @@ class Vectors(unittest.TestCase):
                     wire.decode(bytes.fromhex(v["hex"]), expected=v["expected"])
                 self.assertEqual(caught.exception.reason, v["error"], str(caught.exception))
 
+    def test_the_plant_telemetry_key_carries_its_run_end_too(self):
+        end = next(v for v in VECTORS["valid"] if v["kind"] == "RunEnd")
+        payload = bytes.fromhex(end["hex"])
+        both = ("PlantTelemetry", "RunEnd")
+        self.assertEqual(wire.decode(payload, expected=both)[0], "RunEnd")
+        with self.assertRaises(wire.DecodeError) as caught:
+            wire.decode(payload, expected="PlantTelemetry")
+        self.assertEqual(caught.exception.reason, "wrong_kind")
+        # A kind that does not exist is the caller's mistake, not a refusal of the bytes.
+        with self.assertRaises(ValueError) as caught:
+            wire.decode(payload, expected="State")
+        self.assertNotIsInstance(caught.exception, wire.DecodeError)
+
+    def test_the_tool_writes_json_even_for_non_finite_fields(self):
+        state = next(v for v in VECTORS["valid"] if v["kind"] == "StateSample")
+        msg = dict(state["message"], q_rad=[float("nan"), float("-inf")])
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "state.bin")
+            with open(path, "wb") as f:
+                f.write(wire.encode("StateSample", msg))
+            text = json.dumps(wire._json_safe(wire.main([path])), allow_nan=False)
+        self.assertIn('"q_rad": ["NaN", "-inf"]', text)
+
     def test_the_encoder_refuses_what_no_receiver_decodes(self):
         msg = dict(VECTORS["valid"][0]["message"], robot="a" * 2000)
         with self.assertRaises(ValueError):
