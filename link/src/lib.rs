@@ -41,8 +41,11 @@
 //!   kernel's high-resolution timer (Linux: timer slack 1 ns) and spins the last
 //!   [`LinkConfig::spin`] ([`DEFAULT_SPIN`]) before it, so a chunk leaves at `r_i` plus the
 //!   time of a write (plus scheduling on a loaded machine; `link/benches/link.rs` measures it).
-//!   A release is never early: the configured delay is a strict lower bound. An ideal direction
-//!   has no release thread: its reader writes each chunk as it reads it.
+//!   A release is never early against its chunk's arrival stamp, so the configured delay is a
+//!   lower bound, with one exception: the stamp is the kernel's receive time (wall clock)
+//!   carried over to the monotonic clock, so a step of the wall clock (up to 1 s, beyond which
+//!   a stamp is not believed) between a chunk's arrival and its read moves its release by that
+//!   step. An ideal direction has no release thread: its reader writes each chunk as it reads it.
 //! - **Backlog**: a direction holds at most [`LinkConfig::backlog_bytes`] bytes read and not yet
 //!   written ([`DEFAULT_BACKLOG_BYTES`], 4 MiB, by default); when it is full the link stops
 //!   reading that socket, the kernel's buffers fill and TCP's flow control slows the sender.
