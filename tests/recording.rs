@@ -368,18 +368,21 @@ async fn two_robots_are_recorded_into_one_file_without_mixing() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-/// A run id in a message is a claim: states of made-up runs, forged into the bus while a real
-/// run is recorded, start no new recording. The dashboard holds them, asks the plant, refuses
-/// them when the plant's run description names its own run, counts them and notes each in the
-/// recording's events; the real run is recorded whole into the one file.
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
-    use slidewire_protocol::{StateSample, encode, fresh_id};
-    let dir = temp_dir("rec-forged-run");
-    let rrd = dir.join("forged.rrd");
-    let scenario = Scenario::paper().with_duration(2.0);
-    let robot = format!("forged-run-{}", NEXT.fetch_add(1, Ordering::Relaxed));
-    let prefix = format!("slidewire-forged-{}", std::process::id());
+/// An ANFSMC lockstep pair of `duration_s` on its own robot and prefix (named by `tag`), both
+/// agents waiting for a dashboard; stopped early when `stop` is set.
+struct RecordedPair {
+    dir: std::path::PathBuf,
+    robot: String,
+    prefix: String,
+    keys: Keys,
+    handle: slidewire::harness::pair::PairHandle,
+}
+
+async fn recorded_pair(tag: &str, duration_s: f64, stop: Arc<AtomicBool>) -> RecordedPair {
+    let dir = temp_dir(&format!("rec-{tag}"));
+    let scenario = Scenario::paper().with_duration(duration_s);
+    let robot = format!("{tag}-{}", NEXT.fetch_add(1, Ordering::Relaxed));
+    let prefix = format!("slidewire-{tag}-{}", std::process::id());
     let keys = Keys::new(&prefix, &robot).unwrap();
     let (mut plant, mut controller) = agent_configs(
         &scenario,
@@ -390,7 +393,20 @@ async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
     );
     plant.wait_for_dashboard = true;
     controller.wait_for_dashboard = true;
-    let handle = start_pair(plant, controller, Arc::new(AtomicBool::new(false))).await.unwrap();
+    let handle = start_pair(plant, controller, stop).await.unwrap();
+    RecordedPair { dir, robot, prefix, keys, handle }
+}
+
+/// A run id in a message is a claim: states of made-up runs, forged into the bus while a real
+/// run is recorded, start no new recording. The dashboard holds them, asks the plant, refuses
+/// them when the plant's run description names its own run, counts them and notes each in the
+/// recording's events; the real run is recorded whole into the one file.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
+    use slidewire_protocol::{StateSample, encode, fresh_id};
+    let RecordedPair { dir, robot, prefix, keys, handle } =
+        recorded_pair("forged-run", 2.0, Arc::new(AtomicBool::new(false))).await;
+    let rrd = dir.join("forged.rrd");
     // The forger reads the live states through the plant and is connected to by the dashboard.
     let forger = slidewire::harness::session::open_session(&SessionOptions {
         listen: vec!["tcp/127.0.0.1:0".into()],
@@ -468,23 +484,10 @@ async fn states_of_a_run_the_plant_does_not_confirm_start_no_new_recording() {
 /// gaps), and notes the end in the recording's events.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_run_stopped_early_is_recorded_without_a_missing_tail() {
-    let dir = temp_dir("rec-stopped");
-    let rrd = dir.join("stopped.rrd");
-    let scenario = Scenario::paper().with_duration(10.0);
-    let robot = format!("stopped-{}", NEXT.fetch_add(1, Ordering::Relaxed));
-    let prefix = format!("slidewire-stopped-{}", std::process::id());
-    let keys = Keys::new(&prefix, &robot).unwrap();
-    let (mut plant, mut controller) = agent_configs(
-        &scenario,
-        &keys,
-        ControllerKind::Anfsmc.law(),
-        ParamSet::defaults(),
-        LoopMode::Lockstep,
-    );
-    plant.wait_for_dashboard = true;
-    controller.wait_for_dashboard = true;
     let stop = Arc::new(AtomicBool::new(false));
-    let handle = start_pair(plant, controller, stop.clone()).await.unwrap();
+    let RecordedPair { dir, robot, prefix, keys, handle } =
+        recorded_pair("stopped", 10.0, stop.clone()).await;
+    let rrd = dir.join("stopped.rrd");
     let mut endpoints = handle.plant_endpoints.clone();
     endpoints.extend(handle.controller_endpoints.iter().cloned());
     let dashboard = start_dashboard(

@@ -196,30 +196,8 @@ mod tests {
     use super::*;
 
     fn telemetry(k: u64, watchdog: WatchdogState, stale: u64) -> PlantTelemetry {
-        let mut m = PlantTelemetry {
-            robot: "arm1".into(),
-            run_id: 1,
-            k,
-            t_s: 0.0,
-            tau_cmd_nm: [0.0; 2],
-            tau_applied_nm: [0.0; 2],
-            command_from_k: None,
-            watchdog,
-            rtt_us: None,
-            one_way_state_us: None,
-            one_way_cmd_us: None,
-            clock_offset_us: None,
-            period_lateness_us: None,
-            deadline_misses: 0,
-            late_commands: 0,
-            timeouts: 0,
-            watchdog_trips: 0,
-            rejected: Default::default(),
-            bound_controller: 0,
-            commands_missed: 0,
-            command_queue_drops: 0,
-            rtt_summary: None,
-        };
+        let mut m = super::super::test_messages::plant_telemetry("arm1", k);
+        (m.watchdog, m.command_from_k, m.bound_controller, m.t_s) = (watchdog, None, 0, 0.0);
         m.rejected.stale = stale;
         m
     }

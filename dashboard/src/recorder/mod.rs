@@ -311,26 +311,13 @@ fn now_ns() -> i64 {
     i64::try_from(slidewire_protocol::now_unix_ns()).unwrap_or(i64::MAX)
 }
 
+/// Messages for the recorder's tests.
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use slidewire_protocol::{LoopMode, PlantTelemetry, RejectCounts, StateSample, WatchdogState};
+pub(crate) mod test_messages {
+    use slidewire_protocol::{PlantTelemetry, RejectCounts, WatchdogState};
 
-    fn state(robot: &str, k: u64) -> StateSample {
-        StateSample {
-            robot: robot.into(),
-            run_id: 1,
-            k,
-            t_s: k as f64 * 1e-3,
-            q_rad: [0.1, 0.2],
-            qdot_rad_s: [0.0, 0.0],
-            tau_applied_prev_nm: [0.0, 0.0],
-            bound_controller: 2,
-            send_time_ns: 1,
-        }
-    }
-
-    fn telemetry(robot: &str, k: u64) -> PlantTelemetry {
+    /// Plant telemetry of `robot`'s run 1 at `k`: a command applied, nothing counted.
+    pub(crate) fn plant_telemetry(robot: &str, k: u64) -> PlantTelemetry {
         PlantTelemetry {
             robot: robot.into(),
             run_id: 1,
@@ -354,6 +341,27 @@ mod tests {
             commands_missed: 0,
             command_queue_drops: 0,
             rtt_summary: None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use slidewire_protocol::{LoopMode, StateSample};
+    use test_messages::plant_telemetry as telemetry;
+
+    fn state(robot: &str, k: u64) -> StateSample {
+        StateSample {
+            robot: robot.into(),
+            run_id: 1,
+            k,
+            t_s: k as f64 * 1e-3,
+            q_rad: [0.1, 0.2],
+            qdot_rad_s: [0.0, 0.0],
+            tau_applied_prev_nm: [0.0, 0.0],
+            bound_controller: 2,
+            send_time_ns: 1,
         }
     }
 
