@@ -9,9 +9,11 @@
 //! most of what the round trip adds beyond 2·D is the endpoints (and the link's readers)
 //! waking up after an idle D, which a second table shows with busy-polling endpoints. Then the
 //! spin sweep at D = 1 ms: how late a release is with the sleep alone and with each spin, and
-//! the CPU the process burns for it.
+//! the CPU the process burns for it. Then the relay at D = 0 with each `--poll`
+//! ([`LinkConfig::poll`]: one thread busy-polls both sockets), each row beside a direct echo.
 //!
-//! `cargo bench -p slidewire-link --bench link` (`-- --quick`: 100 round trips per row).
+//! `cargo bench -p slidewire-link --bench link` (`-- --quick`: 100 round trips per row;
+//! `-- --poll-only`: the poll rows alone).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // a benchmark may unwrap
 
@@ -109,6 +111,75 @@ fn cpu_time() -> Option<Duration> {
     Some(Duration::from_millis(ticks * 10))
 }
 
+/// The relay at D = 0 for each `--poll`, each row beside a direct echo measured just before it;
+/// the ratio is to the best echo of the section or `best_echo` (the run's best), whichever is
+/// faster.
+fn poll_rows(rt: &tokio::runtime::Runtime, echo: &str, per_row: usize, best_echo: Duration) {
+    println!(
+        "\nthe relay at D = 0 with a poll (one thread busy-polls both sockets for that long after\n\
+         each byte), each row beside a direct echo; CPU: this process (client, echo and link)"
+    );
+    // Long enough rows for the CPU figures (read in 10 ms ticks).
+    let n = per_row * 25;
+    let polls_us = [0u64, 20, 50, 200, 1_000];
+    let mut rows = Vec::new();
+    for &poll_us in &polls_us {
+        let (echo_rtt, echo_cpu) = with_cpu(|| round_trips(echo, n));
+        let link = link_polling(rt, echo, Duration::from_micros(poll_us));
+        let addr = link.local_addr().to_string();
+        let (rtt, cpu) = with_cpu(|| round_trips(&addr, n));
+        rt.block_on(link.shutdown());
+        rows.push((poll_us, echo_rtt, echo_cpu, rtt, cpu));
+    }
+    let best = rows.iter().map(|r| pct(&r.1, 0.5)).min().unwrap_or(best_echo).min(best_echo);
+    println!("best direct echo p50 {:.1} µs", us(best));
+    println!(
+        "{:>8} {:>11} {:>11} {:>7} {:>12} {:>7} | {:>18} {:>7}",
+        "poll",
+        "RTT p50 µs",
+        "RTT p99 µs",
+        "CPU %",
+        "÷ best echo",
+        "÷ echo",
+        "echo p50/p99 µs",
+        "CPU %"
+    );
+    for (poll_us, echo_rtt, echo_cpu, rtt, cpu) in rows {
+        let p50 = us(pct(&rtt, 0.5));
+        println!(
+            "{:>8} {:>11.1} {:>11.1} {:>7} {:>11.2}× {:>6.2}× | {:>8.1}/{:<9.1} {:>7}",
+            format!("{poll_us}µs"),
+            p50,
+            us(pct(&rtt, 0.99)),
+            cpu,
+            p50 / us(best),
+            p50 / us(pct(&echo_rtt, 0.5)),
+            us(pct(&echo_rtt, 0.5)),
+            us(pct(&echo_rtt, 0.99)),
+            echo_cpu,
+        );
+    }
+}
+
+/// `f()` and the CPU this process burnt meanwhile, in percent of one core ("—" where unknown).
+fn with_cpu<T>(f: impl FnOnce() -> T) -> (T, String) {
+    let (t0, c0) = (Instant::now(), cpu_time());
+    let out = f();
+    let (wall, c1) = (t0.elapsed(), cpu_time());
+    let cpu = match (c0, c1) {
+        (Some(a), Some(b)) => format!("{:.1}", 100.0 * (b - a).as_secs_f64() / wall.as_secs_f64()),
+        _ => "—".to_owned(),
+    };
+    (out, cpu)
+}
+
+/// An ideal link to `upstream` that busy-polls for `poll`.
+fn link_polling(rt: &tokio::runtime::Runtime, upstream: &str, poll: Duration) -> LinkHandle {
+    let mut config = LinkConfig::new("127.0.0.1:0", upstream);
+    config.poll = poll;
+    rt.block_on(spawn(config)).unwrap()
+}
+
 fn link_to(
     rt: &tokio::runtime::Runtime,
     upstream: &str,
@@ -127,6 +198,10 @@ fn main() {
     let rt =
         tokio::runtime::Builder::new_multi_thread().worker_threads(1).enable_all().build().unwrap();
     let echo = echo_server();
+    if std::env::args().any(|a| a == "--poll-only") {
+        poll_rows(&rt, &echo, per_row, Duration::MAX);
+        return;
+    }
     let mut direct = Vec::new();
     direct.push(round_trips(&echo, per_row));
 
@@ -206,6 +281,8 @@ fn main() {
     }
     println!("all targets: {}", if all_met { "met" } else { "NOT met" });
 
+    poll_rows(&rt, &echo, per_row, pct(best, 0.5));
+
     println!(
         "\nthe same with busy-polling endpoints (no wake-up of the client or the echo after an idle D;\n\
          what remains is the link: its release and its readers' wake-ups)"
@@ -249,16 +326,8 @@ fn main() {
     for spin_us in [0u64, 20, 50, 100, 200] {
         let link = link_to(&rt, &echo, Duration::from_millis(1), Duration::from_micros(spin_us));
         let addr = link.local_addr().to_string();
-        let (t0, c0) = (Instant::now(), cpu_time());
-        let rtt = round_trips(&addr, per_row);
-        let (wall, c1) = (t0.elapsed(), cpu_time());
+        let (rtt, cpu) = with_cpu(|| round_trips(&addr, per_row));
         let late = rt.block_on(link.shutdown()).up.release_late;
-        let cpu = match (c0, c1) {
-            (Some(a), Some(b)) => {
-                format!("{:.1}", 100.0 * (b - a).as_secs_f64() / wall.as_secs_f64())
-            }
-            _ => "—".to_owned(),
-        };
         println!(
             "{:>8} {:>16.1} {:>16.1} {:>12} | {:>8.1}/{:.1}/{:.1} ({} releases)",
             format!("{spin_us}µs"),

@@ -6,7 +6,7 @@ use tracing::info;
 
 use crate::config::{DEFAULT_BACKLOG_BYTES, Direction, LinkConfig, LinkError, Rate, Stall};
 use crate::handle::spawn;
-use crate::parse::{parse_endpoint, parse_rate, parse_spin, parse_stall, parse_time};
+use crate::parse::{parse_endpoint, parse_poll, parse_rate, parse_spin, parse_stall, parse_time};
 use crate::stats::LinkStats;
 
 /// `--spin`'s default as written on the command line: [`DEFAULT_SPIN`] (a test checks).
@@ -74,6 +74,12 @@ pub struct LinkArgs {
     /// core busy for this long per chunk and direction); 0 sleeps only, at most 10ms.
     #[arg(long, value_name = "TIME", default_value = SPIN_DEFAULT_TEXT, value_parser = parse_spin)]
     spin: Duration,
+    /// How long a connection with no delay, jitter, rate or stall busy-polls its sockets after
+    /// its last byte before it blocks: a loop that answers within TIME never waits for the link
+    /// to wake up (tens of µs a direction on a VM), for one core busy while traffic flows; 0
+    /// (the default) blocks at once, at most 10ms.
+    #[arg(long, value_name = "TIME", default_value = "0", value_parser = parse_poll)]
+    poll: Duration,
     /// Log the counters this often (0: only at the end).
     #[arg(long, value_name = "TIME", default_value = "10s", value_parser = parse_time)]
     stats_every: Duration,
@@ -99,6 +105,7 @@ impl LinkArgs {
             seed: self.seed,
             backlog_bytes: self.backlog_kib as usize * 1024,
             spin: self.spin,
+            poll: self.poll,
         }
     }
 }

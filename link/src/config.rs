@@ -19,6 +19,9 @@ pub const DEFAULT_SPIN: Duration = Duration::from_micros(100);
 /// precision it buys nothing).
 pub const MAX_SPIN: Duration = Duration::from_millis(10);
 
+/// The longest [`LinkConfig::poll`]: 10 ms, as [`MAX_SPIN`] (a poll keeps a core busy too).
+pub const MAX_POLL: Duration = MAX_SPIN;
+
 /// Default [`LinkConfig::backlog_bytes`]: 4 MiB per direction.
 pub const DEFAULT_BACKLOG_BYTES: usize = 4 * 1024 * 1024;
 
@@ -112,6 +115,12 @@ pub struct LinkConfig {
     /// How long before each release its thread spins instead of sleeping (0: sleep only, the
     /// kernel's timer then decides how late a chunk leaves). Default [`DEFAULT_SPIN`].
     pub spin: Duration,
+    /// How long an ideal connection (no delay, jitter, rate or stall either way) busy-polls its
+    /// sockets after its last byte before it blocks (0, the default: it blocks at once, a
+    /// thread per direction). With a poll one thread relays both directions and a loop that
+    /// answers within it never waits for the link to wake up, for a core busy while traffic
+    /// flows; Linux only. At most [`MAX_POLL`].
+    pub poll: Duration,
 }
 
 impl LinkConfig {
@@ -125,6 +134,7 @@ impl LinkConfig {
             seed: 0,
             backlog_bytes: DEFAULT_BACKLOG_BYTES,
             spin: DEFAULT_SPIN,
+            poll: Duration::ZERO,
         }
     }
 

@@ -4,7 +4,7 @@ use std::net::SocketAddr;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 
-use crate::config::{LinkConfig, LinkError, MAX_SPIN, READ_CHUNK_BYTES};
+use crate::config::{LinkConfig, LinkError, MAX_POLL, MAX_SPIN, READ_CHUNK_BYTES};
 use crate::relay;
 use crate::stats::{Counters, LinkStats};
 use slidewire_protocol::inject::MAX_SPAN;
@@ -59,7 +59,7 @@ impl Drop for LinkHandle {
 ///
 /// Refuses (as the CLI's parsers do) a stall probability outside `[0, 1]`, a delay, jitter or
 /// stall longer than [`MAX_SPAN`] (an hour: longer ones overflowed the schedule's arithmetic
-/// and panicked a direction's thread), a spin longer than [`MAX_SPIN`], and a backlog outside
+/// and panicked a direction's thread), a spin longer than [`MAX_SPIN`], a poll longer than [`MAX_POLL`], and a backlog outside
 /// its bounds.
 pub async fn spawn(config: LinkConfig) -> Result<LinkHandle, LinkError> {
     for (name, d) in [("up", &config.up), ("down", &config.down)] {
@@ -83,6 +83,12 @@ pub async fn spawn(config: LinkConfig) -> Result<LinkHandle, LinkError> {
         return Err(LinkError::Config(format!(
             "a spin of {:?} before each release: give at most {MAX_SPIN:?} (it keeps a core busy)",
             config.spin
+        )));
+    }
+    if config.poll > MAX_POLL {
+        return Err(LinkError::Config(format!(
+            "a poll of {:?} after each chunk: give at most {MAX_POLL:?} (it keeps a core busy)",
+            config.poll
         )));
     }
     if config.backlog_bytes < READ_CHUNK_BYTES || u32::try_from(config.backlog_bytes).is_err() {

@@ -46,6 +46,9 @@
 //!   carried over to the monotonic clock, so a step of the wall clock (up to 1 s, beyond which
 //!   a stamp is not believed) between a chunk's arrival and its read moves its release by that
 //!   step. An ideal direction has no release thread: its reader writes each chunk as it reads it.
+//! - **Poll** ([`LinkConfig::poll`], `--poll`): a connection ideal both ways can instead be
+//!   relayed by one thread that busy-polls both sockets for that long after each byte before it
+//!   blocks, so a request/answer loop does not pay the link's wake-ups (module `poll`).
 //! - **Backlog**: a direction holds at most [`LinkConfig::backlog_bytes`] bytes read and not yet
 //!   written ([`DEFAULT_BACKLOG_BYTES`], 4 MiB, by default); when it is full the link stops
 //!   reading that socket, the kernel's buffers fill and TCP's flow control slows the sender.
@@ -59,6 +62,7 @@
 //! | `config.rs` | [`LinkConfig`]: what each direction does ([`Direction`], [`Rate`], [`Stall`]) |
 //! | `schedule.rs` | the release times (pure: no clock, no I/O) |
 //! | `relay.rs` | accepting, connecting upstream, the reader and release threads of each direction |
+//! | `poll.rs` | the busy-polling relay of an ideal connection (`--poll`) |
 //! | `handle.rs` | [`spawn`] a link, its [`LinkHandle`] |
 //! | `stats.rs` | [`LinkStats`]: the counters |
 //! | `parse.rs` | endpoints, times, rates and stalls from the command line |
@@ -69,15 +73,17 @@ mod command;
 mod config;
 mod handle;
 mod parse;
+#[cfg(target_os = "linux")]
+mod poll;
 mod relay;
 pub mod schedule;
 mod stats;
 
 pub use command::{LinkArgs, run};
 pub use config::{
-    DEFAULT_BACKLOG_BYTES, DEFAULT_SPIN, Direction, LinkConfig, LinkError, MAX_SPIN,
+    DEFAULT_BACKLOG_BYTES, DEFAULT_SPIN, Direction, LinkConfig, LinkError, MAX_POLL, MAX_SPIN,
     READ_CHUNK_BYTES, Rate, Stall,
 };
 pub use handle::{LinkHandle, spawn};
-pub use parse::{parse_endpoint, parse_rate, parse_spin, parse_stall, parse_time};
+pub use parse::{parse_endpoint, parse_poll, parse_rate, parse_spin, parse_stall, parse_time};
 pub use stats::{DirectionStats, Lateness, LinkStats};

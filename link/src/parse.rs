@@ -82,12 +82,25 @@ pub fn parse_stall(text: &str) -> Result<Stall, String> {
 
 /// `--spin`: a time (as [`parse_time`]) of at most [`MAX_SPIN`](crate::config::MAX_SPIN).
 pub fn parse_spin(text: &str) -> Result<std::time::Duration, String> {
-    let spin = parse_time(text)?;
-    let most = crate::config::MAX_SPIN;
-    if spin > most {
-        return Err(format!("`{text}`: give at most {most:?} (a spin keeps a core busy)"));
+    busy_time(text, crate::config::MAX_SPIN, "a spin")
+}
+
+/// `--poll`: a time (as [`parse_time`]) of at most [`MAX_POLL`](crate::config::MAX_POLL).
+pub fn parse_poll(text: &str) -> Result<std::time::Duration, String> {
+    busy_time(text, crate::config::MAX_POLL, "a poll")
+}
+
+/// A time a thread spends spinning: at most `most`.
+fn busy_time(
+    text: &str,
+    most: std::time::Duration,
+    what: &str,
+) -> Result<std::time::Duration, String> {
+    let time = parse_time(text)?;
+    if time > most {
+        return Err(format!("`{text}`: give at most {most:?} ({what} keeps a core busy)"));
     }
-    Ok(spin)
+    Ok(time)
 }
 
 #[cfg(test)]

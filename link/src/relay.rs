@@ -193,41 +193,58 @@ fn connection(
         let _ = downstream.shutdown(Shutdown::Both);
         let _ = upstream.shutdown(Shutdown::Both);
     };
-    let results = std::thread::scope(|scope| {
-        let mut handles = Vec::new();
-        for (name, from, to, dir, c) in [
-            ("up", &downstream, up_write, &config.up, &counters.up),
-            ("down", &upstream, down_write, &config.down, &counters.down),
-        ] {
-            let schedule = Schedule::new(
-                dir,
-                seed(config, index, &format!("{name}/jitter")),
-                seed(config, index, &format!("{name}/stall")),
-            );
-            let close_all = &close_all;
-            let spawned = std::thread::Builder::new()
-                .name(format!("link-{index}-{name}"))
-                .spawn_scoped(scope, move || {
-                    let release = format!("link-{index}-{name}-release");
-                    let r = pipe(from, to, schedule, config, origin, c, release, stop);
-                    if let Err(e) = &r {
-                        close_all(e);
-                    }
-                    r
-                });
-            handles.push(spawned);
-        }
-        handles
-            .into_iter()
-            .map(|h| match h {
-                Ok(h) => h.join().unwrap_or_else(|_| Err(io::Error::other("its thread panicked"))),
-                Err(e) => {
-                    close_all(&e);
-                    Err(e)
-                }
-            })
-            .collect::<Vec<_>>()
+    let schedules = [("up", &config.up), ("down", &config.down)].map(|(name, dir)| {
+        Schedule::new(
+            dir,
+            seed(config, index, &format!("{name}/jitter")),
+            seed(config, index, &format!("{name}/stall")),
+        )
     });
+    let [up_schedule, down_schedule] = schedules;
+    let polled = cfg!(target_os = "linux")
+        && !config.poll.is_zero()
+        && up_schedule.is_ideal()
+        && down_schedule.is_ideal();
+    let results = if polled {
+        let r = relay_polled(&downstream, &upstream, config, counters, stop);
+        if let Err(e) = &r {
+            close_all(e);
+        }
+        vec![r]
+    } else {
+        std::thread::scope(|scope| {
+            let mut handles = Vec::new();
+            for (name, from, to, schedule, c) in [
+                ("up", &downstream, up_write, up_schedule, &counters.up),
+                ("down", &upstream, down_write, down_schedule, &counters.down),
+            ] {
+                let close_all = &close_all;
+                let spawned = std::thread::Builder::new()
+                    .name(format!("link-{index}-{name}"))
+                    .spawn_scoped(scope, move || {
+                        let release = format!("link-{index}-{name}-release");
+                        let r = pipe(from, to, schedule, config, origin, c, release, stop);
+                        if let Err(e) = &r {
+                            close_all(e);
+                        }
+                        r
+                    });
+                handles.push(spawned);
+            }
+            handles
+                .into_iter()
+                .map(|h| match h {
+                    Ok(h) => {
+                        h.join().unwrap_or_else(|_| Err(io::Error::other("its thread panicked")))
+                    }
+                    Err(e) => {
+                        close_all(&e);
+                        Err(e)
+                    }
+                })
+                .collect::<Vec<_>>()
+        })
+    };
     counters.open.fetch_sub(1, Ordering::Relaxed);
     open.forget(index);
     let why = first_error
@@ -238,6 +255,30 @@ fn connection(
         None => info!("connection {index} closed"),
         Some(e) => info!("connection {index} closed: {e}"),
     }
+}
+
+/// An ideal connection with [`LinkConfig::poll`]: one thread busy-polls both sockets
+/// ([`crate::poll`]).
+#[cfg(target_os = "linux")]
+fn relay_polled(
+    downstream: &TcpStream,
+    upstream: &TcpStream,
+    config: &LinkConfig,
+    counters: &Counters,
+    stop: Stop<'_>,
+) -> io::Result<()> {
+    crate::poll::relay(downstream, upstream, config.poll, counters, &|| stop.is_set())
+}
+
+#[cfg(not(target_os = "linux"))]
+fn relay_polled(
+    _: &TcpStream,
+    _: &TcpStream,
+    _: &LinkConfig,
+    _: &Counters,
+    _: Stop<'_>,
+) -> io::Result<()> {
+    Err(io::Error::new(io::ErrorKind::Unsupported, "a poll is used on Linux only"))
 }
 
 /// Connects to `HOST:PORT`, trying each address it resolves to.

@@ -71,21 +71,16 @@ async fn check_pattern(r: &mut (impl AsyncReadExt + Unpin), seed: u64) -> u64 {
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_byte_stream_arrives_complete_and_in_order_both_ways_within_the_backlog() {
-    const LEN: u64 = 4_000_000;
-    const BACKLOG: usize = 64 * 1024;
+/// Sends `len` bytes each way through a link of `config` (both ends half-close after their
+/// last byte) and checks every byte arrives in order; returns the link's counters.
+async fn transfer_both_ways(config: LinkConfig, len: u64) -> LinkStats {
     let (listener, up_addr) = upstream().await;
-    let jittery = Direction { delay: MS, jitter: 2 * MS, ..Direction::default() };
-    let mut config = LinkConfig::new("127.0.0.1:0", up_addr).both(jittery);
-    config.backlog_bytes = BACKLOG;
-    config.seed = 3;
-    let link = link(config).await;
+    let link = link(LinkConfig { upstream: up_addr, ..config }).await;
     let server = tokio::spawn(async move {
         let (socket, _) = listener.accept().await.unwrap();
         let (mut r, mut w) = socket.into_split();
         let send = async {
-            write_pattern(&mut w, 2, LEN).await;
+            write_pattern(&mut w, 2, len).await;
             w.shutdown().await.unwrap();
         };
         let (_, got) = tokio::join!(send, check_pattern(&mut r, 1));
@@ -94,20 +89,97 @@ async fn a_byte_stream_arrives_complete_and_in_order_both_ways_within_the_backlo
     let client = TcpStream::connect(link.local_addr()).await.unwrap();
     let (mut r, mut w) = client.into_split();
     let send = async {
-        write_pattern(&mut w, 1, LEN).await;
+        write_pattern(&mut w, 1, len).await;
         w.shutdown().await.unwrap();
     };
     let (_, down) =
         timed("the transfer", async { tokio::join!(send, check_pattern(&mut r, 2)) }).await;
     let up = timed("the upstream side", server).await.unwrap();
-    assert_eq!((up, down), (LEN, LEN));
-    let s = link.shutdown().await;
+    assert_eq!((up, down), (len, len));
+    let s = timed("the link's shutdown", link.shutdown()).await;
     assert_eq!((s.connections, s.upstream_failures), (1, 0));
-    assert_eq!((s.up.bytes, s.down.bytes), (LEN, LEN));
+    assert_eq!((s.up.bytes, s.down.bytes), (len, len));
+    s
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_byte_stream_arrives_complete_and_in_order_both_ways_within_the_backlog() {
+    const BACKLOG: usize = 64 * 1024;
+    let jittery = Direction { delay: MS, jitter: 2 * MS, ..Direction::default() };
+    let mut config = LinkConfig::new("127.0.0.1:0", "").both(jittery);
+    config.backlog_bytes = BACKLOG;
+    config.seed = 3;
+    let s = transfer_both_ways(config, 4_000_000).await;
     for d in [s.up, s.down] {
         assert!(d.max_backlog_bytes <= BACKLOG as u64, "backlog bound: {s}");
         assert_eq!(d.stalls, 0);
     }
+}
+
+/// `--poll`: one thread relays both directions of an ideal connection, busy-polling; bytes
+/// still arrive complete and in order, ends are passed on, and a direction whose receiver does
+/// not read holds its bytes without stopping the other direction.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_polled_connection_relays_both_ways_and_one_full_direction_does_not_stop_the_other() {
+    let mut config = LinkConfig::new("127.0.0.1:0", "");
+    config.poll = Duration::from_micros(200);
+    let s = transfer_both_ways(config.clone(), 4_000_000).await;
+    assert!(s.up.chunks > 0 && s.down.chunks > 0, "{s}");
+
+    // Upstream reads nothing while the client floods it with more than the sockets' buffers
+    // hold (at most ~20 MiB with Linux's defaults), so the link's up half soon holds bytes it
+    // cannot write; meanwhile upstream's pings must keep coming through the down half. The pings
+    // go on until the flood has found its socket full and 100 more have passed (a link stuck on
+    // the full direction would have stopped them by then).
+    const FLOOD: usize = 32 << 20;
+    let (listener, up_addr) = upstream().await;
+    let link = link(LinkConfig { upstream: up_addr, ..config }).await;
+    let client = TcpStream::connect(link.local_addr()).await.unwrap();
+    let (mut server, _) = timed("the relayed connection", listener.accept()).await.unwrap();
+    let (mut client_r, client_w) = client.into_split();
+    let full = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let flood = tokio::spawn({
+        let full = std::sync::Arc::clone(&full);
+        async move {
+            let block = vec![7u8; 1 << 16];
+            let mut sent = 0;
+            while sent < FLOOD {
+                match client_w.try_write(&block[..block.len().min(FLOOD - sent)]) {
+                    Ok(n) => sent += n,
+                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                        full.store(sent >= 1 << 20, std::sync::atomic::Ordering::Relaxed);
+                        client_w.writable().await.unwrap();
+                    }
+                    Err(e) => panic!("{e}"),
+                }
+            }
+            client_w
+        }
+    });
+    let mut pings_after_full = 0;
+    timed("the other direction's pings", async {
+        while pings_after_full < 100 {
+            let was_full = full.load(std::sync::atomic::Ordering::Relaxed);
+            server.write_all(b"ping").await.unwrap();
+            let mut answer = [0u8; 4];
+            client_r.read_exact(&mut answer).await.unwrap();
+            assert_eq!(&answer, b"ping");
+            pings_after_full += u32::from(was_full);
+        }
+    })
+    .await;
+    assert!(!flood.is_finished(), "the flood should be held back by the unread upstream");
+    // Now upstream reads: everything arrives.
+    let mut buf = vec![0u8; 1 << 20];
+    let mut got = 0;
+    while got < FLOOD {
+        got += timed("the flood", server.read(&mut buf)).await.unwrap();
+    }
+    let _client_w = timed("the flood's end", flood).await.unwrap();
+    let pings = link.stats().down.bytes;
+    let s = timed("the link's shutdown", link.shutdown()).await;
+    assert_eq!((s.up.bytes, s.down.bytes), (FLOOD as u64, pings));
+    assert!(pings >= 400, "{pings} bytes of pings");
 }
 
 /// Message size of the lockstep exchanges.
