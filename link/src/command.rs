@@ -76,8 +76,9 @@ pub struct LinkArgs {
     spin: Duration,
     /// How long a connection with no delay, jitter, rate or stall busy-polls its sockets after
     /// its last byte before it blocks: a loop that answers within TIME never waits for the link
-    /// to wake up (tens of µs a direction on a VM), for one core busy while traffic flows; 0
-    /// (the default) blocks at once, at most 10ms.
+    /// to wake up (tens of µs a direction on a VM), for one core busy per connection while
+    /// traffic flows; 0 (the default) blocks at once, at most 10ms. Linux only; ignored (with a
+    /// warning) when any delay, jitter, rate or stall is set.
     #[arg(long, value_name = "TIME", default_value = "0", value_parser = parse_poll)]
     poll: Duration,
     /// Log the counters this often (0: only at the end).

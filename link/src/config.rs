@@ -118,8 +118,9 @@ pub struct LinkConfig {
     /// How long an ideal connection (no delay, jitter, rate or stall either way) busy-polls its
     /// sockets after its last byte before it blocks (0, the default: it blocks at once, a
     /// thread per direction). With a poll one thread relays both directions and a loop that
-    /// answers within it never waits for the link to wake up, for a core busy while traffic
-    /// flows; Linux only. At most [`MAX_POLL`].
+    /// answers within it never waits for the link to wake up, for a core busy per connection
+    /// while traffic flows; Linux only (elsewhere, or with any delay, jitter, rate or stall,
+    /// it is ignored with a warning). At most [`MAX_POLL`].
     pub poll: Duration,
 }
 

@@ -32,6 +32,7 @@ impl LinkHandle {
             connections: c.connections.load(Ordering::Relaxed),
             open: c.open.load(Ordering::Relaxed),
             upstream_failures: c.upstream_failures.load(Ordering::Relaxed),
+            polled: c.polled.load(Ordering::Relaxed),
             up: c.up.snapshot(),
             down: c.down.snapshot(),
         }
@@ -87,7 +88,7 @@ pub async fn spawn(config: LinkConfig) -> Result<LinkHandle, LinkError> {
     }
     if config.poll > MAX_POLL {
         return Err(LinkError::Config(format!(
-            "a poll of {:?} after each chunk: give at most {MAX_POLL:?} (it keeps a core busy)",
+            "a poll of {:?} after a connection's last byte: give at most {MAX_POLL:?} (it keeps a core busy)",
             config.poll
         )));
     }
@@ -97,6 +98,13 @@ pub async fn spawn(config: LinkConfig) -> Result<LinkHandle, LinkError> {
             config.backlog_bytes,
             u32::MAX
         )));
+    }
+    if !config.poll.is_zero() && !relay::polled(&config) {
+        tracing::warn!(
+            "a poll of {:?} is ignored: it applies on Linux to a link with no delay, jitter, rate \
+             or stall either way; this one blocks as usual",
+            config.poll
+        );
     }
     let listener = tokio::net::TcpListener::bind(&config.listen)
         .await

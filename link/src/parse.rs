@@ -112,9 +112,13 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_spin_is_at_most_ten_milliseconds() {
+    fn a_spin_and_a_poll_are_at_most_ten_milliseconds() {
         assert_eq!(parse_spin("10ms"), Ok(Duration::from_millis(10)));
         assert!(parse_spin("1s").unwrap_err().contains("at most 10ms"));
+        assert_eq!(parse_poll("20us"), Ok(Duration::from_micros(20)));
+        assert_eq!(parse_poll("0"), Ok(Duration::ZERO));
+        let e = parse_poll("11ms").unwrap_err();
+        assert!(e.contains("at most 10ms") && e.contains("a poll"), "{e}");
     }
 
     #[test]

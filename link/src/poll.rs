@@ -8,7 +8,7 @@
 //! a poll the connection's one thread reads both sockets without blocking and writes what it
 //! read at once; only after `poll` without a byte either way does it block (`poll(2)` on both
 //! sockets) until either is ready. A loop that answers within `poll` never waits for the relay
-//! to wake up, for one core busy while traffic flows.
+//! to wake up, for one core busy per connection while traffic flows.
 //!
 //! Same semantics as the two threads of an ideal connection: bytes are written as read, in
 //! order; end of stream is passed on (a half close) once everything before it is written; an

@@ -201,11 +201,8 @@ fn connection(
         )
     });
     let [up_schedule, down_schedule] = schedules;
-    let polled = cfg!(target_os = "linux")
-        && !config.poll.is_zero()
-        && up_schedule.is_ideal()
-        && down_schedule.is_ideal();
-    let results = if polled {
+    let results = if polled(config) {
+        counters.polled.fetch_add(1, Ordering::Relaxed);
         let r = relay_polled(&downstream, &upstream, config, counters, stop);
         if let Err(e) = &r {
             close_all(e);
@@ -255,6 +252,14 @@ fn connection(
         None => info!("connection {index} closed"),
         Some(e) => info!("connection {index} closed: {e}"),
     }
+}
+
+/// Whether the link's connections are relayed by one busy-polling thread: a poll was asked
+/// for, on Linux, and both directions are ideal.
+pub(crate) fn polled(config: &LinkConfig) -> bool {
+    cfg!(target_os = "linux")
+        && !config.poll.is_zero()
+        && [&config.up, &config.down].into_iter().all(|d| Schedule::new(d, 0, 0).is_ideal())
 }
 
 /// An ideal connection with [`LinkConfig::poll`]: one thread busy-polls both sockets

@@ -65,6 +65,8 @@ pub struct LinkStats {
     pub open: u64,
     /// Accepted connections closed because upstream could not be reached.
     pub upstream_failures: u64,
+    /// Connections relayed by one busy-polling thread ([`LinkConfig::poll`](crate::LinkConfig::poll)).
+    pub polled: u64,
     /// Towards upstream.
     pub up: DirectionStats,
     /// From upstream.
@@ -75,9 +77,13 @@ impl fmt::Display for LinkStats {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{} connections ({} open, {} upstream failures); up {}; down {}",
-            self.connections, self.open, self.upstream_failures, self.up, self.down
-        )
+            "{} connections ({} open, {} upstream failures",
+            self.connections, self.open, self.upstream_failures
+        )?;
+        if self.polled > 0 {
+            write!(f, ", {} polled", self.polled)?;
+        }
+        write!(f, "); up {}; down {}", self.up, self.down)
     }
 }
 
@@ -131,6 +137,7 @@ pub(crate) struct Counters {
     pub(crate) connections: AtomicU64,
     pub(crate) open: AtomicU64,
     pub(crate) upstream_failures: AtomicU64,
+    pub(crate) polled: AtomicU64,
     pub(crate) up: DirectionCounters,
     pub(crate) down: DirectionCounters,
 }

@@ -109,7 +109,11 @@ async fn a_byte_stream_arrives_complete_and_in_order_both_ways_within_the_backlo
     let mut config = LinkConfig::new("127.0.0.1:0", "").both(jittery);
     config.backlog_bytes = BACKLOG;
     config.seed = 3;
+    // A poll is for ideal links only: this one is relayed by a reader and a release thread
+    // per direction.
+    config.poll = Duration::from_micros(200);
     let s = transfer_both_ways(config, 4_000_000).await;
+    assert_eq!(s.polled, 0, "{s}");
     for d in [s.up, s.down] {
         assert!(d.max_backlog_bytes <= BACKLOG as u64, "backlog bound: {s}");
         assert_eq!(d.stalls, 0);
@@ -124,14 +128,15 @@ async fn a_polled_connection_relays_both_ways_and_one_full_direction_does_not_st
     let mut config = LinkConfig::new("127.0.0.1:0", "");
     config.poll = Duration::from_micros(200);
     let s = transfer_both_ways(config.clone(), 4_000_000).await;
-    assert!(s.up.chunks > 0 && s.down.chunks > 0, "{s}");
+    assert_eq!(s.polled, 1, "the connection was relayed by the polling thread: {s}");
 
-    // Upstream reads nothing while the client floods it with more than the sockets' buffers
-    // hold (at most ~20 MiB with Linux's defaults), so the link's up half soon holds bytes it
-    // cannot write; meanwhile upstream's pings must keep coming through the down half. The pings
-    // go on until the flood has found its socket full and 100 more have passed (a link stuck on
-    // the full direction would have stopped them by then).
-    const FLOOD: usize = 32 << 20;
+    // Upstream reads nothing while the client floods it with far more than the sockets'
+    // buffers hold (tens of MiB even on a host tuned for bulk transfers), so the link's up half
+    // soon holds bytes it cannot write; meanwhile upstream's pings must keep coming through the
+    // down half. The pings go on until the client's socket has been found full (after 1 MiB) and
+    // 100 more pings have passed: the upstream socket's buffers fill within about a millisecond
+    // of that, and a link stuck on the full direction stops the pings (it did, 10 times of 10).
+    const FLOOD: usize = 256 << 20;
     let (listener, up_addr) = upstream().await;
     let link = link(LinkConfig { upstream: up_addr, ..config }).await;
     let client = TcpStream::connect(link.local_addr()).await.unwrap();
@@ -172,14 +177,20 @@ async fn a_polled_connection_relays_both_ways_and_one_full_direction_does_not_st
     // Now upstream reads: everything arrives.
     let mut buf = vec![0u8; 1 << 20];
     let mut got = 0;
-    while got < FLOOD {
-        got += timed("the flood", server.read(&mut buf)).await.unwrap();
-    }
+    timed("the flood", async {
+        while got < FLOOD {
+            let n = server.read(&mut buf).await.unwrap();
+            assert!(n > 0, "upstream's stream ended after {got} of {FLOOD} bytes");
+            got += n;
+        }
+    })
+    .await;
     let _client_w = timed("the flood's end", flood).await.unwrap();
     let pings = link.stats().down.bytes;
     let s = timed("the link's shutdown", link.shutdown()).await;
     assert_eq!((s.up.bytes, s.down.bytes), (FLOOD as u64, pings));
     assert!(pings >= 400, "{pings} bytes of pings");
+    assert_eq!((s.connections, s.polled), (1, 1));
 }
 
 /// Message size of the lockstep exchanges.
@@ -369,6 +380,15 @@ async fn stalls_follow_the_seed_and_probability_zero_gives_none() {
     assert!(a.up.stalls > 0 && a.down.stalls > 0, "P = 0.05 over 200 chunks stalls: {a}");
     let none = stall_run(Stall { probability: 0.0, duration: 5 * MS }, 7).await;
     assert_eq!((none.up.stalls, none.down.stalls), (0, 0));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_poll_beyond_ten_milliseconds_is_refused() {
+    let mut config = LinkConfig::new("127.0.0.1:0", "127.0.0.1:9");
+    config.poll = slidewire_link::MAX_POLL + Duration::from_nanos(1);
+    let Err(e) = spawn(config).await else { panic!("a poll beyond 10 ms was accepted") };
+    let e = e.to_string();
+    assert!(e.contains("a poll of") && e.contains("at most 10ms"), "{e}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
