@@ -31,9 +31,13 @@ impl StampedReader {
     pub(crate) fn read(&self, socket: &TcpStream, buf: &mut [u8]) -> io::Result<(usize, Instant)> {
         if self.kernel {
             let (n, stamp) = imp::recv(socket, buf)?;
+            // The wall clock first: a pause between the two reads (a preempted thread) then
+            // makes the age short and the chunk late, never early. Read the other way round,
+            // a 33 µs pause released a chunk 33 µs before its delay (a loaded suite run).
+            let wall = SystemTime::now();
             let now = Instant::now();
             let arrived = stamp
-                .and_then(|t| SystemTime::now().duration_since(t).ok())
+                .and_then(|t| wall.duration_since(t).ok())
                 .and_then(|age| now.checked_sub(age.min(MAX_AGE)))
                 .unwrap_or(now);
             Ok((n, arrived))

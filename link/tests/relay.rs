@@ -22,6 +22,10 @@ const MS: Duration = Duration::from_millis(1);
 /// Upper bound of any single step of a test.
 const STEP: Duration = Duration::from_secs(60);
 
+/// Held by the tests that measure time and by those that load the machine (bulk transfers, a
+/// busy-polling link), so that this file's own tests do not load each other's measurements.
+static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 async fn timed<T>(what: &str, f: impl Future<Output = T>) -> T {
     tokio::time::timeout(STEP, f).await.unwrap_or_else(|_| panic!("{what}: no end within {STEP:?}"))
 }
@@ -104,6 +108,7 @@ async fn transfer_both_ways(config: LinkConfig, len: u64) -> LinkStats {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_byte_stream_arrives_complete_and_in_order_both_ways_within_the_backlog() {
+    let _alone = ONE_AT_A_TIME.lock().await;
     const BACKLOG: usize = 64 * 1024;
     let jittery = Direction { delay: MS, jitter: 2 * MS, ..Direction::default() };
     let mut config = LinkConfig::new("127.0.0.1:0", "").both(jittery);
@@ -125,6 +130,7 @@ async fn a_byte_stream_arrives_complete_and_in_order_both_ways_within_the_backlo
 /// not read holds its bytes without stopping the other direction.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_polled_connection_relays_both_ways_and_one_full_direction_does_not_stop_the_other() {
+    let _alone = ONE_AT_A_TIME.lock().await;
     let mut config = LinkConfig::new("127.0.0.1:0", "");
     config.poll = Duration::from_micros(200);
     let s = transfer_both_ways(config.clone(), 4_000_000).await;
@@ -243,6 +249,7 @@ fn median(mut v: Vec<Duration>) -> Duration {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn delay_is_a_strict_lower_bound_and_the_median_is_near_delay_plus_half_the_jitter() {
+    let _alone = ONE_AT_A_TIME.lock().await;
     let (listener, up_addr) = upstream().await;
     let up = Direction { delay: 20 * MS, jitter: 4 * MS, ..Direction::default() };
     let down = Direction { delay: 10 * MS, jitter: 2 * MS, ..Direction::default() };
@@ -280,6 +287,7 @@ async fn delay_is_a_strict_lower_bound_and_the_median_is_near_delay_plus_half_th
 /// the link used before, made it 1.1 ms late per direction at the median.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_fixed_delay_is_held_to_well_under_a_timer_tick() {
+    let _alone = ONE_AT_A_TIME.lock().await;
     let (listener, up_addr) = upstream().await;
     let up = Direction { delay: Duration::from_micros(300), ..Direction::default() };
     let down = Direction { delay: 2 * MS, ..Direction::default() };
@@ -303,6 +311,7 @@ async fn a_fixed_delay_is_held_to_well_under_a_timer_tick() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_rate_limits_a_bulk_transfer_each_way() {
+    let _alone = ONE_AT_A_TIME.lock().await;
     const UP_BITS: u64 = 10_000_000;
     const DOWN_BITS: u64 = 4_000_000;
     // Two seconds each way at the rate.
