@@ -228,3 +228,55 @@ pub struct ControllerMargins {
     /// Longest bounded burst of missed commands per [`MISS_WINDOW`] samples.
     pub misses: Margin,
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use crate::criterion::Verdict;
+    use slidewire_controller::ControllerKind;
+
+    /// A grid cell at value `x` of `task`'s axis, judged `bounded` by the test (the run itself
+    /// is real and short; only its verdict is set).
+    fn judged(
+        task: &MarginTask,
+        x: u64,
+        seed: u64,
+        bounded: bool,
+        scenario: &Scenario,
+    ) -> CellResult {
+        let cell = task.cell(x, Some(seed));
+        let mut r =
+            run_cell(&cell, scenario, &ParamSet::defaults(), Stop::AtVerdict, false).unwrap();
+        r.verdict = if bounded {
+            Verdict::Bounded { max_error_rad: 0.0 }
+        } else {
+            Verdict::Diverged { at_s: 0.0 }
+        };
+        r
+    }
+
+    #[test]
+    fn a_jitter_margin_not_bounded_at_l_reports_no_probe_it_did_not_make_and_the_grid_s_contradictions()
+     {
+        let scenario = Scenario::paper().with_duration(0.05);
+        let task = MarginTask {
+            spec: RunSpec::new(ControllerKind::Anfsmc.law(), None),
+            kind: MarginKind::Jitter,
+            jitter_at: 3,
+            seeds: 2,
+        };
+        // The grid says: unbounded at L itself, bounded at L + [0, 5] for both seeds (which
+        // contradicts monotonicity).
+        let grid = [(0, 0, false), (5, 0, true), (5, 1, true)]
+            .map(|(x, seed, bounded)| judged(&task, x, seed, bounded, &scenario));
+        let m = task.run(&scenario, &ParamSet::defaults(), &grid, &|| {}).unwrap();
+        assert_eq!(m.search.value, None);
+        assert_eq!(m.note.as_deref(), Some("not bounded at L = 3 samples"));
+        assert!(m.search.probes.is_empty(), "the grid told L; no probe was made: {:?}", m.search);
+        assert_eq!(m.runs, 0);
+        assert_eq!(m.search.violations, vec![(5, true)], "the grid's bounded jitter contradicts L");
+        assert_eq!(m.search.checked, 2);
+    }
+}
