@@ -60,8 +60,8 @@ impl Drop for LinkHandle {
 ///
 /// Refuses (as the CLI's parsers do) a stall probability outside `[0, 1]`, a delay, jitter or
 /// stall longer than [`MAX_SPAN`] (an hour: longer ones overflowed the schedule's arithmetic
-/// and panicked a direction's thread), a spin longer than [`MAX_SPIN`], a poll longer than [`MAX_POLL`], and a backlog outside
-/// its bounds.
+/// and panicked a direction's thread), a spin longer than [`MAX_SPIN`], a poll longer than
+/// [`MAX_POLL`], and a backlog outside its bounds.
 pub async fn spawn(config: LinkConfig) -> Result<LinkHandle, LinkError> {
     for (name, d) in [("up", &config.up), ("down", &config.down)] {
         if !(0.0..=1.0).contains(&d.stall.probability) {
