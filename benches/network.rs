@@ -8,7 +8,7 @@
 //!    zenoh's callback or from a blocking receive (the best of these is the reference);
 //! 4. slidewire's lockstep closed loop (`slidewire plant` + `slidewire controller`),
 //!    its round trip and its throughput over the 10 s scenario, for the ways each agent can
-//!    wait (`--wait adaptive|spin|park|callback`), and the in-process demo;
+//!    wait (`--wait callback-spin|adaptive|spin|park|callback`), and the in-process demo;
 //! 5. slidewire's real-time loop at 1 kHz, per timing strategy: late commands, deadline misses,
 //!    period lateness;
 //! 6. the dashboard recording 10 robot/controller pairs at 1 kHz: gaps, CPU, bytes per
@@ -517,8 +517,9 @@ fn bench_cpu() {
         "{:<52} {:>9} {:>9} {:>10} {:>12} {:>12}",
         "", "p50 µs", "p99 µs", "steps/s", "plant", "controller"
     );
-    let lockstep: [(&str, &[&str]); 2] = [
-        ("lockstep, default (plant adaptive)", &[]),
+    let lockstep: [(&str, &[&str]); 3] = [
+        ("lockstep, default (plant callback-spin)", &[]),
+        ("lockstep, plant --wait adaptive", &["--wait", "adaptive"]),
         ("lockstep, plant --wait park (saves the core)", &["--wait", "park"]),
     ];
     for (name, plant_args) in lockstep {
@@ -1129,11 +1130,20 @@ fn main() {
             "best raw zenoh: p50 {best_p50:.1} µs, p99 {best_p99:.1} µs, {best_rate:.0} round trips/s (each the best of the raw zenoh rows)"
         );
         if wanted("loop") {
-            let variants: [(&str, &[&str], &[&str]); 6] = [
-                ("slidewire lockstep, default (plant adaptive / controller callback)", &[], &[]),
+            let variants: [(&str, &[&str], &[&str]); 7] = [
+                (
+                    "slidewire lockstep, default (plant callback-spin / controller callback)",
+                    &[],
+                    &[],
+                ),
+                (
+                    "slidewire lockstep, plant adaptive / controller callback",
+                    &["--wait", "adaptive"],
+                    &[],
+                ),
                 (
                     "slidewire lockstep, plant adaptive / controller adaptive",
-                    &[],
+                    &["--wait", "adaptive"],
                     &["--wait", "adaptive"],
                 ),
                 (

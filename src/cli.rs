@@ -190,9 +190,12 @@ enum Command {
         give_up: Duration,
         /// Lockstep: how the plant waits for each command. adaptive (a thread of its own spins
         /// for a bounded time learned from the recent round trips, then parks), spin (spins
-        /// until each command: one core busy), park (a thread wake-up per command) or callback
-        /// (zenoh's receive callback runs the loop). See the README's Speed section.
-        #[arg(long, value_enum, default_value = "adaptive", conflicts_with = "realtime")]
+        /// until each command: one core busy), park (a thread wake-up per command), callback
+        /// (zenoh's receive callback runs the loop) or callback-spin (the callback runs the
+        /// loop and the plant's thread spins beside it, one core busy, so zenoh's threads wake
+        /// on a running core; the default, adaptive for a lab of several --robots). See
+        /// docs/performance.md.
+        #[arg(long, value_enum, default_value = "callback-spin", conflicts_with = "realtime")]
         wait: WaitArg,
         /// Same as --wait spin (kept for scripts written before --wait).
         #[arg(long, conflicts_with_all = ["realtime", "wait"])]
@@ -270,8 +273,10 @@ enum Command {
         #[arg(long)]
         wait_for_dashboard: bool,
         /// Who answers each state: callback (zenoh's receive callback, the default: the fastest
-        /// in every benchmark run, see the README's Speed section), or a thread of the
-        /// controller's own that waits adaptive, spin or park (see `slidewire plant --help`).
+        /// in every benchmark run, see the README's Speed section), callback-spin (the callback
+        /// answers and the controller's thread spins beside it, one core busy: for a controller
+        /// with a host of its own), or a thread of the controller's own that waits adaptive, spin
+        /// or park (see `slidewire plant --help`).
         #[arg(long, value_enum, default_value = "callback")]
         wait: WaitArg,
         /// Serve several robots from this one process (comma-separated ids, e.g.
@@ -609,6 +614,7 @@ enum WaitArg {
     Spin,
     Park,
     Callback,
+    CallbackSpin,
 }
 
 impl From<WaitArg> for LoopWait {
@@ -618,6 +624,7 @@ impl From<WaitArg> for LoopWait {
             WaitArg::Spin => LoopWait::Spin,
             WaitArg::Park => LoopWait::Park,
             WaitArg::Callback => LoopWait::Callback,
+            WaitArg::CallbackSpin => LoopWait::CallbackSpin,
         }
     }
 }

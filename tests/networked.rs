@@ -140,11 +140,14 @@ async fn a_delay_anywhere_on_the_loop_is_the_same_delay() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_way_of_waiting_runs_the_same_lockstep_loop() {
     // `--wait` changes who runs the loop (a thread of the agent's own, spinning, parking or
-    // both, or zenoh's callback) and never what it computes: the same torques, with and
+    // both, or zenoh's callback, with a thread spinning beside it or not) and never what it
+    // computes: the same torques, with and
     // without delay, and nothing dropped on the way.
     let scenario = Scenario::paper().with_duration(2.0).with_saturation(Some(50.0));
     let kind = ControllerKind::AnfsmcAs;
     let pairs = [
+        (LoopWait::CallbackSpin, LoopWait::Callback),
+        (LoopWait::CallbackSpin, LoopWait::CallbackSpin),
         (LoopWait::Adaptive, LoopWait::Callback),
         (LoopWait::Adaptive, LoopWait::Adaptive),
         (LoopWait::Spin, LoopWait::Callback),
@@ -394,7 +397,7 @@ async fn a_panic_in_the_plant_loop_keeps_the_run_s_record() {
         }
     }
     let scenario = Scenario::paper().with_duration(1.0);
-    for wait in [LoopWait::Adaptive, LoopWait::Callback] {
+    for wait in [LoopWait::CallbackSpin, LoopWait::Adaptive, LoopWait::Callback] {
         let (mut plant, controller) =
             configs("panic", ControllerKind::Anfsmc, &scenario, LoopMode::Lockstep);
         plant.lockstep_wait = wait;

@@ -49,8 +49,11 @@ pub struct PlantAgentConfig {
     /// Lockstep: no command at all for this long (over consecutive timeouts) ends the run
     /// with an error: the controller is gone.
     pub lockstep_give_up: Duration,
-    /// Lockstep: who runs the loop and how it waits for each command (see
-    /// [`LoopWait`]; `README.md`, Speed, has the measurements behind the default).
+    /// Lockstep: who runs the loop and how it waits for each command (see [`LoopWait`];
+    /// docs/performance.md has the measurements behind the default, [`LoopWait::CallbackSpin`]).
+    /// A lab of several robots in lockstep ([`run_plants`](super::run_plants)) runs a robot
+    /// asking for `CallbackSpin` with [`LoopWait::Adaptive`]: one spinning thread per robot
+    /// would hold every core of the host.
     pub lockstep_wait: LoopWait,
     /// Real time: no valid command for this long trips the watchdog.
     pub watchdog_timeout: Duration,
@@ -115,7 +118,7 @@ impl PlantAgentConfig {
             safe_torque: SafeTorque::Zero,
             lockstep_timeout: Duration::from_millis(500),
             lockstep_give_up: Duration::from_secs(5),
-            lockstep_wait: LoopWait::default(),
+            lockstep_wait: LoopWait::CallbackSpin,
             watchdog_timeout: Duration::from_millis(20),
             deadline_tolerance: Duration::from_micros(100),
             timing: Timing::Spin,

@@ -21,7 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use slidewire_protocol::WatchdogState;
-use slidewire_protocol::session::{Inbox, Recv, attachment_of};
+use slidewire_protocol::session::{Inbox, Recv, attachment_of, hold};
 use tracing::warn;
 use zenoh::Wait as _;
 
@@ -208,11 +208,14 @@ impl Lockstep {
 pub(super) type Arrival = (zenoh::sample::Sample, u64);
 
 /// Starts the lockstep loop and watches it: applies the safe torque when a command is overdue,
-/// stops on `stop`. With an `inbox` (every policy but [`LoopWait::Callback`]), the calling
-/// thread takes the commands from it and runs the loop itself; without, zenoh's callback runs
-/// the loop and this thread only watches. Returns whether it was interrupted.
+/// stops on `stop`. With an `inbox` (every policy but [`LoopWait::Callback`] and
+/// [`LoopWait::CallbackSpin`]), the calling thread takes the commands from it and runs the loop
+/// itself; without, zenoh's callback runs the loop and this thread only watches, sleeping
+/// between its checks or, with [`LoopWait::CallbackSpin`], spinning. Returns whether it was
+/// interrupted.
 ///
 /// [`LoopWait::Callback`]: slidewire_protocol::session::inbox::LoopWait::Callback
+/// [`LoopWait::CallbackSpin`]: slidewire_protocol::session::inbox::LoopWait::CallbackSpin
 pub(super) fn run_lockstep(
     driver: &Mutex<Lockstep>,
     config: &PlantAgentConfig,
@@ -246,6 +249,7 @@ pub(super) fn run_lockstep(
     let mut next_check = Instant::now() + check;
     loop {
         match inbox.as_deref_mut() {
+            None if config.lockstep_wait.spins_beside() => hold(next_check, stop),
             None => std::thread::sleep(check),
             Some(inbox) => {
                 match inbox.recv_until(next_check) {
@@ -267,6 +271,9 @@ pub(super) fn run_lockstep(
                 }
                 next_check = Instant::now() + check;
             }
+        }
+        if inbox.is_none() {
+            next_check = Instant::now() + check;
         }
         let mut d = lock()?;
         d.watch_controllers();

@@ -18,15 +18,16 @@
 //! [`slidewire_protocol::inject`]).
 //!
 //! Zenoh's synchronous API throughout (no async runtime is needed). Zenoh's receive callback
-//! stamps each command on arrival and queues it ([`Inbox`], bounded, drops counted); the
-//! calling thread runs the loop. In lockstep it takes each command from the queue as
-//! [`PlantAgentConfig::lockstep_wait`] says (by default spinning for a bounded time learned
-//! from the recent round trips, then parking); with [`LoopWait::Callback`] the callback runs
-//! the loop itself and the calling thread only watches for timeouts. In real time the calling
-//! thread paces the loop and drains the queue once per period. Telemetry goes out through a
-//! publisher thread of its own ([`TelemetryQueue`]), never in front of the next state.
+//! stamps each command on arrival. In lockstep [`PlantAgentConfig::lockstep_wait`] says who
+//! runs the loop: by default ([`LoopWait::CallbackSpin`]) the callback runs it and the calling
+//! thread spins beside it, watching for timeouts (with [`LoopWait::Callback`] it sleeps between
+//! its checks); with the other policies the callback queues each command ([`Inbox`], bounded,
+//! drops counted) and the calling thread takes it from the queue, spinning, parking, or
+//! spinning for a bounded time learned from the recent round trips and then parking. In real
+//! time the calling thread paces the loop and drains the queue once per period. Telemetry goes
+//! out through a publisher thread of its own ([`TelemetryQueue`]), never in front of the next
+//! state.
 //!
-//! [`LoopWait::Callback`]: slidewire_protocol::session::LoopWait::Callback
 //! [`TelemetryQueue`]: slidewire_protocol::session::TelemetryQueue
 //!
 //! | file | concern |
@@ -53,7 +54,7 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use slidewire_protocol::session::{Inbox, WaitPolicy, now_unix_ns, panic_message};
+use slidewire_protocol::session::{Inbox, LoopWait, WaitPolicy, now_unix_ns, panic_message};
 use slidewire_protocol::{AgentKind, EndReason, LoopMode, fresh_id, id_hex};
 use tracing::{info, warn};
 use zenoh::Wait as _;
@@ -235,6 +236,18 @@ pub fn run_plant_into(
     robot.finish(session, ended)
 }
 
+/// The lockstep robots of a lab that ask for [`LoopWait::CallbackSpin`] wait
+/// [`LoopWait::Adaptive`] instead (one thread spinning beside each robot's callback would hold
+/// every core of the host); returns how many were changed.
+fn lab_waits<'a>(robots: impl Iterator<Item = &'a mut PlantAgentConfig>) -> usize {
+    let mut changed = 0;
+    for config in robots.filter(|c| c.lockstep_wait.spins_beside()) {
+        config.lockstep_wait = LoopWait::Adaptive;
+        changed += 1;
+    }
+    changed
+}
+
 /// Runs one plant per configuration on `session`, every robot of a lab from one process, and
 /// returns each robot's run in the order given (each as [`run_plant_into`] returns it).
 ///
@@ -242,7 +255,9 @@ pub fn run_plant_into(
 /// in turn at every tick: one sleep and one spin per period for the whole lab. Every robot
 /// must then have the same control period and timing (those of the first; a robot that
 /// differs is refused, the others run). In lockstep each robot's loop has a thread of its own.
-/// Robots of one process must be of one mode. Each robot has its own keys, run id,
+/// A robot that asks for [`LoopWait::CallbackSpin`] in a lockstep lab waits
+/// [`LoopWait::Adaptive`] (logged). Robots of one process must be of one mode. Each robot has
+/// its own keys, run id,
 /// controller, command queue, watchdog, counts and sink; a robot whose plant fails ends alone.
 /// Several robots' states share the process's links, so they go out batched, not express
 /// ([`PlantAgentConfig::express`]).
@@ -256,6 +271,16 @@ pub fn run_plants(
         // The robots' states share this process's links: batched, not express.
         for (config, _) in &mut robots {
             config.express = false;
+        }
+        if mode == LoopMode::Lockstep {
+            let n = robots.len();
+            let spinning = lab_waits(robots.iter_mut().map(|(c, _)| c));
+            if spinning > 0 {
+                info!(
+                    "{spinning} of {n} robots asked for --wait callback-spin: a lab in lockstep \
+                     waits adaptive instead (one spinning thread per robot would hold every core)"
+                );
+            }
         }
     }
     if robots.iter().any(|(c, _)| c.mode != mode) {
@@ -526,4 +551,23 @@ fn run_robots_real_time(
             None => Ok(interrupted),
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_lab_in_lockstep_spins_no_thread_per_robot() {
+        let config = || {
+            let keys = slidewire_protocol::Keys::new("slidewire", "arm1").unwrap();
+            PlantAgentConfig::new(keys, crate::PlantConfig::default(), 10)
+        };
+        assert_eq!(config().lockstep_wait, LoopWait::CallbackSpin, "the default");
+        let mut robots = [LoopWait::CallbackSpin, LoopWait::Park, LoopWait::CallbackSpin]
+            .map(|w| PlantAgentConfig { lockstep_wait: w, ..config() });
+        assert_eq!(lab_waits(robots.iter_mut()), 2);
+        let waits = robots.map(|c| c.lockstep_wait);
+        assert_eq!(waits, [LoopWait::Adaptive, LoopWait::Park, LoopWait::Adaptive]);
+    }
 }

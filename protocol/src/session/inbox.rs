@@ -44,11 +44,13 @@ impl WaitPolicy {
 
 /// Who runs an agent's loop: a thread of its own that waits on an [`Inbox`] with a
 /// [`WaitPolicy`], or zenoh's receive callback itself.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
+///
+/// The plant's default is [`LoopWait::CallbackSpin`], the controller's [`LoopWait::Callback`]
+/// (one spinning thread per host of a 2-core pair: two spin in turn with four receive threads).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum LoopWait {
-    /// A thread of its own, spinning for a learned, bounded time, then parking. The default.
-    #[default]
+    /// A thread of its own, spinning for a learned, bounded time, then parking.
     Adaptive,
     /// A thread of its own, spinning until each message (one core busy).
     Spin,
@@ -57,22 +59,50 @@ pub enum LoopWait {
     /// Zenoh's receive callback runs the loop (no hand-off, but the answer is published from
     /// zenoh's receive thread).
     Callback,
+    /// Zenoh's receive callback runs the loop, as with [`LoopWait::Callback`], and the agent's
+    /// own thread spins beside it ([`hold`]; one core busy). A receive thread is then woken on
+    /// a core that is running, not on one that sits idle: on a VM an idle vCPU is halted, and
+    /// waking it costs tens of µs (docs/performance.md, "Who wakes whom").
+    CallbackSpin,
 }
 
 impl LoopWait {
-    /// The inbox policy, or `None` for [`LoopWait::Callback`].
+    /// The inbox policy, or `None` when zenoh's callback runs the loop ([`LoopWait::Callback`],
+    /// [`LoopWait::CallbackSpin`]).
     pub fn policy(&self) -> Option<WaitPolicy> {
         match self {
             Self::Adaptive => Some(WaitPolicy::Adaptive),
             Self::Spin => Some(WaitPolicy::Spin),
             Self::Park => Some(WaitPolicy::Park),
-            Self::Callback => None,
+            Self::Callback | Self::CallbackSpin => None,
         }
+    }
+
+    /// Whether the agent's own thread spins while zenoh's callback runs the loop.
+    pub fn spins_beside(&self) -> bool {
+        *self == Self::CallbackSpin
     }
 
     /// The name on the command line and in reports.
     pub fn as_str(&self) -> &'static str {
-        self.policy().map_or("callback", |p| p.as_str())
+        match self {
+            Self::Adaptive => WaitPolicy::Adaptive.as_str(),
+            Self::Spin => WaitPolicy::Spin.as_str(),
+            Self::Park => WaitPolicy::Park.as_str(),
+            Self::Callback => "callback",
+            Self::CallbackSpin => "callback-spin",
+        }
+    }
+}
+
+/// Spins until `until` or until `stop` is set (the thread of [`LoopWait::CallbackSpin`]): it
+/// keeps its core running, so the threads woken beside it are not woken out of an idle core.
+/// Every turn yields the core to any runnable thread (a receive thread woken on this core runs
+/// at once, and a loaded host loses little to the spin): as fast as a bare spin in alternating
+/// runs here (docs/performance.md).
+pub fn hold(until: Instant, stop: &std::sync::atomic::AtomicBool) {
+    while !stop.load(Ordering::Relaxed) && Instant::now() < until {
+        std::thread::yield_now();
     }
 }
 
@@ -308,5 +338,39 @@ mod tests {
         let asked = Instant::now();
         assert_eq!(inbox.recv_until(asked + Duration::from_secs(30)), Recv::Disconnected);
         assert!(asked.elapsed() < Duration::from_secs(5));
+    }
+
+    #[test]
+    fn a_hold_ends_at_its_deadline_or_at_once_when_stopped() {
+        let stop = std::sync::atomic::AtomicBool::new(false);
+        let start = Instant::now();
+        hold(start + Duration::from_millis(2), &stop);
+        assert!(start.elapsed() >= Duration::from_millis(2), "held {:?}", start.elapsed());
+        stop.store(true, Ordering::Relaxed);
+        let again = Instant::now();
+        hold(again + Duration::from_secs(60), &stop);
+        assert!(again.elapsed() < Duration::from_secs(30), "a stopped hold spun on");
+    }
+
+    #[test]
+    fn every_loop_wait_has_its_command_line_name() {
+        let names = [
+            LoopWait::Adaptive,
+            LoopWait::Spin,
+            LoopWait::Park,
+            LoopWait::Callback,
+            LoopWait::CallbackSpin,
+        ]
+        .map(|w| (w.as_str(), w.policy().is_none(), w.spins_beside()));
+        assert_eq!(
+            names,
+            [
+                ("adaptive", false, false),
+                ("spin", false, false),
+                ("park", false, false),
+                ("callback", true, false),
+                ("callback-spin", true, true),
+            ]
+        );
     }
 }

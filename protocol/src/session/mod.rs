@@ -13,7 +13,7 @@ pub mod inbox;
 pub mod reach;
 pub mod telemetry;
 
-pub use inbox::{Inbox, InboxSender, LoopWait, Recv, WaitPolicy};
+pub use inbox::{Inbox, InboxSender, LoopWait, Recv, WaitPolicy, hold};
 pub use reach::{Reach, StartupWait};
 pub use telemetry::{TelemetryCounts, TelemetryQueue};
 
