@@ -384,6 +384,60 @@ async fn a_scenario_the_law_cannot_serve_is_refused_with_the_reason() {
     assert!(text.contains("cannot serve") && text.contains("[nominal]"), "{text}");
 }
 
+/// The report's wall time (and so its steps/s) ends when the loop closed its last sample, not
+/// when the plant's thread noticed: with zenoh's callback running the loop that thread looks
+/// only every 20 ms here, and a short run's rate read up to several times too low (a 10 s
+/// scenario's by up to 6 %). Bounds from the run's own stamps: its sink's first and last
+/// records, and its longest round trip (the first sample's wait at most). zenoh's receive
+/// thread stamps the records and runs the loop, so nothing but a preemption of that one thread
+/// comes between the stamps and the run's start and end.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_lockstep_run_s_wall_time_ends_at_its_last_sample_not_when_it_was_noticed() {
+    use slidewire_plant::agent::{PlantRecord, RecordSink};
+    use std::sync::Mutex;
+    use std::time::Instant;
+    struct Stamps(Arc<Mutex<Vec<Instant>>>);
+    impl RecordSink for Stamps {
+        fn record(&mut self, _: &PlantRecord) {
+            self.0.lock().unwrap().push(Instant::now());
+        }
+    }
+    let scenario = Scenario::paper().with_duration(0.05);
+    for wait in [LoopWait::CallbackSpin, LoopWait::Callback] {
+        let (mut plant, controller) =
+            configs("wall", ControllerKind::Anfsmc, &scenario, LoopMode::Lockstep);
+        plant.lockstep_wait = wait;
+        // A check every 20 ms (a tenth of the timeout, at most 20 ms).
+        plant.lockstep_timeout = Duration::from_secs(1);
+        let stamps = Arc::new(Mutex::new(Vec::new()));
+        let sink: Box<dyn RecordSink> = Box::new(Stamps(stamps.clone()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let handle = slidewire::harness::pair::start_pair_into(plant, controller, stop, Some(sink))
+            .await
+            .unwrap();
+        let outcome = tokio::time::timeout(Duration::from_secs(120), handle.join())
+            .await
+            .expect("the run did not end")
+            .unwrap();
+        let n = &outcome.plant.network;
+        let stamps = stamps.lock().unwrap();
+        assert_eq!((n.samples_run, stamps.len()), (50, 50), "{wait:?}");
+        let span = (stamps[49] - stamps[0]).as_secs_f64();
+        let first_wait = n.rtt_us.max_us * 1e-6;
+        // 5 ms for the µs of work around the stamps, preempted on a loaded machine (the
+        // noticing came up to 20 ms late, 16.7 ms in a run of 3.3 ms here).
+        let bound = span + first_wait + 5e-3;
+        assert!(
+            n.wall_time_s >= span && n.wall_time_s <= bound,
+            "{wait:?}: wall {:.2} ms, records {:.2} ms apart, longest round trip {:.2} ms",
+            n.wall_time_s * 1e3,
+            span * 1e3,
+            first_wait * 1e3
+        );
+        assert!((n.steps_per_s - 50.0 / n.wall_time_s).abs() < 1e-6, "{wait:?}");
+    }
+}
+
 /// A panic in the plant's loop (here in the record sink a user handed it) does not take the
 /// run's figures with it: the run fails with the panic's message and the report of every sample
 /// before it, whichever thread ran the loop (the plant's own, or zenoh's callback).

@@ -90,6 +90,9 @@ impl Lockstep {
     }
 
     pub(super) fn fail(&mut self, e: PlantAgentError) {
+        if let Some(st) = self.state.as_mut() {
+            st.mark_end();
+        }
         self.error = Some(e);
         self.done = true;
     }
@@ -118,6 +121,7 @@ impl Lockstep {
         loop {
             let Some(st) = self.state.as_mut() else { return Ok(()) };
             if self.tick >= st.config.samples {
+                st.mark_end();
                 self.done = true;
                 self.awaiting = None;
                 return Ok(());

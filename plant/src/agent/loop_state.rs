@@ -88,6 +88,9 @@ pub(super) struct LoopState {
     pub(super) in_replay: Option<TraceReplay<ValidCommand>>,
     pub(super) progress_at: Instant,
     pub(super) started: Instant,
+    /// When the loop closed its last sample (lockstep), if it has: the run's wall time ends
+    /// there, not when a watching thread noticed (up to a check period later).
+    pub(super) ended: Option<Instant>,
     /// When the `foreign_controller` count was last logged.
     foreign_told: Throttle,
     /// When the count of other refusals (but stale ones) was last logged as a warning.
@@ -154,6 +157,7 @@ impl LoopState {
             in_replay,
             progress_at: Instant::now() + config.progress_every,
             started: Instant::now(),
+            ended: None,
             config,
             pubs,
             received,
@@ -479,13 +483,20 @@ impl LoopState {
     /// the start-up handshake).
     pub(super) fn start_clock(&mut self) {
         self.started = Instant::now();
+        self.ended = None;
         self.progress_at = self.started + self.config.progress_every;
+    }
+
+    /// The loop is over (its last sample closed, or it failed): the wall time ends now.
+    pub(super) fn mark_end(&mut self) {
+        self.ended.get_or_insert_with(Instant::now);
     }
 
     /// Publishes the telemetry still queued, then the run's end ([`RunEnd`], why: `reason`), and
     /// sums the run up; `command_queue_drops`: commands the hand-off queue dropped.
     pub(super) fn finish(mut self, reason: EndReason, command_queue_drops: u64) -> PlantRunReport {
-        let wall = self.started.elapsed().as_secs_f64();
+        let wall =
+            self.ended.unwrap_or_else(Instant::now).duration_since(self.started).as_secs_f64();
         let steps = self.plant.state().k;
         let end = RunEnd {
             robot: self.config.keys.robot().to_owned(),
