@@ -14,7 +14,8 @@
 //! 6. the dashboard recording 10 robot/controller pairs at 1 kHz: gaps, CPU, bytes per
 //!    robot-second, memory over time;
 //! 7. (`cpu`, only when named) the CPU each agent burns: lockstep at the default and with the
-//!    plant parked (per step and percent of a core), real time at 1 kHz per timing strategy;
+//!    plant in the callback alone or parked (per step and percent of a core), real time at
+//!    1 kHz per timing strategy;
 //! 8. (`lab`) a lab on one host: 8 robots at 1 kHz with their controllers and a dashboard, from
 //!    one plant process (`--robots`, spinning; then sleeping in `SCHED_FIFO`) and one
 //!    controller process, beside a plant and a controller process per robot: deadline misses,
@@ -517,9 +518,10 @@ fn bench_cpu() {
         "{:<52} {:>9} {:>9} {:>10} {:>12} {:>12}",
         "", "p50 µs", "p99 µs", "steps/s", "plant", "controller"
     );
-    let lockstep: [(&str, &[&str]); 3] = [
+    let lockstep: [(&str, &[&str]); 4] = [
         ("lockstep, default (plant callback-spin)", &[]),
         ("lockstep, plant --wait adaptive", &["--wait", "adaptive"]),
+        ("lockstep, plant --wait callback (saves the core)", &["--wait", "callback"]),
         ("lockstep, plant --wait park (saves the core)", &["--wait", "park"]),
     ];
     for (name, plant_args) in lockstep {
