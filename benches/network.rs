@@ -17,8 +17,9 @@
 //!    plant in the callback alone or parked (per step and percent of a core), real time at
 //!    1 kHz per timing strategy;
 //! 8. (`lab`) a lab on one host: 8 robots at 1 kHz with their controllers and a dashboard, from
-//!    one plant process (`--robots`, spinning; then sleeping in `SCHED_FIFO`) and one
-//!    controller process, beside a plant and a controller process per robot: deadline misses,
+//!    one plant process (`--robots`, spinning; then sleeping in `SCHED_FIFO`, with the
+//!    dashboard at its priority and at `--nice 19`) and one controller process, beside a
+//!    plant and a controller process per robot: deadline misses,
 //!    late commands and round trips per robot, CPU per kind of agent, the recording's gaps;
 //! 9. (`router`) deployment (c): the default loop with both agents clients of `slidewire
 //!    router`, beside raw zenoh ping/pongs through the same router, and the ratios;
@@ -794,25 +795,24 @@ fn cpu_s(pid: u32) -> Option<f64> {
 /// process (`--robots`) or one each, and a dashboard recording them all. Prints each robot's
 /// deadline misses, late commands and round trip, each kind of agent's CPU (percent of one
 /// core, from 1 s after the start to the end), and the recording's gaps.
-fn bench_lab_run(name: &str, robots: usize, seconds: u64, plant_args: &[&str], one_process: bool) {
+fn bench_lab_run(
+    name: &str,
+    robots: usize,
+    seconds: u64,
+    plant_args: &[&str],
+    one_process: bool,
+    dash_args: &[&str],
+) {
     let tag = format!("lab{}", std::process::id());
     let dir = std::env::temp_dir().join(format!("slidewire-bench-{tag}"));
     std::fs::create_dir_all(&dir).unwrap();
     let ids: Vec<String> = (1..=robots).map(|i| format!("r{i}")).collect();
     let list = ids.join(",");
     let rrd = dir.join("lab.rrd");
-    let (dash, dash_lines) = slidewire(
-        &[
-            "dashboard",
-            "--prefix",
-            &tag,
-            "--rrd",
-            rrd.to_str().unwrap(),
-            "--listen",
-            "tcp/127.0.0.1:0",
-        ],
-        None,
-    );
+    let mut args = vec!["dashboard", "--prefix", &tag, "--rrd", rrd.to_str().unwrap(), "--listen"];
+    args.extend_from_slice(&["tcp/127.0.0.1:0"]);
+    args.extend_from_slice(dash_args);
+    let (dash, dash_lines) = slidewire(&args, None);
     let dash_ep = endpoint(&dash_lines);
     let duration = seconds.to_string();
     let common = ["--prefix", &tag, "--realtime", "--duration", &duration, "--wait-for-dashboard"];
@@ -941,22 +941,26 @@ fn bench_lab(robots: usize, seconds: u64) {
     println!(
         "\n## a lab on one host: {robots} robots at 1 kHz for {seconds} s with their controllers (ANFSMC-AS) and a dashboard recording them all"
     );
-    let runs: [(&str, &[&str], bool); 3] = [
-        ("one plant process (--timing spin), one controller process", &[], true),
+    let hybrid_fifo: &[&str] = &["--timing", "hybrid", "--rt-priority", "50"];
+    let runs: [(&str, &[&str], bool, &[&str]); 4] = [
+        ("one plant process (--timing spin), one controller process", &[], true, &[]),
         (
             "one plant process (--timing hybrid --rt-priority 50), one controller process",
-            &["--timing", "hybrid", "--rt-priority", "50"],
+            hybrid_fifo,
             true,
+            &[],
         ),
+        ("the same, the dashboard at --nice 19", hybrid_fifo, true, &["--nice", "19"]),
         (
             "a plant and a controller process per robot (--timing hybrid)",
             &["--timing", "hybrid"],
             false,
+            &[],
         ),
     ];
-    for (name, plant_args, one_process) in runs {
+    for (name, plant_args, one_process, dash_args) in runs {
         let ((), steal) =
-            with_steal(|| bench_lab_run(name, robots, seconds, plant_args, one_process));
+            with_steal(|| bench_lab_run(name, robots, seconds, plant_args, one_process, dash_args));
         println!("host steal during the run: {steal:.1} %");
     }
 }

@@ -102,6 +102,11 @@ enum Command {
         /// by ≈ 60 MB per robot-hour); add it afterwards with `rerun rrd optimize`.
         #[arg(long)]
         no_footer: bool,
+        /// Run at this nice value (0-19; 19 the lowest priority), below the control loops of a
+        /// shared host: a lab's late commands fell from 1.7 % to 0.5-0.6 % with 19 here
+        /// (docs/performance.md). What a starved dashboard drops is counted in its accounting.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(0..=19))]
+        nice: Option<u8>,
         #[command(flatten)]
         zenoh: ZenohArgs,
     },
@@ -723,7 +728,12 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
         Command::Compare { common, plots, rrd } => {
             commands::compare(&offline(common, plots, rrd, laws, plants)?).map(drop)
         }
-        Command::Dashboard { rrd, viewer, robots, prefix, flush_every, no_footer, zenoh } => {
+        Command::Dashboard { rrd, viewer, robots, prefix, flush_every, no_footer, nice, zenoh } => {
+            if let Some(n) = nice {
+                let threads = slidewire_dashboard::agent::lower_priority(n)
+                    .map_err(|e| anyhow::anyhow!("--nice {n}: {e}"))?;
+                tracing::info!("dashboard at nice {n} ({threads} threads)");
+            }
             let session = zenoh.into();
             let destination =
                 crate::agents::DashboardDestination { rrd, viewer, footer: !no_footer };

@@ -53,8 +53,8 @@ pub struct ControllerAgentConfig {
     /// controller publishes carries its tag, and only states, run descriptions and (standing
     /// by) controller telemetry tagged with it are believed. None: nothing is tagged or checked.
     pub auth: Option<slidewire_protocol::AuthKey>,
-    /// Send each command at once in a zenoh batch of its own (express): the lowest latency for
-    /// one robot. [`run_controllers`](super::run_controllers) of several robots turns it off (see
+    /// Send each command at once in a zenoh batch of its own (express, the default): the lowest
+    /// latency, for one robot and for a lab's robots alike (see
     /// [`declare_loop_publisher`](slidewire_protocol::session::declare_loop_publisher)).
     pub express: bool,
 }

@@ -203,19 +203,13 @@ pub(super) fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
 /// run in the order given (as [`run_controller`] returns it). One session serves them all:
 /// in a lab whose robots share a plant process, the states of a tick arrive together and one
 /// zenoh wake-up answers them all. Each controller has its own id, law, counts and telemetry.
-/// Several robots' commands share the process's links, so they go out batched, not express
-/// ([`ControllerAgentConfig::express`]).
+/// Each robot's commands go out as its configuration says ([`ControllerAgentConfig::express`]):
+/// express by default, as one robot's (docs/performance.md, "A lab on one host").
 pub fn run_controllers(
     session: &zenoh::Session,
     configs: &[ControllerAgentConfig],
     stop: &AtomicBool,
 ) -> Vec<Result<ControllerRunReport, ControllerAgentError>> {
-    // Several robots' commands share this process's links: batched, not express.
-    let lab = configs.len() > 1;
-    let configs: Vec<ControllerAgentConfig> = configs
-        .iter()
-        .map(|c| ControllerAgentConfig { express: c.express && !lab, ..c.clone() })
-        .collect();
     std::thread::scope(|scope| {
         let runs: Vec<_> = configs
             .iter()

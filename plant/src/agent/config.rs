@@ -68,8 +68,8 @@ pub struct PlantAgentConfig {
     /// wake-ups. Needs root, `CAP_SYS_NICE` or `ulimit -r`; refused, the loop says so and runs
     /// in the ordinary class. `None` (the default): the ordinary class.
     pub rt_priority: Option<u8>,
-    /// Send each state at once in a zenoh batch of its own (express): the lowest latency for
-    /// one robot. [`run_plants`](super::run_plants) of several robots turns it off (see
+    /// Send each state at once in a zenoh batch of its own (express, the default): the lowest
+    /// latency, for one robot and for a lab's robots alike (see
     /// [`declare_loop_publisher`](slidewire_protocol::session::declare_loop_publisher)).
     pub express: bool,
     /// Wait this long for a controller before starting (then start anyway in real time, fail

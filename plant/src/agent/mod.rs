@@ -259,28 +259,23 @@ fn lab_waits<'a>(robots: impl Iterator<Item = &'a mut PlantAgentConfig>) -> usiz
 /// [`LoopWait::Adaptive`] (logged). Robots of one process must be of one mode. Each robot has
 /// its own keys, run id,
 /// controller, command queue, watchdog, counts and sink; a robot whose plant fails ends alone.
-/// Several robots' states share the process's links, so they go out batched, not express
-/// ([`PlantAgentConfig::express`]).
+/// Each robot's states go out as its configuration says ([`PlantAgentConfig::express`]):
+/// express by default, as one robot's (batched, zenoh held them back for up to a millisecond
+/// under load, and 1–5 % of a lab's commands came late; docs/performance.md).
 pub fn run_plants(
     session: &zenoh::Session,
     mut robots: Vec<(PlantAgentConfig, Option<Box<dyn RecordSink>>)>,
     stop: &AtomicBool,
 ) -> Vec<Result<PlantRunReport, PlantRunFailed>> {
     let Some(mode) = robots.first().map(|(c, _)| c.mode) else { return Vec::new() };
-    if robots.len() > 1 {
-        // The robots' states share this process's links: batched, not express.
-        for (config, _) in &mut robots {
-            config.express = false;
-        }
-        if mode == LoopMode::Lockstep {
-            let n = robots.len();
-            let spinning = lab_waits(robots.iter_mut().map(|(c, _)| c));
-            if spinning > 0 {
-                info!(
-                    "{spinning} of {n} robots asked for --wait callback-spin: a lab in lockstep \
-                     waits adaptive instead (one spinning thread per robot would hold every core)"
-                );
-            }
+    let n = robots.len();
+    if n > 1 && mode == LoopMode::Lockstep {
+        let spinning = lab_waits(robots.iter_mut().map(|(c, _)| c));
+        if spinning > 0 {
+            info!(
+                "{spinning} of {n} robots asked for --wait callback-spin: a lab in lockstep waits \
+                 adaptive instead (one spinning thread per robot would hold every core)"
+            );
         }
     }
     if robots.iter().any(|(c, _)| c.mode != mode) {

@@ -184,11 +184,12 @@ pub fn loop_runtime(answers_bursts: bool) -> Option<&'static str> {
 /// A publisher for the loop's own messages (states, commands): at the real-time priority,
 /// dropped rather than blocking the loop when a link is congested. `express`: each message is
 /// sent at once in a batch of its own, the lowest latency for one robot's stream (lockstep p50
-/// 43–45 µs against 44–51 µs batched, here). A process serving several robots batches instead:
-/// its messages share a link, and with express messages taking a batch each, a link's 16
-/// batches held only two ticks of 8 robots, so every stall of a few milliseconds dropped
-/// samples on the way to a dashboard (about 500 of 320 000 in a 10 s run of 8 robots at 1 kHz;
-/// none batched).
+/// 43–45 µs against 44–51 µs batched, here) and for a lab's: batched, zenoh holds messages back
+/// under load (up to its 1 ms batching time limit), and 1–5 % of a lab's commands came late at
+/// 1 kHz against 0.1–0.2 % express (docs/performance.md, "A lab on one host"). Express messages
+/// take a batch each, and on 2026-12-18, before the controller process had a transmit thread
+/// of its own, that cost a dashboard about 500 of 320 000 samples in a 10 s lab run; none
+/// since.
 pub fn declare_loop_publisher(
     session: &zenoh::Session,
     key: String,
