@@ -187,9 +187,8 @@ pub fn loop_runtime(answers_bursts: bool) -> Option<&'static str> {
 /// 43–45 µs against 44–51 µs batched, here) and for a lab's: batched, zenoh holds messages back
 /// under load (up to its 1 ms batching time limit), and 1–5 % of a lab's commands came late at
 /// 1 kHz against 0.1–0.2 % express (docs/performance.md, "A lab on one host"). Express messages
-/// take a batch each, and on 2026-12-18, before the controller process had a transmit thread
-/// of its own, that cost a dashboard about 500 of 320 000 samples in a 10 s lab run; none
-/// since.
+/// take a batch each: on 2026-12-18 that cost a dashboard 114–577 of 320 000 samples in 10 s
+/// lab runs (a link's 16 batches held two ticks of 8 robots); on 2026-12-24 none were lost.
 pub fn declare_loop_publisher(
     session: &zenoh::Session,
     key: String,
