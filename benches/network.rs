@@ -18,8 +18,8 @@
 //!    1 kHz per timing strategy;
 //! 8. (`lab`) a lab on one host: 8 robots at 1 kHz with their controllers and a dashboard, from
 //!    one plant process (`--robots`, spinning; then sleeping in `SCHED_FIFO`, with the
-//!    dashboard at its priority and at `--nice 19`) and one controller process, beside a
-//!    plant and a controller process per robot: deadline misses,
+//!    dashboard at its priority and at `--nice 19`, express and `--batched`) and one
+//!    controller process, beside a plant and a controller process per robot: deadline misses,
 //!    late commands and round trips per robot, CPU per kind of agent, the recording's gaps;
 //! 9. (`router`) deployment (c): the default loop with both agents clients of `slidewire
 //!    router`, beside raw zenoh ping/pongs through the same router, and the ratios;
@@ -840,7 +840,7 @@ fn bench_lab_run(
     let mut controllers = Vec::new();
     for (i, (flag, who)) in groups.iter().enumerate() {
         let flag = format!("--{flag}");
-        let args = [
+        let mut args = vec![
             "controller",
             &flag,
             who,
@@ -853,6 +853,10 @@ fn bench_lab_run(
             "--connect",
             &dash_ep,
         ];
+        // Batched plants, batched controllers.
+        if plant_args.contains(&"--batched") {
+            args.push("--batched");
+        }
         controllers.push(slidewire(&args, None).0);
     }
     let pids = |agents: &[Agent]| agents.iter().map(|a| a.0.id()).collect::<Vec<_>>();
@@ -942,7 +946,8 @@ fn bench_lab(robots: usize, seconds: u64) {
         "\n## a lab on one host: {robots} robots at 1 kHz for {seconds} s with their controllers (ANFSMC-AS) and a dashboard recording them all"
     );
     let hybrid_fifo: &[&str] = &["--timing", "hybrid", "--rt-priority", "50"];
-    let runs: [(&str, &[&str], bool, &[&str]); 4] = [
+    let hybrid_fifo_batched: &[&str] = &["--timing", "hybrid", "--rt-priority", "50", "--batched"];
+    let runs: [(&str, &[&str], bool, &[&str]); 5] = [
         ("one plant process (--timing spin), one controller process", &[], true, &[]),
         (
             "one plant process (--timing hybrid --rt-priority 50), one controller process",
@@ -951,6 +956,12 @@ fn bench_lab(robots: usize, seconds: u64) {
             &[],
         ),
         ("the same, the dashboard at --nice 19", hybrid_fifo, true, &["--nice", "19"]),
+        (
+            "the same, batched (plant and controller --batched)",
+            hybrid_fifo_batched,
+            true,
+            &["--nice", "19"],
+        ),
         (
             "a plant and a controller process per robot (--timing hybrid)",
             &["--timing", "hybrid"],

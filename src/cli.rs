@@ -205,6 +205,11 @@ enum Command {
         /// Same as --wait spin (kept for scripts written before --wait).
         #[arg(long, conflicts_with_all = ["realtime", "wait"])]
         busy_poll: bool,
+        /// Send the states batched, not express: with several --robots on a loaded host a
+        /// dashboard lost none of them where express lost up to 118 of 320 000 in 10 s, for 2-5x
+        /// the late commands (docs/performance.md, "A lab on one host"). Default: express.
+        #[arg(long)]
+        batched: bool,
         /// Real time: no valid command for this long trips the watchdog (safe torque).
         #[arg(long, value_name = "DURATION", default_value = "20ms", value_parser = parse_duration)]
         watchdog: Duration,
@@ -284,6 +289,9 @@ enum Command {
         /// or park (see `slidewire plant --help`).
         #[arg(long, value_enum, default_value = "callback")]
         wait: WaitArg,
+        /// Send the commands batched, not express (see `slidewire plant --help`, --batched).
+        #[arg(long)]
+        batched: bool,
         /// Serve several robots from this one process (comma-separated ids, e.g.
         /// arm1,arm2,arm3), instead of --robot: one controller per robot, each with its own id,
         /// law state and counts, on one session (the lab of `plant --robots`). Not with
@@ -841,6 +849,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             give_up,
             wait,
             busy_poll,
+            batched,
             watchdog,
             deadline_tolerance,
             safe_torque,
@@ -884,6 +893,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             config.lockstep_timeout = lockstep_timeout;
             config.lockstep_give_up = give_up;
             config.lockstep_wait = if busy_poll { LoopWait::Spin } else { wait.into() };
+            config.express = !batched;
             config.watchdog_timeout = watchdog;
             config.deadline_tolerance = deadline_tolerance;
             config.wait_for_controller = wait_for_controller;
@@ -926,6 +936,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             takeover_after,
             wait_for_dashboard,
             wait,
+            batched,
             robots,
             auth,
             zenoh,
@@ -944,6 +955,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             config.takeover_after = takeover_after;
             config.wait_for_dashboard = wait_for_dashboard;
             config.wait = wait.into();
+            config.express = !batched;
             config.inject_in = inject.inbound();
             config.inject_out = inject.outbound();
             config.seed = inject.seed;
