@@ -42,7 +42,7 @@ use slidewire_protocol::keys::controller_id_of;
 use slidewire_protocol::plausible::check_signals;
 use slidewire_protocol::session::{
     Inbox, Recv, TelemetryQueue, WaitPolicy, attachment_of, declare_info_queryable,
-    declare_loop_publisher, declare_telemetry_publisher, hold, now_unix_ns,
+    declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
 };
 use slidewire_protocol::{
     AgentKind, ControllerTelemetry, LoopMode, MessageKind, PROTOCOL_VERSION, RunInfo, ScenarioInfo,
@@ -419,7 +419,7 @@ pub fn run_controller(
                     pump_real_time(&core, &mut inbox, &inject_in, &inject_out, period, seed, &flag);
                 (d, inbox.dropped())
             });
-        let watched = watch.watch(LIVELINESS_POLL, stop);
+        let watched = watch.watch(LIVELINESS_POLL, false, stop);
         stop_pump.store(true, Ordering::Relaxed);
         if let Ok(Ok((d, q))) = handle.map(|h| h.join()) {
             drops += d;
@@ -450,16 +450,9 @@ pub fn run_controller(
             }
         }
         queue_drops += inbox.dropped();
-    } else if wait.spins_beside() {
-        // zenoh's callback answers; this thread spins between its checks (`LoopWait::CallbackSpin`).
-        while !stop.load(Ordering::Relaxed) {
-            hold(Instant::now() + LIVELINESS_POLL, stop);
-            if watch.check(None)? {
-                break;
-            }
-        }
     } else {
-        watch.watch(LIVELINESS_POLL, stop)?;
+        // zenoh's callback answers.
+        watch.watch(LIVELINESS_POLL, wait.spins_beside(), stop)?;
     }
     drop(sub);
     let scenario = watch.scenario.clone();

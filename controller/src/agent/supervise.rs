@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use slidewire_protocol::inject::{LinkEmulator, stream_seed};
+use slidewire_protocol::session::hold;
 use slidewire_protocol::{LoopMode, ScenarioInfo, StateSample, id_hex};
 use tracing::{info, warn};
 use zenoh::handlers::FifoChannelHandler;
@@ -79,14 +80,26 @@ impl<'a> Supervisor<'a> {
             .map_err(|_| ControllerAgentError::Zenoh("controller state poisoned".into()))
     }
 
-    /// Blocks until `stop` or until the run should end (the plant left, unless told to stay).
+    /// Returns at `stop` or when the run should end (the plant left, unless told to stay),
+    /// looking every `poll`: between looks this thread blocks on the plant's liveliness, or,
+    /// with `spin` ([`LoopWait::CallbackSpin`]), spins (yielding) so that the receive threads
+    /// answering in zenoh's callback wake on a running core.
+    ///
+    /// [`LoopWait::CallbackSpin`]: slidewire_protocol::session::inbox::LoopWait::CallbackSpin
     pub(super) fn watch(
         &mut self,
         poll: Duration,
+        spin: bool,
         stop: &AtomicBool,
     ) -> Result<(), ControllerAgentError> {
         while !stop.load(Ordering::Relaxed) {
-            if self.check(Some(poll))? {
+            let wait = if spin {
+                hold(Instant::now() + poll, stop);
+                None
+            } else {
+                Some(poll)
+            };
+            if self.check(wait)? {
                 break;
             }
         }

@@ -254,7 +254,7 @@ pub(super) fn run_lockstep(
     loop {
         match inbox.as_deref_mut() {
             None if config.lockstep_wait.spins_beside() => hold(next_check, stop),
-            None => std::thread::sleep(check),
+            None => std::thread::sleep(next_check.saturating_duration_since(Instant::now())),
             Some(inbox) => {
                 match inbox.recv_until(next_check) {
                     Recv::Message((sample, arrival)) => {
@@ -273,12 +273,9 @@ pub(super) fn run_lockstep(
                         ));
                     }
                 }
-                next_check = Instant::now() + check;
             }
         }
-        if inbox.is_none() {
-            next_check = Instant::now() + check;
-        }
+        next_check = Instant::now() + check;
         let mut d = lock()?;
         d.watch_controllers();
         if d.done {
