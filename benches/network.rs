@@ -32,7 +32,8 @@
 //! `cpu` and `auth` run only when named; `SLIDEWIRE_BENCH_AUTH_PAIRS` pairs, default 4).
 //! Durations: `SLIDEWIRE_BENCH_RT_S` (real time, default 60), `SLIDEWIRE_BENCH_DASH_S`
 //! (dashboard, default 60), `SLIDEWIRE_BENCH_LAB_S` (lab, default 10) and
-//! `SLIDEWIRE_BENCH_LAB_ROBOTS` (default 8). `SLIDEWIRE_BENCH_LOW_LATENCY=1` runs the raw ping/pongs and the
+//! `SLIDEWIRE_BENCH_LAB_ROBOTS` (default 8); `SLIDEWIRE_BENCH_LAB_ROWS=3,4` runs only those rows
+//! of the lab (numbered from 1 as printed). `SLIDEWIRE_BENCH_LOW_LATENCY=1` runs the raw ping/pongs and the
 //! closed loop on zenoh's experimental low-latency transport; `SLIDEWIRE_BENCH_NO_FOOTER=1`
 //! records the dashboard run without the RRD footer.
 
@@ -969,7 +970,14 @@ fn bench_lab(robots: usize, seconds: u64) {
             &[],
         ),
     ];
-    for (name, plant_args, one_process, dash_args) in runs {
+    // `SLIDEWIRE_BENCH_LAB_ROWS=3,4`: only those rows (numbered from 1, in the order above).
+    let rows: Option<Vec<usize>> = std::env::var("SLIDEWIRE_BENCH_LAB_ROWS")
+        .ok()
+        .map(|v| v.split(',').filter_map(|r| r.trim().parse().ok()).collect());
+    for (i, (name, plant_args, one_process, dash_args)) in runs.into_iter().enumerate() {
+        if rows.as_ref().is_some_and(|r| !r.contains(&(i + 1))) {
+            continue;
+        }
         let ((), steal) =
             with_steal(|| bench_lab_run(name, robots, seconds, plant_args, one_process, dash_args));
         println!("host steal during the run: {steal:.1} %");

@@ -25,11 +25,13 @@
 //! | `respond.rs` | state in, law step, command and telemetry out; roles (active, standby) |
 //! | `supervise.rs` | the plant's liveliness, new runs (restarted plant) |
 //! | `injection.rs` | real-time latency injection (pump thread) |
+//! | `lab.rs` | a lab's answering thread: one process's robots answered in bursts |
 //! | `report.rs` | [`ControllerRunReport`] |
 
 mod config;
 mod handshake;
 mod injection;
+mod lab;
 mod report;
 mod respond;
 mod supervise;
@@ -48,7 +50,7 @@ use slidewire_protocol::{
     AgentKind, ControllerTelemetry, LoopMode, MessageKind, PROTOCOL_VERSION, RunInfo, ScenarioInfo,
     Sealer, decode, fresh_id, id_hex,
 };
-use tracing::info;
+use tracing::{error, info, warn};
 use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
 
@@ -205,17 +207,41 @@ pub(super) fn zerr(e: impl std::fmt::Display) -> ControllerAgentError {
 /// zenoh wake-up answers them all. Each controller has its own id, law, counts and telemetry.
 /// Each robot's commands go out as its configuration says ([`ControllerAgentConfig::express`]):
 /// express by default, as one robot's (docs/performance.md, "A lab on one host").
+///
+/// In real time, the robots that answer in zenoh's callback (`--wait callback`, the default,
+/// or `callback-spin`) and inject no latency are answered by one thread for the process
+/// instead, which sends the commands of the states that arrived together in one burst: one
+/// zenoh batch per link, the last command express (see `lab.rs`).
 pub fn run_controllers(
     session: &zenoh::Session,
     configs: &[ControllerAgentConfig],
     stop: &AtomicBool,
 ) -> Vec<Result<ControllerRunReport, ControllerAgentError>> {
+    let lab_stop = AtomicBool::new(false);
+    let (queue, inbox) = lab::lab_queue(configs.len());
     std::thread::scope(|scope| {
+        let lab_thread = (configs.len() > 1)
+            .then(|| {
+                std::thread::Builder::new()
+                    .name("controller-lab".into())
+                    .spawn_scoped(scope, || lab::run_lab(inbox, &lab_stop))
+            })
+            .and_then(|spawned| match spawned {
+                Ok(h) => Some(h),
+                Err(e) => {
+                    warn!("could not start the lab's answering thread ({e}): each robot answers in zenoh's callback");
+                    None
+                }
+            });
+        let lab = lab_thread.is_some().then_some(&queue);
         let runs: Vec<_> = configs
             .iter()
-            .map(|config| (config, scope.spawn(move || run_controller(session, config, stop))))
+            .map(|config| {
+                (config, scope.spawn(move || run_controller_in(session, config, stop, lab)))
+            })
             .collect();
-        runs.into_iter()
+        let reports: Vec<_> = runs
+            .into_iter()
             .map(|(config, run)| {
                 run.join().unwrap_or_else(|payload| {
                     let why = slidewire_protocol::session::panic_message(&*payload);
@@ -225,7 +251,13 @@ pub fn run_controllers(
                     })
                 })
             })
-            .collect()
+            .collect();
+        lab_stop.store(true, Ordering::Relaxed);
+        if let Some(Err(payload)) = lab_thread.map(std::thread::ScopedJoinHandle::join) {
+            let why = slidewire_protocol::session::panic_message(&*payload);
+            error!("the lab's answering thread panicked: {why}");
+        }
+        reports
     })
 }
 
@@ -237,6 +269,17 @@ pub fn run_controller(
     session: &zenoh::Session,
     config: &ControllerAgentConfig,
     stop: &AtomicBool,
+) -> Result<ControllerRunReport, ControllerAgentError> {
+    run_controller_in(session, config, stop, None)
+}
+
+/// [`run_controller`], its real-time states answered by a lab's thread where `lab` is given
+/// and the robot answers in zenoh's callback without injection ([`run_controllers`]).
+fn run_controller_in(
+    session: &zenoh::Session,
+    config: &ControllerAgentConfig,
+    stop: &AtomicBool,
+    lab: Option<&lab::LabQueue>,
 ) -> Result<ControllerRunReport, ControllerAgentError> {
     let keys = &config.keys;
     let controller_id = fresh_id();
@@ -294,10 +337,20 @@ pub fn run_controller(
     // Who answers: the injection pump (real-time injection), this thread (an inbox policy), or
     // zenoh's callback.
     let policy = if real_time_injection { Some(WaitPolicy::Park) } else { wait.policy() };
+    let lab = lab.filter(|_| policy.is_none() && scenario.mode == LoopMode::RealTime).cloned();
     let (tx, mut inbox) = Inbox::<Arrival>::bounded(STATE_QUEUE, policy.unwrap_or_default());
     let standing_by = Arc::new(AtomicBool::new(config.standby));
+    // A lab's burst sends all but its last command batched (`lab.rs`).
+    let commands_followed = match &lab {
+        Some(_) if config.express => Some(
+            declare_loop_publisher(session, keys.command(), false)
+                .map_err(ControllerAgentError::Zenoh)?,
+        ),
+        _ => None,
+    };
     let out = ZenohOutbox {
         commands: cmd_pub,
+        commands_followed,
         telemetry: TelemetryQueue::spawn("controller", telemetry_pub, auth).map_err(zerr)?,
         buf: Vec::with_capacity(256),
         sealer: auth.map(|k| Sealer::new(k.clone(), keys.command())),
@@ -320,15 +373,19 @@ pub fn run_controller(
         Box::new(out),
     )));
     let received = Arc::new(AtomicU64::new(0));
+    let answered_by_lab = lab.is_some();
     let sub = {
         let core = core.clone();
         let received = received.clone();
+        let drops = inbox.drop_counter();
         session
             .declare_subscriber(keys.state())
             .callback(move |sample| {
                 let recv_ns = now_unix_ns();
                 received.fetch_add(1, Ordering::Relaxed);
-                if policy.is_some() {
+                if let Some(lab) = &lab {
+                    lab.offer(&core, sample, recv_ns, &drops);
+                } else if policy.is_some() {
                     tx.offer((sample, recv_ns));
                 } else if let Ok(mut core) = core.lock() {
                     core.on_sample(&sample, recv_ns);
@@ -451,8 +508,9 @@ pub fn run_controller(
         }
         queue_drops += inbox.dropped();
     } else {
-        // zenoh's callback answers.
-        watch.watch(LIVELINESS_POLL, wait.spins_beside(), stop)?;
+        // zenoh's callback answers, or a lab's thread (which no thread spins beside).
+        watch.watch(LIVELINESS_POLL, wait.spins_beside() && !answered_by_lab, stop)?;
+        queue_drops += inbox.dropped();
     }
     drop(sub);
     let scenario = watch.scenario.clone();

@@ -129,6 +129,12 @@ pub(super) struct Responder {
     /// The controller the plant was last seen bound to (not us).
     pub(super) followed: u64,
     pub(super) queue_drops: Arc<AtomicU64>,
+    /// Set by a lab's answering thread around each state it answers ([`super::lab`]): the
+    /// answer is held (see `held`), to go out with the burst's others at [`Self::flush`].
+    pub(super) holding: bool,
+    /// An answer held while `holding`: `last_cmd` is its command, not yet published; this is
+    /// its telemetry (its `k` and bytes), queued after it.
+    pub(super) held: Option<Option<(u64, Vec<u8>)>>,
     /// This run's states as a numbered stream, from the first one received (a controller
     /// that joins late has missed nothing before it).
     pub(super) states: Sequence,
@@ -138,8 +144,10 @@ pub(super) struct Responder {
 /// Where the receive path's output goes: the agent's Zenoh publishers ([`ZenohOutbox`]), or
 /// a test's record. The receive path itself does no I/O.
 pub(super) trait Outbox: Send {
-    /// Publishes `cmd`; whether it went out.
-    fn command(&mut self, cmd: &Command) -> bool;
+    /// Publishes `cmd`; whether it went out. `followed`: another command of this session
+    /// follows at once (a lab's burst), so this one may wait in zenoh's batch for the burst's
+    /// last, which takes it out.
+    fn command(&mut self, cmd: &Command, followed: bool) -> bool;
     /// Hands encoded telemetry on (never in front of the next command); whether it was taken
     /// (a full queue drops it).
     fn telemetry(&mut self, bytes: Vec<u8>) -> bool;
@@ -150,6 +158,9 @@ pub(super) trait Outbox: Send {
 /// The agent's outbox: the command publisher, and the telemetry thread's queue.
 pub(super) struct ZenohOutbox {
     pub(super) commands: zenoh::pubsub::Publisher<'static>,
+    /// The same key batched, for a command that another of the same burst follows (`None`
+    /// where `commands` is batched already).
+    pub(super) commands_followed: Option<zenoh::pubsub::Publisher<'static>>,
     pub(super) telemetry: TelemetryQueue,
     pub(super) buf: Vec<u8>,
     /// The robot's key on the command key, if it has one.
@@ -157,11 +168,15 @@ pub(super) struct ZenohOutbox {
 }
 
 impl Outbox for ZenohOutbox {
-    fn command(&mut self, cmd: &Command) -> bool {
+    fn command(&mut self, cmd: &Command, followed: bool) -> bool {
         if encode_into(cmd, &mut self.buf).is_err() {
             return false;
         }
-        match put_tagged(&self.commands, self.buf.as_slice(), self.sealer.as_ref()) {
+        let publisher = match &self.commands_followed {
+            Some(p) if followed => p,
+            _ => &self.commands,
+        };
+        match put_tagged(publisher, self.buf.as_slice(), self.sealer.as_ref()) {
             Ok(()) => true,
             Err(e) => {
                 warn!("command publish failed: {e}");
@@ -338,6 +353,8 @@ impl Responder {
             unbound_streak: 0,
             followed: 0,
             queue_drops: s.queue_drops,
+            holding: false,
+            held: None,
             states: Sequence::from_first(),
             counts: ResponderCounts { runs: 1, ..ResponderCounts::default() },
         }
@@ -464,25 +481,62 @@ impl Responder {
             self.last_cmd = Some(out.cmd);
             return;
         }
+        let telemetry = out.telemetry.and_then(|t| Some((t.k, encode(&t).ok()?)));
+        if self.holding {
+            // One robot's second answer in a burst: the first goes now, this one follows it.
+            self.flush(true);
+            self.last_cmd = Some(out.cmd);
+            self.held = Some(telemetry);
+            return;
+        }
         if out.cmd.send_time_ns == 0 {
             out.cmd.send_time_ns = now_unix_ns();
         }
-        self.publish(&out.cmd);
+        self.publish(&out.cmd, false);
         self.last_cmd = Some(out.cmd);
-        // Published by the telemetry thread: never in front of the next command.
-        // `last_telemetry_k` is the last one queued: a dropped one is not awaited by a recording.
-        if let Some(t) = out.telemetry
-            && let Ok(bytes) = encode(&t)
+        self.queue_telemetry(telemetry);
+    }
+
+    /// Publishes the answer held in a lab's burst (stamped now: the wait for the burst is
+    /// the controller's time, not the network's), then queues its telemetry. `followed`: as
+    /// [`Outbox::command`]'s; the burst's last is flushed with `false`.
+    pub(super) fn flush(&mut self, followed: bool) {
+        let Some(telemetry) = self.held.take() else { return };
+        if self.role == Role::Active
+            && let Some(mut cmd) = self.last_cmd.take()
+        {
+            cmd.send_time_ns = now_unix_ns();
+            self.publish(&cmd, followed);
+            self.last_cmd = Some(cmd);
+        }
+        self.queue_telemetry(telemetry);
+    }
+
+    /// Whether an answer is held for [`Self::flush`].
+    pub(super) fn has_held(&self) -> bool {
+        self.held.is_some()
+    }
+
+    /// Whether [`Self::flush`] would publish a command now.
+    pub(super) fn publishes_held(&self) -> bool {
+        self.held.is_some() && self.role == Role::Active && self.last_cmd.is_some()
+    }
+
+    /// Hands an answer's telemetry to the telemetry thread, which publishes it: never in front
+    /// of the next command. `last_telemetry_k` is the last one queued: a dropped one is not
+    /// awaited by a recording.
+    fn queue_telemetry(&mut self, telemetry: Option<(u64, Vec<u8>)>) {
+        if let Some((k, bytes)) = telemetry
             && self.out.telemetry(bytes)
         {
-            self.counts.last_telemetry_k = Some(t.k);
+            self.counts.last_telemetry_k = Some(k);
         }
     }
 
     /// Publishes `cmd`; the one place that does (a first answer or one sent again, at a
     /// takeover or for a republished state), so `sent` and `last_command_k` count them all.
-    fn publish(&mut self, cmd: &Command) {
-        if self.out.command(cmd) {
+    fn publish(&mut self, cmd: &Command, followed: bool) {
+        if self.out.command(cmd, followed) {
             self.counts.sent += 1;
             self.counts.last_command_k = Some(cmd.k);
         }
@@ -493,6 +547,8 @@ impl Responder {
     /// this exchange's; without it (a takeover on a liveliness change), the command keeps the
     /// state's original times and the wait counts as time held here, not as network delay.
     fn resend_last(&mut self, again: Option<(&StateSample, u64)>) {
+        // A held answer goes out as this one (it is `last_cmd`), its telemetry after it.
+        let held = self.held.take();
         if self.role == Role::Active
             && let Some(mut cmd) = self.last_cmd.clone()
         {
@@ -501,8 +557,11 @@ impl Responder {
                 cmd.recv_time_ns = recv_ns;
             }
             cmd.send_time_ns = now_unix_ns();
-            self.publish(&cmd);
+            self.publish(&cmd, false);
             self.last_cmd = Some(cmd);
+        }
+        if let Some(telemetry) = held {
+            self.queue_telemetry(telemetry);
         }
     }
 
@@ -895,6 +954,7 @@ impl Responder {
         self.last_k = None;
         self.last_state = None;
         self.last_cmd = None;
+        self.held = None;
         self.last_output = None;
         // A standby that took over is the robot's controller now: it starts the next run
         // active (standing by again would cost the restarted run its takeover wait on the safe
@@ -952,7 +1012,7 @@ impl Responder {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     //! The roles as a state machine, fed encoded states and telemetry, its output recorded:
     //! answering, standing by, taking over (the plant released the followed controller, its
     //! token vanished, or nobody was bound for long), the lockstep republish and resend, and
@@ -970,22 +1030,31 @@ mod tests {
     const ME: u64 = 0xaaaa;
     const OTHER: u64 = 0xbbbb;
 
-    /// What a responder sent; with the flag set, its telemetry queue is full (drops everything).
+    /// What a responder sent (its commands, its telemetry, and whether each command was sent
+    /// followed); with the flag set, its telemetry queue is full (drops everything).
     #[derive(Clone, Default)]
-    struct Sent(Arc<Mutex<(Vec<Command>, Vec<ControllerTelemetry>)>>, Arc<AtomicBool>);
+    pub(in crate::agent) struct Sent(Arc<Mutex<Record>>, Arc<AtomicBool>);
+
+    /// Commands, telemetry, and whether each command was sent followed.
+    type Record = (Vec<Command>, Vec<ControllerTelemetry>, Vec<bool>);
 
     impl Sent {
-        fn commands(&self) -> Vec<Command> {
+        pub(in crate::agent) fn commands(&self) -> Vec<Command> {
             self.0.lock().unwrap().0.clone()
         }
         fn telemetry(&self) -> Vec<ControllerTelemetry> {
             self.0.lock().unwrap().1.clone()
         }
+        pub(in crate::agent) fn followed(&self) -> Vec<bool> {
+            self.0.lock().unwrap().2.clone()
+        }
     }
 
     impl Outbox for Sent {
-        fn command(&mut self, cmd: &Command) -> bool {
-            self.0.lock().unwrap().0.push(cmd.clone());
+        fn command(&mut self, cmd: &Command, followed: bool) -> bool {
+            let mut sent = self.0.lock().unwrap();
+            sent.0.push(cmd.clone());
+            sent.2.push(followed);
             true
         }
         fn telemetry(&mut self, bytes: Vec<u8>) -> bool {
@@ -1015,10 +1084,15 @@ mod tests {
     }
 
     fn responder(id: u64, standby: bool) -> (Responder, Sent) {
+        let sent = Sent::default();
+        (responder_into(id, standby, sent.clone()), sent)
+    }
+
+    /// A responder of controller `id` sending into `sent` (several may share one record).
+    pub(in crate::agent) fn responder_into(id: u64, standby: bool, sent: Sent) -> Responder {
         let keys = Keys::new("slidewire", "arm1").unwrap();
         let config = ControllerAgentConfig::new(keys, ControllerKind::AnfsmcAs.law());
         let served = super::super::serve(&config, &scenario()).unwrap();
-        let sent = Sent::default();
         let setup = ResponderSetup {
             robot: "arm1".into(),
             controller_id: id,
@@ -1033,11 +1107,11 @@ mod tests {
             standing_by: Arc::default(),
             auth: None,
         };
-        (Responder::new(setup, Box::new(sent.clone())), sent)
+        Responder::new(setup, Box::new(sent))
     }
 
     /// State `k` of a made-up trajectory, saying `bound` is bound.
-    fn state(k: u64, bound: u64) -> Vec<u8> {
+    pub(in crate::agent) fn state(k: u64, bound: u64) -> Vec<u8> {
         let t = k as f64 * 1e-3;
         encode(&StateSample {
             robot: "arm1".into(),
@@ -1076,6 +1150,58 @@ mod tests {
         // An older state is refused.
         r.on_state(&state(2, ME), 100);
         assert_eq!((sent.commands().len(), r.counts.rejected), (6, 1));
+    }
+
+    #[test]
+    fn a_held_answer_goes_out_at_its_flush_stamped_then_its_telemetry_after_it() {
+        let (mut r, sent) = responder(ME, false);
+        r.holding = true;
+        r.on_state(&state(0, 0), 10);
+        r.holding = false;
+        assert!(sent.commands().is_empty() && sent.telemetry().is_empty(), "held, not sent");
+        assert!(r.publishes_held());
+        assert_eq!(r.counts.sent, 0, "counted when it goes out");
+        let before = now_unix_ns();
+        r.flush(false);
+        let cmds = sent.commands();
+        assert_eq!(cmds.len(), 1);
+        assert!(cmds[0].send_time_ns >= before, "stamped when published");
+        assert_eq!((sent.telemetry().len(), sent.followed()), (1, vec![false]));
+        assert_eq!((r.counts.sent, r.counts.last_command_k), (1, Some(0)));
+        r.flush(false);
+        assert_eq!(sent.commands().len(), 1, "nothing held, nothing sent");
+        // Two states of one robot in one burst: the first goes out (followed) as the second is
+        // held.
+        r.holding = true;
+        r.on_state(&state(1, ME), 11);
+        r.on_state(&state(2, ME), 12);
+        r.holding = false;
+        assert_eq!(sent.followed(), [false, true]);
+        r.flush(false);
+        assert_eq!(sent.commands().iter().map(|c| c.k).collect::<Vec<_>>(), [0, 1, 2]);
+        assert_eq!((sent.followed(), sent.telemetry().len()), (vec![false, true, false], 3));
+        // A held answer sent again for its republished state goes out once, not again at the
+        // flush.
+        r.holding = true;
+        r.on_state(&state(3, ME), 13);
+        r.holding = false;
+        r.on_state(&state(3, ME), 14);
+        r.flush(false);
+        let cmds = sent.commands();
+        assert_eq!(cmds.iter().map(|c| c.k).collect::<Vec<_>>(), [0, 1, 2, 3]);
+        assert_eq!((cmds[3].recv_time_ns, sent.telemetry().len()), (14, 4));
+        assert!(!r.has_held());
+    }
+
+    #[test]
+    fn a_standby_holds_nothing() {
+        let (mut r, sent) = responder(ME, true);
+        r.holding = true;
+        r.on_state(&state(0, OTHER), 10);
+        r.holding = false;
+        assert!(!r.has_held() && !r.publishes_held());
+        r.flush(false);
+        assert!(sent.commands().is_empty());
     }
 
     /// State `k` of run `run`.

@@ -29,6 +29,10 @@ use crate::{Plant, Vec2, saturate};
 /// The plant's publishers and its encode buffer.
 pub(super) struct Publishers {
     pub(super) state: zenoh::pubsub::Publisher<'static>,
+    /// The same key batched, for a state that another of the same tick follows (a lab's pacing
+    /// thread sends its robots' states in a burst; the burst's last, express, takes every
+    /// earlier one out in its batch). `None` where `state` is batched already.
+    pub(super) state_followed: Option<zenoh::pubsub::Publisher<'static>>,
     pub(super) telemetry: TelemetryQueue,
     pub(super) buf: Vec<u8>,
     /// The robot's key on the state key, if it has one.
@@ -43,11 +47,16 @@ pub(super) fn declare_publishers(
 ) -> Result<Publishers, PlantAgentError> {
     let state =
         declare_loop_publisher(session, keys.state(), express).map_err(PlantAgentError::Zenoh)?;
+    let state_followed = if express {
+        Some(declare_loop_publisher(session, keys.state(), false).map_err(PlantAgentError::Zenoh)?)
+    } else {
+        None
+    };
     let telemetry = declare_telemetry_publisher(session, keys.plant_telemetry())
         .map_err(PlantAgentError::Zenoh)?;
     let telemetry = TelemetryQueue::spawn("plant", telemetry, auth).map_err(zerr)?;
     let state_sealer = auth.map(|k| Sealer::new(k.clone(), keys.state()));
-    Ok(Publishers { state, telemetry, buf: Vec::with_capacity(256), state_sealer })
+    Ok(Publishers { state, state_followed, telemetry, buf: Vec::with_capacity(256), state_sealer })
 }
 
 /// A period integrated, its telemetry not yet told.
@@ -335,18 +344,35 @@ impl LoopState {
         now: u64,
         msg: StateSample,
     ) -> Result<Option<u64>, PlantAgentError> {
-        let sent = if self.out_link.is_ideal() {
+        if self.out_link.is_ideal() {
             let k = msg.k;
             self.send_state(msg)?;
-            Some(k)
-        } else {
-            let k = msg.k;
-            if self.out_link.push(now, msg) == slidewire_protocol::inject::Admission::Dropped {
-                self.gate.not_sent(k);
-            }
-            self.release_states(now)?
-        };
-        Ok(sent)
+            return Ok(Some(k));
+        }
+        self.admit_state(now, msg);
+        self.release_states(now)
+    }
+
+    /// Offers `msg` to the outbound emulator (or, on an ideal link, takes it as due at once)
+    /// and appends to `due` every state due at `now`, for the caller to send in order (with
+    /// [`Self::send_state_followed`]).
+    pub(super) fn stage_state(&mut self, now: u64, msg: StateSample, due: &mut Vec<StateSample>) {
+        if self.out_link.is_ideal() {
+            due.push(msg);
+            return;
+        }
+        self.admit_state(now, msg);
+        while let Some(m) = self.out_link.pop_due(now) {
+            due.push(m);
+        }
+    }
+
+    /// Pushes `msg` into the outbound emulator, counting it not sent if the link drops it.
+    fn admit_state(&mut self, now: u64, msg: StateSample) {
+        let k = msg.k;
+        if self.out_link.push(now, msg) == slidewire_protocol::inject::Admission::Dropped {
+            self.gate.not_sent(k);
+        }
     }
 
     /// Sends every emulated state due at `now`; returns the last `k` sent.
@@ -360,8 +386,23 @@ impl LoopState {
     }
 
     pub(super) fn send_state(&mut self, msg: StateSample) -> Result<(), PlantAgentError> {
+        self.send_state_followed(msg, false)
+    }
+
+    /// Sends `msg`; `followed`: another state of this session follows at once (the same
+    /// tick's burst), so this one may wait in zenoh's batch for it (see
+    /// [`Publishers::state_followed`]). The burst's last must be sent with `followed` false.
+    pub(super) fn send_state_followed(
+        &mut self,
+        msg: StateSample,
+        followed: bool,
+    ) -> Result<(), PlantAgentError> {
         encode_into(&msg, &mut self.pubs.buf)?;
-        put_tagged(&self.pubs.state, self.pubs.buf.as_slice(), self.pubs.state_sealer.as_ref())
+        let publisher = match &self.pubs.state_followed {
+            Some(p) if followed => p,
+            _ => &self.pubs.state,
+        };
+        put_tagged(publisher, self.pubs.buf.as_slice(), self.pubs.state_sealer.as_ref())
             .map_err(zerr)?;
         match self.last_published_k {
             // A state sent again (lockstep, for a controller taking over): not a new state.

@@ -8,7 +8,9 @@
 //! is measured when its own period is closed, not when the tick began. A tick does what the
 //! deadline waits for first, for every robot (take the commands, integrate, build the next
 //! state), then sends the states, then the telemetry: one robot's send (a zenoh put, tens of
-//! µs at its tail here) never makes the next robot's period late.
+//! µs at its tail here) never makes the next robot's period late. The tick's states go out in
+//! one burst ([`send_burst`]): all but the last batched, the last express, so each link carries
+//! them in one zenoh batch, sent at once.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -44,6 +46,9 @@ pub(super) struct Robot<'a> {
     /// other robots go on.
     pub(super) failed: Option<PlantAgentError>,
     pending: Option<Pending>,
+    /// The states this tick sends (the one just built, or those the outbound emulator
+    /// releases), staged for [`send_burst`].
+    outbox: Vec<StateSample>,
 }
 
 impl<'a> Robot<'a> {
@@ -57,6 +62,7 @@ impl<'a> Robot<'a> {
             tau_prev: Vec2::zeros(),
             failed: None,
             pending: None,
+            outbox: Vec::with_capacity(4),
         }
     }
 
@@ -132,12 +138,12 @@ impl<'a> Robot<'a> {
         Ok(())
     }
 
-    /// Sends the state [`Self::close_period`] built (the tick's second pass).
-    fn send(&mut self) -> Result<(), PlantAgentError> {
+    /// Stages the state [`Self::close_period`] built, and what the emulator releases with it,
+    /// for [`send_burst`] (the tick's second pass).
+    fn stage(&mut self) {
         if let Some((now, msg)) = self.pending.as_mut().and_then(|p| p.next.take()) {
-            self.state.offer_state(now, msg)?;
+            self.state.stage_state(now, msg, &mut self.outbox);
         }
-        Ok(())
     }
 
     /// Publishes the telemetry of the period just closed (the tick's last pass).
@@ -238,15 +244,36 @@ pub(super) fn run_real_time(robots: &mut [Robot<'_>], stop: &AtomicBool) -> bool
                 robot.failed = Some(e);
             }
         }
-        for pass in [Robot::send, Robot::tell] {
-            for robot in robots.iter_mut().filter(|r| r.failed.is_none()) {
-                if let Err(e) = pass(robot) {
-                    robot.failed = Some(e);
-                }
+        send_burst(robots);
+        for robot in robots.iter_mut().filter(|r| r.failed.is_none()) {
+            if let Err(e) = robot.tell() {
+                robot.failed = Some(e);
             }
         }
     }
     false
+}
+
+/// Sends the states of a tick, every robot's, in one burst: each but the last batched in
+/// zenoh, the last express. An express message takes the batch it joins out at once, so each
+/// link carries the tick's states in one batch (one write, one wake-up of the receiver, one
+/// of the link's 16 queued batches) instead of one each, and none waits for zenoh's batching
+/// timer (up to a millisecond). One robot's burst is its one state, express.
+fn send_burst(robots: &mut [Robot<'_>]) {
+    for robot in robots.iter_mut().filter(|r| r.failed.is_none()) {
+        robot.stage();
+    }
+    let mut left: usize = robots.iter().map(|r| r.outbox.len()).sum();
+    for robot in robots.iter_mut() {
+        for msg in robot.outbox.drain(..) {
+            left -= 1;
+            if robot.failed.is_none()
+                && let Err(e) = robot.state.send_state_followed(msg, left > 0)
+            {
+                robot.failed = Some(e);
+            }
+        }
+    }
 }
 
 /// Puts the calling (pacing) thread in the `SCHED_FIFO` class at `priority` (1–99), so that no
