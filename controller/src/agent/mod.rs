@@ -43,8 +43,8 @@ use std::time::{Duration, Instant};
 use slidewire_protocol::keys::controller_id_of;
 use slidewire_protocol::plausible::check_signals;
 use slidewire_protocol::session::{
-    Inbox, Recv, TelemetryQueue, WaitPolicy, attachment_of, declare_info_queryable,
-    declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
+    Inbox, Recv, TelemetryQueue, TelemetryThread, WaitPolicy, attachment_of,
+    declare_info_queryable, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
 };
 use slidewire_protocol::{
     AgentKind, ControllerTelemetry, LoopMode, MessageKind, PROTOCOL_VERSION, RunInfo, ScenarioInfo,
@@ -219,6 +219,18 @@ pub fn run_controllers(
 ) -> Vec<Result<ControllerRunReport, ControllerAgentError>> {
     let lab_stop = AtomicBool::new(false);
     let (queue, inbox) = lab::lab_queue(configs.len());
+    // One telemetry thread for the lab (one per robot woke eight times as often).
+    let telemetry =
+        (configs.len() > 1).then(|| TelemetryThread::spawn("controller")).and_then(|spawned| {
+            match spawned {
+                Ok(t) => Some(t),
+                Err(e) => {
+                    warn!("could not start the lab's telemetry thread ({e}): one per robot");
+                    None
+                }
+            }
+        });
+    let telemetry = telemetry.as_ref();
     std::thread::scope(|scope| {
         let lab_thread = (configs.len() > 1)
             .then(|| {
@@ -237,7 +249,8 @@ pub fn run_controllers(
         let runs: Vec<_> = configs
             .iter()
             .map(|config| {
-                (config, scope.spawn(move || run_controller_in(session, config, stop, lab)))
+                let run = move || run_controller_in(session, config, stop, lab, telemetry);
+                (config, scope.spawn(run))
             })
             .collect();
         let reports: Vec<_> = runs
@@ -270,16 +283,18 @@ pub fn run_controller(
     config: &ControllerAgentConfig,
     stop: &AtomicBool,
 ) -> Result<ControllerRunReport, ControllerAgentError> {
-    run_controller_in(session, config, stop, None)
+    run_controller_in(session, config, stop, None, None)
 }
 
 /// [`run_controller`], its real-time states answered by a lab's thread where `lab` is given
-/// and the robot answers in zenoh's callback without injection ([`run_controllers`]).
+/// and the robot answers in zenoh's callback without injection, its telemetry published by
+/// `telemetry` where given ([`run_controllers`]).
 fn run_controller_in(
     session: &zenoh::Session,
     config: &ControllerAgentConfig,
     stop: &AtomicBool,
     lab: Option<&lab::LabQueue>,
+    telemetry: Option<&TelemetryThread>,
 ) -> Result<ControllerRunReport, ControllerAgentError> {
     let keys = &config.keys;
     let controller_id = fresh_id();
@@ -351,7 +366,10 @@ fn run_controller_in(
     let out = ZenohOutbox {
         commands: cmd_pub,
         commands_followed,
-        telemetry: TelemetryQueue::spawn("controller", telemetry_pub, auth).map_err(zerr)?,
+        telemetry: match telemetry {
+            Some(thread) => thread.queue(telemetry_pub, auth),
+            None => TelemetryQueue::spawn("controller", telemetry_pub, auth).map_err(zerr)?,
+        },
         buf: Vec::with_capacity(256),
         sealer: auth.map(|k| Sealer::new(k.clone(), keys.command())),
     };

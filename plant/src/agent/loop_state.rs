@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 
 use slidewire_protocol::inject::{LinkEmulator, LinkSpec, TraceReplay, stream_seed};
 use slidewire_protocol::session::{
-    TelemetryQueue, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns, put_tagged,
+    TelemetryQueue, TelemetryThread, declare_loop_publisher, declare_telemetry_publisher,
+    now_unix_ns, put_tagged,
 };
 use slidewire_protocol::throttle::Throttle;
 use slidewire_protocol::{
@@ -44,6 +45,7 @@ pub(super) fn declare_publishers(
     keys: &Keys,
     auth: Option<&AuthKey>,
     express: bool,
+    shared: Option<&TelemetryThread>,
 ) -> Result<Publishers, PlantAgentError> {
     let state =
         declare_loop_publisher(session, keys.state(), express).map_err(PlantAgentError::Zenoh)?;
@@ -52,9 +54,12 @@ pub(super) fn declare_publishers(
     } else {
         None
     };
-    let telemetry = declare_telemetry_publisher(session, keys.plant_telemetry())
+    let publisher = declare_telemetry_publisher(session, keys.plant_telemetry())
         .map_err(PlantAgentError::Zenoh)?;
-    let telemetry = TelemetryQueue::spawn("plant", telemetry, auth).map_err(zerr)?;
+    let telemetry = match shared {
+        Some(thread) => thread.queue(publisher, auth),
+        None => TelemetryQueue::spawn("plant", publisher, auth).map_err(zerr)?,
+    };
     let state_sealer = auth.map(|k| Sealer::new(k.clone(), keys.state()));
     Ok(Publishers { state, state_followed, telemetry, buf: Vec::with_capacity(256), state_sealer })
 }

@@ -54,7 +54,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use slidewire_protocol::session::{Inbox, LoopWait, WaitPolicy, now_unix_ns, panic_message};
+use slidewire_protocol::session::{
+    Inbox, LoopWait, TelemetryThread, WaitPolicy, now_unix_ns, panic_message,
+};
 use slidewire_protocol::{AgentKind, EndReason, LoopMode, fresh_id, id_hex};
 use tracing::{info, warn};
 use zenoh::Wait as _;
@@ -207,7 +209,7 @@ pub fn run_plant_into(
     stop: &AtomicBool,
     sink: Option<Box<dyn RecordSink>>,
 ) -> Result<PlantRunReport, PlantRunFailed> {
-    let mut robot = Robot::declare(session, config, sink)?;
+    let mut robot = Robot::declare(session, config, sink, None)?;
     let found = wait_for_controller(session, config, &|| robot.matching(), stop)?;
     if !found && config.mode == LoopMode::Lockstep {
         if stop.load(Ordering::Relaxed) {
@@ -313,6 +315,14 @@ pub fn run_plants(
         });
     }
     let (period, timing) = (robots[0].0.period(), robots[0].0.timing);
+    // One telemetry thread for the lab (one per robot woke eight times as often).
+    let telemetry = match TelemetryThread::spawn("plant") {
+        Ok(t) => Some(t),
+        Err(e) => {
+            warn!("could not start the lab's telemetry thread ({e}): one per robot");
+            None
+        }
+    };
     // Each robot declared (or refused), in the given order.
     let mut declared: Vec<Result<Robot, PlantRunFailed>> = robots
         .into_iter()
@@ -327,7 +337,7 @@ pub fn run_plants(
                 ))
                 .into());
             }
-            Robot::declare(session, &config, sink)
+            Robot::declare(session, &config, sink, telemetry.as_ref())
         })
         .collect();
     for robot in declared.iter_mut().filter_map(|r| r.as_mut().ok()) {
@@ -380,17 +390,20 @@ struct Robot {
 }
 
 impl Robot {
-    /// Checks `config`, declares the robot's publishers, subscription, token and description.
+    /// Checks `config`, declares the robot's publishers, subscription, token and description;
+    /// its telemetry is published by `telemetry` (a lab's), or by a thread of its own.
     fn declare(
         session: &zenoh::Session,
         config: &PlantAgentConfig,
         sink: Option<Box<dyn RecordSink>>,
+        telemetry: Option<&TelemetryThread>,
     ) -> Result<Self, PlantRunFailed> {
         let keys = &config.keys;
         let run_id = fresh_id();
         check_config(config, run_id)?;
         info!(robot = keys.robot(), "run {}", id_hex(run_id));
-        let pubs = declare_publishers(session, keys, config.auth.as_ref(), config.express)?;
+        let pubs =
+            declare_publishers(session, keys, config.auth.as_ref(), config.express, telemetry)?;
         let received = Arc::new(AtomicU64::new(0));
         // zenoh's callback only stamps and queues (or, with `LoopWait::Callback` in lockstep,
         // runs the loop itself); the queue's drops are counted in the report.

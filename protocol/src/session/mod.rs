@@ -15,7 +15,7 @@ pub mod telemetry;
 
 pub use inbox::{Inbox, InboxSender, LoopWait, Recv, WaitPolicy, hold};
 pub use reach::{Reach, StartupWait};
-pub use telemetry::{TelemetryCounts, TelemetryQueue};
+pub use telemetry::{TelemetryCounts, TelemetryQueue, TelemetryThread};
 
 /// The zenoh role of a session.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
