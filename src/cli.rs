@@ -205,9 +205,10 @@ enum Command {
         /// Same as --wait spin (kept for scripts written before --wait).
         #[arg(long, conflicts_with_all = ["realtime", "wait"])]
         busy_poll: bool,
-        /// Send the states batched, not express: with several --robots on a loaded host a
-        /// dashboard lost none of them where express lost up to 118 of 320 000 in 10 s, for 2-5x
-        /// the late commands (docs/performance.md, "A lab on one host"). Default: express.
+        /// Send the states batched, not express (zenoh may hold them up to its batching time, a
+        /// millisecond). Default: express; with several --robots in real time each tick's states
+        /// leave together in one batch, the last express (docs/performance.md, "A lab on one
+        /// host").
         #[arg(long)]
         batched: bool,
         /// Real time: no valid command for this long trips the watchdog (safe torque).

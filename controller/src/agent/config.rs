@@ -53,9 +53,12 @@ pub struct ControllerAgentConfig {
     /// controller publishes carries its tag, and only states, run descriptions and (standing
     /// by) controller telemetry tagged with it are believed. None: nothing is tagged or checked.
     pub auth: Option<slidewire_protocol::AuthKey>,
-    /// Send each command at once in a zenoh batch of its own (express, the default): the lowest
-    /// latency, for one robot and for a lab's robots alike (see
-    /// [`declare_loop_publisher`](slidewire_protocol::session::declare_loop_publisher)).
+    /// Send each command at once (express, the default): the lowest latency, for one robot and
+    /// for a lab's robots alike (see
+    /// [`declare_loop_publisher`](slidewire_protocol::session::declare_loop_publisher)). A
+    /// real-time lab's answering thread ([`run_controllers`](super::run_controllers)) sends
+    /// the commands of the states that came together in one burst, all but the last batched.
+    /// `false`: every command batched.
     pub express: bool,
 }
 

@@ -68,9 +68,11 @@ pub struct PlantAgentConfig {
     /// wake-ups. Needs root, `CAP_SYS_NICE` or `ulimit -r`; refused, the loop says so and runs
     /// in the ordinary class. `None` (the default): the ordinary class.
     pub rt_priority: Option<u8>,
-    /// Send each state at once in a zenoh batch of its own (express, the default): the lowest
-    /// latency, for one robot and for a lab's robots alike (see
-    /// [`declare_loop_publisher`](slidewire_protocol::session::declare_loop_publisher)).
+    /// Send each state at once (express, the default): the lowest latency, for one robot and
+    /// for a lab's robots alike (see
+    /// [`declare_loop_publisher`](slidewire_protocol::session::declare_loop_publisher)). A
+    /// real-time lab's pacing thread sends a tick's states in one burst, all but the last
+    /// batched, so they leave together in one zenoh batch. `false`: every state batched.
     pub express: bool,
     /// Wait this long for a controller before starting (then start anyway in real time, fail
     /// in lockstep).

@@ -263,7 +263,9 @@ fn lab_waits<'a>(robots: impl Iterator<Item = &'a mut PlantAgentConfig>) -> usiz
 /// controller, command queue, watchdog, counts and sink; a robot whose plant fails ends alone.
 /// Each robot's states go out as its configuration says ([`PlantAgentConfig::express`]):
 /// express by default, as one robot's (batched, zenoh held them back for up to a millisecond
-/// under load, and 1–5 % of a lab's commands came late; docs/performance.md).
+/// under load, and 1–5 % of a lab's commands came late; docs/performance.md); in real time a
+/// tick's states leave in one burst (one zenoh batch per link, the last state express). The
+/// robots of a real-time lab share one telemetry thread.
 pub fn run_plants(
     session: &zenoh::Session,
     mut robots: Vec<(PlantAgentConfig, Option<Box<dyn RecordSink>>)>,
