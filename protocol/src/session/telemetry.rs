@@ -230,12 +230,17 @@ mod tests {
 
     use super::*;
 
-    #[test]
-    fn one_thread_publishes_several_streams_each_whole_and_in_order() {
+    /// A session that reaches nobody: its own subscribers hear its puts.
+    fn local_session() -> zenoh::Session {
         let mut config = zenoh::Config::default();
         config.insert_json5("scouting/multicast/enabled", "false").unwrap();
         config.insert_json5("listen/endpoints", "[]").unwrap();
-        let session = zenoh::open(config).wait().expect("a local session");
+        zenoh::open(config).wait().expect("a local session")
+    }
+
+    #[test]
+    fn one_thread_publishes_several_streams_each_whole_and_in_order() {
+        let session = local_session();
         let heard = session.declare_subscriber("telemetry-test/**").wait().unwrap();
         let publisher = |key: &str| session.declare_publisher(key.to_owned()).wait().unwrap();
         let thread = TelemetryThread::spawn("test").unwrap();
@@ -267,10 +272,7 @@ mod tests {
 
     #[test]
     fn a_queue_of_its_own_publishes_and_finishes_as_before() {
-        let mut config = zenoh::Config::default();
-        config.insert_json5("scouting/multicast/enabled", "false").unwrap();
-        config.insert_json5("listen/endpoints", "[]").unwrap();
-        let session = zenoh::open(config).wait().expect("a local session");
+        let session = local_session();
         let heard = session.declare_subscriber("telemetry-own/x").wait().unwrap();
         let publisher = session.declare_publisher("telemetry-own/x").wait().unwrap();
         let mut q = TelemetryQueue::spawn("own", publisher, None).unwrap();
