@@ -18,8 +18,9 @@
 //!    1 kHz per timing strategy;
 //! 8. (`lab`) a lab on one host: 8 robots at 1 kHz with their controllers and a dashboard, from
 //!    one plant process (`--robots`, spinning; then sleeping in `SCHED_FIFO`, with the
-//!    dashboard at its priority and at `--nice 19`, express and `--batched`) and one
-//!    controller process, beside a plant and a controller process per robot: deadline misses,
+//!    dashboard at its priority and at `--nice 19`, express and `--batched`, and spinning the
+//!    last 400 µs of each period) and one
+//!    controller process (in `SCHED_FIFO` beside a plant in it), beside a plant and a controller process per robot: deadline misses,
 //!    late commands and round trips per robot, CPU per kind of agent, the recording's gaps;
 //! 9. (`router`) deployment (c): the default loop with both agents clients of `slidewire
 //!    router`, beside raw zenoh ping/pongs through the same router, and the ratios;
@@ -854,9 +855,12 @@ fn bench_lab_run(
             "--connect",
             &dash_ep,
         ];
-        // Batched plants, batched controllers.
+        // Batched plants, batched controllers; a plant in SCHED_FIFO, its controller one below.
         if plant_args.contains(&"--batched") {
             args.push("--batched");
+        }
+        if plant_args.contains(&"--rt-priority") {
+            args.extend_from_slice(&["--rt-priority", "49"]);
         }
         controllers.push(slidewire(&args, None).0);
     }
@@ -948,10 +952,12 @@ fn bench_lab(robots: usize, seconds: u64) {
     );
     let hybrid_fifo: &[&str] = &["--timing", "hybrid", "--rt-priority", "50"];
     let hybrid_fifo_batched: &[&str] = &["--timing", "hybrid", "--rt-priority", "50", "--batched"];
-    let runs: [(&str, &[&str], bool, &[&str]); 5] = [
+    let hybrid_fifo_margin: &[&str] =
+        &["--timing", "hybrid", "--rt-priority", "50", "--spin-margin", "400us"];
+    let runs: [(&str, &[&str], bool, &[&str]); 6] = [
         ("one plant process (--timing spin), one controller process", &[], true, &[]),
         (
-            "one plant process (--timing hybrid --rt-priority 50), one controller process",
+            "one plant process (--timing hybrid --rt-priority 50), one controller process (--rt-priority 49)",
             hybrid_fifo,
             true,
             &[],
@@ -960,6 +966,12 @@ fn bench_lab(robots: usize, seconds: u64) {
         (
             "the same, batched (plant and controller --batched)",
             hybrid_fifo_batched,
+            true,
+            &["--nice", "19"],
+        ),
+        (
+            "the dashboard at --nice 19, the plant spinning the last 400 µs (--spin-margin 400us)",
+            hybrid_fifo_margin,
             true,
             &["--nice", "19"],
         ),

@@ -15,10 +15,12 @@ use slidewire_harness::sink::PlantSink;
 use slidewire_plant::agent::{
     PlantAgentConfig, PlantRunFailed, PlantRunReport, RecordSink, run_plants,
 };
+use slidewire_protocol::LoopMode;
 use slidewire_protocol::plausible::is_signal_name;
 use slidewire_protocol::session::SessionOptions;
+use slidewire_protocol::session::priority::realtime_threads;
 use slidewire_sim::scenario::Scenario;
-use tracing::info;
+use tracing::{info, warn};
 
 use crate::report::{Report, ReportCommand, RobotEntry, RunEntry, metrics_lines, network_table};
 
@@ -40,6 +42,10 @@ pub async fn plant(
         "--trace writes one robot's samples: give it to a plant of one robot"
     );
     let session = open_session(session_opts).await?;
+    // The pacing thread goes to --rt-priority itself when the loop starts; the rest one below.
+    if let Some(p) = configs[0].rt_priority.filter(|_| configs[0].mode == LoopMode::RealTime) {
+        realtime_agent("plant", p.saturating_sub(1).max(1));
+    }
     let names: Vec<String> = configs.iter().map(|c| c.keys.robot().to_owned()).collect();
     for l in locators(&session).await {
         println!("plant {} listening on {l}", names.join(","));
@@ -252,14 +258,27 @@ pub async fn router(
     Ok(())
 }
 
+/// Puts every thread of this process (zenoh's among them; threads spawned later inherit it) in
+/// `SCHED_FIFO` at `priority`, saying what it did; refused, the agent runs in the ordinary class.
+fn realtime_agent(who: &str, priority: u8) {
+    match realtime_threads(priority) {
+        Ok(n) => info!(priority, threads = n, "{who}: its threads in SCHED_FIFO"),
+        Err(e) => warn!("{who}: {e}; its threads run in the ordinary class"),
+    }
+}
+
 /// `slidewire controller`: runs the controller agent of each robot in `configs` (one, or one
 /// per robot of a lab from one process: [`run_controllers`]) until its plant leaves or a
 /// signal arrives, and prints each one's counts.
 pub async fn controller(
     session_opts: &SessionOptions,
     configs: Vec<ControllerAgentConfig>,
+    rt_priority: Option<u8>,
 ) -> anyhow::Result<Vec<ControllerRunReport>> {
     let session = open_session(session_opts).await?;
+    if let Some(p) = rt_priority {
+        realtime_agent("controller", p);
+    }
     let names: Vec<String> = configs.iter().map(|c| c.keys.robot().to_owned()).collect();
     for l in locators(&session).await {
         println!("controller {} listening on {l}", names.join(","));

@@ -176,7 +176,9 @@ enum Command {
         #[arg(long, value_name = "DURATION", default_value = "200us", value_parser = parse_duration)]
         spin_margin: Duration,
         /// Real time: run the pacing thread in SCHED_FIFO at this priority (1-99; ros2_control
-        /// uses 50), so no ordinary thread delays its wake-ups. Needs root, CAP_SYS_NICE or
+        /// uses 50), so no ordinary thread delays its wake-ups, and every other thread of the
+        /// plant (zenoh's receive and transmit threads, telemetry) one below it, so the loop's
+        /// messages do not wait behind ordinary threads either. Needs root, CAP_SYS_NICE or
         /// `ulimit -r`; refused, the plant says so and runs in the ordinary class.
         #[arg(long, value_name = "PRIORITY", requires = "realtime", value_parser = clap::value_parser!(u8).range(1..=99))]
         rt_priority: Option<u8>,
@@ -293,6 +295,13 @@ enum Command {
         /// Send the commands batched, not express (see `slidewire plant --help`, --batched).
         #[arg(long)]
         batched: bool,
+        /// Run every thread of the controller (zenoh's receive and transmit threads, the
+        /// answering and telemetry threads) in SCHED_FIFO at this priority (1-99), so a state
+        /// or command does not wait behind ordinary threads: beside a plant with
+        /// `--rt-priority N`, give N-1. Needs root, CAP_SYS_NICE or `ulimit -r`; refused, the
+        /// controller says so and runs in the ordinary class.
+        #[arg(long, value_name = "PRIORITY", value_parser = clap::value_parser!(u8).range(1..=99))]
+        rt_priority: Option<u8>,
         /// Serve several robots from this one process (comma-separated ids, e.g.
         /// arm1,arm2,arm3), instead of --robot: one controller per robot, each with its own id,
         /// law state and counts, on one session (the lab of `plant --robots`). Not with
@@ -938,6 +947,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             wait_for_dashboard,
             wait,
             batched,
+            rt_priority,
             robots,
             auth,
             zenoh,
@@ -966,7 +976,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
                     c.keys = keys;
                     c.seed = seed;
                 })?;
-            crate::agents::controller(&zenoh.into(), configs).await.map(drop)
+            crate::agents::controller(&zenoh.into(), configs, rt_priority).await.map(drop)
         }
     }
 }

@@ -20,12 +20,10 @@
 //! | `control.rs` | [`DashboardControl`]: stopping, and waiting for samples in flight |
 //! | `report.rs` | [`DashboardReport`] and [`report_text`] |
 //! | `naming.rs` | [`default_rrd_path`] and [`utc_stamp`] |
-//! | `priority.rs` | [`lower_priority`]: the dashboard's threads below the loops' |
 
 mod control;
 mod dispatch;
 mod naming;
-mod priority;
 mod queue;
 mod report;
 
@@ -41,8 +39,8 @@ use zenoh::sample::SampleKind;
 
 pub use control::{DRAIN_TIMEOUT, DashboardControl, Expected};
 pub use naming::{default_rrd_path, utc_stamp};
-pub use priority::{LOWEST, lower_priority};
 pub use report::{DashboardReport, report_text};
+pub use slidewire_protocol::session::priority::{LOWEST, lower_priority};
 
 use crate::recorder::{Output, RecordError, Recorder};
 use dispatch::{Dispatch, Handled};

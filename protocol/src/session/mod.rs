@@ -10,6 +10,7 @@
 use std::path::PathBuf;
 
 pub mod inbox;
+pub mod priority;
 pub mod reach;
 pub mod telemetry;
 
