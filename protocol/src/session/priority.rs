@@ -23,32 +23,46 @@ pub fn lower_priority(nice: u8) -> std::io::Result<usize> {
             format!("a nice value is 0 to {LOWEST}, not {nice}"),
         ));
     }
-    let mut set = 0;
+    // SAFETY: `setpriority` takes plain integers and touches no memory of ours.
+    #[allow(unsafe_code)]
+    let set =
+        |tid| Some(unsafe { libc::setpriority(libc::PRIO_PROCESS, tid, libc::c_int::from(nice)) });
+    each_thread(set, |e| {
+        format!(
+            "cannot set nice {nice}: this process runs at a lower priority already, and \
+             raising it needs CAP_SYS_NICE ({e})"
+        )
+    })
+}
+
+/// Applies `set` to every thread of this process (it returns the system call's result, or
+/// `None` to leave the thread as it is) and returns how many were set. A thread that ended
+/// since it was listed is passed over; a refusal (`EACCES`, `EPERM`) is an error whose message
+/// is `refused`'s.
+fn each_thread(
+    mut set: impl FnMut(libc::id_t) -> Option<libc::c_int>,
+    refused: impl Fn(&std::io::Error) -> String,
+) -> std::io::Result<usize> {
+    let mut n = 0;
     for tid in threads()? {
-        // SAFETY: `setpriority` takes plain integers and touches no memory of ours.
-        #[allow(unsafe_code)]
-        let r = unsafe { libc::setpriority(libc::PRIO_PROCESS, tid, libc::c_int::from(nice)) };
-        if r == 0 {
-            set += 1;
-            continue;
+        match set(tid) {
+            None => continue,
+            Some(0) => {
+                n += 1;
+                continue;
+            }
+            Some(_) => {}
         }
         let e = std::io::Error::last_os_error();
         match e.raw_os_error() {
-            // The thread ended since it was listed.
             Some(libc::ESRCH) => {}
             Some(libc::EACCES | libc::EPERM) => {
-                return Err(std::io::Error::new(
-                    e.kind(),
-                    format!(
-                        "cannot set nice {nice}: this process runs at a lower priority already, \
-                         and raising it needs CAP_SYS_NICE ({e})"
-                    ),
-                ));
+                return Err(std::io::Error::new(e.kind(), refused(&e)));
             }
             _ => return Err(e),
         }
     }
-    Ok(set)
+    Ok(n)
 }
 
 /// Puts every thread of this process that is not real-time already in the `SCHED_FIFO` class at
@@ -64,39 +78,26 @@ pub fn realtime_threads(priority: u8) -> std::io::Result<usize> {
         ));
     }
     let param = libc::sched_param { sched_priority: libc::c_int::from(priority) };
-    let mut set = 0;
-    for tid in threads()? {
-        let Ok(pid) = libc::pid_t::try_from(tid) else { continue };
+    let set = |tid| {
+        let pid = libc::pid_t::try_from(tid).ok()?;
         // SAFETY: plain integer in; no memory of ours is touched.
         #[allow(unsafe_code)]
         let policy = unsafe { libc::sched_getscheduler(pid) };
         if policy == libc::SCHED_FIFO || policy == libc::SCHED_RR {
-            continue;
+            return None;
         }
-        // SAFETY: `sched_setscheduler` reads `param` (a valid, initialised struct that
-        // outlives the call) and changes only the scheduling class of thread `pid`.
+        // SAFETY: `sched_setscheduler` reads `param` (a valid, initialised struct that outlives
+        // the call) and changes only the scheduling class of thread `pid`.
         #[allow(unsafe_code)]
-        let r = unsafe { libc::sched_setscheduler(pid, libc::SCHED_FIFO, &param) };
-        if r == 0 {
-            set += 1;
-            continue;
-        }
-        let e = std::io::Error::last_os_error();
-        match e.raw_os_error() {
-            // The thread ended since it was listed (or since its policy was read).
-            Some(libc::ESRCH) => {}
-            Some(libc::EPERM) => {
-                return Err(std::io::Error::new(
-                    e.kind(),
-                    format!(
-                        "cannot put the threads in SCHED_FIFO at {priority}: run as root, give                          the binary CAP_SYS_NICE (setcap cap_sys_nice+ep), or raise the                          real-time priority limit (ulimit -r {priority}) ({e})"
-                    ),
-                ));
-            }
-            _ => return Err(e),
-        }
-    }
-    Ok(set)
+        Some(unsafe { libc::sched_setscheduler(pid, libc::SCHED_FIFO, &param) })
+    };
+    each_thread(set, |e| {
+        format!(
+            "cannot put the threads in SCHED_FIFO at {priority}: run as root, give the binary \
+             CAP_SYS_NICE (setcap cap_sys_nice+ep), or raise the real-time priority limit \
+             (ulimit -r {priority}) ({e})"
+        )
+    })
 }
 
 /// Elsewhere: not offered.
@@ -130,6 +131,25 @@ fn threads() -> std::io::Result<Vec<libc::id_t>> {
 mod tests {
     use super::*;
 
+    /// Runs test `name` of this module alone in a child process and returns its output, or
+    /// `None` in that child (where the test's body runs).
+    #[cfg(target_os = "linux")]
+    fn in_child(name: &str) -> Option<String> {
+        if std::env::var_os("SLIDEWIRE_PRIORITY_CHILD").is_some() {
+            return None;
+        }
+        let exe = std::env::current_exe().unwrap();
+        let out = std::process::Command::new(exe)
+            .args(["--exact", &format!("session::priority::tests::{name}"), "--nocapture"])
+            .env("SLIDEWIRE_PRIORITY_CHILD", "1")
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        assert!(out.status.success(), "{stdout}");
+        assert!(stdout.contains("1 passed"), "{stdout}");
+        Some(stdout)
+    }
+
     #[test]
     fn a_nice_value_beyond_the_lowest_is_refused() {
         let e = lower_priority(20).unwrap_err();
@@ -141,15 +161,7 @@ mod tests {
     #[test]
     fn every_thread_is_lowered_and_a_thread_spawned_after_inherits_it() {
         // In a child process: the test harness's own threads must not be lowered.
-        if std::env::var_os("SLIDEWIRE_PRIORITY_CHILD").is_none() {
-            let exe = std::env::current_exe().unwrap();
-            let out = std::process::Command::new(exe)
-                .args(["--exact", "session::priority::tests::every_thread_is_lowered_and_a_thread_spawned_after_inherits_it", "--nocapture"])
-                .env("SLIDEWIRE_PRIORITY_CHILD", "1")
-                .output()
-                .unwrap();
-            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
-            assert!(String::from_utf8_lossy(&out.stdout).contains("1 passed"));
+        if in_child("every_thread_is_lowered_and_a_thread_spawned_after_inherits_it").is_some() {
             return;
         }
         let nice_of = |tid: libc::id_t| {
@@ -180,16 +192,8 @@ mod tests {
     #[test]
     fn every_ordinary_thread_goes_real_time_and_a_real_time_one_keeps_its_priority() {
         // In a child process: the test harness's own threads must not be changed.
-        if std::env::var_os("SLIDEWIRE_PRIORITY_CHILD").is_none() {
-            let exe = std::env::current_exe().unwrap();
-            let out = std::process::Command::new(exe)
-                .args(["--exact", "session::priority::tests::every_ordinary_thread_goes_real_time_and_a_real_time_one_keeps_its_priority", "--nocapture"])
-                .env("SLIDEWIRE_PRIORITY_CHILD", "1")
-                .output()
-                .unwrap();
-            let stdout = String::from_utf8_lossy(&out.stdout);
-            assert!(out.status.success(), "{stdout}");
-            assert!(stdout.contains("1 passed"), "{stdout}");
+        let test = "every_ordinary_thread_goes_real_time_and_a_real_time_one_keeps_its_priority";
+        if let Some(stdout) = in_child(test) {
             if stdout.contains("skipped:") {
                 // Straight to stderr, as tests/common/needs.rs does: a skip must show.
                 let line = "SKIPPED every_ordinary_thread_goes_real_time_and_a_real_time_one_keeps_its_priority: needs root (or CAP_SYS_NICE)\n";
