@@ -15,7 +15,6 @@ use slidewire_harness::sink::PlantSink;
 use slidewire_plant::agent::{
     PlantAgentConfig, PlantRunFailed, PlantRunReport, RecordSink, run_plants,
 };
-use slidewire_protocol::LoopMode;
 use slidewire_protocol::plausible::is_signal_name;
 use slidewire_protocol::session::SessionOptions;
 use slidewire_protocol::session::priority::realtime_threads;
@@ -42,10 +41,8 @@ pub async fn plant(
         "--trace writes one robot's samples: give it to a plant of one robot"
     );
     let session = open_session(session_opts).await?;
-    // The pacing thread goes to --rt-priority itself when the loop starts; the rest one below.
-    if let Some(p) = configs[0].rt_priority.filter(|_| configs[0].mode == LoopMode::RealTime) {
-        realtime_agent("plant", p.saturating_sub(1).max(1));
-    }
+    // --rt-priority: the loop puts its pacing thread there and the plant's others one below
+    // (`PlantAgentConfig::rt_priority`).
     let names: Vec<String> = configs.iter().map(|c| c.keys.robot().to_owned()).collect();
     for l in locators(&session).await {
         println!("plant {} listening on {l}", names.join(","));

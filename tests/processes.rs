@@ -231,6 +231,83 @@ fn one_plant_process_paces_a_lab_in_real_time() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// Each thread of process `pid` as (scheduling policy, real-time priority), from
+/// `/proc/PID/task/*/stat` (fields 41 and 40); `None` once the process has gone.
+fn thread_classes(pid: u32) -> Option<Vec<(u32, u32)>> {
+    let mut classes = Vec::new();
+    for task in std::fs::read_dir(format!("/proc/{pid}/task")).ok()? {
+        let stat = std::fs::read_to_string(task.ok()?.path().join("stat")).ok()?;
+        // The fields after the command's name (which may hold spaces), from field 3.
+        let fields: Vec<&str> = stat.rsplit_once(')')?.1.split_whitespace().collect();
+        classes.push((fields.get(38)?.parse().ok()?, fields.get(37)?.parse().ok()?));
+    }
+    Some(classes)
+}
+
+/// `--rt-priority`: a real-time plant's pacing thread in `SCHED_FIFO` at N and every other
+/// thread of it (zenoh's receive and transmit threads among them) at N − 1, set by the plant's
+/// library (`PlantAgentConfig::rt_priority`, so a user's crate gets the same); a controller's
+/// every thread at its own N. Seen from outside, in `/proc`, while the loop runs; the loop
+/// still tracks.
+#[test]
+fn rt_priority_puts_every_thread_of_the_loop_in_sched_fifo() {
+    let test = "rt_priority_puts_every_thread_of_the_loop_in_sched_fifo";
+    if !common::needs::needs(test, common::needs::Piece::Root, common::needs::is_root()) {
+        return;
+    }
+    const FIFO: u32 = 1;
+    let dir = temp_dir("proc-rt-priority");
+    let robot = robot("rtprio");
+    let json = dir.join("plant.json");
+    let json_s = json.to_string_lossy().into_owned();
+    let mut plant = real_time_plant(&["--robot", &robot, "--rt-priority", "20"], &json_s);
+    let endpoint = plant.endpoint();
+    let controller = Agent::spawn(&[
+        "controller",
+        "--robot",
+        &robot,
+        "-c",
+        "anfsmc",
+        "--rt-priority",
+        "19",
+        "--connect",
+        &endpoint,
+    ]);
+    // The plant sets its classes when its loop starts; both are looked at until then (the run
+    // lasts 3 s), bounded.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let (mut seen_plant, mut seen_controller) = (None, None);
+    while seen_plant.is_none() || seen_controller.is_none() {
+        assert!(
+            Instant::now() < deadline,
+            "not every thread in SCHED_FIFO within 60 s: plant {:?}, controller {:?}",
+            thread_classes(plant.child.id()),
+            thread_classes(controller.child.id())
+        );
+        let p = thread_classes(plant.child.id()).expect("the plant ended before its loop ran");
+        let pacing = p.iter().filter(|&&c| c == (FIFO, 20)).count();
+        if pacing >= 1 && p.iter().all(|&c| c == (FIFO, 20) || c == (FIFO, 19)) {
+            seen_plant = Some(p);
+        }
+        let c = thread_classes(controller.child.id()).expect("the controller ended");
+        if c.iter().all(|&c| c == (FIFO, 19)) {
+            seen_controller = Some(c);
+        }
+        // A poll's interval, not a synchronisation: the condition decides, the deadline bounds.
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let p = seen_plant.unwrap();
+    assert!(p.iter().filter(|&&c| c == (FIFO, 19)).count() >= 2, "zenoh's threads: {p:?}");
+    assert!(seen_controller.unwrap().len() >= 3, "the controller's zenoh threads too");
+    assert!(plant.wait(Duration::from_secs(60)), "the plant failed");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    for j in 0..2 {
+        let e = v["runs"][0]["max_abs_e_after_2s"][j].as_f64().unwrap();
+        assert!(e < 0.02, "joint {j}: max |e| after 2 s = {e}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// A robot named twice is refused before anything starts, with what to fix.
 #[test]
 fn a_lab_names_each_robot_once() {

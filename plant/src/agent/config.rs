@@ -65,8 +65,10 @@ pub struct PlantAgentConfig {
     pub spin_margin: Duration,
     /// Real time: run the pacing thread in `SCHED_FIFO` at this priority (1–99), as a robot's
     /// control loop runs (ros2_control's default is 50), so ordinary threads cannot delay its
-    /// wake-ups. Needs root, `CAP_SYS_NICE` or `ulimit -r`; refused, the loop says so and runs
-    /// in the ordinary class. `None` (the default): the ordinary class.
+    /// wake-ups, and every other thread of the process (zenoh's among them: the loop's messages
+    /// pass them) one below it. Needs root, `CAP_SYS_NICE` or `ulimit -r`; refused, the loop
+    /// says so and runs in the ordinary class. `None` (the default): the ordinary class. A lab
+    /// takes its first robot's.
     pub rt_priority: Option<u8>,
     /// Send each state at once (express, the default): the lowest latency, for one robot and
     /// for a lab's robots alike (see

@@ -15,6 +15,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use slidewire_protocol::session::priority::{realtime_thread, realtime_threads};
 use slidewire_protocol::session::{Inbox, attachment_of, now_unix_ns};
 use tracing::{info, warn};
 
@@ -277,32 +278,20 @@ fn send_burst(robots: &mut [Robot<'_>]) {
 }
 
 /// Puts the calling (pacing) thread in the `SCHED_FIFO` class at `priority` (1–99), so that no
-/// ordinary thread (a zenoh worker, a controller on the same core) delays its wake-up. Refused
-/// without the right (root, `CAP_SYS_NICE`, or `ulimit -r` at least `priority`): then it says
-/// so and the loop runs in the ordinary class.
+/// ordinary thread (a zenoh worker, a controller on the same core) delays its wake-ups, and
+/// every other thread of the process one below it: a state and its command also pass zenoh's
+/// receive and transmit threads and the telemetry thread, which in the ordinary class wait
+/// behind any thread on their core (docs/performance.md, "A lab on one host"). Refused without
+/// the right (root, `CAP_SYS_NICE`, or `ulimit -r` at least `priority`): then it says so and
+/// the loop runs in the ordinary class.
 fn apply_rt_priority(priority: u8) {
-    match set_fifo_priority(priority) {
-        Ok(()) => info!(priority, "pacing thread in SCHED_FIFO"),
-        Err(e) => warn!(
+    let others = priority.saturating_sub(1).max(1);
+    match realtime_thread(priority).and_then(|()| realtime_threads(others)) {
+        Ok(n) => info!(
             priority,
-            "could not put the pacing thread in SCHED_FIFO ({e}); running in the ordinary \
-             class. Run as root, give the binary CAP_SYS_NICE (setcap cap_sys_nice+ep), or raise \
-             the real-time priority limit (ulimit -r {priority})"
+            others = n,
+            "pacing thread in SCHED_FIFO, the plant's other threads at {others}"
         ),
+        Err(e) => warn!(priority, "{e}; the loop runs in the ordinary class"),
     }
-}
-
-#[cfg(target_os = "linux")]
-fn set_fifo_priority(priority: u8) -> std::io::Result<()> {
-    let param = libc::sched_param { sched_priority: i32::from(priority) };
-    // SAFETY: `sched_setscheduler` reads `param` (a valid, initialised struct that outlives the
-    // call) and changes only the scheduling class of the calling thread (pid 0).
-    #[allow(unsafe_code)]
-    let r = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
-}
-
-#[cfg(not(target_os = "linux"))]
-fn set_fifo_priority(_priority: u8) -> std::io::Result<()> {
-    Err(std::io::Error::new(std::io::ErrorKind::Unsupported, "SCHED_FIFO is Linux's"))
 }

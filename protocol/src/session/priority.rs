@@ -5,6 +5,7 @@
 //! - [`lower_priority`]: a recording agent below the loops. Every ms its threads keep a core
 //!   from a loop's receive thread comes back as a late command; lowered, the dashboard takes the
 //!   cores the loops leave (its queue is bounded and what it drops is counted).
+//! - [`realtime_thread`]: a loop's pacing thread above everything ordinary.
 //! - [`realtime_threads`]: a loop's agent above everything ordinary. Its messages go through
 //!   zenoh's receive and transmit threads, not only through its pacing thread; in the ordinary
 //!   class they wait behind any thread on their core.
@@ -65,19 +66,33 @@ fn each_thread(
     Ok(n)
 }
 
+/// Puts the calling thread in the `SCHED_FIFO` class at `priority` (1–99): a loop's pacing
+/// thread, so that no ordinary thread (a zenoh worker, another agent on its core) delays its
+/// wake-ups. Needs what [`realtime_threads`] needs; the error says so.
+#[cfg(target_os = "linux")]
+pub fn realtime_thread(priority: u8) -> std::io::Result<()> {
+    let param = fifo_param(priority)?;
+    match fifo(0, &param) {
+        0 => Ok(()),
+        _ => {
+            let e = std::io::Error::last_os_error();
+            Err(match e.raw_os_error() {
+                Some(libc::EACCES | libc::EPERM) => {
+                    std::io::Error::new(e.kind(), fifo_refused(priority, &e))
+                }
+                _ => e,
+            })
+        }
+    }
+}
+
 /// Puts every thread of this process that is not real-time already in the `SCHED_FIFO` class at
 /// `priority` (1–99); threads they spawn later inherit it. Returns how many threads were set.
 /// A thread already `SCHED_FIFO` or `SCHED_RR` (a plant's pacing thread) keeps its own.
 /// Needs root, `CAP_SYS_NICE` or `ulimit -r` at least `priority`; the error says so.
 #[cfg(target_os = "linux")]
 pub fn realtime_threads(priority: u8) -> std::io::Result<usize> {
-    if !(1..=99).contains(&priority) {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            format!("a SCHED_FIFO priority is 1 to 99, not {priority}"),
-        ));
-    }
-    let param = libc::sched_param { sched_priority: libc::c_int::from(priority) };
+    let param = fifo_param(priority)?;
     let set = |tid| {
         let pid = libc::pid_t::try_from(tid).ok()?;
         // SAFETY: plain integer in; no memory of ours is touched.
@@ -86,27 +101,60 @@ pub fn realtime_threads(priority: u8) -> std::io::Result<usize> {
         if policy == libc::SCHED_FIFO || policy == libc::SCHED_RR {
             return None;
         }
-        // SAFETY: `sched_setscheduler` reads `param` (a valid, initialised struct that outlives
-        // the call) and changes only the scheduling class of thread `pid`.
-        #[allow(unsafe_code)]
-        Some(unsafe { libc::sched_setscheduler(pid, libc::SCHED_FIFO, &param) })
+        Some(fifo(pid, &param))
     };
-    each_thread(set, |e| {
-        format!(
-            "cannot put the threads in SCHED_FIFO at {priority}: run as root, give the binary \
-             CAP_SYS_NICE (setcap cap_sys_nice+ep), or raise the real-time priority limit \
-             (ulimit -r {priority}) ({e})"
-        )
-    })
+    each_thread(set, |e| fifo_refused(priority, e))
+}
+
+#[cfg(target_os = "linux")]
+fn fifo_param(priority: u8) -> std::io::Result<libc::sched_param> {
+    if !(1..=99).contains(&priority) {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("a SCHED_FIFO priority is 1 to 99, not {priority}"),
+        ));
+    }
+    Ok(libc::sched_param { sched_priority: libc::c_int::from(priority) })
+}
+
+/// `sched_setscheduler(pid, SCHED_FIFO, param)` (`pid` 0: the calling thread).
+#[cfg(target_os = "linux")]
+fn fifo(pid: libc::pid_t, param: &libc::sched_param) -> libc::c_int {
+    // SAFETY: `sched_setscheduler` reads `param` (a valid, initialised struct that outlives the
+    // call) and changes only the scheduling class of thread `pid`.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::sched_setscheduler(pid, libc::SCHED_FIFO, param)
+    }
+}
+
+#[cfg(target_os = "linux")]
+fn fifo_refused(priority: u8, e: &std::io::Error) -> String {
+    format!(
+        "cannot put the threads in SCHED_FIFO at {priority}: run as root, give the binary \
+         CAP_SYS_NICE (setcap cap_sys_nice+ep), or raise the real-time priority limit \
+         (ulimit -r {priority}) ({e})"
+    )
 }
 
 /// Elsewhere: not offered.
 #[cfg(not(target_os = "linux"))]
 pub fn realtime_threads(_priority: u8) -> std::io::Result<usize> {
-    Err(std::io::Error::new(
+    Err(linux_only())
+}
+
+/// Elsewhere: not offered.
+#[cfg(not(target_os = "linux"))]
+pub fn realtime_thread(_priority: u8) -> std::io::Result<()> {
+    Err(linux_only())
+}
+
+#[cfg(not(target_os = "linux"))]
+fn linux_only() -> std::io::Error {
+    std::io::Error::new(
         std::io::ErrorKind::Unsupported,
         "real-time threads are offered on Linux only",
-    ))
+    )
 }
 
 /// The ids of this process's threads (Linux: each has a nice value of its own).
@@ -215,11 +263,11 @@ mod tests {
         let (tx, rx) = std::sync::mpsc::channel::<()>();
         let (ready_tx, ready) = std::sync::mpsc::channel::<bool>();
         let pacing = std::thread::spawn(move || {
-            let param = libc::sched_param { sched_priority: 30 };
-            // SAFETY: as in `realtime_threads`, for the calling thread.
-            #[allow(unsafe_code)]
-            let ok = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0;
-            let _ = ready_tx.send(ok);
+            let set = realtime_thread(30);
+            if let Err(e) = &set {
+                assert!(e.to_string().contains("CAP_SYS_NICE"), "{e}");
+            }
+            let _ = ready_tx.send(set.is_ok());
             let _ = rx.recv();
             class_of(0)
         });
@@ -244,5 +292,6 @@ mod tests {
         let after = std::thread::spawn(move || class_of(0)).join().unwrap();
         assert_eq!(after, (libc::SCHED_FIFO, 20), "a thread spawned after");
         assert_eq!(realtime_threads(0).unwrap_err().kind(), std::io::ErrorKind::InvalidInput);
+        assert_eq!(realtime_thread(100).unwrap_err().kind(), std::io::ErrorKind::InvalidInput);
     }
 }
