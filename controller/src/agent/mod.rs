@@ -45,12 +45,13 @@ use slidewire_protocol::plausible::check_signals;
 use slidewire_protocol::session::{
     Inbox, Recv, TelemetryQueue, TelemetryThread, WaitPolicy, attachment_of,
     declare_info_queryable, declare_loop_publisher, declare_telemetry_publisher, now_unix_ns,
+    spawned_or_warn,
 };
 use slidewire_protocol::{
     AgentKind, ControllerTelemetry, LoopMode, MessageKind, PROTOCOL_VERSION, RunInfo, ScenarioInfo,
     Sealer, decode, fresh_id, id_hex,
 };
-use tracing::{error, info, warn};
+use tracing::{error, info};
 use zenoh::Wait as _;
 use zenoh::sample::SampleKind;
 
@@ -222,13 +223,7 @@ pub fn run_controllers(
     // One telemetry thread for the lab (one per robot woke eight times as often).
     let telemetry =
         (configs.len() > 1).then(|| TelemetryThread::spawn("controller")).and_then(|spawned| {
-            match spawned {
-                Ok(t) => Some(t),
-                Err(e) => {
-                    warn!("could not start the lab's telemetry thread ({e}): one per robot");
-                    None
-                }
-            }
+            spawned_or_warn(spawned, "the lab's telemetry thread", "one per robot")
         });
     let telemetry = telemetry.as_ref();
     std::thread::scope(|scope| {
@@ -238,12 +233,9 @@ pub fn run_controllers(
                     .name("controller-lab".into())
                     .spawn_scoped(scope, || lab::run_lab(inbox, &lab_stop))
             })
-            .and_then(|spawned| match spawned {
-                Ok(h) => Some(h),
-                Err(e) => {
-                    warn!("could not start the lab's answering thread ({e}): each robot answers in zenoh's callback");
-                    None
-                }
+            .and_then(|spawned| {
+                let instead = "each robot answers in zenoh's callback";
+                spawned_or_warn(spawned, "the lab's answering thread", instead)
             });
         let lab = lab_thread.is_some().then_some(&queue);
         let runs: Vec<_> = configs

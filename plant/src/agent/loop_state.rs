@@ -31,8 +31,10 @@ use crate::{Plant, Vec2, saturate};
 pub(super) struct Publishers {
     pub(super) state: zenoh::pubsub::Publisher<'static>,
     /// The same key batched, for a state that another of the same tick follows (a lab's pacing
-    /// thread sends its robots' states in a burst; the burst's last, express, takes every
-    /// earlier one out in its batch). `None` where `state` is batched already.
+    /// thread sends its robots' states in a burst, and one robot's outbound emulator may release
+    /// several in a tick; the burst's last, express, takes every earlier one out in its batch).
+    /// Declared for an express real-time loop only: `None` where `state` is batched already,
+    /// and in lockstep, where a state is never followed.
     pub(super) state_followed: Option<zenoh::pubsub::Publisher<'static>>,
     pub(super) telemetry: TelemetryQueue,
     pub(super) buf: Vec<u8>,
@@ -44,12 +46,12 @@ pub(super) fn declare_publishers(
     session: &zenoh::Session,
     keys: &Keys,
     auth: Option<&AuthKey>,
-    express: bool,
+    (express, bursts): (bool, bool),
     shared: Option<&TelemetryThread>,
 ) -> Result<Publishers, PlantAgentError> {
     let state =
         declare_loop_publisher(session, keys.state(), express).map_err(PlantAgentError::Zenoh)?;
-    let state_followed = if express {
+    let state_followed = if express && bursts {
         Some(declare_loop_publisher(session, keys.state(), false).map_err(PlantAgentError::Zenoh)?)
     } else {
         None

@@ -55,7 +55,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use slidewire_protocol::session::{
-    Inbox, LoopWait, TelemetryThread, WaitPolicy, now_unix_ns, panic_message,
+    Inbox, LoopWait, TelemetryThread, WaitPolicy, now_unix_ns, panic_message, spawned_or_warn,
 };
 use slidewire_protocol::{AgentKind, EndReason, LoopMode, fresh_id, id_hex};
 use tracing::{info, warn};
@@ -318,13 +318,11 @@ pub fn run_plants(
     }
     let (period, timing) = (robots[0].0.period(), robots[0].0.timing);
     // One telemetry thread for the lab (one per robot woke eight times as often).
-    let telemetry = match TelemetryThread::spawn("plant") {
-        Ok(t) => Some(t),
-        Err(e) => {
-            warn!("could not start the lab's telemetry thread ({e}): one per robot");
-            None
-        }
-    };
+    let telemetry = spawned_or_warn(
+        TelemetryThread::spawn("plant"),
+        "the lab's telemetry thread",
+        "one per robot",
+    );
     // Each robot declared (or refused), in the given order.
     let mut declared: Vec<Result<Robot, PlantRunFailed>> = robots
         .into_iter()
@@ -404,8 +402,8 @@ impl Robot {
         let run_id = fresh_id();
         check_config(config, run_id)?;
         info!(robot = keys.robot(), "run {}", id_hex(run_id));
-        let pubs =
-            declare_publishers(session, keys, config.auth.as_ref(), config.express, telemetry)?;
+        let sending = (config.express, config.mode == LoopMode::RealTime);
+        let pubs = declare_publishers(session, keys, config.auth.as_ref(), sending, telemetry)?;
         let received = Arc::new(AtomicU64::new(0));
         // zenoh's callback only stamps and queues (or, with `LoopWait::Callback` in lockstep,
         // runs the loop itself); the queue's drops are counted in the report.

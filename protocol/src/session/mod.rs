@@ -253,6 +253,13 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "(a panic without a message)".to_owned())
 }
 
+/// A lab's shared thread as spawned, or `None` after a warning that names `what` could not be
+/// started and what runs `instead`: a shared thread saves a lab's wake-ups, and a host that
+/// refuses one more thread still runs every loop without it.
+pub fn spawned_or_warn<T>(spawned: std::io::Result<T>, what: &str, instead: &str) -> Option<T> {
+    spawned.map_err(|e| tracing::warn!("could not start {what} ({e}): {instead}")).ok()
+}
+
 /// Answers queries on `key` with `info` (a late joiner's `get` of the run description), tagged
 /// with `auth` (the robot's key) if given.
 pub fn declare_info_queryable(
