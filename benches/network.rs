@@ -23,14 +23,17 @@
 //!    controller process (in `SCHED_FIFO` beside a plant in it), beside a plant and a controller process per robot: deadline misses,
 //!    late commands and round trips per robot, CPU per kind of agent, the recording's gaps;
 //! 9. (`router`) deployment (c): the default loop with both agents clients of `slidewire
-//!    router`, beside raw zenoh ping/pongs through the same router, and the ratios;
+//!    router` (`--runtime zenoh`, then `one-worker`), beside raw zenoh ping/pongs through the
+//!    same router, and the ratios; then ABBA pairs of the fastest raw row's kind and the loop,
+//!    and the ratios of their medians;
 //! 10. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
 //!     default lockstep loop without and with the robot's key, in alternating pairs (ABBA), and
 //!     the ratio of their medians (target: within 5 %).
 //!
 //! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
 //! Filters: `cargo bench --bench network -- raw loop realtime lab router dashboard cpu auth` (any subset;
-//! `cpu` and `auth` run only when named; `SLIDEWIRE_BENCH_AUTH_PAIRS` pairs, default 4).
+//! `cpu` and `auth` run only when named; `SLIDEWIRE_BENCH_AUTH_PAIRS` pairs, default 12;
+//! `SLIDEWIRE_BENCH_ROUTER_PAIRS` ABBA pairs through the router after its rows, default 4, 0 for none).
 //! Durations: `SLIDEWIRE_BENCH_RT_S` (real time, default 60), `SLIDEWIRE_BENCH_DASH_S`
 //! (dashboard, default 60), `SLIDEWIRE_BENCH_LAB_S` (lab, default 10) and
 //! `SLIDEWIRE_BENCH_LAB_ROBOTS` (default 8); `SLIDEWIRE_BENCH_LAB_ROWS=3,4` runs only those rows
@@ -94,32 +97,64 @@ fn header() {
 }
 
 /// The best raw zenoh figures of a run, each taken from whichever raw row is best at it (the
-/// strictest reference): the lowest p50, the lowest p99, the highest rate.
+/// strictest reference): the lowest p50, the lowest p99, the highest rate; and the row whose
+/// p50 was lowest (its index in the rows given).
 struct BestRaw {
     p50: f64,
     p99: f64,
     rate: f64,
+    fastest: usize,
 }
 
-/// Runs and prints the raw zenoh ping/pongs `rows` (name, ping spins, pong in callback, on the
-/// one-worker runtime), `via` a router or peer to peer, and returns their best figures.
-fn raw_zenoh_rows(size: usize, rows: &[(&str, bool, bool, bool)], via: Option<&str>) -> BestRaw {
-    let mut best = BestRaw { p50: f64::INFINITY, p99: f64::INFINITY, rate: 0.0 };
-    for &(name, spin, pong_callback, tuned) in rows {
-        let (r, st) = with_steal(|| {
-            if tuned {
-                zenoh_ping_on_loop_runtime(size, spin, pong_callback, via)
-            } else {
-                zenoh_ping(size, spin, pong_callback, 0, via)
-            }
-        });
+/// A raw zenoh ping/pong row: its name, whether the ping spins, the pong answers in zenoh's
+/// callback, both run on the loop agents' one-worker runtime.
+type RawRow<'a> = (&'a str, bool, bool, bool);
+
+/// Runs one raw ping/pong of `row`'s kind, `via` a router or peer to peer.
+fn raw_zenoh(
+    size: usize,
+    &(_, spin, pong_callback, tuned): &RawRow<'_>,
+    via: Option<&str>,
+) -> RoundTrips {
+    if tuned {
+        zenoh_ping_on_loop_runtime(size, spin, pong_callback, via)
+    } else {
+        zenoh_ping(size, spin, pong_callback, 0, via)
+    }
+}
+
+/// Runs and prints the raw zenoh ping/pongs `rows`, `via` a router or peer to peer, and
+/// returns their best figures.
+fn raw_zenoh_rows(size: usize, rows: &[RawRow<'_>], via: Option<&str>) -> BestRaw {
+    let mut best = BestRaw { p50: f64::INFINITY, p99: f64::INFINITY, rate: 0.0, fastest: 0 };
+    for (i, raw) in rows.iter().enumerate() {
+        let (r, st) = with_steal(|| raw_zenoh(size, raw, via));
         let p = percentiles(&r);
-        row(name, p, r.per_s(), st);
+        row(raw.0, p, r.per_s(), st);
+        if p.0 < best.p50 {
+            best.fastest = i;
+        }
         best.p50 = best.p50.min(p.0);
         best.p99 = best.p99.min(p.2);
         best.rate = best.rate.max(r.per_s());
     }
     best
+}
+
+/// The median of each of (p50, p99, per s) over `runs`.
+fn medians(runs: &[[f64; 3]]) -> [f64; 3] {
+    [0, 1, 2].map(|i| {
+        let mut v: Vec<f64> = runs.iter().map(|r| r[i]).collect();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n == 0 {
+            f64::NAN
+        } else if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            (v[n / 2 - 1] + v[n / 2]) / 2.0
+        }
+    })
 }
 
 /// The received samples and the sequence gaps over every stream of a dashboard's accounting
@@ -1001,29 +1036,43 @@ fn bench_lab(robots: usize, seconds: u64) {
 /// Deployment (c): the default lockstep loop with both agents clients of `slidewire router`
 /// (four TCP hops a round trip), beside raw zenoh ping/pongs whose two sides are clients of the
 /// same router, in the same run; the ratios to the best raw row (targets as on loopback).
-fn bench_router(size: usize) {
+/// Then `pairs` ABBA pairs of the fastest raw row's kind and the loop, through the same
+/// router, and the ratios of their medians: through a third process on two cores one run
+/// moves by tens of µs, and the best of four raw rows against one run of the loop compares a
+/// lucky draw with an ordinary one.
+fn bench_router(size: usize, pairs: usize) {
+    for runtime in ["zenoh", "one-worker"] {
+        bench_router_on(size, pairs, runtime);
+    }
+}
+
+/// [`bench_router`] through a router with `--runtime runtime`.
+fn bench_router_on(size: usize, pairs: usize, runtime: &str) {
     println!(
-        "\n## through `slidewire router` on loopback: both sides its clients, {ROUND_TRIPS} round trips after {WARM_UP} (µs)"
+        "\n## through `slidewire router --runtime {runtime}` on loopback: both sides its clients, {ROUND_TRIPS} round trips after {WARM_UP} (µs)"
     );
-    let (router, lines) = slidewire(&["router", "--listen", "tcp/127.0.0.1:0"], None);
+    let (router, lines) =
+        slidewire(&["router", "--listen", "tcp/127.0.0.1:0", "--runtime", runtime], None);
     let via = endpoint(&lines);
     header();
-    let best = raw_zenoh_rows(
-        size,
-        &[
-            ("raw zenoh via router, both sides blocking", false, false, false),
-            ("raw zenoh via router, ping spins, pong blocking", true, false, false),
-            ("raw zenoh via router, ping spins, pong in callback, one-worker", true, true, true),
-            ("raw zenoh via router, ping spins, pong blocking, one-worker", true, false, true),
-        ],
-        Some(&via),
-    );
+    let rows: [RawRow<'_>; 4] = [
+        ("raw zenoh via router, both sides blocking", false, false, false),
+        ("raw zenoh via router, ping spins, pong blocking", true, false, false),
+        ("raw zenoh via router, ping spins, pong in callback, one-worker", true, true, true),
+        ("raw zenoh via router, ping spins, pong blocking, one-worker", true, false, true),
+    ];
+    let best = raw_zenoh_rows(size, &rows, Some(&via));
     let name = "slidewire lockstep via router, default";
-    let (v, st) =
-        with_steal(|| StartedLoop::start_via(&[], &[], None, "router", Some(&via)).report());
-    let rtt = summary(&v["network"]["rtt_us"]);
-    let steps = v["network"]["steps_per_s"].as_f64().unwrap();
-    row(name, rtt, steps, st);
+    let the_loop = || {
+        let (v, st) =
+            with_steal(|| StartedLoop::start_via(&[], &[], None, "router", Some(&via)).report());
+        let rtt = summary(&v["network"]["rtt_us"]);
+        let steps = v["network"]["steps_per_s"].as_f64().unwrap();
+        row(name, rtt, steps, st);
+        [rtt.0, rtt.2, steps]
+    };
+    let [p50, p99, steps] = the_loop();
+    let rtt = (p50, 0.0, p99, 0.0);
     println!(
         "best raw zenoh via router: p50 {:.1} µs, p99 {:.1} µs, {:.0} round trips/s",
         best.p50, best.p99, best.rate
@@ -1033,6 +1082,37 @@ fn bench_router(size: usize) {
         rtt.0 / best.p50,
         rtt.2 / best.p99,
         steps / best.rate
+    );
+    if pairs == 0 {
+        return;
+    }
+    let fastest = &rows[best.fastest];
+    println!("\n{pairs} ABBA pairs: `{}` (the fastest raw row above) and the loop", fastest.0);
+    header();
+    let (mut raw_runs, mut loop_runs) = (Vec::new(), Vec::new());
+    for i in 0..pairs * 2 {
+        // A B B A A B B A …: a drift of the machine weighs on both alike.
+        if matches!(i % 4, 1 | 2) {
+            loop_runs.push(the_loop());
+        } else {
+            let (r, st) = with_steal(|| raw_zenoh(size, fastest, Some(&via)));
+            let p = percentiles(&r);
+            row(fastest.0, p, r.per_s(), st);
+            raw_runs.push([p.0, p.2, r.per_s()]);
+        }
+    }
+    let (raw, looped) = (medians(&raw_runs), medians(&loop_runs));
+    println!(
+        "{name}, medians of {pairs} pairs: p50 {:.1} / {:.1} µs = {:.2}×, p99 {:.1} / {:.1} µs = {:.2}× (targets ≤ 1.2×, ≤ 1.5×); steps/s {:.0} / {:.0} round trips/s = {:.2}× (target ≥ 0.8)",
+        looped[0],
+        raw[0],
+        looped[0] / raw[0],
+        looped[1],
+        raw[1],
+        looped[1] / raw[1],
+        looped[2],
+        raw[2],
+        looped[2] / raw[2],
     );
     drop(router);
 }
@@ -1072,15 +1152,6 @@ fn bench_auth(pairs: usize, size: usize) {
         runs[2 + usize::from(authenticated)].push([rtt.0, rtt.2, steps]);
     }
     let _ = std::fs::remove_file(&key);
-    // The median of each of (p50, p99, per s) over a kind's runs.
-    let medians = |runs: &[[f64; 3]]| {
-        [0, 1, 2].map(|i| {
-            let mut v: Vec<f64> = runs.iter().map(|r| r[i]).collect();
-            v.sort_by(f64::total_cmp);
-            let n = v.len();
-            if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
-        })
-    };
     let ratios = |what: &str, without: &[[f64; 3]], with: &[[f64; 3]], target: &str| {
         let (a, b) = (medians(with), medians(without));
         println!(
@@ -1282,10 +1353,10 @@ fn main() {
         bench_cpu();
     }
     if filters.contains(&"auth") {
-        bench_auth(env_secs("SLIDEWIRE_BENCH_AUTH_PAIRS", 4) as usize, size);
+        bench_auth(env_secs("SLIDEWIRE_BENCH_AUTH_PAIRS", 12) as usize, size);
     }
     if wanted("router") {
-        bench_router(size);
+        bench_router(size, env_secs("SLIDEWIRE_BENCH_ROUTER_PAIRS", 4) as usize);
     }
     if wanted("lab") {
         bench_lab(

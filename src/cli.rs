@@ -331,6 +331,15 @@ enum Command {
         /// Another router to connect to (repeatable).
         #[arg(long, value_name = "ENDPOINT")]
         connect: Vec<String>,
+        /// How zenoh's threads are laid out: `zenoh` (its own, zenohd's: receive workers and
+        /// a transmit thread apart) or `one-worker` (one thread receives, routes and transmits
+        /// for every link, as the loop agents run: a message through the router wakes one
+        /// thread, not two; docs/performance.md, "Through a router"). With one worker, a link whose
+        /// queue is full (a slow subscriber) holds every link: up to 1 ms for a message that may
+        /// be dropped (the loop's, telemetry), up to 5 s for one that may not. For a few robots,
+        /// not for a router many hosts share. ZENOH_RUNTIME, if set, overrides it.
+        #[arg(long, value_enum, default_value_t = RouterRuntime::Zenoh)]
+        runtime: RouterRuntime,
     },
     /// Secure deployments: `secure init` writes the certificates, logins, router
     /// configuration and per-robot keys of one (see the README's "Securing a deployment").
@@ -765,7 +774,7 @@ async fn run(cli: Cli, laws: &Registry, plants: &Plants) -> anyhow::Result<()> {
             print!("{}", crate::secure::next_steps(&opts, &dir));
             Ok(())
         }
-        Command::Router { zenoh_config, listen, connect } => {
+        Command::Router { zenoh_config, listen, connect, .. } => {
             crate::agents::router(zenoh_config, listen, connect).await
         }
         Command::Link(args) => {
@@ -1012,6 +1021,17 @@ pub fn lab_seed(seed: u64, robot: &str) -> u64 {
     slidewire_protocol::inject::stream_seed(seed, &format!("robot/{robot}"))
 }
 
+/// How `slidewire router` lays out zenoh's threads (`--runtime`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum RouterRuntime {
+    /// zenoh's own (zenohd's): two receive workers, transmission on a thread of its own.
+    #[default]
+    Zenoh,
+    /// One worker receives, routes and transmits for every link
+    /// (`slidewire_protocol::session::LOOP_RUNTIME`, the loop agents' own).
+    OneWorker,
+}
+
 /// Runs the `slidewire` command line with the laws of `laws`: every command (`simulate`,
 /// `compare`, `sweep`, `demo`, `plant`, `controller`, `dashboard`, `params`, `laws`, …) takes
 /// `-c` from it, and `--params` tables are checked against it. A user's binary registers its
@@ -1049,8 +1069,14 @@ pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
     let loop_agent = match &cli.command {
         Command::Plant { .. } | Command::Demo { .. } => Some(false),
         Command::Controller { robots, .. } => Some(robots.len() > 1),
+        Command::Router { runtime: RouterRuntime::OneWorker, .. } => Some(false),
         _ => None,
     };
+    if matches!(cli.command, Command::Router { runtime: RouterRuntime::OneWorker, .. })
+        && std::env::var_os(slidewire_protocol::session::ZENOH_RUNTIME_ENV).is_some()
+    {
+        tracing::warn!("ZENOH_RUNTIME is set: it lays out the router's threads, not --runtime");
+    }
     if let Some(runtime) = loop_agent.and_then(slidewire_protocol::session::loop_runtime) {
         // SAFETY: nothing but this thread runs yet (the command line is parsed and the log
         // set up, no runtime or session started), so no thread reads the environment meanwhile.

@@ -70,6 +70,39 @@ fn two_processes_in_lockstep_give_exactly_the_offline_torques() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// Deployment (c) through `slidewire router --runtime one-worker`: the router's zenoh runs on
+/// one worker (no transmit thread of its own, seen in `/proc`), and a lockstep loop of two
+/// client processes through it gives exactly the offline torques.
+#[test]
+fn a_loop_through_a_one_worker_router_gives_exactly_the_offline_torques() {
+    let dir = temp_dir("proc-one-worker-router");
+    let mut router =
+        Agent::spawn(&["router", "--listen", "tcp/127.0.0.1:0", "--runtime", "one-worker"]);
+    let router_ep = router.endpoint();
+    let threads: Vec<String> = std::fs::read_dir(format!("/proc/{}/task", router.child.id()))
+        .unwrap()
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
+        .map(|name| name.trim().to_owned())
+        .collect();
+    assert!(threads.iter().any(|t| t.starts_with("rx-")), "{threads:?}");
+    assert!(!threads.iter().any(|t| t.starts_with("tx-")), "a transmit thread: {threads:?}");
+    let robot = robot("oneworker");
+    let trace = dir.join("trace.csv");
+    let trace_s = trace.to_string_lossy().into_owned();
+    let client = ["--mode", "client", "--connect", router_ep.as_str()];
+    let mut plant_args = vec!["plant", "--robot", &robot, "--trace", &trace_s];
+    plant_args.extend(client);
+    let mut plant = Agent::spawn(&plant_args);
+    let mut controller_args = vec!["controller", "--robot", &robot, "-c", "anfsmc"];
+    controller_args.extend(client);
+    let _controller = Agent::spawn(&controller_args);
+    assert!(plant.wait(Duration::from_secs(120)), "the plant failed");
+    let offline = offline_torques(ControllerKind::Anfsmc, None, 10_000);
+    assert_bit_identical(&applied_torques(&trace), &offline, "anfsmc through the router");
+    router.kill();
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// A real-time plant (hybrid timing, 3 s) of `robots` (`--robot ID` or `--robots IDS`) that
 /// listens on a free port and writes its report to `json`.
 fn real_time_plant(robots: &[&str], json: &str) -> Agent {
