@@ -15,8 +15,8 @@
 //! Counts are kept per (reason, user) for known users (a bounded set: the router's dictionary)
 //! and per reason alone for unknown ones (their names come from the network and could grow the
 //! book without bound); the address is the one of the refusal told. The keys and session ids of
-//! refused messages come from the network too: the book holds [`MOST_KINDS`] kinds and
-//! [`MOST_SUBJECTS`] sessions' subjects at most, and counts every refusal of a kind beyond them
+//! refused messages come from the network too: the book holds `MOST_KINDS` kinds and
+//! `MOST_SUBJECTS` sessions' subjects at most, and counts every refusal of a kind beyond them
 //! under one "other" line.
 
 use std::collections::BTreeMap;

@@ -3,7 +3,7 @@
 //!
 //! | module | what | paper |
 //! |---|---|---|
-//! | [`reference`] | desired trajectory `q_d(t)` and its derivatives: eq. (85), a step, sines, CSV | eq. (85) |
+//! | [`reference`](mod@reference) | desired trajectory `q_d(t)` and its derivatives: eq. (85), a step, sines, CSV | eq. (85) |
 //! | [`scenario`] | what a run simulates and the controller is told: the scenario TOML file | Section 4 |
 //! | [`shaping`] | `sign`, `Sig^α`, `D^r`, the nonsingular `f`, matrix norms | eqs. (1)–(2), (17)–(24) |
 //! | [`laws`] | one type per controller behind the [`Controller`] trait | Sections 3.1–3.3, eqs. (86)–(88) |

@@ -98,7 +98,7 @@ impl fmt::Display for Direction {
 /// A link: where it listens, where it relays to and what it does each way.
 #[derive(Clone, Debug)]
 pub struct LinkConfig {
-    /// Address to listen on, `HOST:PORT` (port 0: any free port; [`LinkHandle::local_addr`]
+    /// Address to listen on, `HOST:PORT` (port 0: any free port; [`LinkHandle::local_addr`](crate::LinkHandle::local_addr)
     /// says which).
     pub listen: String,
     /// Address each accepted connection is relayed to, `HOST:PORT`.

@@ -200,7 +200,7 @@ impl SimulatedArm {
     ///
     /// A non-finite command is refused (the state does not move). A non-finite state after
     /// integration is an error; the plant keeps its last finite state and refuses further steps
-    /// until [`Plant::reset`].
+    /// until [`Plant::reset`](Self::reset).
     pub fn step(&mut self, tau_cmd_nm: Vec2) -> Result<Actuation, PlantError> {
         if let Some(err) = &self.failed {
             return Err(err.clone());

@@ -9,7 +9,7 @@
 //! A law written in Python runs through the same closed loop as the paper's
 //! ([`slidewire_sim::offline::run_closed_loop_with`], via
 //! [`slidewire_sim::studies::run_offline_with`]): it is registered as a [`LawSpec`] whose
-//! controller ([`PyLaw`]) calls the object's `step` once per control period.
+//! controller (`PyLaw`) calls the object's `step` once per control period.
 
 mod agent;
 

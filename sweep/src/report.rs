@@ -133,7 +133,7 @@ pub struct RunEntry {
     pub saturation: Option<f64>,
     /// The plant (`arm`: the paper's simulated arm; a user's, by its registered name).
     pub plant: String,
-    /// The metrics, computed by [`MetricsAccumulator`] for every command.
+    /// The metrics, computed by [`MetricsAccumulator`](slidewire_sim::metrics::MetricsAccumulator) for every command.
     #[serde(flatten)]
     pub metrics: Metrics,
     /// `b̂` at the last sample (adaptive laws), else `None`.

@@ -23,7 +23,7 @@ pub struct ControllerAgentConfig {
     pub inject_out: LinkSpec,
     /// Seed of the emulation.
     pub seed: u64,
-    /// Publish [`ControllerTelemetry`] for every state.
+    /// Publish [`ControllerTelemetry`](slidewire_protocol::ControllerTelemetry) for every state.
     pub telemetry: bool,
     /// How long to wait for the plant's run description before giving up.
     pub wait_for_plant: Duration,

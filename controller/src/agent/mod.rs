@@ -2,8 +2,9 @@
 //!
 //! It learns the scenario from the plant's run description (the whole scenario file: nominal
 //! model, reference, control period, actuator limit; and the loop mode), builds its law for it
-//! or refuses it with the reason ([`serve`]), then answers every [`StateSample`] with a [`Command`] and publishes
-//! [`ControllerTelemetry`].
+//! or refuses it with the reason (`serve`), then answers every
+//! [`StateSample`](slidewire_protocol::StateSample) with a [`Command`](slidewire_protocol::Command)
+//! and publishes [`ControllerTelemetry`].
 //!
 //! Latency injection (see [`slidewire_protocol::inject`]):
 //! - lockstep: the inbound and outbound emulation act together as one delay line on the states
@@ -14,7 +15,7 @@
 //!   by a pump thread at their wall-clock due times.
 //!
 //! By default zenoh's receive callback answers each state inline (decode, law, command); with
-//! another [`LoopWait`] the callback stamps and queues the state ([`Inbox`]) and this thread
+//! another [`LoopWait`](slidewire_protocol::session::LoopWait) the callback stamps and queues the state ([`Inbox`]) and this thread
 //! answers, spinning and/or parking as the policy says. Telemetry goes out through a publisher
 //! thread of its own ([`TelemetryQueue`]), after the command.
 //!

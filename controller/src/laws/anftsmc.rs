@@ -1,4 +1,4 @@
-//! ANFTSMC, eq. (87) of Sai et al. (their reference [29]): adaptive nonsingular fast terminal
+//! ANFTSMC, eq. (87) of Sai et al. (their reference \[29\]): adaptive nonsingular fast terminal
 //! sliding mode control.
 //!
 //! ```text

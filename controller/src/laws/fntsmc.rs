@@ -1,4 +1,4 @@
-//! FNTSMC, eq. (88) of Sai et al. (their reference [8]): fast nonsingular terminal sliding
+//! FNTSMC, eq. (88) of Sai et al. (their reference \[8\]): fast nonsingular terminal sliding
 //! mode control with known bounds.
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! SFSMC, eq. (86) of Sai et al. (their reference [19]; Table 2 labels it "[18]"): a fixed-time
+//! SFSMC, eq. (86) of Sai et al. (their reference \[19\]; Table 2 labels it "\[18\]"): a fixed-time
 //! sliding mode controller with a known bound, on the same surface as NFSMC.
 //!
 //! ```text

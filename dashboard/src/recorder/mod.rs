@@ -185,7 +185,7 @@ impl Recorder {
     }
 
     /// Whether a message of `robot` with sample index `k` can be its run's
-    /// ([`accounting::check_k`]; a robot not recorded yet: below 2^62).
+    /// (`accounting::check_k`; a robot not recorded yet: below 2^62).
     pub fn check_k(&self, robot: &str, k: u64) -> Result<(), String> {
         accounting::check_k(self.robots.get(robot).and_then(|l| l.accounting.run_samples), k)
     }

@@ -90,7 +90,7 @@ pub struct PlantAgentConfig {
     pub inject_in_trace: Option<Arc<DelayTrace>>,
     /// Seed of the emulation.
     pub seed: u64,
-    /// Publish [`PlantTelemetry`] every period.
+    /// Publish [`PlantTelemetry`](slidewire_protocol::PlantTelemetry) every period.
     pub telemetry: bool,
     /// Keep every sample in the report's `records` (tests, short runs: a day at 1 kHz would be
     /// gigabytes). Off by default: long runs stream their samples to a

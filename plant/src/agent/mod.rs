@@ -1,8 +1,9 @@
 //! The plant agent: the simulated arm behind a Zenoh session.
 //!
-//! Thin shell around [`Plant`](crate::Plant), [`CommandGate`] and [`Watchdog`]: it publishes
-//! [`StateSample`]s, receives [`Command`](slidewire_protocol::Command)s, applies them, and
-//! publishes [`PlantTelemetry`]. Key expressions come from [`Keys`]. Two loop modes:
+//! Thin shell around [`Plant`](crate::Plant), [`CommandGate`](crate::supervisor::CommandGate) and [`Watchdog`](crate::supervisor::Watchdog): it publishes
+//! [`StateSample`](slidewire_protocol::StateSample)s, receives [`Command`](slidewire_protocol::Command)s, applies them, and
+//! publishes [`PlantTelemetry`](slidewire_protocol::PlantTelemetry). Key expressions come from
+//! [`Keys`](slidewire_protocol::Keys). Two loop modes:
 //!
 //! - **lockstep**: publish state `k`, wait (bounded by `lockstep_timeout`) for the command that
 //!   answers it, apply it over `[t_k, t_{k+1})`, advance. With no injected delay this is the
