@@ -141,6 +141,24 @@ fn raw_zenoh_rows(size: usize, rows: &[RawRow<'_>], via: Option<&str>) -> BestRa
     best
 }
 
+/// `runs` against `reference` (each a list of (p50, p99, per s)): the median of each figure
+/// over each list and their ratio, printed as `p50 a / b µs = r×, p99 …, per s …`.
+fn median_ratios(runs: &[[f64; 3]], reference: &[[f64; 3]]) -> String {
+    let (a, b) = (medians(runs), medians(reference));
+    format!(
+        "p50 {:.1} / {:.1} µs = {:.3}×, p99 {:.1} / {:.1} µs = {:.3}×, per s {:.0} / {:.0} = {:.3}×",
+        a[0],
+        b[0],
+        a[0] / b[0],
+        a[1],
+        b[1],
+        a[1] / b[1],
+        a[2],
+        b[2],
+        a[2] / b[2],
+    )
+}
+
 /// The median of each of (p50, p99, per s) over `runs`.
 fn medians(runs: &[[f64; 3]]) -> [f64; 3] {
     [0, 1, 2].map(|i| {
@@ -1101,18 +1119,9 @@ fn bench_router_on(size: usize, pairs: usize, runtime: &str) {
             raw_runs.push([p.0, p.2, r.per_s()]);
         }
     }
-    let (raw, looped) = (medians(&raw_runs), medians(&loop_runs));
     println!(
-        "{name}, medians of {pairs} pairs: p50 {:.1} / {:.1} µs = {:.2}×, p99 {:.1} / {:.1} µs = {:.2}× (targets ≤ 1.2×, ≤ 1.5×); steps/s {:.0} / {:.0} round trips/s = {:.2}× (target ≥ 0.8)",
-        looped[0],
-        raw[0],
-        looped[0] / raw[0],
-        looped[1],
-        raw[1],
-        looped[1] / raw[1],
-        looped[2],
-        raw[2],
-        looped[2] / raw[2],
+        "{name} / raw, medians of {pairs} pairs: {} (targets ≤ 1.2×, ≤ 1.5×, ≥ 0.8×)",
+        median_ratios(&loop_runs, &raw_runs)
     );
     drop(router);
 }
@@ -1153,19 +1162,8 @@ fn bench_auth(pairs: usize, size: usize) {
     }
     let _ = std::fs::remove_file(&key);
     let ratios = |what: &str, without: &[[f64; 3]], with: &[[f64; 3]], target: &str| {
-        let (a, b) = (medians(with), medians(without));
-        println!(
-            "{what}, with vs without (medians of {pairs} each): p50 {:.1} / {:.1} µs = {:.3}×, p99 {:.1} / {:.1} µs = {:.3}×, per s {:.0} / {:.0} = {:.3}×{target}",
-            a[0],
-            b[0],
-            a[0] / b[0],
-            a[1],
-            b[1],
-            a[1] / b[1],
-            a[2],
-            b[2],
-            a[2] / b[2],
-        );
+        let r = median_ratios(with, without);
+        println!("{what}, with vs without (medians of {pairs} each): {r}{target}");
     };
     ratios("raw zenoh, a tag-sized attachment", &runs[0], &runs[1], "");
     ratios(
