@@ -840,6 +840,63 @@ fn a_lab_refuses_a_robot_it_cannot_pace_and_runs_the_others() {
     }
 }
 
+/// A lab's pacing thread latches every robot's command before it integrates any period, and
+/// each robot's lateness is measured at its own latch: a robot whose model takes 3 ms a step (a
+/// slow user simulator) does not make the robot after it late (before, the second robot's
+/// every period was at least 3 ms late, and a lab of eight arms made its eighth robot later
+/// than its first by seven integrations).
+#[test]
+fn a_slow_robot_of_a_lab_does_not_make_the_next_one_late() {
+    use slidewire_plant::agent::{PlantAgentError, run_plants};
+    use slidewire_plant::{Plant, PlantEntry, PlantError, PlantState, SimulatedArm};
+    const SLOW: Duration = Duration::from_millis(3);
+    struct Slow(SimulatedArm);
+    impl Plant for Slow {
+        fn state(&self) -> PlantState {
+            self.0.state()
+        }
+        fn step(&mut self, tau_applied_nm: Vec2) -> Result<(), PlantError> {
+            std::thread::sleep(SLOW);
+            self.0.step(tau_applied_nm).map(drop)
+        }
+        fn reset(&mut self) {
+            self.0.reset();
+        }
+    }
+    let session = zenoh::Wait::wait(zenoh::open(
+        SessionOptions::listening("tcp/127.0.0.1:0").to_config().unwrap(),
+    ))
+    .unwrap();
+    let scenario = Scenario::paper().with_duration(0.2);
+    let robot = |tag: &str, slow: bool| {
+        let (mut plant, _) = configs(tag, ControllerKind::Anfsmc, &scenario, LoopMode::RealTime);
+        // 10 ms periods: the slow robot's 3 ms fit in each tick.
+        plant.plant.control_period_s = 10e-3;
+        plant.samples = 20;
+        plant.wait_for_controller = Duration::from_millis(10);
+        if slow {
+            plant.model = PlantEntry::new("slow-arm", "the arm, 3 ms a step", |c| {
+                Ok(Slow(SimulatedArm::new(c.clone())?))
+            });
+        }
+        (plant, None)
+    };
+    let stop = AtomicBool::new(false);
+    let runs = run_plants(&session, vec![robot("slow-a", true), robot("slow-b", false)], &stop);
+    for (run, who) in runs.iter().zip(["the slow robot", "the robot after it"]) {
+        // No controller runs: each ends on the safe torque, with its record.
+        let failed = run.as_ref().expect_err("no controller: no command applied");
+        assert!(matches!(failed.error, PlantAgentError::NoCommandApplied { .. }), "{failed}");
+        let n = &failed.report.as_ref().expect("its record is kept").network;
+        assert_eq!(n.samples_run, 20, "{who}");
+        let lateness = n.period_lateness_us.as_ref().expect("real time measures lateness");
+        assert_eq!(lateness.count, 20, "{who}");
+        // Before, the second robot's median was above 3 000 µs, every period.
+        let bound = SLOW.as_secs_f64() * 1e6 / 2.0;
+        assert!(lateness.p50_us < bound, "{who}: lateness p50 {} µs", lateness.p50_us);
+    }
+}
+
 /// A plant under `--auth-key` names in its report only the law its robot's controller tells
 /// with the robot's key: a forger answering the controller's run-description query with a law
 /// of its own (untagged) is not believed (before, the first answer with a name was taken).

@@ -4,11 +4,13 @@
 //!
 //! One pacing thread runs every robot of the plant process ([`run_real_time`] takes a slice):
 //! at each tick it closes each robot's period in turn, so a lab of robots costs one sleep and
-//! one spin per period, not one per robot. Each robot's lateness (and so its deadline misses)
-//! is measured when its own period is closed, not when the tick began. A tick does what the
-//! deadline waits for first, for every robot (take the commands, integrate, build the next
-//! state), then sends the states, then the telemetry: one robot's send (a zenoh put, tens of
-//! µs at its tail here) never makes the next robot's period late. The tick's states go out in
+//! one spin per period, not one per robot. A tick first latches every robot's command (takes
+//! the commands that arrived and decides the one held over the period: the deadline's event,
+//! where a real arm's driver writes its torques), and each robot's lateness (and so its
+//! deadline misses) is measured at its own latch, not when the tick began; then it integrates
+//! every robot's period and builds its next state, then sends the states, then the telemetry:
+//! no robot's integration (5–9 µs here) or send (a zenoh put, tens of µs at its tail) makes
+//! the next robot's deadline late. The tick's states go out in
 //! one burst ([`send_burst`]): all but the last batched, the last express, so each link carries
 //! them in one zenoh batch, sent at once.
 
@@ -47,6 +49,9 @@ pub(super) struct Robot<'a> {
     /// other robots go on.
     pub(super) failed: Option<PlantAgentError>,
     pending: Option<Pending>,
+    /// What [`Self::latch`] leaves for [`Self::advance`]: the emulator time of the latch (ns
+    /// since the loop's origin) and the period's lateness in µs.
+    latched: Option<(u64, f64)>,
     /// The states this tick sends (the one just built, or those the outbound emulator
     /// releases), staged for [`send_burst`].
     outbox: Vec<StateSample>,
@@ -63,6 +68,7 @@ impl<'a> Robot<'a> {
             tau_prev: Vec2::zeros(),
             failed: None,
             pending: None,
+            latched: None,
             outbox: Vec::with_capacity(4),
         }
     }
@@ -71,15 +77,12 @@ impl<'a> Robot<'a> {
         self.failed.is_none() && k < self.state.config.samples
     }
 
-    /// Closes period `k` (its deadline was `deadline`): takes the commands that arrived,
-    /// integrates the period, builds state `k + 1` (sent by [`Self::send`]).
-    fn close_period(
-        &mut self,
-        k: u64,
-        deadline: Instant,
-        origin: Instant,
-        origin_unix_ns: u64,
-    ) -> Result<(), PlantAgentError> {
+    /// Latches period `k`'s command (its deadline was `deadline`): takes the commands that
+    /// arrived, decides the one held over the period, feeds and checks the watchdog. This is the
+    /// period's deadline event, where a real arm's driver writes its torques, and the robot's
+    /// lateness (and so its deadline misses) is measured here; [`Self::advance`] then
+    /// integrates the period.
+    fn latch(&mut self, k: u64, deadline: Instant, origin: Instant, origin_unix_ns: u64) {
         let state = &mut *self.state;
         let late = Instant::now().saturating_duration_since(deadline);
         state.lateness.record_ns(late.as_nanos() as f64);
@@ -130,17 +133,25 @@ impl<'a> Robot<'a> {
             state.net.late_commands += 1;
         }
         state.watch_controllers();
+        self.latched = Some((now, late.as_secs_f64() * 1e6));
+    }
+
+    /// Integrates period `k` with the command [`Self::latch`] held and builds state `k + 1`
+    /// (staged by [`Self::stage`]).
+    fn advance(&mut self, k: u64) -> Result<(), PlantAgentError> {
+        let Some((now, lateness_us)) = self.latched.take() else { return Ok(()) };
+        let state = &mut *self.state;
         let held = state.held;
         let done = state.integrate(held.as_ref(), self.watchdog.state())?;
         self.tau_prev = done.record.tau_applied_nm;
         let next =
             (k + 1 < state.config.samples).then(|| (now, state.current_state(self.tau_prev)));
-        self.pending = Some(Pending { done, lateness_us: late.as_secs_f64() * 1e6, next });
+        self.pending = Some(Pending { done, lateness_us, next });
         Ok(())
     }
 
-    /// Stages the state [`Self::close_period`] built, and what the emulator releases with it,
-    /// for [`send_burst`] (the tick's second pass).
+    /// Stages the state [`Self::advance`] built, and what the emulator releases with it,
+    /// for [`send_burst`] (the tick's third pass).
     fn stage(&mut self) {
         if let Some((now, msg)) = self.pending.as_mut().and_then(|p| p.next.take()) {
             self.state.stage_state(now, msg, &mut self.outbox);
@@ -240,8 +251,13 @@ pub(super) fn run_real_time(robots: &mut [Robot<'_>], stop: &AtomicBool) -> bool
         if stop.load(Ordering::Relaxed) {
             return true;
         }
+        // Every robot's command latched first (a few µs each), then every period integrated:
+        // the eighth robot's deadline does not wait for seven integrations.
         for robot in robots.iter_mut().filter(|r| r.running(k)) {
-            if let Err(e) = robot.close_period(k, deadline, origin, origin_unix_ns) {
+            robot.latch(k, deadline, origin, origin_unix_ns);
+        }
+        for robot in robots.iter_mut().filter(|r| r.running(k)) {
+            if let Err(e) = robot.advance(k) {
                 robot.failed = Some(e);
             }
         }
