@@ -216,6 +216,9 @@ fn one_plant_and_one_controller_process_serve_a_lab_in_lockstep_to_the_bit() {
         assert_eq!(n["samples_run"], 2000);
         assert_eq!(n["controller_bindings"], 1, "{n}");
         assert_eq!((n["timeouts"].as_u64(), n["messages_rejected"].as_u64()), (Some(0), Some(0)));
+        // The lab's one telemetry thread published every robot's every period, in full.
+        let t = &n["telemetry"];
+        assert_eq!((t["published"].as_u64(), t["dropped"].as_u64()), (Some(2000), Some(0)), "{t}");
         controller_ids.insert(n["bound_controller"].as_str().unwrap().to_owned());
         let run = &v["runs"][r["run"].as_u64().unwrap() as usize];
         assert_eq!(run["controller"], "anfsmc-as");

@@ -210,7 +210,19 @@ pub fn run_plant_into(
     stop: &AtomicBool,
     sink: Option<Box<dyn RecordSink>>,
 ) -> Result<PlantRunReport, PlantRunFailed> {
-    let mut robot = Robot::declare(session, config, sink, None)?;
+    run_plant_in(session, config, stop, sink, None)
+}
+
+/// [`run_plant_into`], its telemetry published by `telemetry` (a lockstep lab's thread) where
+/// given, else by a thread of its own.
+fn run_plant_in(
+    session: &zenoh::Session,
+    config: &PlantAgentConfig,
+    stop: &AtomicBool,
+    sink: Option<Box<dyn RecordSink>>,
+    telemetry: Option<&TelemetryThread>,
+) -> Result<PlantRunReport, PlantRunFailed> {
+    let mut robot = Robot::declare(session, config, sink, telemetry)?;
     let found = wait_for_controller(session, config, &|| robot.matching(), stop)?;
     if !found && config.mode == LoopMode::Lockstep {
         if stop.load(Ordering::Relaxed) {
@@ -266,7 +278,7 @@ fn lab_waits<'a>(robots: impl Iterator<Item = &'a mut PlantAgentConfig>) -> usiz
 /// express by default, as one robot's (batched, zenoh held them back for up to a millisecond
 /// under load, and 1–5 % of a lab's commands came late; docs/performance.md); in real time a
 /// tick's states leave in one burst (one zenoh batch per link, the last state express). The
-/// robots of a real-time lab share one telemetry thread.
+/// robots of a lab share one telemetry thread.
 pub fn run_plants(
     session: &zenoh::Session,
     mut robots: Vec<(PlantAgentConfig, Option<Box<dyn RecordSink>>)>,
@@ -300,12 +312,19 @@ pub fn run_plants(
     {
         return vec![run_plant_into(session, &config, stop, sink)];
     }
+    // One telemetry thread for the lab (one per robot woke eight times as often).
+    let telemetry = spawned_or_warn(
+        TelemetryThread::spawn("plant"),
+        "the lab's telemetry thread",
+        "one per robot",
+    );
     if mode == LoopMode::Lockstep {
+        let telemetry = telemetry.as_ref();
         return std::thread::scope(|scope| {
             let runs: Vec<_> = robots
                 .into_iter()
                 .map(|(config, sink)| {
-                    scope.spawn(move || run_plant_into(session, &config, stop, sink))
+                    scope.spawn(move || run_plant_in(session, &config, stop, sink, telemetry))
                 })
                 .collect();
             runs.into_iter()
@@ -318,12 +337,6 @@ pub fn run_plants(
         });
     }
     let (period, timing) = (robots[0].0.period(), robots[0].0.timing);
-    // One telemetry thread for the lab (one per robot woke eight times as often).
-    let telemetry = spawned_or_warn(
-        TelemetryThread::spawn("plant"),
-        "the lab's telemetry thread",
-        "one per robot",
-    );
     // Each robot declared (or refused), in the given order.
     let mut declared: Vec<Result<Robot, PlantRunFailed>> = robots
         .into_iter()
