@@ -222,10 +222,7 @@ pub fn run_controllers(
     let lab_stop = AtomicBool::new(false);
     let (queue, inbox) = lab::lab_queue(configs.len());
     // One telemetry thread for the lab (one per robot woke eight times as often).
-    let telemetry =
-        (configs.len() > 1).then(|| TelemetryThread::spawn("controller")).and_then(|spawned| {
-            spawned_or_warn(spawned, "the lab's telemetry thread", "one per robot")
-        });
+    let telemetry = (configs.len() > 1).then(|| TelemetryThread::for_lab("controller")).flatten();
     let telemetry = telemetry.as_ref();
     std::thread::scope(|scope| {
         let lab_thread = (configs.len() > 1)
@@ -359,10 +356,8 @@ fn run_controller_in(
     let out = ZenohOutbox {
         commands: cmd_pub,
         commands_followed,
-        telemetry: match telemetry {
-            Some(thread) => thread.queue(telemetry_pub, auth),
-            None => TelemetryQueue::spawn("controller", telemetry_pub, auth).map_err(zerr)?,
-        },
+        telemetry: TelemetryQueue::on(telemetry, "controller", telemetry_pub, auth)
+            .map_err(zerr)?,
         buf: Vec::with_capacity(256),
         sealer: auth.map(|k| Sealer::new(k.clone(), keys.command())),
     };

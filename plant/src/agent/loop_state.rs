@@ -58,10 +58,7 @@ pub(super) fn declare_publishers(
     };
     let publisher = declare_telemetry_publisher(session, keys.plant_telemetry())
         .map_err(PlantAgentError::Zenoh)?;
-    let telemetry = match shared {
-        Some(thread) => thread.queue(publisher, auth),
-        None => TelemetryQueue::spawn("plant", publisher, auth).map_err(zerr)?,
-    };
+    let telemetry = TelemetryQueue::on(shared, "plant", publisher, auth).map_err(zerr)?;
     let state_sealer = auth.map(|k| Sealer::new(k.clone(), keys.state()));
     Ok(Publishers { state, state_followed, telemetry, buf: Vec::with_capacity(256), state_sealer })
 }

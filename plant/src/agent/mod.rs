@@ -56,7 +56,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use slidewire_protocol::session::{
-    Inbox, LoopWait, TelemetryThread, WaitPolicy, now_unix_ns, panic_message, spawned_or_warn,
+    Inbox, LoopWait, TelemetryThread, WaitPolicy, now_unix_ns, panic_message,
 };
 use slidewire_protocol::{AgentKind, EndReason, LoopMode, fresh_id, id_hex};
 use tracing::{info, warn};
@@ -313,11 +313,7 @@ pub fn run_plants(
         return vec![run_plant_into(session, &config, stop, sink)];
     }
     // One telemetry thread for the lab (one per robot woke eight times as often).
-    let telemetry = spawned_or_warn(
-        TelemetryThread::spawn("plant"),
-        "the lab's telemetry thread",
-        "one per robot",
-    );
+    let telemetry = TelemetryThread::for_lab("plant");
     if mode == LoopMode::Lockstep {
         let telemetry = telemetry.as_ref();
         return std::thread::scope(|scope| {

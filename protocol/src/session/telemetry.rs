@@ -47,6 +47,12 @@ impl TelemetryThread {
         Ok(Self { streams })
     }
 
+    /// The thread a lab's robots share, or `None` after a warning when the host refuses one
+    /// more thread (each robot then gets a thread of its own: [`TelemetryQueue::on`]).
+    pub fn for_lab(name: &str) -> Option<Self> {
+        super::spawned_or_warn(Self::spawn(name), "the lab's telemetry thread", "one per robot")
+    }
+
     /// A queue for `publisher`'s stream, published by this thread. With `auth` (the robot's
     /// key), every message goes out with its authentication tag, computed on this thread.
     pub fn queue(
@@ -101,6 +107,20 @@ impl TelemetryQueue {
         auth: Option<&crate::AuthKey>,
     ) -> Result<Self, std::io::Error> {
         Ok(TelemetryThread::spawn(name)?.queue(publisher, auth))
+    }
+
+    /// A queue for `publisher` on `shared` (a lab's thread) where given, else on a thread of its
+    /// own ([`Self::spawn`]).
+    pub fn on(
+        shared: Option<&TelemetryThread>,
+        name: &str,
+        publisher: zenoh::pubsub::Publisher<'static>,
+        auth: Option<&crate::AuthKey>,
+    ) -> Result<Self, std::io::Error> {
+        match shared {
+            Some(thread) => Ok(thread.queue(publisher, auth)),
+            None => Self::spawn(name, publisher, auth),
+        }
     }
 
     /// Queues one encoded message; never blocks. Whether it was queued (else it was dropped,
