@@ -55,15 +55,20 @@ fn each_thread(
             Some(_) => {}
         }
         let e = std::io::Error::last_os_error();
-        match e.raw_os_error() {
-            Some(libc::ESRCH) => {}
-            Some(libc::EACCES | libc::EPERM) => {
-                return Err(std::io::Error::new(e.kind(), refused(&e)));
-            }
-            _ => return Err(e),
+        if e.raw_os_error() != Some(libc::ESRCH) {
+            return Err(explained(e, &refused));
         }
     }
     Ok(n)
+}
+
+/// `e` (a system call's error), its message `refused`'s where it is a refusal (`EACCES`,
+/// `EPERM`): the right the caller lacks and how to get it.
+fn explained(e: std::io::Error, refused: impl Fn(&std::io::Error) -> String) -> std::io::Error {
+    match e.raw_os_error() {
+        Some(libc::EACCES | libc::EPERM) => std::io::Error::new(e.kind(), refused(&e)),
+        _ => e,
+    }
 }
 
 /// Puts the calling thread in the `SCHED_FIFO` class at `priority` (1–99): a loop's pacing
@@ -74,15 +79,7 @@ pub fn realtime_thread(priority: u8) -> std::io::Result<()> {
     let param = fifo_param(priority)?;
     match fifo(0, &param) {
         0 => Ok(()),
-        _ => {
-            let e = std::io::Error::last_os_error();
-            Err(match e.raw_os_error() {
-                Some(libc::EACCES | libc::EPERM) => {
-                    std::io::Error::new(e.kind(), fifo_refused(priority, &e))
-                }
-                _ => e,
-            })
-        }
+        _ => Err(explained(std::io::Error::last_os_error(), |e| fifo_refused(priority, e))),
     }
 }
 
