@@ -255,15 +255,6 @@ pub async fn router(
     Ok(())
 }
 
-/// Puts every thread of this process (zenoh's among them; threads spawned later inherit it) in
-/// `SCHED_FIFO` at `priority`, saying what it did; refused, the agent runs in the ordinary class.
-fn realtime_agent(who: &str, priority: u8) {
-    match realtime_threads(priority) {
-        Ok(n) => info!(priority, threads = n, "{who}: its threads in SCHED_FIFO"),
-        Err(e) => warn!("{who}: {e}; its threads run in the ordinary class"),
-    }
-}
-
 /// `slidewire controller`: runs the controller agent of each robot in `configs` (one, or one
 /// per robot of a lab from one process: [`run_controllers`]) until its plant leaves or a
 /// signal arrives, and prints each one's counts.
@@ -273,8 +264,13 @@ pub async fn controller(
     rt_priority: Option<u8>,
 ) -> anyhow::Result<Vec<ControllerRunReport>> {
     let session = open_session(session_opts).await?;
+    // --rt-priority: every thread of the controller (zenoh's among them; threads spawned later
+    // inherit it) in SCHED_FIFO; refused, it runs in the ordinary class.
     if let Some(p) = rt_priority {
-        realtime_agent("controller", p);
+        match realtime_threads(p) {
+            Ok(n) => info!(priority = p, threads = n, "controller: its threads in SCHED_FIFO"),
+            Err(e) => warn!("controller: {e}; its threads run in the ordinary class"),
+        }
     }
     let names: Vec<String> = configs.iter().map(|c| c.keys.robot().to_owned()).collect();
     for l in locators(&session).await {

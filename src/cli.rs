@@ -1072,18 +1072,21 @@ pub fn main_with(laws: Registry, plants: Plants) -> ExitCode {
         Command::Router { runtime: RouterRuntime::OneWorker, .. } => Some(false),
         _ => None,
     };
-    if matches!(cli.command, Command::Router { runtime: RouterRuntime::OneWorker, .. })
-        && std::env::var_os(slidewire_protocol::session::ZENOH_RUNTIME_ENV).is_some()
-    {
-        tracing::warn!("ZENOH_RUNTIME is set: it lays out the router's threads, not --runtime");
-    }
-    if let Some(runtime) = loop_agent.and_then(slidewire_protocol::session::loop_runtime) {
-        // SAFETY: nothing but this thread runs yet (the command line is parsed and the log
-        // set up, no runtime or session started), so no thread reads the environment meanwhile.
-        #[allow(unsafe_code)]
-        unsafe {
-            std::env::set_var(slidewire_protocol::session::ZENOH_RUNTIME_ENV, runtime);
+    match loop_agent.map(slidewire_protocol::session::loop_runtime) {
+        Some(Some(runtime)) => {
+            // SAFETY: nothing but this thread runs yet (the command line is parsed and the log
+            // set up, no runtime or session started), so no thread reads the environment
+            // meanwhile.
+            #[allow(unsafe_code)]
+            unsafe {
+                std::env::set_var(slidewire_protocol::session::ZENOH_RUNTIME_ENV, runtime);
+            }
         }
+        // The user's ZENOH_RUNTIME is kept; a router asked for --runtime says it is not used.
+        Some(None) if matches!(cli.command, Command::Router { .. }) => {
+            tracing::warn!("ZENOH_RUNTIME is set: it lays out the router's threads, not --runtime");
+        }
+        _ => {}
     }
     let runtime =
         match tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build() {
