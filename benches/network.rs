@@ -1090,15 +1090,14 @@ fn bench_router_on(size: usize, pairs: usize, runtime: &str) {
         [rtt.0, rtt.2, steps]
     };
     let [p50, p99, steps] = the_loop();
-    let rtt = (p50, 0.0, p99, 0.0);
     println!(
         "best raw zenoh via router: p50 {:.1} µs, p99 {:.1} µs, {:.0} round trips/s",
         best.p50, best.p99, best.rate
     );
     println!(
         "{name}: vs best raw p50 {:.2}×, p99 {:.2}× (targets ≤ 1.2×, ≤ 1.5×); steps/s {:.2}× its round trips/s (target ≥ 0.8)",
-        rtt.0 / best.p50,
-        rtt.2 / best.p99,
+        p50 / best.p50,
+        p99 / best.p99,
         steps / best.rate
     );
     if pairs == 0 {
