@@ -25,10 +25,10 @@
 //! 9. (`router`) deployment (c): the default loop with both agents clients of `slidewire
 //!    router` (`--runtime zenoh`, then `one-worker`), beside raw zenoh ping/pongs through the
 //!    same router, and the ratios; then ABBA pairs of the fastest raw row's kind and the loop,
-//!    and the ratios of their medians;
+//!    the ratios of their medians and the median of the pairs' ratios;
 //! 10. the cost of end-to-end authentication (`--auth-key`, PROTOCOL.md "Authentication"): the
-//!     default lockstep loop without and with the robot's key, in alternating pairs (ABBA), and
-//!     the ratio of their medians (target: within 5 %).
+//!     default lockstep loop without and with the robot's key, in alternating pairs (ABBA), the
+//!     ratio of their medians and the median of the pairs' ratios (target: within 5 %).
 //!
 //! Payloads of the raw ping/pongs have the sizes of slidewire's state and command messages.
 //! Filters: `cargo bench --bench network -- raw loop realtime lab router dashboard cpu auth` (any subset;
@@ -159,20 +159,41 @@ fn median_ratios(runs: &[[f64; 3]], reference: &[[f64; 3]]) -> String {
     )
 }
 
+/// The same lists taken pair by pair: in ABBA order the i-th run of each side ran beside the
+/// i-th of the other, so each pair's ratio cancels what the machine did over both (the loop's
+/// runs fall in one of two modes, ~27 or ~35 µs, and how many of each a side drew moves the
+/// ratio of the medians by up to 25 %). Prints the median of the pairs' ratios and in how many
+/// pairs `runs` read higher.
+fn paired_ratios(runs: &[[f64; 3]], reference: &[[f64; 3]]) -> String {
+    let n = runs.len().min(reference.len());
+    let figure = |i: usize| {
+        let ratios: Vec<f64> = (0..n).map(|k| runs[k][i] / reference[k][i]).collect();
+        let higher = ratios.iter().filter(|r| **r > 1.0).count();
+        (median(ratios), higher)
+    };
+    let [p50, p99, rate] = [0, 1, 2].map(figure);
+    format!(
+        "p50 {:.3}× (higher in {} of {n}), p99 {:.3}× ({} of {n}), per s {:.3}× ({} of {n})",
+        p50.0, p50.1, p99.0, p99.1, rate.0, rate.1
+    )
+}
+
 /// The median of each of (p50, p99, per s) over `runs`.
 fn medians(runs: &[[f64; 3]]) -> [f64; 3] {
-    [0, 1, 2].map(|i| {
-        let mut v: Vec<f64> = runs.iter().map(|r| r[i]).collect();
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        if n == 0 {
-            f64::NAN
-        } else if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            (v[n / 2 - 1] + v[n / 2]) / 2.0
-        }
-    })
+    [0, 1, 2].map(|i| median(runs.iter().map(|r| r[i]).collect()))
+}
+
+/// The median of `v` (NaN if empty).
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
 }
 
 /// The received samples and the sequence gaps over every stream of a dashboard's accounting
@@ -1122,6 +1143,7 @@ fn bench_router_on(size: usize, pairs: usize, runtime: &str) {
         "{name} / raw, medians of {pairs} pairs: {} (targets ≤ 1.2×, ≤ 1.5×, ≥ 0.8×)",
         median_ratios(&loop_runs, &raw_runs)
     );
+    println!("{name} / raw, pair by pair: {}", paired_ratios(&loop_runs, &raw_runs));
     drop(router);
 }
 
@@ -1163,6 +1185,8 @@ fn bench_auth(pairs: usize, size: usize) {
     let ratios = |what: &str, without: &[[f64; 3]], with: &[[f64; 3]], target: &str| {
         let r = median_ratios(with, without);
         println!("{what}, with vs without (medians of {pairs} each): {r}{target}");
+        let r = paired_ratios(with, without);
+        println!("{what}, with vs without, pair by pair: {r}{target}");
     };
     ratios("raw zenoh, a tag-sized attachment", &runs[0], &runs[1], "");
     ratios(

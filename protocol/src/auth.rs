@@ -35,9 +35,10 @@
 use std::path::Path;
 
 use crate::MessageKind;
-use blake2::Blake2bMac;
-use blake2::digest::Mac;
 use blake2::digest::consts::U32;
+use blake2::digest::core_api::{Buffer, UpdateCore as _, VariableOutputCore as _};
+use blake2::digest::{CtOutput, Mac};
+use blake2::{Blake2bMac, Blake2bVarCore};
 
 /// Keyed BLAKE2b with 32-byte output.
 type Mac256 = Blake2bMac<U32>;
@@ -203,17 +204,23 @@ impl AuthKey {
         self.0.iter().map(|b| format!("{b:02x}")).collect()
     }
 
-    /// The keyed MAC of the messages on `key_expr` (before any payload).
-    fn keyed(&self, key_expr: &str) -> Mac256 {
+    /// The key of the messages on `key_expr`.
+    fn derived(&self, key_expr: &str) -> [u8; KEY_LEN] {
         let mut derive = mac_with(&self.0);
         derive.update(DOMAIN);
         derive.update(&[0]);
         derive.update(key_expr.as_bytes());
-        mac_with(&derive.finalize().into_bytes().into())
+        derive.finalize().into_bytes().into()
+    }
+
+    /// The keyed MAC of the messages on `key_expr` (before any payload).
+    fn keyed(&self, key_expr: &str) -> Mac256 {
+        mac_with(&self.derived(key_expr))
     }
 
     /// The tag of `payload` published on `key_expr` (the attachment to send with it). A
-    /// [`Sealer`] does the same for one key expression at a third of the cost.
+    /// [`Sealer`] does the same for one key expression at a quarter of the cost (the key derived
+    /// and its key block compressed once).
     pub fn tag(&self, key_expr: &str, payload: &[u8]) -> [u8; TAG_LEN] {
         finish(self.keyed(key_expr), payload)
     }
@@ -249,10 +256,20 @@ fn check(mut mac: Mac256, payload: &[u8], tag: Option<&[u8]>) -> Result<(), Auth
     mac.verify_slice(tag).map_err(|_| AuthError::Mismatch)
 }
 
-/// The key of one key expression: what a publisher tags with and a receiver checks against
-/// (the derived key is computed once, and its MAC state kept keyed).
+/// The key of one key expression: what a publisher tags with and a receiver checks against.
+///
+/// The derived key is computed once, and so is the compression of its key block: keyed BLAKE2b
+/// hashes the zero-padded key as a first 128-byte block (RFC 7693 §3.3), which is the same for
+/// every message on the key expression. [`Blake2bMac`] keeps that block buffered until the first
+/// byte of a payload arrives (it would be the last block of an empty message), so each tag cost
+/// two compressions; a `Sealer` keeps the state after it, and a message of up to 128 bytes (a
+/// state, a command) costs one. The tags are the same bytes ([`AuthKey::tag`] computes them
+/// the plain way; the tests compare both at every length across three blocks).
 #[derive(Clone)]
 pub struct Sealer {
+    /// The MAC's state after the key block, for a non-empty payload.
+    after_key: Blake2bVarCore,
+    /// The MAC before the key block: for an empty payload, whose last block the key block is.
     keyed: Mac256,
     key_expr: String,
 }
@@ -267,7 +284,28 @@ impl Sealer {
     /// Tags and checks messages on `key_expr` with `key`.
     pub fn new(key: AuthKey, key_expr: impl Into<String>) -> Self {
         let key_expr = key_expr.into();
-        Self { keyed: key.keyed(&key_expr), key_expr }
+        let derived = key.derived(&key_expr);
+        let mut after_key = Blake2bVarCore::new_with_params(&[], &[], KEY_LEN, TAG_LEN);
+        let mut key_block = blake2::digest::core_api::Block::<Blake2bVarCore>::default();
+        key_block[..KEY_LEN].copy_from_slice(&derived);
+        after_key.update_blocks(&[key_block]);
+        Self { after_key, keyed: mac_with(&derived), key_expr }
+    }
+
+    /// The MAC of `payload` (what [`finish`] returns for the same key and bytes).
+    fn mac(&self, payload: &[u8]) -> CtOutput<Mac256> {
+        if payload.is_empty() {
+            return self.keyed.clone().finalize();
+        }
+        let mut core = self.after_key.clone();
+        let mut buffer = Buffer::<Blake2bVarCore>::default();
+        buffer.digest_blocks(payload, |blocks| core.update_blocks(blocks));
+        let mut full = Default::default();
+        core.finalize_variable_core(&mut buffer, &mut full);
+        // BLAKE2b's output of TAG_LEN bytes is the first TAG_LEN of the state (RFC 7693 §3.3).
+        let mut out = blake2::digest::Output::<Mac256>::default();
+        out.copy_from_slice(&full[..TAG_LEN]);
+        CtOutput::new(out)
     }
 
     /// The key expression.
@@ -277,12 +315,19 @@ impl Sealer {
 
     /// The tag of `payload` on this key expression.
     pub fn tag(&self, payload: &[u8]) -> [u8; TAG_LEN] {
-        finish(self.keyed.clone(), payload)
+        self.mac(payload).into_bytes().into()
     }
 
-    /// Checks `payload` received on this key expression with attachment `tag`.
+    /// Checks `payload` received on this key expression with attachment `tag` (in constant
+    /// time).
     pub fn verify(&self, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
-        check(self.keyed.clone(), payload, tag)
+        let tag = tag.ok_or(AuthError::Missing)?;
+        let tag: [u8; TAG_LEN] = tag.try_into().map_err(|_| AuthError::BadLength(tag.len()))?;
+        if self.mac(payload) == CtOutput::new(tag.into()) {
+            Ok(())
+        } else {
+            Err(AuthError::Mismatch)
+        }
     }
 
     /// What every receiver does first with a message of `kind`: refuses one longer than any
@@ -342,6 +387,29 @@ mod tests {
         assert_eq!(sealer.tag(b"payload"), expected);
         assert_eq!(sealer.verify(b"payload", Some(&expected)), Ok(()));
         assert_eq!(sealer.verify(b"payloaD", Some(&expected)), Err(AuthError::Mismatch));
+    }
+
+    #[test]
+    fn a_sealer_tags_as_the_plain_mac_at_every_length_across_three_blocks() {
+        // The sealer starts after the compressed key block; the plain MAC buffers the key block.
+        // They must agree on every payload: empty (the key block is the last), shorter than a
+        // block, exactly one (127, 128, 129: BLAKE2b's lazy last block), two and three blocks.
+        let key = AuthKey::from_bytes(core::array::from_fn(|i| (i * 37 + 5) as u8));
+        let expr = "slidewire/arm1/state";
+        let sealer = Sealer::new(key.clone(), expr);
+        let payload: Vec<u8> = (0..=400u32).map(|i| (i * 131 % 251) as u8).collect();
+        for len in 0..=payload.len() {
+            let bytes = &payload[..len];
+            let tag = key.tag(expr, bytes);
+            assert_eq!(sealer.tag(bytes), tag, "length {len}");
+            assert_eq!(sealer.verify(bytes, Some(&tag)), Ok(()), "length {len}");
+            assert_eq!(key.verify(expr, bytes, Some(&sealer.tag(bytes))), Ok(()), "length {len}");
+            let mut flipped = tag;
+            flipped[len % TAG_LEN] ^= 0x80;
+            assert_eq!(sealer.verify(bytes, Some(&flipped)), Err(AuthError::Mismatch));
+        }
+        assert_eq!(sealer.verify(b"abc", None), Err(AuthError::Missing));
+        assert_eq!(sealer.verify(b"abc", Some(&[0; 33])), Err(AuthError::BadLength(33)));
     }
 
     #[test]
