@@ -162,20 +162,39 @@ fn median_ratios(runs: &[[f64; 3]], reference: &[[f64; 3]]) -> String {
 /// The same lists taken pair by pair: in ABBA order the i-th run of each side ran beside the
 /// i-th of the other, so each pair's ratio cancels what the machine did over both (the loop's
 /// runs fall in one of two modes, ~27 or ~35 µs, and how many of each a side drew moves the
-/// ratio of the medians by up to 25 %). Prints the median of the pairs' ratios and in how many
-/// pairs `runs` read higher.
+/// ratio of the medians by up to 25 %). Prints, for each figure, the median of the pairs'
+/// ratios, a distribution-free interval of at least 95 % for it ([`median_interval`]) and in
+/// how many pairs `runs` read higher.
 fn paired_ratios(runs: &[[f64; 3]], reference: &[[f64; 3]]) -> String {
     let n = runs.len().min(reference.len());
-    let figure = |i: usize| {
-        let ratios: Vec<f64> = (0..n).map(|k| runs[k][i] / reference[k][i]).collect();
+    let figure = |(i, name): (usize, &str)| {
+        let mut ratios: Vec<f64> = (0..n).map(|k| runs[k][i] / reference[k][i]).collect();
+        ratios.sort_by(f64::total_cmp);
         let higher = ratios.iter().filter(|r| **r > 1.0).count();
-        (median(ratios), higher)
+        let interval = match median_interval(&ratios) {
+            Some((lo, hi, coverage)) => format!(" [{lo:.3}, {hi:.3}] at {:.0} %", coverage * 100.0),
+            None => String::from(" (too few pairs for an interval)"),
+        };
+        format!("{name} {:.3}×{interval}, higher in {higher} of {n}", median(ratios.clone()))
     };
-    let [p50, p99, rate] = [0, 1, 2].map(figure);
-    format!(
-        "p50 {:.3}× (higher in {} of {n}), p99 {:.3}× ({} of {n}), per s {:.3}× ({} of {n})",
-        p50.0, p50.1, p99.0, p99.1, rate.0, rate.1
-    )
+    [(0, "p50"), (1, "p99"), (2, "per s")].map(figure).join("; ")
+}
+
+/// The sign test's interval for the median of `sorted` (ascending): the `j`-th smallest and
+/// the `j`-th largest, for the largest `j` at which the median lies outside them with chance at
+/// most 2.5 % on each side (Binomial(n, ½)); with its coverage. `None` with fewer than 6 values.
+fn median_interval(sorted: &[f64]) -> Option<(f64, f64, f64)> {
+    let n = sorted.len();
+    // P(X < j) for X ~ Binomial(n, 1/2), j = 0, 1, 2, …
+    let mut below = 0.0;
+    let mut term = 0.5f64.powi(i32::try_from(n).ok()?); // P(X = 0)
+    let mut j = 0;
+    while j < n / 2 && below + term <= 0.025 {
+        below += term;
+        term *= (n - j) as f64 / (j + 1) as f64;
+        j += 1;
+    }
+    (j > 0).then(|| (sorted[j - 1], sorted[n - j], 1.0 - 2.0 * below))
 }
 
 /// The median of each of (p50, p99, per s) over `runs`.
