@@ -19,6 +19,7 @@ Usage as a library:
 Usage as a tool: ``python3 -m slidewire.wire FILE...`` (or ``python3 wire.py FILE...``) prints each file's message as JSON.
 """
 
+import functools
 import hashlib
 import hmac  # compare_digest: constant-time comparison of tags
 import json
@@ -313,9 +314,18 @@ def auth_tag(key, key_expr, payload):
     ``payload`` published on ``key_expr``."""
     if len(key) != 32:
         raise ValueError("an authentication key has 32 bytes, not %d" % len(key))
-    derived = hashlib.blake2b(AUTH_DOMAIN + b"\0" + key_expr.encode(), key=bytes(key),
+    keyed = _keyed(bytes(key), key_expr).copy()
+    keyed.update(bytes(payload))
+    return keyed.digest()
+
+
+@functools.lru_cache(maxsize=64)
+def _keyed(key, key_expr):
+    """The MAC of ``key_expr``'s messages before any payload: its key derived once per key
+    expression (a controller tags on two or three), as the Rust ``Sealer`` does."""
+    derived = hashlib.blake2b(AUTH_DOMAIN + b"\0" + key_expr.encode(), key=key,
                               digest_size=32).digest()
-    return hashlib.blake2b(bytes(payload), key=derived, digest_size=32).digest()
+    return hashlib.blake2b(key=derived, digest_size=32)
 
 
 def auth_verify(key, key_expr, payload, tag):
