@@ -185,13 +185,14 @@ fn paired_ratios(runs: &[[f64; 3]], reference: &[[f64; 3]]) -> String {
 /// most 2.5 % on each side (Binomial(n, ½)); with its coverage. `None` with fewer than 6 values.
 fn median_interval(sorted: &[f64]) -> Option<(f64, f64, f64)> {
     let n = sorted.len();
-    // P(X < j) for X ~ Binomial(n, 1/2), j = 0, 1, 2, …
+    // P(X < j) for X ~ Binomial(n, 1/2), j = 0, 1, 2, …; each P(X = j) from its logarithm (0.5^n
+    // underflows from n = 1075).
     let mut below = 0.0;
-    let mut term = 0.5f64.powi(i32::try_from(n).ok()?); // P(X = 0)
+    let mut ln_term = n as f64 * 0.5f64.ln(); // ln P(X = 0)
     let mut j = 0;
-    while j < n / 2 && below + term <= 0.025 {
-        below += term;
-        term *= (n - j) as f64 / (j + 1) as f64;
+    while j < n / 2 && below + ln_term.exp() <= 0.025 {
+        below += ln_term.exp();
+        ln_term += ((n - j) as f64 / (j + 1) as f64).ln();
         j += 1;
     }
     (j > 0).then(|| (sorted[j - 1], sorted[n - j], 1.0 - 2.0 * below))

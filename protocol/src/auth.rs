@@ -29,8 +29,10 @@
 //! therefore the robot's own (its plant and its controllers hold it, nobody else), and one
 //! robot's key says nothing about another's.
 //!
-//! This module is pure (no I/O but [`AuthKey::load`] and [`AuthKey::save`]); the agents call
-//! [`AuthKey::tag`] when they publish and [`AuthKey::verify`] when they receive.
+//! This module is pure (no I/O but [`AuthKey::load`] and [`AuthKey::save`]); the agents hold a
+//! [`Sealer`] per key expression and call [`Sealer::tag`] when they publish and
+//! [`Sealer::check`] when they receive ([`AuthKey::tag`] and [`AuthKey::verify`] do the same for
+//! any key expression, deriving its key each time).
 
 use std::path::Path;
 
@@ -263,7 +265,7 @@ fn check(mut mac: Mac256, payload: &[u8], tag: Option<&[u8]>) -> Result<(), Auth
 /// every message on the key expression. [`Blake2bMac`] keeps that block buffered until the first
 /// byte of a payload arrives (it would be the last block of an empty message), so each tag cost
 /// two compressions; a `Sealer` keeps the state after it, and a message of up to 128 bytes (a
-/// state, a command) costs one. The tags are the same bytes ([`AuthKey::tag`] computes them
+/// state or a command of a robot id up to about 35 bytes) costs one. The tags are the same bytes ([`AuthKey::tag`] computes them
 /// the plain way; the tests compare both at every length across three blocks).
 #[derive(Clone)]
 pub struct Sealer {
@@ -292,7 +294,7 @@ impl Sealer {
         Self { after_key, keyed: mac_with(&derived), key_expr }
     }
 
-    /// The MAC of `payload` (what [`finish`] returns for the same key and bytes).
+    /// The MAC of `payload` (the one [`finish`] computes for the same key and bytes).
     fn mac(&self, payload: &[u8]) -> CtOutput<Mac256> {
         if payload.is_empty() {
             return self.keyed.clone().finalize();

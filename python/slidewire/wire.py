@@ -322,7 +322,9 @@ def auth_tag(key, key_expr, payload):
 @functools.lru_cache(maxsize=64)
 def _keyed(key, key_expr):
     """The MAC of ``key_expr``'s messages before any payload: its key derived once per key
-    expression (a controller tags on two or three), as the Rust ``Sealer`` does."""
+    expression (a controller tags on two or three), as the Rust ``Sealer`` does. The cache
+    holds up to 64 of them (and so the robot's key) for the life of the process:
+    ``_keyed.cache_clear()`` drops them, after a key is rotated say."""
     derived = hashlib.blake2b(AUTH_DOMAIN + b"\0" + key_expr.encode(), key=key,
                               digest_size=32).digest()
     return hashlib.blake2b(key=derived, digest_size=32)
