@@ -175,7 +175,7 @@ fn paired_ratios(runs: &[[f64; 3]], reference: &[[f64; 3]]) -> String {
             Some((lo, hi, coverage)) => format!(" [{lo:.3}, {hi:.3}] at {:.0} %", coverage * 100.0),
             None => String::from(" (too few pairs for an interval)"),
         };
-        format!("{name} {:.3}×{interval}, higher in {higher} of {n}", median(ratios.clone()))
+        format!("{name} {:.3}×{interval}, higher in {higher} of {n}", median(ratios))
     };
     [(0, "p50"), (1, "p99"), (2, "per s")].map(figure).join("; ")
 }

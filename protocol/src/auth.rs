@@ -224,7 +224,7 @@ impl AuthKey {
     /// [`Sealer`] does the same for one key expression at a quarter of the cost (the key derived
     /// and its key block compressed once).
     pub fn tag(&self, key_expr: &str, payload: &[u8]) -> [u8; TAG_LEN] {
-        finish(self.keyed(key_expr), payload)
+        finish(self.keyed(key_expr), payload).into_bytes().into()
     }
 
     /// Checks the attachment `tag` of `payload` received on `key_expr` (in constant time).
@@ -234,7 +234,7 @@ impl AuthKey {
         payload: &[u8],
         tag: Option<&[u8]>,
     ) -> Result<(), AuthError> {
-        check(self.keyed(key_expr), payload, tag)
+        compare(tag, || finish(self.keyed(key_expr), payload))
     }
 }
 
@@ -244,18 +244,18 @@ fn mac_with(key: &[u8; KEY_LEN]) -> Mac256 {
         .unwrap_or_else(|_| unreachable!("BLAKE2b accepts 32-byte keys"))
 }
 
-fn finish(mut mac: Mac256, payload: &[u8]) -> [u8; TAG_LEN] {
+/// `mac`'s MAC of `payload`: the plain way, the key block hashed with the payload.
+fn finish(mut mac: Mac256, payload: &[u8]) -> CtOutput<Mac256> {
     mac.update(payload);
-    mac.finalize().into_bytes().into()
+    mac.finalize()
 }
 
-fn check(mut mac: Mac256, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
+/// Checks `tag` (an attachment) against `mac` (the MAC of the received payload, computed only
+/// for a tag of the right length), in constant time.
+fn compare(tag: Option<&[u8]>, mac: impl FnOnce() -> CtOutput<Mac256>) -> Result<(), AuthError> {
     let tag = tag.ok_or(AuthError::Missing)?;
-    if tag.len() != TAG_LEN {
-        return Err(AuthError::BadLength(tag.len()));
-    }
-    mac.update(payload);
-    mac.verify_slice(tag).map_err(|_| AuthError::Mismatch)
+    let tag: [u8; TAG_LEN] = tag.try_into().map_err(|_| AuthError::BadLength(tag.len()))?;
+    if mac() == CtOutput::new(tag.into()) { Ok(()) } else { Err(AuthError::Mismatch) }
 }
 
 /// The key of one key expression: what a publisher tags with and a receiver checks against.
@@ -297,7 +297,7 @@ impl Sealer {
     /// The MAC of `payload` (the one [`finish`] computes for the same key and bytes).
     fn mac(&self, payload: &[u8]) -> CtOutput<Mac256> {
         if payload.is_empty() {
-            return self.keyed.clone().finalize();
+            return finish(self.keyed.clone(), payload);
         }
         let mut core = self.after_key.clone();
         let mut buffer = Buffer::<Blake2bVarCore>::default();
@@ -323,13 +323,7 @@ impl Sealer {
     /// Checks `payload` received on this key expression with attachment `tag` (in constant
     /// time).
     pub fn verify(&self, payload: &[u8], tag: Option<&[u8]>) -> Result<(), AuthError> {
-        let tag = tag.ok_or(AuthError::Missing)?;
-        let tag: [u8; TAG_LEN] = tag.try_into().map_err(|_| AuthError::BadLength(tag.len()))?;
-        if self.mac(payload) == CtOutput::new(tag.into()) {
-            Ok(())
-        } else {
-            Err(AuthError::Mismatch)
-        }
+        compare(tag, || self.mac(payload))
     }
 
     /// What every receiver does first with a message of `kind`: refuses one longer than any
